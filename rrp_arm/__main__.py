@@ -1,0 +1,7 @@
+"""``python -m rrp_arm``: the same as the ``rrp-arm`` command."""
+
+import sys
+
+from rrp_arm.cli import main
+
+sys.exit(main())

@@ -1,0 +1,134 @@
+"""The ``rrp-arm`` command line: thin wrappers that parse, call the library and write files.
+
+Every failure the user can cause ends with one line on stderr and exit code 2; a failed check
+ends with exit code 1.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import NoReturn
+
+from rrp_arm import __version__
+from rrp_arm.atomic import write_text_atomic
+from rrp_arm.checker import DEFAULT_SAMPLES, DEFAULT_SEED, run_check
+from rrp_arm.exceptions import OutputError, RRPArmError
+from rrp_arm.parameters import ArmParameters
+from rrp_arm.urdf import render_urdf
+
+EXIT_OK = 0
+EXIT_FAILED = 1
+EXIT_USAGE = 2
+
+
+class _Parser(argparse.ArgumentParser):
+    """An argparse parser whose errors are one line (argparse prints the usage too)."""
+
+    def error(self, message: str) -> NoReturn:
+        """Print ``rrp-arm: error: ...`` on one line and exit 2."""
+        self.exit(EXIT_USAGE, f"{self.prog}: error: {message}\n")
+
+
+def _int_at_least(minimum: int):
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(
+                f"expected an integer >= {minimum}, got {text!r}"
+            ) from None
+        if value < minimum:
+            raise argparse.ArgumentTypeError(f"expected an integer >= {minimum}, got {value}")
+        return value
+
+    return parse
+
+
+def _build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="rrp-arm", description="Dynamics of a 3-DoF RRP arm with Pinocchio.")
+    parser.add_argument("--version", action="version", version=f"rrp-arm {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    check = sub.add_parser(
+        "check",
+        help="compare Pinocchio with the report's closed-form dynamics",
+        description="Compare Pinocchio (from the URDF) with the report's closed form (from the "
+        "parameters) at random and edge states. Exit 0 if every check passes, 1 otherwise.",
+    )
+    check.add_argument(
+        "--samples",
+        type=_int_at_least(1),
+        default=DEFAULT_SAMPLES,
+        help=f"number of random states (default {DEFAULT_SAMPLES})",
+    )
+    check.add_argument(
+        "--seed", type=_int_at_least(0), default=DEFAULT_SEED, help="random seed (default 0)"
+    )
+    check.add_argument("--json", action="store_true", help="print the results as JSON")
+    check.add_argument(
+        "--json-out", type=Path, metavar="FILE", help="also write the JSON results to FILE"
+    )
+    check.add_argument(
+        "--urdf", type=Path, metavar="FILE", help="URDF for Pinocchio (default: rendered)"
+    )
+    check.set_defaults(handler=_cmd_check)
+
+    urdf = sub.add_parser(
+        "urdf",
+        help="render the arm's URDF",
+        description="Render the URDF of the arm from the default parameters.",
+    )
+    urdf.add_argument("--out", type=Path, metavar="FILE", help="write to FILE (default: stdout)")
+    urdf.set_defaults(handler=_cmd_urdf)
+    return parser
+
+
+def _cmd_check(args: argparse.Namespace) -> int:
+    report = run_check(urdf=args.urdf, samples=args.samples, seed=args.seed)
+    payload = json.dumps(report.as_json_dict())
+    if args.json_out is not None:
+        _write(args.json_out, payload + "\n")
+    print(payload if args.json else report.format_table())
+    return EXIT_OK if report.passed else EXIT_FAILED
+
+
+def _cmd_urdf(args: argparse.Namespace) -> int:
+    text = render_urdf(ArmParameters())
+    if args.out is None:
+        sys.stdout.write(text)
+    else:
+        _write(args.out, text)
+        print(f"wrote {args.out}", file=sys.stderr)
+    return EXIT_OK
+
+
+def _write(path: Path, text: str) -> None:
+    if not path.parent.is_dir():
+        raise OutputError(path, f"the folder {path.parent} does not exist")
+    try:
+        write_text_atomic(path, text)
+    except OSError as exc:
+        raise OutputError(path, exc.strerror or str(exc)) from None
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the command line.
+
+    Args:
+        argv: Arguments without the program name (default: ``sys.argv[1:]``).
+
+    Returns:
+        The exit code: 0 success, 1 a check failed, 2 bad input.
+    """
+    args = _build_parser().parse_args(argv)
+    try:
+        return args.handler(args)
+    except RRPArmError as exc:
+        print(f"rrp-arm: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print("rrp-arm: interrupted", file=sys.stderr)
+        return 130

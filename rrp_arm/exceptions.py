@@ -1,0 +1,112 @@
+"""Exceptions raised by rrp_arm.
+
+Every error the package raises on purpose derives from :class:`RRPArmError`, so a caller (and the
+CLI) can catch them all in one place. Each subclass keeps the offending value and what was
+expected as attributes, and its message fits on one line.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+
+class RRPArmError(Exception):
+    """Base class of every error raised by rrp_arm."""
+
+
+class ParameterError(RRPArmError, ValueError):
+    """A physical parameter is outside its valid range.
+
+    Attributes:
+        field: Name of the parameter, e.g. ``"l1"``.
+        value: The rejected value.
+        expected: What the parameter must be, e.g. ``"a finite length > 0 [m]"``.
+    """
+
+    def __init__(self, field: str, value: Any, expected: str) -> None:
+        self.field = field
+        self.value = value
+        self.expected = expected
+        super().__init__(f"invalid parameter {field}={value!r}: expected {expected}")
+
+
+class ShapeError(RRPArmError, ValueError):
+    """An array argument has the wrong shape.
+
+    Attributes:
+        name: Name of the argument, e.g. ``"q"``.
+        expected: Expected shape, e.g. ``(3,)``.
+        got: Shape received.
+    """
+
+    def __init__(self, name: str, expected: tuple[int, ...], got: tuple[int, ...]) -> None:
+        self.name = name
+        self.expected = expected
+        self.got = got
+        super().__init__(f"expected {name} of shape {expected}, got {got}")
+
+
+class NonFiniteError(RRPArmError, ValueError):
+    """An array argument holds NaN or infinite entries.
+
+    Attributes:
+        name: Name of the argument, e.g. ``"tau"``.
+        value: The rejected array.
+    """
+
+    def __init__(self, name: str, value: Any) -> None:
+        self.name = name
+        self.value = value
+        super().__init__(f"expected finite values in {name}, got {value}")
+
+
+class ModelError(RRPArmError, ValueError):
+    """A robot description cannot be used as the RRP arm.
+
+    Attributes:
+        source: Where the description came from (a path, or ``"<rendered>"``).
+        reason: What is wrong with it.
+    """
+
+    def __init__(self, source: str, reason: str) -> None:
+        self.source = source
+        self.reason = reason
+        super().__init__(f"{source}: {reason}")
+
+
+class UnknownNameError(RRPArmError, KeyError):
+    """A name (frame, scenario, config key, ...) is not one of the valid ones.
+
+    Attributes:
+        kind: What was being looked up, e.g. ``"frame"``.
+        name: The unknown name.
+        valid: The names that would have been accepted.
+    """
+
+    def __init__(self, kind: str, name: str, valid: list[str] | tuple[str, ...]) -> None:
+        self.kind = kind
+        self.name = name
+        self.valid = tuple(valid)
+        super().__init__(kind, name)
+
+    def __str__(self) -> str:
+        """One-line message listing the valid names (KeyError would quote the args)."""
+        return f"unknown {self.kind} {self.name!r}: expected one of {', '.join(self.valid)}"
+
+
+class OutputError(RRPArmError, OSError):
+    """An output file or folder cannot be written.
+
+    Attributes:
+        path: The output location.
+        reason: Why it cannot be written.
+    """
+
+    def __init__(self, path: Any, reason: str) -> None:
+        self.path = path
+        self.reason = reason
+        super().__init__(f"cannot write {path}: {reason}")
+
+    def __str__(self) -> str:
+        """One-line message (OSError would format its args otherwise)."""
+        return f"cannot write {self.path}: {self.reason}"

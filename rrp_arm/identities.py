@@ -1,0 +1,177 @@
+"""Identities that any rigid-body model must satisfy, checked with Pinocchio on any model.
+
+They hold whatever the robot, so a failure means a broken model (or a broken algorithm), not a
+wrong hand derivation:
+
+- H(q) is symmetric positive definite;
+- ABA inverts RNEA: ``aba(q, v, rnea(q, v, a)) = a``;
+- ``nonLinearEffects(q, v) = rnea(q, v, 0)``;
+- Ḣ − 2C is skew-symmetric, with Ḣ by central differences along q̇;
+- energy balance without external forces: dE/dt = q̇ᵀτ, with dE/dt by central differences in
+  time along the motion that ABA gives for τ.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from rrp_arm.exceptions import ParameterError
+
+EXACT_RTOL = 1e-10
+"""Relative tolerance of the identities computed without finite differences."""
+
+FD_RTOL = 1e-6
+"""Relative tolerance of the two identities that use central differences."""
+
+# Steps of the central differences: truncation error ~ step², round-off ~ 1e-16 / step.
+HDOT_STEP = 1e-5  # [s]
+ENERGY_STEP = 1e-5  # [s]
+
+
+@dataclass(frozen=True)
+class IdentityReport:
+    """Worst cases of the identities over the sampled states.
+
+    Every residual is relative (dimensionless) and the worst over all states.
+
+    Attributes:
+        model_name: Name of the model checked.
+        states: Number of states sampled.
+        symmetry: ‖H − Hᵀ‖ / ‖H‖.
+        min_eigenvalue: Smallest eigenvalue of H over the states (must be > 0) [model units].
+        aba_inverts_rnea: ‖aba(q, v, rnea(q, v, a)) − a‖ / ‖a‖.
+        nle_equals_rnea: ‖nle(q, v) − rnea(q, v, 0)‖ / ‖rnea(q, v, 0)‖.
+        skew: ‖S + Sᵀ‖ / (‖Ḣ‖ + 2‖C‖) with S = Ḣ − 2C.
+        energy_balance: |dE/dt − q̇ᵀτ| / (‖q̇‖ ‖τ‖).
+    """
+
+    model_name: str
+    states: int
+    symmetry: float
+    min_eigenvalue: float
+    aba_inverts_rnea: float
+    nle_equals_rnea: float
+    skew: float
+    energy_balance: float
+
+    def failures(self) -> list[str]:
+        """The identities that do not hold, one line each (empty if all hold)."""
+        out = []
+        for name in ("symmetry", "aba_inverts_rnea", "nle_equals_rnea"):
+            value = getattr(self, name)
+            if not value <= EXACT_RTOL:
+                out.append(f"{name}: {value:.3e} > {EXACT_RTOL:.0e}")
+        for name in ("skew", "energy_balance"):
+            value = getattr(self, name)
+            if not value <= FD_RTOL:
+                out.append(f"{name}: {value:.3e} > {FD_RTOL:.0e}")
+        if not self.min_eigenvalue > 0:
+            out.append(f"min_eigenvalue: {self.min_eigenvalue:.3e} <= 0 (H not positive definite)")
+        return out
+
+    @property
+    def passed(self) -> bool:
+        """Whether every identity holds within its tolerance."""
+        return not self.failures()
+
+
+def _random_configuration(model: pin.Model, rng: np.random.Generator) -> np.ndarray:
+    lower, upper = model.lowerPositionLimit, model.upperPositionLimit
+    span = upper - lower
+    if model.nq == model.nv and np.all(np.isfinite(span)) and np.all((span > 0) & (span < 1e3)):
+        return rng.uniform(lower, upper)
+    # Joints with nq != nv (continuous, free-flyer, ...) or no limits: move away from the
+    # neutral configuration along the tangent space, which is valid for every joint type.
+    return pin.integrate(model, pin.neutral(model), rng.uniform(-1.0, 1.0, model.nv))
+
+
+def _norm(x: np.ndarray) -> float:
+    return float(np.linalg.norm(x))
+
+
+def _ratio(num: float, den: float) -> float:
+    if den > 0:
+        return num / den
+    return 0.0 if num == 0 else float("inf")
+
+
+def _energy(model: pin.Model, data: pin.Data, q: np.ndarray, v: np.ndarray) -> float:
+    return pin.computeKineticEnergy(model, data, q, v) + pin.computePotentialEnergy(model, data, q)
+
+
+def check_identities(model: pin.Model, *, samples: int = 20, seed: int = 0) -> IdentityReport:
+    """Check the rigid-body identities on a model at seeded random states.
+
+    Args:
+        model: Any Pinocchio model (fixed or floating base).
+        samples: Number of random states, >= 1.
+        seed: Seed of ``numpy.random.default_rng``.
+
+    Returns:
+        The worst residual of each identity; see :meth:`IdentityReport.failures`.
+
+    Raises:
+        ParameterError: ``samples`` is not a positive integer.
+    """
+    if isinstance(samples, bool) or not isinstance(samples, int) or samples < 1:
+        raise ParameterError("samples", samples, "an integer >= 1")
+    rng = np.random.default_rng(seed)
+    data = model.createData()
+    worst = dict.fromkeys(("symmetry", "aba", "nle", "skew", "energy"), 0.0)
+    min_eig = np.inf
+    for _ in range(samples):
+        q = _random_configuration(model, rng)
+        v = rng.uniform(-1.0, 1.0, model.nv)
+        a = rng.uniform(-1.0, 1.0, model.nv)
+
+        # The matrix as the binding returns it: symmetry is part of what is checked.
+        H = pin.crba(model, data, q).copy()
+        worst["symmetry"] = max(worst["symmetry"], _ratio(_norm(H - H.T), _norm(H)))
+        min_eig = min(min_eig, float(np.linalg.eigvalsh(0.5 * (H + H.T))[0]))
+
+        tau = pin.rnea(model, data, q, v, a).copy()
+        a_back = pin.aba(model, data, q, v, tau).copy()
+        worst["aba"] = max(worst["aba"], _ratio(_norm(a_back - a), _norm(a)))
+
+        nle = pin.nonLinearEffects(model, data, q, v).copy()
+        rnea0 = pin.rnea(model, data, q, v, np.zeros(model.nv)).copy()
+        worst["nle"] = max(worst["nle"], _ratio(_norm(nle - rnea0), _norm(rnea0)))
+
+        C = pin.computeCoriolisMatrix(model, data, q, v).copy()
+        h = HDOT_STEP
+        Hdot = (
+            pin.crba(model, data, pin.integrate(model, q, h * v)).copy()
+            - pin.crba(model, data, pin.integrate(model, q, -h * v)).copy()
+        ) / (2 * h)
+        S = Hdot - 2 * C
+        worst["skew"] = max(worst["skew"], _ratio(_norm(S + S.T), _norm(Hdot) + 2 * _norm(C)))
+
+        # Along the motion that τ produces: q(t) = q ⊕ (t v + t²/2 q̈), v(t) = v + t q̈ match the
+        # true motion to O(t³) and O(t²), and the symmetric errors cancel in the central difference.
+        tau_any = rng.uniform(-1.0, 1.0, model.nv)
+        qdd = pin.aba(model, data, q, v, tau_any).copy()
+        k = ENERGY_STEP
+        e_plus = _energy(
+            model, data, pin.integrate(model, q, k * v + 0.5 * k**2 * qdd), v + k * qdd
+        )
+        e_minus = _energy(
+            model, data, pin.integrate(model, q, -k * v + 0.5 * k**2 * qdd), v - k * qdd
+        )
+        power = float(v @ tau_any)
+        worst["energy"] = max(
+            worst["energy"],
+            _ratio(abs((e_plus - e_minus) / (2 * k) - power), _norm(v) * _norm(tau_any)),
+        )
+    return IdentityReport(
+        model_name=model.name,
+        states=samples,
+        symmetry=worst["symmetry"],
+        min_eigenvalue=min_eig,
+        aba_inverts_rnea=worst["aba"],
+        nle_equals_rnea=worst["nle"],
+        skew=worst["skew"],
+        energy_balance=worst["energy"],
+    )
