@@ -122,15 +122,13 @@ def _quiet_stderr():
         os.close(saved)
 
 
-def _build(xml: str, source: str) -> tuple[pin.Model, pin.GeometryModel]:
+def _parse(source: str, build, *args):
     try:
         with _quiet_stderr():
-            model = pin.buildModelFromXML(xml)
-            visual_model = pin.buildGeomFromUrdfString(model, xml, pin.GeometryType.VISUAL)
+            return build(*args)
     except (ValueError, RuntimeError) as exc:
         reason = str(exc).strip().splitlines()[0] if str(exc).strip() else "rejected by the parser"
         raise ModelError(source, f"not a valid URDF: {reason}") from None
-    return model, visual_model
 
 
 def load_arm(
@@ -163,8 +161,10 @@ def load_arm(
     else:
         source = str(urdf)
         xml = _read_urdf(Path(urdf))
-    model, visual_model = _build(xml, source)
+    model = _parse(source, pin.buildModelFromXML, xml)
+    # Check the joints before the geometry, whose meshes another robot's URDF may not resolve.
     _validate(model, source)
+    visual_model = _parse(source, pin.buildGeomFromUrdfString, model, xml, pin.GeometryType.VISUAL)
     model.gravity = pin.Motion(np.array([0.0, 0.0, -float(g), 0.0, 0.0, 0.0]))
     return ArmModel(
         model=model,

@@ -1,0 +1,54 @@
+"""Shared fixtures: the default parameters, the arm loaded from its URDF, and seeded states."""
+
+from __future__ import annotations
+
+import importlib.metadata
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from rrp_arm.dynamics import ArmDynamics
+from rrp_arm.model import ArmModel, load_arm
+from rrp_arm.parameters import Q_LOWER, Q_UPPER, ArmParameters
+
+REPO = Path(__file__).resolve().parent.parent
+COMMITTED_URDF = REPO / "urdf" / "rrp_arm.urdf"
+
+
+@pytest.fixture(scope="session")
+def params() -> ArmParameters:
+    return ArmParameters()
+
+
+@pytest.fixture(scope="session")
+def arm() -> ArmModel:
+    """The arm as Pinocchio loads it from the committed URDF."""
+    return load_arm(COMMITTED_URDF)
+
+
+@pytest.fixture()
+def dyn(arm: ArmModel) -> ArmDynamics:
+    return ArmDynamics(arm)
+
+
+def random_states(seed: int, n: int) -> list[tuple[np.ndarray, ...]]:
+    """n seeded (q, qd, qdd, f_world_ee) inside the joint limits."""
+    rng = np.random.default_rng(seed)
+    return [
+        (
+            rng.uniform(Q_LOWER, Q_UPPER),
+            rng.uniform(-2.0, 2.0, 3),
+            rng.uniform(-5.0, 5.0, 3),
+            rng.uniform(-20.0, 20.0, 3),
+        )
+        for _ in range(n)
+    ]
+
+
+def example_robot_urdf(filename: str) -> Path:
+    """Path of a URDF that example-robot-data installs (it ships files, not a Python loader)."""
+    dist = importlib.metadata.distribution("example-robot-data")
+    matches = [f for f in dist.files or [] if f.name == filename]
+    assert matches, f"{filename} is not in example-robot-data {dist.version}"
+    return Path(dist.locate_file(matches[0]))

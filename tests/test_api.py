@@ -1,0 +1,30 @@
+import importlib
+
+import rrp_arm
+from rrp_arm.exceptions import (
+    ModelError,
+    NonFiniteError,
+    OutputError,
+    ParameterError,
+    RRPArmError,
+    ShapeError,
+    UnknownNameError,
+)
+
+
+def test_everything_in_all_exists():
+    module = importlib.import_module("rrp_arm")
+    missing = [name for name in rrp_arm.__all__ if not hasattr(module, name)]
+    assert missing == []
+
+
+def test_every_error_derives_from_one_base():
+    for error in (ModelError, NonFiniteError, OutputError, ParameterError, ShapeError):
+        assert issubclass(error, RRPArmError)
+    assert issubclass(UnknownNameError, RRPArmError)
+
+
+def test_unknown_name_lists_the_valid_ones():
+    error = UnknownNameError("scenario", "nominl", ["nominal", "heavy-payload"])
+    assert str(error) == "unknown scenario 'nominl': expected one of nominal, heavy-payload"
+    assert error.valid == ("nominal", "heavy-payload")

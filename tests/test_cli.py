@@ -1,0 +1,88 @@
+import json
+import subprocess
+import sys
+
+import pytest
+from conftest import COMMITTED_URDF
+
+from rrp_arm.cli import main
+from rrp_arm.parameters import ArmParameters
+from rrp_arm.urdf import render_urdf
+
+
+def run(*args):
+    return subprocess.run(
+        [sys.executable, "-m", "rrp_arm", *args], capture_output=True, text=True, check=False
+    )
+
+
+def test_check_json_passes():
+    result = run("check", "--samples", "100", "--seed", "3", "--json")
+    assert result.returncode == 0, result.stderr
+    doc = json.loads(result.stdout)
+    assert (doc["samples"], doc["seed"], doc["passed"]) == (100, 3, True)
+    assert all(entry["max_rel"] <= 1e-10 for entry in doc["checks"].values())
+
+
+def test_check_table_and_json_out(tmp_path, capsys):
+    out = tmp_path / "check.json"
+    assert main(["check", "--samples", "20", "--json-out", str(out)]) == 0
+    table = capsys.readouterr().out
+    assert "max rel error" in table
+    assert json.loads(out.read_text())["samples"] == 20
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["check", "--samples", "0"], "expected an integer >= 1, got 0"),
+        (["check", "--samples", "-3"], "expected an integer >= 1, got -3"),
+        (["check", "--samples", "abc"], "expected an integer >= 1, got 'abc'"),
+        (["check", "--seed", "-1"], "expected an integer >= 0, got -1"),
+        (["check", "--urdf", "/no/such.urdf"], "/no/such.urdf: cannot read the URDF"),
+        (["check", "--json-out", "/no/such/dir/c.json"], "the folder /no/such/dir does not exist"),
+        (["frobnicate"], "invalid choice: 'frobnicate'"),
+    ],
+)
+def test_bad_input_is_one_line_and_exit_2(args, message):
+    result = run(*args)
+    assert result.returncode == 2
+    lines = result.stderr.splitlines()
+    assert len(lines) == 1, result.stderr
+    assert message in lines[0]
+    assert lines[0].startswith("rrp-arm")
+    assert "Traceback" not in result.stderr
+
+
+def test_check_against_a_different_urdf_exits_1(tmp_path):
+    path = tmp_path / "heavier.urdf"
+    path.write_text(render_urdf(ArmParameters(M=0.6)))
+    result = run("check", "--samples", "10", "--urdf", str(path), "--json")
+    assert result.returncode == 1
+    assert json.loads(result.stdout)["passed"] is False
+
+
+def test_urdf_to_stdout_and_file(tmp_path):
+    result = run("urdf")
+    assert result.returncode == 0
+    assert result.stdout == COMMITTED_URDF.read_text()
+    out = tmp_path / "arm.urdf"
+    assert main(["urdf", "--out", str(out)]) == 0
+    assert out.read_text() == COMMITTED_URDF.read_text()
+
+
+def test_urdf_out_in_missing_folder_leaves_nothing(tmp_path):
+    target = tmp_path / "missing" / "arm.urdf"
+    result = run("urdf", "--out", str(target))
+    assert result.returncode == 2
+    assert not (tmp_path / "missing").exists()
+
+
+def test_console_script_is_installed():
+    result = subprocess.run(
+        [sys.executable, "-c", "import importlib.metadata as m; print(m.entry_points())"],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    assert "rrp-arm" in result.stdout and "rrp_arm.cli:main" in result.stdout
