@@ -7,6 +7,7 @@ ends with exit code 1.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 from pathlib import Path
@@ -15,8 +16,11 @@ from typing import NoReturn
 from rrp_arm import __version__
 from rrp_arm.atomic import write_text_atomic
 from rrp_arm.checker import DEFAULT_SAMPLES, DEFAULT_SEED, run_check
+from rrp_arm.config import SCENARIO_NAMES, TORQUE_INTERPS, RunConfig, dump_toml, load_config
 from rrp_arm.exceptions import OutputError, RRPArmError
 from rrp_arm.parameters import ArmParameters
+from rrp_arm.pipeline import RunResults, run, write_report, write_run
+from rrp_arm.scenarios import check_names
 from rrp_arm.urdf import render_urdf
 
 EXIT_OK = 0
@@ -83,7 +87,115 @@ def _build_parser() -> argparse.ArgumentParser:
     )
     urdf.add_argument("--out", type=Path, metavar="FILE", help="write to FILE (default: stdout)")
     urdf.set_defaults(handler=_cmd_urdf)
+
+    run = sub.add_parser(
+        "run",
+        help="plan, compute the efforts and simulate the scenarios",
+        description="Plan the straight line, compute the feed-forward efforts and the joint-2 "
+        "reaction, and simulate each scenario (default: all of them). Writes CSV files, figures "
+        "and summary.json into DIR.",
+    )
+    run.add_argument(
+        "scenarios",
+        nargs="*",
+        metavar="SCENARIO",
+        help=f"scenarios to run: {', '.join(SCENARIO_NAMES)} (default: all)",
+    )
+    _add_run_options(run, default_out="out")
+    run.set_defaults(handler=_cmd_run)
+
+    report = sub.add_parser(
+        "report",
+        help="the main job: checker, all scenarios, and report.md",
+        description="Run the checker and every scenario; write their outputs, check.json and "
+        "report.md into DIR.",
+    )
+    _add_run_options(report, default_out="out")
+    report.set_defaults(handler=_cmd_report, scenarios=[])
+
+    config = sub.add_parser(
+        "config",
+        help="print the complete default configuration as TOML",
+        description="Print the complete configuration (the defaults, or FILE applied to them) as "
+        "TOML, every key with its unit.",
+    )
+    config.add_argument("--config", type=Path, metavar="FILE", help="apply FILE to the defaults")
+    config.set_defaults(handler=_cmd_config)
     return parser
+
+
+def _add_run_options(parser: argparse.ArgumentParser, default_out: str) -> None:
+    parser.add_argument(
+        "--out", type=Path, default=Path(default_out), metavar="DIR", help="output folder"
+    )
+    parser.add_argument("--config", type=Path, metavar="FILE", help="TOML file over the defaults")
+    parser.add_argument(
+        "--urdf", type=Path, metavar="FILE", help="URDF to use (default: rendered from [arm])"
+    )
+    parser.add_argument(
+        "--force", action="store_true", help="write into an existing DIR (replaces what it writes)"
+    )
+    parser.add_argument(
+        "--torque-interp",
+        choices=TORQUE_INTERPS,
+        help="override [solver] torque_interp: exact, or linear (the report's method)",
+    )
+
+
+def _load_run_config(args: argparse.Namespace) -> RunConfig:
+    config = load_config(args.config)
+    if args.torque_interp is not None:
+        config = dataclasses.replace(
+            config, solver=dataclasses.replace(config.solver, torque_interp=args.torque_interp)
+        )
+    return config
+
+
+def _print_results(results: RunResults, out: Path) -> None:
+    for r in results.scenarios:
+        s = r.summary()
+        violation = s["limit_violation_time"]
+        print(
+            f"{r.name:<16} {s['status']:<10} max error ratio {s['max_ee_error_ratio']:.3e}  "
+            f"final {s['final_ee_error_ratio']:.3e}  "
+            f"limits left at {'-' if violation is None else f'{violation:.3f} s'}  "
+            f"simulation {s['wall_s']:.3f} s ({s['nfev']} evaluations)"
+        )
+    print(f"wrote {out}")
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    names = tuple(args.scenarios) or SCENARIO_NAMES
+    check_names(names)
+    config = _load_run_config(args)
+    _refuse_existing(args.out, args.force)
+    results = run(config, names, urdf=args.urdf)
+    write_run(results, args.out, force=args.force)
+    _print_results(results, args.out)
+    return EXIT_OK
+
+
+def _cmd_report(args: argparse.Namespace) -> int:
+    config = _load_run_config(args)
+    _refuse_existing(args.out, args.force)
+    check = run_check(params=config.arm, urdf=args.urdf)
+    print(check.format_table())
+    results = run(config, SCENARIO_NAMES, urdf=args.urdf)
+    write_report(results, check, args.out, force=args.force)
+    _print_results(results, args.out)
+    print(f"report: {args.out / 'report.md'}")
+    return EXIT_OK if check.passed else EXIT_FAILED
+
+
+def _cmd_config(args: argparse.Namespace) -> int:
+    sys.stdout.write(dump_toml(load_config(args.config)))
+    return EXIT_OK
+
+
+def _refuse_existing(out: Path, force: bool) -> None:
+    # Checked before the work starts, and again (atomically) when the outputs are moved in.
+    if out.exists() and not force:
+        raise OutputError(out, "the folder exists (use --force to replace what a run writes)")
 
 
 def _cmd_check(args: argparse.Namespace) -> int:

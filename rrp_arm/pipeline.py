@@ -1,0 +1,205 @@
+"""Run scenarios and write their outputs: the library behind ``rrp-arm run`` and ``rrp-arm report``.
+
+Output layout (a contract other tools read)::
+
+    DIR/summary.json
+    DIR/<scenario>/plan.csv          t, q, q̇, q̈, τ, f2_axis, joint-2 wrench
+    DIR/<scenario>/simulation.csv    t, q, q̇, tip position, ee_error_ratio
+    DIR/<scenario>/{torques,reaction_force,joints,ee_error}.{png,svg}
+
+``rrp-arm report`` adds ``DIR/check.json`` and ``DIR/report.md``.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from importlib.metadata import version
+from pathlib import Path
+from typing import Any
+
+from rrp_arm import __version__
+from rrp_arm.atomic import staged_folder
+from rrp_arm.checker import CheckReport
+from rrp_arm.config import SCENARIO_NAMES, RunConfig
+from rrp_arm.outputs import (
+    PLAN_COLUMNS,
+    SIMULATION_COLUMNS,
+    csv_text,
+    json_text,
+    plan_table,
+    simulation_table,
+    write_text,
+)
+from rrp_arm.plots import plot_scenario
+from rrp_arm.scenarios import ScenarioResult, check_names, prepare, run_scenario
+
+TIMING_FIELDS = ("wall_s",)
+"""Fields of ``summary.json`` that change from run to run (everything else is reproducible)."""
+
+
+@dataclass(frozen=True)
+class RunResults:
+    """The scenarios of one run, with what they were run from.
+
+    Attributes:
+        config: The configuration.
+        scenarios: Results in the order they were asked for.
+    """
+
+    config: RunConfig
+    scenarios: tuple[ScenarioResult, ...]
+
+    def summary(self) -> dict[str, Any]:
+        """The ``summary.json`` document."""
+        plan = self.config.plan
+        return {
+            "parameters": self.config.arm.as_dict(),
+            "plan": {"A": list(plan.A), "B": list(plan.B), "T": plan.T, "profile": plan.profile},
+            "scenarios": {r.name: r.summary() for r in self.scenarios},
+            "config": self.config.as_dict(),
+            "versions": package_versions(),
+        }
+
+
+def run(
+    config: RunConfig,
+    names: list[str] | tuple[str, ...] = SCENARIO_NAMES,
+    urdf: str | os.PathLike[str] | None = None,
+) -> RunResults:
+    """Prepare the plan and efforts once, then simulate each scenario.
+
+    Args:
+        config: The configuration.
+        names: Scenarios to run (default: all three).
+        urdf: A URDF to use instead of rendering ``config.arm`` (it must agree with it).
+
+    Returns:
+        The results.
+
+    Raises:
+        UnknownNameError: A scenario name is unknown.
+        PlanError: The plan or a start point is infeasible.
+        ModelError: The URDF is unusable.
+    """
+    check_names(names)
+    setup = prepare(config, urdf)
+    return RunResults(config, tuple(run_scenario(setup, name) for name in names))
+
+
+def write_scenarios(results: RunResults, folder: Path, *, plots: bool = True) -> None:
+    """Write every scenario's CSV files (and figures) and ``summary.json`` into a folder."""
+    for result in results.scenarios:
+        sub = folder / result.name
+        write_text(sub, "plan.csv", csv_text(PLAN_COLUMNS, plan_table(result)))
+        write_text(sub, "simulation.csv", csv_text(SIMULATION_COLUMNS, simulation_table(result)))
+        if plots:
+            plot_scenario(result, sub)
+    write_text(folder, "summary.json", json_text(results.summary()))
+
+
+def write_run(
+    results: RunResults, out: str | os.PathLike[str], *, force: bool = False, plots: bool = True
+) -> Path:
+    """Write a run's outputs into ``out`` atomically (see :func:`rrp_arm.atomic.staged_folder`).
+
+    Args:
+        results: From :func:`run`.
+        out: Output folder.
+        force: Replace what this run writes in an existing folder.
+        plots: Also write the figures.
+
+    Returns:
+        The output folder.
+    """
+    with staged_folder(out, force=force) as stage:
+        write_scenarios(results, stage, plots=plots)
+    return Path(out)
+
+
+def report_markdown(results: RunResults, check: CheckReport) -> str:
+    """``report.md``: the checker's verdict, the results table and the figures.
+
+    Args:
+        results: The run.
+        check: The checker's report.
+
+    Returns:
+        Markdown text.
+    """
+    worst = max((*check.checks, *check.skew), key=lambda c: c.max_rel)
+    lines = [
+        "# rrp_arm report",
+        "",
+        "Written by `make report` (`rrp-arm report`); every number below comes from this run.",
+        "",
+        "## Pinocchio against the report's closed form",
+        "",
+        f"`rrp-arm check`: {check.samples} random states (seed {check.seed}) and "
+        f"{check.n_states - check.samples} edge states; "
+        f"{'every check passed' if check.passed else 'SOME CHECKS FAILED'}. Largest relative "
+        f"error: {worst.max_rel:.2e} ({worst.name}), tolerance {worst.tol:.0e}. "
+        "Details: [check.json](check.json).",
+        "",
+        "## Scenarios",
+        "",
+        "| scenario | simulated payload [kg] | status | max error ratio | final error ratio "
+        "| leaves joint limits at [s] | wall time [s] | solver evaluations |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for r in results.scenarios:
+        s = r.summary()
+        t_violation = s["limit_violation_time"]
+        lines.append(
+            f"| {r.name} | {r.payload:g} | {s['status']} | {s['max_ee_error_ratio']:.3e} "
+            f"| {s['final_ee_error_ratio']:.3e} "
+            f"| {'—' if t_violation is None else f'{t_violation:.3f}'} "
+            f"| {s['wall_s']:.3f} | {s['nfev']} |"
+        )
+    solver = results.config.solver
+    lines += [
+        "",
+        f"Error ratio e(t) = ‖p(t) − p_d(t)‖ / ‖B − A‖. Forward dynamics: `solve_ivp`, "
+        f"torque_interp = {solver.torque_interp}, rtol {solver.rtol:g}, atol {solver.atol:g}. "
+        "Wall time is the forward simulation alone.",
+        "",
+    ]
+    for r in results.scenarios:
+        lines += [f"### {r.name}", ""]
+        for name, caption in (
+            ("torques", "feed-forward efforts"),
+            ("reaction_force", "reaction force at joint 2"),
+            ("joints", "joints against the plan"),
+            ("ee_error", "end-effector error ratio"),
+        ):
+            lines.append(f"![{r.name}: {caption}]({r.name}/{name}.png)")
+        lines.append("")
+    return "\n".join(lines)
+
+
+def write_report(
+    results: RunResults, check: CheckReport, out: str | os.PathLike[str], *, force: bool = False
+) -> Path:
+    """Write the run, ``check.json`` and ``report.md`` into ``out`` atomically.
+
+    Args:
+        results: From :func:`run`.
+        check: From :func:`rrp_arm.checker.run_check`.
+        out: Output folder.
+        force: Replace what this writes in an existing folder.
+
+    Returns:
+        The output folder.
+    """
+    with staged_folder(out, force=force) as stage:
+        write_scenarios(results, stage)
+        write_text(stage, "check.json", json_text(check.as_json_dict()))
+        write_text(stage, "report.md", report_markdown(results, check))
+    return Path(out)
+
+
+def package_versions() -> dict[str, str]:
+    """Versions of rrp_arm and of the packages its numbers depend on (for the record)."""
+    return {"rrp_arm": __version__} | {
+        name: version(name) for name in ("pin", "numpy", "scipy", "matplotlib")
+    }
