@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 
-.PHONY: report test lint format clean
+.PHONY: report test lint format bench clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -13,8 +13,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 report: $(STAMP)
-	mkdir -p out
-	$(BIN)/rrp-arm check --json-out out/check.json
+	$(BIN)/rrp-arm report --out out --force
 
 test: $(STAMP) lint
 	$(BIN)/python -m pytest
@@ -26,6 +25,9 @@ lint: $(STAMP)
 format: $(STAMP)
 	$(BIN)/ruff check --fix .
 	$(BIN)/ruff format .
+
+bench: $(STAMP)
+	$(BIN)/python benchmarks/bench_forward_dynamics.py
 
 clean:
 	rm -rf $(VENV) out build *.egg-info

@@ -1,0 +1,15 @@
+"""Section 2 of the report: feed-forward joint efforts along the plan.
+
+Usage: ``python scripts/inverse_dynamics.py [--out out/sections] [--config FILE]``
+"""
+
+from _common import parse
+
+from rrp_arm.pipeline import run
+from rrp_arm.plots import plot_torques
+
+if __name__ == "__main__":
+    config, out = parse(__doc__.splitlines()[0], "out/sections")
+    (nominal,) = run(config, ["nominal"]).scenarios
+    for path in plot_torques(nominal, out):
+        print(f"wrote {path}")
