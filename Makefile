@@ -14,6 +14,7 @@ $(STAMP): pyproject.toml
 
 report: $(STAMP)
 	$(BIN)/rrp-arm report --out out --force
+	$(BIN)/python scripts/update_docs.py out
 
 test: $(STAMP) lint
 	$(BIN)/python -m pytest

@@ -117,6 +117,38 @@ def write_run(
     return Path(out)
 
 
+def results_table(summary: dict[str, Any], *, timing: bool) -> list[str]:
+    """The scenarios' results as Markdown table lines, from a ``summary.json`` document.
+
+    Args:
+        summary: The document (see :meth:`RunResults.summary`).
+        timing: Include the wall time (which changes from run to run).
+
+    Returns:
+        The table's lines.
+    """
+    header = (
+        "| scenario | simulated payload [kg] | status | max error ratio | final error ratio "
+        "| leaves joint limits at [s] | solver evaluations |"
+    )
+    rule = "|---|---|---|---|---|---|---|"
+    if timing:
+        header += " wall time [s] |"
+        rule += "---|"
+    lines = [header, rule]
+    for name, s in summary["scenarios"].items():
+        t_violation = s["limit_violation_time"]
+        row = (
+            f"| {name} | {summary['config']['scenarios'][name]['M']:g} | {s['status']} "
+            f"| {s['max_ee_error_ratio']:.3e} | {s['final_ee_error_ratio']:.3e} "
+            f"| {'—' if t_violation is None else f'{t_violation:.3f}'} | {s['nfev']} |"
+        )
+        if timing:
+            row += f" {s['wall_s']:.3f} |"
+        lines.append(row)
+    return lines
+
+
 def report_markdown(results: RunResults, check: CheckReport) -> str:
     """``report.md``: the checker's verdict, the results table and the figures.
 
@@ -143,19 +175,8 @@ def report_markdown(results: RunResults, check: CheckReport) -> str:
         "",
         "## Scenarios",
         "",
-        "| scenario | simulated payload [kg] | status | max error ratio | final error ratio "
-        "| leaves joint limits at [s] | wall time [s] | solver evaluations |",
-        "|---|---|---|---|---|---|---|---|",
+        *results_table(results.summary(), timing=True),
     ]
-    for r in results.scenarios:
-        s = r.summary()
-        t_violation = s["limit_violation_time"]
-        lines.append(
-            f"| {r.name} | {r.payload:g} | {s['status']} | {s['max_ee_error_ratio']:.3e} "
-            f"| {s['final_ee_error_ratio']:.3e} "
-            f"| {'—' if t_violation is None else f'{t_violation:.3f}'} "
-            f"| {s['wall_s']:.3f} | {s['nfev']} |"
-        )
     solver = results.config.solver
     lines += [
         "",

@@ -1,0 +1,44 @@
+"""The section scripts are thin, but they must run and write the figures they promise."""
+
+import subprocess
+import sys
+
+import pytest
+from conftest import REPO
+
+
+@pytest.mark.parametrize(
+    ("script", "files"),
+    [
+        ("inverse_dynamics.py", ["torques.png", "torques.svg"]),
+        ("reaction_force.py", ["reaction_force.png", "reaction_force.svg"]),
+        (
+            "forward_dynamics.py",
+            [f"{s}/{f}.png" for s in ("nominal", "heavy-payload") for f in ("joints", "ee_error")],
+        ),
+    ],
+)
+def test_section_script_writes_its_figures(tmp_path, script, files):
+    result = subprocess.run(
+        [sys.executable, str(REPO / "scripts" / script), "--out", str(tmp_path)],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert result.returncode == 0, result.stderr
+    for name in files:
+        assert (tmp_path / name).stat().st_size > 10_000, name
+
+
+def test_section_script_refuses_a_bad_config_in_one_line(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[plan]\nT = -1\n")
+    result = subprocess.run(
+        [sys.executable, str(REPO / "scripts" / "reaction_force.py"), "--config", str(bad)],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert result.returncode == 2
+    assert len(result.stderr.splitlines()) == 1
+    assert "invalid parameter T=-1" in result.stderr
