@@ -9,18 +9,29 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import math
 import sys
+import time
+import warnings
+import webbrowser
 from pathlib import Path
 from typing import NoReturn
 
 from rrp_arm import __version__
 from rrp_arm.atomic import write_text_atomic
 from rrp_arm.checker import DEFAULT_SAMPLES, DEFAULT_SEED, run_check
-from rrp_arm.config import SCENARIO_NAMES, TORQUE_INTERPS, RunConfig, dump_toml, load_config
+from rrp_arm.config import (
+    CONTROLLER_NAMES,
+    SCENARIO_NAMES,
+    TORQUE_INTERPS,
+    RunConfig,
+    dump_toml,
+    load_config,
+)
 from rrp_arm.exceptions import OutputError, RRPArmError
 from rrp_arm.parameters import ArmParameters
 from rrp_arm.pipeline import RunResults, run, write_report, write_run
-from rrp_arm.scenarios import check_names
+from rrp_arm.scenarios import check_names, prepare, run_scenario
 from rrp_arm.urdf import render_urdf
 
 EXIT_OK = 0
@@ -49,6 +60,16 @@ def _int_at_least(minimum: int):
         return value
 
     return parse
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number > 0, got {text!r}") from None
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"expected a number > 0, got {text}")
+    return value
 
 
 def _build_parser() -> argparse.ArgumentParser:
@@ -112,6 +133,29 @@ def _build_parser() -> argparse.ArgumentParser:
     )
     _add_run_options(report, default_out="out")
     report.set_defaults(handler=_cmd_report, scenarios=[])
+
+    view = sub.add_parser(
+        "view",
+        help="watch a scenario in meshcat (live, in the browser)",
+        description="Start a meshcat viewer (or connect to one), show the arm, and play the "
+        "scenario's simulated motion beside the plan's translucent ghost. Without a scenario, "
+        "show the arm at the plan's start. Enter replays; Ctrl-C quits.",
+    )
+    view.add_argument(
+        "scenario", nargs="?", metavar="SCENARIO", help=f"one of {', '.join(SCENARIO_NAMES)}"
+    )
+    view.add_argument(
+        "--controller", choices=CONTROLLER_NAMES, default="open-loop", help="controller to run"
+    )
+    view.add_argument("--zmq-url", metavar="URL", help="use the meshcat server at URL")
+    view.add_argument("--port", type=_int_at_least(1), help="web port of the server to start")
+    view.add_argument("--no-open", action="store_true", help="do not open a browser")
+    view.add_argument(
+        "--speed", type=_positive_float, default=1.0, help="playback speed (default 1: real time)"
+    )
+    view.add_argument("--config", type=Path, metavar="FILE", help="TOML file over the defaults")
+    view.add_argument("--urdf", type=Path, metavar="FILE", help="URDF to use")
+    view.set_defaults(handler=_cmd_view, torque_interp=None)
 
     config = sub.add_parser(
         "config",
@@ -187,6 +231,54 @@ def _cmd_report(args: argparse.Namespace) -> int:
     return EXIT_OK if check.passed else EXIT_FAILED
 
 
+def _cmd_view(args: argparse.Namespace) -> int:
+    from rrp_arm.live import LiveViewer, ViewerError
+    from rrp_arm.viewer import meshcat_available
+
+    if args.scenario is not None:
+        check_names([args.scenario])
+    if not meshcat_available():
+        raise ViewerError("meshcat is not installed: install the 'viz' extra")
+    config = _load_run_config(args)
+    setup = prepare(config, args.urdf)
+    result = run_scenario(setup, args.scenario) if args.scenario else None
+    with LiveViewer(setup.arm, zmq_url=args.zmq_url, port=args.port) as viewer:
+        print(f"meshcat viewer: {viewer.url}", flush=True)
+        if not args.no_open:
+            webbrowser.open(viewer.url)
+        try:
+            if result is None:
+                viewer.display(setup.samples.q[0])
+                print("showing the arm at the plan's start; Ctrl-C quits", flush=True)
+                _wait_forever()
+            while True:
+                seconds = viewer.play(result, speed=args.speed)
+                print(
+                    f"playing {result.name} ({result.status}, {seconds:.1f} s); "
+                    "Enter replays, Ctrl-C quits",
+                    flush=True,
+                )
+                if not _wait_for_enter():
+                    _wait_forever()
+        except KeyboardInterrupt:
+            print("viewer closed", file=sys.stderr)
+    return EXIT_OK
+
+
+def _wait_for_enter() -> bool:
+    """Wait for Enter on stdin; False when there is no terminal to read (EOF)."""
+    try:
+        input()
+    except EOFError:
+        return False
+    return True
+
+
+def _wait_forever() -> None:
+    while True:  # until Ctrl-C (or SIGINT from a parent process)
+        time.sleep(3600)
+
+
 def _cmd_config(args: argparse.Namespace) -> int:
     sys.stdout.write(dump_toml(load_config(args.config)))
     return EXIT_OK
@@ -235,6 +327,8 @@ def main(argv: list[str] | None = None) -> int:
     Returns:
         The exit code: 0 success, 1 a check failed, 2 bad input.
     """
+    # Library warnings (a skipped animation, ...) as one line each.
+    warnings.formatwarning = lambda message, *_, **__: f"rrp-arm: warning: {message}\n"
     args = _build_parser().parse_args(argv)
     try:
         return args.handler(args)

@@ -24,6 +24,8 @@ from rrp_arm.plan import PROFILES
 
 SCENARIO_NAMES: tuple[str, ...] = ("nominal", "perturbed-start", "heavy-payload")
 TORQUE_INTERPS: tuple[str, ...] = ("exact", "linear")
+CONTROLLER_NAMES: tuple[str, ...] = ("open-loop",)
+"""Controllers the simulated arm can run (open loop: the feed-forward efforts alone)."""
 
 
 class ConfigError(RRPArmError, ValueError):

@@ -6,6 +6,7 @@ Output layout (a contract other tools read)::
     DIR/<scenario>/plan.csv          t, q, q̇, q̈, τ, f2_axis, joint-2 wrench
     DIR/<scenario>/simulation.csv    t, q, q̇, tip position, ee_error_ratio
     DIR/<scenario>/{torques,reaction_force,joints,ee_error}.{png,svg}
+    DIR/<scenario>/animation.html    the motion in meshcat, offline (needs the viz extra)
 
 ``rrp-arm report`` adds ``DIR/check.json`` and ``DIR/report.md``.
 """
@@ -13,6 +14,7 @@ Output layout (a contract other tools read)::
 from __future__ import annotations
 
 import os
+import warnings
 from dataclasses import dataclass
 from importlib.metadata import version
 from pathlib import Path
@@ -33,6 +35,9 @@ from rrp_arm.outputs import (
 )
 from rrp_arm.plots import plot_scenario
 from rrp_arm.scenarios import ScenarioResult, check_names, prepare, run_scenario
+from rrp_arm.viewer import animation_html, meshcat_available
+
+ANIMATION_FILE = "animation.html"
 
 TIMING_FIELDS = ("wall_s",)
 """Fields of ``summary.json`` that change from run to run (everything else is reproducible)."""
@@ -87,19 +92,52 @@ def run(
     return RunResults(config, tuple(run_scenario(setup, name) for name in names))
 
 
-def write_scenarios(results: RunResults, folder: Path, *, plots: bool = True) -> None:
-    """Write every scenario's CSV files (and figures) and ``summary.json`` into a folder."""
+def write_scenarios(
+    results: RunResults, folder: Path, *, plots: bool = True, animations: bool = True
+) -> None:
+    """Write every scenario's CSV files, figures and animation, and ``summary.json``.
+
+    Args:
+        results: The run.
+        folder: Destination (a staging folder).
+        plots: Write the figures.
+        animations: Write ``animation.html`` (skipped with one warning if meshcat is missing).
+    """
+    if animations and not meshcat_available():
+        warnings.warn(
+            "meshcat is not installed (the 'viz' extra): animations skipped", stacklevel=2
+        )
+        animations = False
     for result in results.scenarios:
         sub = folder / result.name
         write_text(sub, "plan.csv", csv_text(PLAN_COLUMNS, plan_table(result)))
         write_text(sub, "simulation.csv", csv_text(SIMULATION_COLUMNS, simulation_table(result)))
         if plots:
             plot_scenario(result, sub)
+        if animations:
+            write_text(sub, ANIMATION_FILE, scenario_animation(result))
     write_text(folder, "summary.json", json_text(results.summary()))
 
 
+def scenario_animation(result: ScenarioResult) -> str:
+    """The self-contained animation page of a scenario (simulated arm against the plan)."""
+    return animation_html(
+        result.arm,
+        result.simulation.q,
+        result.samples.q,
+        result.p_world_ee,
+        result.samples.p,
+        dt=float(result.samples.t[1] - result.samples.t[0]),
+    )
+
+
 def write_run(
-    results: RunResults, out: str | os.PathLike[str], *, force: bool = False, plots: bool = True
+    results: RunResults,
+    out: str | os.PathLike[str],
+    *,
+    force: bool = False,
+    plots: bool = True,
+    animations: bool = True,
 ) -> Path:
     """Write a run's outputs into ``out`` atomically (see :func:`rrp_arm.atomic.staged_folder`).
 
@@ -108,12 +146,13 @@ def write_run(
         out: Output folder.
         force: Replace what this run writes in an existing folder.
         plots: Also write the figures.
+        animations: Also write the animation pages.
 
     Returns:
         The output folder.
     """
     with staged_folder(out, force=force) as stage:
-        write_scenarios(results, stage, plots=plots)
+        write_scenarios(results, stage, plots=plots, animations=animations)
     return Path(out)
 
 
@@ -194,7 +233,12 @@ def report_markdown(results: RunResults, check: CheckReport) -> str:
             ("ee_error", "end-effector error ratio"),
         ):
             lines.append(f"![{r.name}: {caption}]({r.name}/{name}.png)")
-        lines.append("")
+        lines += [
+            "",
+            f"Animation (opens offline in a browser): [{r.name}/{ANIMATION_FILE}]"
+            f"({r.name}/{ANIMATION_FILE})",
+            "",
+        ]
     return "\n".join(lines)
 
 

@@ -36,6 +36,7 @@ class ScenarioResult:
 
     Attributes:
         name: Scenario name.
+        arm: The simulated arm.
         payload: Payload of the simulated arm [kg].
         samples: The plan on the output grid.
         dynamics: Feed-forward efforts and joint-2 reaction along the plan.
@@ -47,6 +48,7 @@ class ScenarioResult:
     """
 
     name: str
+    arm: ArmModel
     payload: float
     samples: PlanSamples
     dynamics: PlanDynamics
@@ -195,6 +197,7 @@ def run_scenario(setup: Setup, name: str) -> ScenarioResult:
         status = "tracked"
     return ScenarioResult(
         name=name,
+        arm=simulated,
         payload=payload,
         samples=setup.samples,
         dynamics=setup.dynamics,
