@@ -46,7 +46,7 @@ def test_run_writes_the_documented_files(out):
     assert sorted(p.name for p in out.iterdir()) == sorted([*SCENARIOS, "summary.json"])
     for name in SCENARIOS:
         files = {p.name for p in (out / name).iterdir()}
-        expected = {"plan.csv", "simulation.csv"}
+        expected = {"plan.csv", "simulation.csv", "animation.html"}
         expected |= {f"{f}.{ext}" for f in FIGURES for ext in ("png", "svg")}
         assert files == expected
 
