@@ -123,6 +123,12 @@ def _build_parser() -> argparse.ArgumentParser:
         help=f"scenarios to run: {', '.join(SCENARIO_NAMES)} (default: all)",
     )
     _add_run_options(run, default_out="out")
+    run.add_argument(
+        "--controller",
+        choices=(*CONTROLLER_NAMES, "all"),
+        default="open-loop",
+        help="controller of the simulated arm (default open-loop; all: every one)",
+    )
     run.set_defaults(handler=_cmd_run)
 
     report = sub.add_parser(
@@ -200,7 +206,8 @@ def _print_results(results: RunResults, out: Path) -> None:
         s = r.summary()
         violation = s["limit_violation_time"]
         print(
-            f"{r.name:<16} {s['status']:<10} max error ratio {s['max_ee_error_ratio']:.3e}  "
+            f"{r.name:<16} {r.controller:<16} {s['status']:<10} "
+            f"max error ratio {s['max_ee_error_ratio']:.3e}  "
             f"final {s['final_ee_error_ratio']:.3e}  "
             f"limits left at {'-' if violation is None else f'{violation:.3f} s'}  "
             f"simulation {s['wall_s']:.3f} s ({s['nfev']} evaluations)"
@@ -213,7 +220,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
     check_names(names)
     config = _load_run_config(args)
     _refuse_existing(args.out, args.force)
-    results = run(config, names, urdf=args.urdf)
+    controllers = CONTROLLER_NAMES if args.controller == "all" else (args.controller,)
+    results = run(config, names, urdf=args.urdf, controllers=controllers)
     write_run(results, args.out, force=args.force)
     _print_results(results, args.out)
     return EXIT_OK
@@ -224,7 +232,7 @@ def _cmd_report(args: argparse.Namespace) -> int:
     _refuse_existing(args.out, args.force)
     check = run_check(params=config.arm, urdf=args.urdf)
     print(check.format_table())
-    results = run(config, SCENARIO_NAMES, urdf=args.urdf)
+    results = run(config, SCENARIO_NAMES, urdf=args.urdf, controllers=CONTROLLER_NAMES)
     write_report(results, check, args.out, force=args.force)
     _print_results(results, args.out)
     print(f"report: {args.out / 'report.md'}")
@@ -241,7 +249,7 @@ def _cmd_view(args: argparse.Namespace) -> int:
         raise ViewerError("meshcat is not installed: install the 'viz' extra")
     config = _load_run_config(args)
     setup = prepare(config, args.urdf)
-    result = run_scenario(setup, args.scenario) if args.scenario else None
+    result = run_scenario(setup, args.scenario, args.controller) if args.scenario else None
     with LiveViewer(setup.arm, zmq_url=args.zmq_url, port=args.port) as viewer:
         print(f"meshcat viewer: {viewer.url}", flush=True)
         if not args.no_open:

@@ -5,6 +5,7 @@ Layout (every key optional in a file; what is left out keeps its default)::
     [arm]                  l1, l2, l, l4, d, rho, M, g     (rrp_arm.parameters.ArmParameters)
     [plan]                 A, B, T, profile, dt
     [solver]               rtol, atol, torque_interp
+    [control]              omega_n, zeta, period, continuous
     [scenarios.<name>]     start_offset, M                  (name: nominal, perturbed-start,
                                                              heavy-payload)
 """
@@ -24,7 +25,7 @@ from rrp_arm.plan import PROFILES
 
 SCENARIO_NAMES: tuple[str, ...] = ("nominal", "perturbed-start", "heavy-payload")
 TORQUE_INTERPS: tuple[str, ...] = ("exact", "linear")
-CONTROLLER_NAMES: tuple[str, ...] = ("open-loop",)
+CONTROLLER_NAMES: tuple[str, ...] = ("open-loop", "pd", "computed-torque")
 """Controllers the simulated arm can run (open loop: the feed-forward efforts alone)."""
 
 
@@ -143,6 +144,43 @@ class ScenarioConfig:
             object.__setattr__(self, "M", float(self.M))
 
 
+@dataclass(frozen=True)
+class ControlConfig:
+    """The feedback controllers' design and sampling (see :mod:`rrp_arm.control`).
+
+    Attributes:
+        omega_n: Natural frequency of the error dynamics [rad/s]. 50 rad/s (8 Hz) is fast
+            against the 2 s motion and the open-loop divergence (a few per second), and slow
+            against 1 kHz sampling (ω_n T = 0.05), so the zero-order hold costs little phase.
+        zeta: Damping ratio [-]; 1 is critically damped, no overshoot.
+        period: Sample period of the feedback [s] (1 ms: 1 kHz), efforts held in between.
+        continuous: Evaluate the feedback continuously instead (no sampling).
+    """
+
+    omega_n: float = 50.0
+    zeta: float = 1.0
+    period: float = 0.001
+    continuous: bool = False
+
+    def __post_init__(self) -> None:
+        """Check that the numbers are positive and ``continuous`` is a boolean."""
+        object.__setattr__(self, "omega_n", _positive("omega_n", self.omega_n, "a number > 0"))
+        object.__setattr__(self, "zeta", _positive("zeta", self.zeta, "a number > 0"))
+        object.__setattr__(self, "period", _positive("period", self.period, "a period > 0 [s]"))
+        if not isinstance(self.continuous, bool):
+            raise ParameterError("continuous", self.continuous, "true or false")
+
+    @property
+    def kp(self) -> float:
+        """Proportional gain of the error dynamics ω_n² [1/s²]."""
+        return self.omega_n**2
+
+    @property
+    def kd(self) -> float:
+        """Derivative gain of the error dynamics 2ζω_n [1/s]."""
+        return 2.0 * self.zeta * self.omega_n
+
+
 def _default_scenarios() -> dict[str, ScenarioConfig]:
     return {
         "nominal": ScenarioConfig(),
@@ -159,12 +197,14 @@ class RunConfig:
         arm: The nominal arm's parameters.
         plan: The plan.
         solver: The integration.
+        control: The feedback controllers.
         scenarios: The scenarios by name (all of :data:`SCENARIO_NAMES`).
     """
 
     arm: ArmParameters = field(default_factory=ArmParameters)
     plan: PlanConfig = field(default_factory=PlanConfig)
     solver: SolverConfig = field(default_factory=SolverConfig)
+    control: ControlConfig = field(default_factory=ControlConfig)
     scenarios: dict[str, ScenarioConfig] = field(default_factory=_default_scenarios)
 
     def scenario_payload(self, name: str) -> float:
@@ -178,6 +218,7 @@ class RunConfig:
             "arm": self.arm.as_dict(),
             "plan": {f.name: _plain(getattr(self.plan, f.name)) for f in fields(self.plan)},
             "solver": {f.name: getattr(self.solver, f.name) for f in fields(self.solver)},
+            "control": {f.name: getattr(self.control, f.name) for f in fields(self.control)},
             "scenarios": {
                 name: {"start_offset": list(s.start_offset), "M": self.scenario_payload(name)}
                 for name, s in self.scenarios.items()
@@ -211,7 +252,7 @@ def from_dict(data: dict[str, Any], source: str = "<config>") -> RunConfig:
         ConfigError: An unknown table or key, a wrong type, or a value out of range; the message
             names the table and key (and lists the valid ones for an unknown name).
     """
-    tables = ["arm", "plan", "solver", "scenarios"]
+    tables = ["arm", "plan", "solver", "control", "scenarios"]
     _check_keys(source, "top level", data, tables)
     for table in tables:
         if table in data and not isinstance(data[table], dict):
@@ -229,6 +270,7 @@ def from_dict(data: dict[str, Any], source: str = "<config>") -> RunConfig:
     arm = build("arm", ArmParameters, defaults.arm, data.get("arm", {}))
     plan = build("plan", PlanConfig, defaults.plan, data.get("plan", {}))
     solver = build("solver", SolverConfig, defaults.solver, data.get("solver", {}))
+    control = build("control", ControlConfig, defaults.control, data.get("control", {}))
     scenarios = dict(defaults.scenarios)
     given_scenarios = data.get("scenarios", {})
     for name, table in given_scenarios.items():
@@ -241,7 +283,7 @@ def from_dict(data: dict[str, Any], source: str = "<config>") -> RunConfig:
         if not isinstance(table, dict):
             raise ConfigError(source, f"[scenarios.{name}] must be a table")
         scenarios[name] = build(f"scenarios.{name}", ScenarioConfig, scenarios[name], table)
-    return RunConfig(arm=arm, plan=plan, solver=solver, scenarios=scenarios)
+    return RunConfig(arm=arm, plan=plan, solver=solver, control=control, scenarios=scenarios)
 
 
 def load_config(path: str | os.PathLike[str] | None) -> RunConfig:
@@ -296,6 +338,12 @@ _COMMENTS = {
         "torque_interp": '"exact" (tau from the plan at each solver time, DOP853) or "linear" '
         "(the report's method: 1 ms samples interpolated, RK45, rtol 1e-8, max step 1e-4 s)",
     },
+    "control": {
+        "omega_n": "natural frequency of the feedback's error dynamics [rad/s]",
+        "zeta": "damping ratio of the error dynamics [-]",
+        "period": "sample period of the feedback, efforts held in between [s]",
+        "continuous": "evaluate the feedback continuously instead of sampling it",
+    },
     "scenario": {
         "start_offset": "start point offset from A, world frame [m]; non-zero: start at rest "
         "at the inverse kinematics of A + offset",
@@ -305,6 +353,8 @@ _COMMENTS = {
 
 
 def _toml_value(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
     if isinstance(value, str):
         return f'"{value}"'
     if isinstance(value, list | tuple):
@@ -323,7 +373,7 @@ def dump_toml(config: RunConfig) -> str:
     """
     data = config.as_dict()
     lines = ["# rrp-arm run configuration: every key, with its value. Units in brackets.", ""]
-    for table in ("arm", "plan", "solver"):
+    for table in ("arm", "plan", "solver", "control"):
         lines.append(f"[{table}]")
         for key, value in data[table].items():
             lines.append(f"{key} = {_toml_value(value)}  # {_COMMENTS[table][key]}")

@@ -97,8 +97,8 @@ class FeedForward:
         self.data = arm.model.createData()
         self.plan = plan
 
-    def __call__(self, t: float) -> np.ndarray:
-        """Efforts at time t [N·m, N·m, N], shape (3,)."""
+    def __call__(self, t: float, *_state: np.ndarray) -> np.ndarray:
+        """Efforts at time t [N·m, N·m, N], shape (3,); a measured state is ignored."""
         q, qd, qdd = self.plan.state(t)
         return pin.rnea(self.model, self.data, np.array(q), np.array(qd), np.array(qdd))
 
@@ -115,6 +115,6 @@ class InterpolatedFeedForward:
         self.t = np.asarray(t, dtype=float)
         self.tau = np.asarray(tau, dtype=float)
 
-    def __call__(self, t: float) -> np.ndarray:
+    def __call__(self, t: float, *_state: np.ndarray) -> np.ndarray:
         """Interpolated efforts at time t, shape (3,) (held at the ends outside the samples)."""
         return np.array([np.interp(t, self.t, self.tau[:, k]) for k in range(3)])

@@ -20,6 +20,7 @@ PLAN_COLUMNS = (
     "tau1", "tau2", "tau3", "f2_axis",
     "f2_fx", "f2_fy", "f2_fz", "f2_mx", "f2_my", "f2_mz",
 )  # fmt: skip
+EFFORT_COLUMNS = ("t", "tau1", "tau2", "tau3")
 SIMULATION_COLUMNS = (
     "t", "q1", "q2", "q3", "dq1", "dq2", "dq3", "x", "y", "z", "ee_error_ratio",
 )  # fmt: skip
@@ -57,6 +58,11 @@ def simulation_table(result: ScenarioResult) -> np.ndarray:
     """The ``simulation.csv`` table of a scenario (see :data:`SIMULATION_COLUMNS`)."""
     sim = result.simulation
     return np.column_stack([sim.t, sim.q, sim.qd, result.p_world_ee, result.ee_error_ratio])
+
+
+def efforts_table(result: ScenarioResult) -> np.ndarray:
+    """The ``efforts.csv`` table: the efforts applied at each simulated sample."""
+    return np.column_stack([result.simulation.t, result.simulation.tau])
 
 
 def json_text(document: Any) -> str:

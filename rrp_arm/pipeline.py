@@ -6,7 +6,9 @@ Output layout (a contract other tools read)::
     DIR/<scenario>/plan.csv          t, q, q̇, q̈, τ, f2_axis, joint-2 wrench
     DIR/<scenario>/simulation.csv    t, q, q̇, tip position, ee_error_ratio
     DIR/<scenario>/{torques,reaction_force,joints,ee_error}.{png,svg}
+    DIR/<scenario>/efforts.csv       t, tau1, tau2, tau3 as applied
     DIR/<scenario>/animation.html    the motion in meshcat, offline (needs the viz extra)
+    DIR/<scenario>/<controller>/     the same simulation files for each further controller
 
 ``rrp-arm report`` adds ``DIR/check.json`` and ``DIR/report.md``.
 """
@@ -23,17 +25,20 @@ from typing import Any
 from rrp_arm import __version__
 from rrp_arm.atomic import staged_folder
 from rrp_arm.checker import CheckReport
-from rrp_arm.config import SCENARIO_NAMES, RunConfig
+from rrp_arm.config import CONTROLLER_NAMES, SCENARIO_NAMES, RunConfig
+from rrp_arm.exceptions import UnknownNameError
 from rrp_arm.outputs import (
+    EFFORT_COLUMNS,
     PLAN_COLUMNS,
     SIMULATION_COLUMNS,
     csv_text,
+    efforts_table,
     json_text,
     plan_table,
     simulation_table,
     write_text,
 )
-from rrp_arm.plots import plot_scenario
+from rrp_arm.plots import plot_plan, plot_simulation
 from rrp_arm.scenarios import ScenarioResult, check_names, prepare, run_scenario
 from rrp_arm.viewer import animation_html, meshcat_available
 
@@ -49,19 +54,36 @@ class RunResults:
 
     Attributes:
         config: The configuration.
-        scenarios: Results in the order they were asked for.
+        scenarios: Results, scenario by scenario and, within one, controller by controller, in
+            the order they were asked for.
     """
 
     config: RunConfig
     scenarios: tuple[ScenarioResult, ...]
 
+    def by_scenario(self) -> dict[str, list[ScenarioResult]]:
+        """Results grouped by scenario, each list in controller order."""
+        groups: dict[str, list[ScenarioResult]] = {}
+        for r in self.scenarios:
+            groups.setdefault(r.name, []).append(r)
+        return groups
+
     def summary(self) -> dict[str, Any]:
-        """The ``summary.json`` document."""
+        """The ``summary.json`` document.
+
+        Each scenario's record holds the first controller's figures (the open loop by default),
+        then ``controllers``: every controller's, with the peak efforts ``max_abs_tau``.
+        """
         plan = self.config.plan
+        scenarios = {}
+        for name, group in self.by_scenario().items():
+            scenarios[name] = group[0].summary() | {
+                "controllers": {r.controller: r.summary(effort=True) for r in group}
+            }
         return {
             "parameters": self.config.arm.as_dict(),
             "plan": {"A": list(plan.A), "B": list(plan.B), "T": plan.T, "profile": plan.profile},
-            "scenarios": {r.name: r.summary() for r in self.scenarios},
+            "scenarios": scenarios,
             "config": self.config.as_dict(),
             "versions": package_versions(),
         }
@@ -71,25 +93,33 @@ def run(
     config: RunConfig,
     names: list[str] | tuple[str, ...] = SCENARIO_NAMES,
     urdf: str | os.PathLike[str] | None = None,
+    controllers: list[str] | tuple[str, ...] = ("open-loop",),
 ) -> RunResults:
-    """Prepare the plan and efforts once, then simulate each scenario.
+    """Prepare the plan and efforts once, then simulate each scenario under each controller.
 
     Args:
         config: The configuration.
         names: Scenarios to run (default: all three).
         urdf: A URDF to use instead of rendering ``config.arm`` (it must agree with it).
+        controllers: Controllers to run (default: the open loop).
 
     Returns:
         The results.
 
     Raises:
-        UnknownNameError: A scenario name is unknown.
+        UnknownNameError: A scenario or controller name is unknown.
         PlanError: The plan or a start point is infeasible.
         ModelError: The URDF is unusable.
     """
     check_names(names)
+    for controller in controllers:
+        if controller not in CONTROLLER_NAMES:
+            raise UnknownNameError("controller", controller, CONTROLLER_NAMES)
     setup = prepare(config, urdf)
-    return RunResults(config, tuple(run_scenario(setup, name) for name in names))
+    return RunResults(
+        config,
+        tuple(run_scenario(setup, name, c) for name in names for c in controllers),
+    )
 
 
 def write_scenarios(
@@ -108,14 +138,21 @@ def write_scenarios(
             "meshcat is not installed (the 'viz' extra): animations skipped", stacklevel=2
         )
         animations = False
-    for result in results.scenarios:
-        sub = folder / result.name
-        write_text(sub, "plan.csv", csv_text(PLAN_COLUMNS, plan_table(result)))
-        write_text(sub, "simulation.csv", csv_text(SIMULATION_COLUMNS, simulation_table(result)))
+    for name, group in results.by_scenario().items():
+        first = group[0]
+        write_text(folder / name, "plan.csv", csv_text(PLAN_COLUMNS, plan_table(first)))
         if plots:
-            plot_scenario(result, sub)
-        if animations:
-            write_text(sub, ANIMATION_FILE, scenario_animation(result))
+            plot_plan(first, folder / name)
+        for i, result in enumerate(group):
+            sub = folder / name if i == 0 else folder / name / result.controller
+            write_text(
+                sub, "simulation.csv", csv_text(SIMULATION_COLUMNS, simulation_table(result))
+            )
+            write_text(sub, "efforts.csv", csv_text(EFFORT_COLUMNS, efforts_table(result)))
+            if plots:
+                plot_simulation(result, sub)
+            if animations:
+                write_text(sub, ANIMATION_FILE, scenario_animation(result))
     write_text(folder, "summary.json", json_text(results.summary()))
 
 
@@ -188,6 +225,24 @@ def results_table(summary: dict[str, Any], *, timing: bool) -> list[str]:
     return lines
 
 
+def controllers_table(summary: dict[str, Any]) -> list[str]:
+    """Scenario × controller results as Markdown table lines, from a ``summary.json``."""
+    lines = [
+        "| scenario | controller | max error ratio | error ratio after 0.5 s | final error ratio "
+        "| peak \\|τ1\\| [N·m] | peak \\|τ2\\| [N·m] | peak \\|f3\\| [N] |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for name, record in summary["scenarios"].items():
+        for controller, c in record["controllers"].items():
+            tau = c["max_abs_tau"]
+            lines.append(
+                f"| {name} | {controller} | {c['max_ee_error_ratio']:.3e} "
+                f"| {c['max_ee_error_ratio_after_0_5_s']:.3e} | {c['final_ee_error_ratio']:.3e} "
+                f"| {tau[0]:.3f} | {tau[1]:.3f} | {tau[2]:.3f} |"
+            )
+    return lines
+
+
 def report_markdown(results: RunResults, check: CheckReport) -> str:
     """``report.md``: the checker's verdict, the results table and the figures.
 
@@ -199,6 +254,7 @@ def report_markdown(results: RunResults, check: CheckReport) -> str:
         Markdown text.
     """
     worst = max((*check.checks, *check.skew), key=lambda c: c.max_rel)
+    summary = results.summary()
     lines = [
         "# rrp_arm report",
         "",
@@ -214,31 +270,39 @@ def report_markdown(results: RunResults, check: CheckReport) -> str:
         "",
         "## Scenarios",
         "",
-        *results_table(results.summary(), timing=True),
+        *results_table(summary, timing=True),
     ]
-    solver = results.config.solver
+    solver, control = results.config.solver, results.config.control
+    sampling = "continuous" if control.continuous else f"sampled every {control.period:g} s (ZOH)"
     lines += [
         "",
-        f"Error ratio e(t) = ‖p(t) − p_d(t)‖ / ‖B − A‖. Forward dynamics: `solve_ivp`, "
-        f"torque_interp = {solver.torque_interp}, rtol {solver.rtol:g}, atol {solver.atol:g}. "
-        "Wall time is the forward simulation alone.",
+        f"Error ratio e(t) = ‖p(t) − p_d(t)‖ / ‖B − A‖, for the first controller run. Forward "
+        f"dynamics: `solve_ivp`, torque_interp = {solver.torque_interp}, rtol {solver.rtol:g}, "
+        f"atol {solver.atol:g}. Wall time is the forward simulation alone.",
+        "",
+        "## Controllers",
+        "",
+        *controllers_table(summary),
+        "",
+        f"Feedback: ω_n = {control.omega_n:g} rad/s, ζ = {control.zeta:g}, {sampling}; "
+        "the controllers use the nominal model (the [arm] payload) in every scenario.",
         "",
     ]
-    for r in results.scenarios:
-        lines += [f"### {r.name}", ""]
-        for name, caption in (
-            ("torques", "feed-forward efforts"),
-            ("reaction_force", "reaction force at joint 2"),
-            ("joints", "joints against the plan"),
-            ("ee_error", "end-effector error ratio"),
-        ):
-            lines.append(f"![{r.name}: {caption}]({r.name}/{name}.png)")
-        lines += [
-            "",
-            f"Animation (opens offline in a browser): [{r.name}/{ANIMATION_FILE}]"
-            f"({r.name}/{ANIMATION_FILE})",
-            "",
-        ]
+    for name, group in results.by_scenario().items():
+        lines += [f"### {name}", ""]
+        lines.append(f"![{name}: feed-forward efforts]({name}/torques.png)")
+        lines.append(f"![{name}: reaction force at joint 2]({name}/reaction_force.png)")
+        for i, r in enumerate(group):
+            folder = name if i == 0 else f"{name}/{r.controller}"
+            lines += [
+                "",
+                f"**{r.controller}** ({r.status}); animation, offline in a browser: "
+                f"[{folder}/{ANIMATION_FILE}]({folder}/{ANIMATION_FILE})",
+                "",
+                f"![{name}, {r.controller}: joints against the plan]({folder}/joints.png)",
+                f"![{name}, {r.controller}: end-effector error ratio]({folder}/ee_error.png)",
+            ]
+        lines.append("")
     return "\n".join(lines)
 
 

@@ -101,7 +101,7 @@ def plot_joints(result: ScenarioResult, folder: Path) -> list[Path]:
     _mark_violation(axes.ravel(), result)
     axes[0, 0].legend(loc="best", fontsize=8)
     fig.suptitle(
-        f"{result.name}: joint positions (top) and velocities (bottom), "
+        f"{result.name}, {result.controller}: joint positions (top) and velocities (bottom), "
         f"simulated payload {result.payload:g} kg"
     )
     return _save(fig, folder, "joints")
@@ -120,23 +120,17 @@ def plot_ee_error(result: ScenarioResult, folder: Path) -> list[Path]:
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(loc="best")
     ax.set_title(
-        f"{result.name}: end-effector error ratio, max {result.ee_error_ratio.max():.3g} "
-        f"({result.status})"
+        f"{result.name}, {result.controller}: end-effector error ratio, "
+        f"max {result.ee_error_ratio.max():.3g} ({result.status})"
     )
     return _save(fig, folder, "ee_error")
 
 
-def plot_scenario(result: ScenarioResult, folder: Path) -> list[Path]:
-    """Write all four figures of a scenario into ``folder``.
+def plot_plan(result: ScenarioResult, folder: Path) -> list[Path]:
+    """Write the plan's figures (efforts and joint-2 reaction) into ``folder``."""
+    return plot_torques(result, folder) + plot_reaction_force(result, folder)
 
-    Args:
-        result: The scenario's results.
-        folder: Destination (created if missing).
 
-    Returns:
-        The files written.
-    """
-    paths = []
-    for plot in (plot_torques, plot_reaction_force, plot_joints, plot_ee_error):
-        paths += plot(result, folder)
-    return paths
+def plot_simulation(result: ScenarioResult, folder: Path) -> list[Path]:
+    """Write a simulation's figures (joints against the plan, error ratio) into ``folder``."""
+    return plot_joints(result, folder) + plot_ee_error(result, folder)

@@ -18,16 +18,17 @@ import pinocchio as pin
 
 from rrp_arm import closed_form as cf
 from rrp_arm.config import SCENARIO_NAMES, RunConfig
+from rrp_arm.control import make_controller
 from rrp_arm.dynamics import ArmDynamics
 from rrp_arm.exceptions import ModelError, UnknownNameError
-from rrp_arm.feedforward import FeedForward, InterpolatedFeedForward, PlanDynamics, plan_dynamics
+from rrp_arm.feedforward import InterpolatedFeedForward, PlanDynamics, plan_dynamics
 from rrp_arm.kinematics import ReachError, format_point, inverse_kinematics
 from rrp_arm.model import ArmModel, load_arm, with_payload
 from rrp_arm.plan import PlanError, PlanSamples, StraightLinePlan
 from rrp_arm.simulate import REPORT_METHOD, STATUS_COMPLETED, SimulationResult, simulate
 
 TRACKING_THRESHOLD = 0.01
-"""A completed run whose end-effector error ratio ever exceeds this is reported as diverged."""
+"""Error ratio that separates tracking from losing the plan (1 % of the path length)."""
 
 
 @dataclass(frozen=True)
@@ -36,6 +37,7 @@ class ScenarioResult:
 
     Attributes:
         name: Scenario name.
+        controller: Controller name.
         arm: The simulated arm.
         payload: Payload of the simulated arm [kg].
         samples: The plan on the output grid.
@@ -43,11 +45,13 @@ class ScenarioResult:
         simulation: The simulated motion.
         p_world_ee: Simulated tip positions [m], shape (n, 3) (n: samples simulated).
         ee_error_ratio: ‖p − p_d‖ / ‖B − A‖ at each simulated sample, shape (n,).
-        status: ``"tracked"`` (error ratio ≤ 1 % throughout), ``"diverged"`` (completed, but
-            above 1 %), or the simulator's reason for stopping early.
+        status: ``"tracked"`` (error ratio ≤ 1 % throughout), ``"converged"`` (above 1 % at
+            some time, within it at the end), ``"diverged"`` (above 1 % at the end), or the
+            simulator's reason for stopping early.
     """
 
     name: str
+    controller: str
     arm: ArmModel
     payload: float
     samples: PlanSamples
@@ -57,10 +61,16 @@ class ScenarioResult:
     ee_error_ratio: np.ndarray
     status: str
 
-    def summary(self) -> dict:
-        """The scenario's record in ``summary.json``."""
+    def summary(self, *, effort: bool = False) -> dict:
+        """The scenario's record in ``summary.json``.
+
+        Args:
+            effort: Add ``max_ee_error_ratio_after_0_5_s`` (the error once the transient of a
+                perturbed start is over) and ``max_abs_tau``, the peak |effort| of each joint
+                [N·m, N·m, N].
+        """
         sim = self.simulation
-        return {
+        record = {
             "max_ee_error_ratio": float(self.ee_error_ratio.max()),
             "final_ee_error_ratio": float(self.ee_error_ratio[-1]),
             "limit_violation_time": sim.limit_violation_time,
@@ -68,6 +78,15 @@ class ScenarioResult:
             "nfev": sim.nfev,
             "wall_s": sim.wall_s,
         }
+        if effort:
+            record["max_ee_error_ratio_after_0_5_s"] = self.error_after(0.5)
+            record["max_abs_tau"] = [float(v) for v in np.abs(sim.tau).max(axis=0)]
+        return record
+
+    def error_after(self, t: float) -> float:
+        """Largest error ratio from time t [s] on (the transient left out)."""
+        late = self.simulation.t >= t - 1e-12
+        return float(self.ee_error_ratio[late].max()) if np.any(late) else float("nan")
 
 
 def check_names(names: list[str] | tuple[str, ...]) -> None:
@@ -159,18 +178,23 @@ def _start_state(setup: Setup, name: str) -> tuple[np.ndarray, np.ndarray]:
         raise PlanError(f"the start of {name!r}: {exc}") from None
 
 
-def run_scenario(setup: Setup, name: str) -> ScenarioResult:
-    """Simulate one scenario under the nominal feed-forward efforts.
+def run_scenario(setup: Setup, name: str, controller: str = "open-loop") -> ScenarioResult:
+    """Simulate one scenario under one controller.
+
+    The open loop applies the feed-forward exactly (or, with ``torque_interp = "linear"``, the
+    report's interpolated samples); feedback controllers are sampled every ``[control] period``
+    with a zero-order hold, unless ``[control] continuous``.
 
     Args:
         setup: From :func:`prepare`.
         name: One of :data:`SCENARIO_NAMES`.
+        controller: One of :data:`CONTROLLER_NAMES`.
 
     Returns:
         The scenario's results.
 
     Raises:
-        UnknownNameError: The name is not a scenario.
+        UnknownNameError: The scenario or the controller is not known.
         PlanError: The scenario's start point is unreachable.
     """
     check_names([name])
@@ -180,9 +204,14 @@ def run_scenario(setup: Setup, name: str) -> ScenarioResult:
     q0, qd0 = _start_state(setup, name)
     t = setup.samples.t
     solver = config.solver
-    if solver.torque_interp == "exact":
-        tau = FeedForward(setup.arm, setup.plan)
-        sim = simulate(simulated, tau, q0, qd0, t, rtol=solver.rtol, atol=solver.atol)
+    ctl = make_controller(controller, setup.arm, setup.plan, config.control)
+    if ctl.feedback:
+        period = None if config.control.continuous else config.control.period
+        sim = simulate(
+            simulated, ctl.efforts, q0, qd0, t, rtol=solver.rtol, atol=solver.atol, period=period
+        )
+    elif solver.torque_interp == "exact":
+        sim = simulate(simulated, ctl.efforts, q0, qd0, t, rtol=solver.rtol, atol=solver.atol)
     else:
         tau = InterpolatedFeedForward(t, setup.dynamics.tau)
         sim = simulate(simulated, tau, q0, qd0, t, atol=solver.atol, **REPORT_METHOD)
@@ -191,12 +220,15 @@ def run_scenario(setup: Setup, name: str) -> ScenarioResult:
     error = np.linalg.norm(p_world_ee - setup.samples.p[: len(sim.t)], axis=1) / setup.plan.length
     if sim.status != STATUS_COMPLETED:
         status = sim.status
-    elif error.max() > TRACKING_THRESHOLD:
+    elif error[-1] > TRACKING_THRESHOLD:
         status = "diverged"
+    elif error.max() > TRACKING_THRESHOLD:
+        status = "converged"
     else:
         status = "tracked"
     return ScenarioResult(
         name=name,
+        controller=controller,
         arm=simulated,
         payload=payload,
         samples=setup.samples,

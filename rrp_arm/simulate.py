@@ -39,6 +39,7 @@ class SimulationResult:
         t: Times [s], shape (n,).
         q: Joint positions, shape (n, 3).
         qd: Joint velocities, shape (n, 3).
+        tau: Efforts applied at those times [N·m, N·m, N], shape (n, 3).
         status: ``"completed"``, or why it stopped early (with the time).
         end_time: Time the integration reached [s].
         nfev: Right-hand-side evaluations.
@@ -51,6 +52,7 @@ class SimulationResult:
     t: np.ndarray
     q: np.ndarray
     qd: np.ndarray
+    tau: np.ndarray
     status: str
     end_time: float
     nfev: int
@@ -88,9 +90,13 @@ _blowup.terminal = True
 _blowup.direction = -1.0
 
 
+Efforts = Callable[[float, np.ndarray, np.ndarray], np.ndarray]
+"""Efforts [N·m, N·m, N] as a function of time [s] and measured state (q, q̇)."""
+
+
 def simulate(
     arm: ArmModel,
-    tau: Callable[[float], np.ndarray],
+    tau: Efforts,
     q0: npt.ArrayLike,
     qd0: npt.ArrayLike,
     t_grid: np.ndarray,
@@ -99,12 +105,13 @@ def simulate(
     atol: float = 1e-12,
     method: str = "DOP853",
     max_step: float = math.inf,
+    period: float | None = None,
 ) -> SimulationResult:
-    """Integrate ``q̈ = ABA(q, q̇, τ(t))`` from (q0, q̇0) over the grid.
+    """Integrate ``q̈ = ABA(q, q̇, τ)`` from (q0, q̇0) over the grid.
 
     Args:
         arm: The simulated arm (its payload is the one that moves).
-        tau: Efforts as a function of time [N·m, N·m, N].
+        tau: Efforts from time and state; a feed-forward ignores the state.
         q0: Initial joint positions, shape (3,).
         qd0: Initial joint velocities, shape (3,).
         t_grid: Output times [s], increasing, starting at the initial time.
@@ -112,57 +119,130 @@ def simulate(
         atol: Absolute tolerance.
         method: A ``solve_ivp`` method (DOP853: 8th order, the cheapest at tight tolerances).
         max_step: Largest step [s].
+        period: Sample period of the efforts [s]: computed from the state at multiples of it and
+            held (zero-order hold) in between; None evaluates them continuously.
 
     Returns:
         The sampled motion, with its status and cost.
     """
     model = arm.model
     data = model.createData()
-
-    def rhs(t: float, x: np.ndarray) -> np.ndarray:
-        qdd = pin.aba(model, data, x[:3], x[3:], tau(t))
-        return np.concatenate((x[3:], qdd))
-
     x0 = np.concatenate([np.asarray(q0, dtype=float), np.asarray(qd0, dtype=float)])
-    events = [_blowup, *_limit_events()]
+    options = {"method": method, "rtol": rtol, "atol": atol, "max_step": max_step}
     start = time.perf_counter()
-    sol = solve_ivp(
-        rhs,
-        (float(t_grid[0]), float(t_grid[-1])),
-        x0,
-        method=method,
-        t_eval=t_grid,
-        rtol=rtol,
-        atol=atol,
-        max_step=max_step,
-        events=events,
-    )
-    wall_s = time.perf_counter() - start
+    if period is None:
 
-    y = sol.y.T
-    end_time = float(sol.t[-1]) if sol.t.size else float(t_grid[0])
-    if sol.status == 1:
-        status = f"blow-up at t = {float(sol.t_events[0][0]):.4f} s: |qd| > {QD_BLOWUP:g}"
-        end_time = float(sol.t_events[0][0])
-    elif sol.status == -1:
-        status = f"solver failure at t = {end_time:.4f} s: {sol.message}"
+        def rhs(t: float, x: np.ndarray) -> np.ndarray:
+            qdd = pin.aba(model, data, x[:3], x[3:], tau(t, x[:3], x[3:]))
+            return np.concatenate((x[3:], qdd))
+
+        sol = solve_ivp(
+            rhs, (float(t_grid[0]), float(t_grid[-1])), x0, t_eval=t_grid,
+            events=[_blowup, *_limit_events()], **options,
+        )  # fmt: skip
+        pieces = _Pieces.from_solution(sol)
+        applied = np.array([tau(t, x[:3], x[3:]) for t, x in zip(sol.t, sol.y.T, strict=True)])
+    else:
+        pieces, applied = _integrate_held(model, data, tau, x0, t_grid, period, options)
+    wall_s = time.perf_counter() - start
+    return _result(x0, t_grid, pieces, applied.reshape(-1, 3), wall_s)
+
+
+@dataclass
+class _Pieces:
+    """What one or several ``solve_ivp`` calls produced, merged."""
+
+    t: np.ndarray
+    y: np.ndarray  # (n, 6) on the output grid
+    nfev: int
+    status: int  # solve_ivp's: 0 completed, 1 terminal event (blow-up), -1 failure
+    message: str
+    end_time: float
+    blowup_time: float | None
+    limit_events: list[np.ndarray]
+
+    @classmethod
+    def from_solution(cls, sol) -> _Pieces:
+        blowup = float(sol.t_events[0][0]) if sol.t_events[0].size else None
+        end = float(sol.t[-1]) if sol.t.size else 0.0
+        return cls(
+            sol.t, sol.y.T, int(sol.nfev), int(sol.status), str(sol.message),
+            blowup if blowup is not None else end, blowup, list(sol.t_events[1:]),
+        )  # fmt: skip
+
+
+def _integrate_held(model, data, tau, x0, t_grid, period, options):
+    """Integrate between sample instants with the efforts held, recording the output grid."""
+    t0, t_end = float(t_grid[0]), float(t_grid[-1])
+    n_samples = int(math.floor((t_end - t0) / period + 1e-9))
+    instants = t0 + period * np.arange(n_samples + 1)
+    breaks = np.unique(np.concatenate([t_grid, instants[instants <= t_end]]))
+    on_grid = np.isin(breaks, t_grid)
+    is_instant = np.isin(breaks, instants)
+    x = x0.copy()
+    held = tau(t0, x[:3], x[3:])
+    ys, applied, limit_events = [x.copy()], [held.copy()], [[] for _ in range(6)]
+    nfev, status, message = 0, 0, ""
+    blowup = None
+    for a, b, keep, sample in zip(
+        breaks[:-1], breaks[1:], on_grid[1:], is_instant[:-1], strict=True
+    ):
+        if sample:
+            held = tau(float(a), x[:3], x[3:])
+
+        def rhs(t: float, state: np.ndarray, effort: np.ndarray = held) -> np.ndarray:
+            qdd = pin.aba(model, data, state[:3], state[3:], effort)
+            return np.concatenate((state[3:], qdd))
+
+        sol = solve_ivp(rhs, (float(a), float(b)), x, events=[_blowup, *_limit_events()], **options)
+        nfev += int(sol.nfev)
+        for k, times in enumerate(sol.t_events[1:]):
+            limit_events[k].extend(times.tolist())
+        if sol.status != 0:
+            status, message = int(sol.status), str(sol.message)
+            if sol.t_events[0].size:
+                blowup = float(sol.t_events[0][0])
+            break
+        x = sol.y[:, -1].copy()
+        if keep:
+            ys.append(x.copy())
+            applied.append(held.copy())
+    t_done = t_grid[: len(ys)]
+    end = blowup if blowup is not None else float(t_done[-1])
+    pieces = _Pieces(
+        np.asarray(t_done), np.array(ys), nfev, status, message, end, blowup,
+        [np.asarray(e) for e in limit_events],
+    )  # fmt: skip
+    return pieces, np.array(applied)
+
+
+def _result(
+    x0: np.ndarray, t_grid: np.ndarray, pieces: _Pieces, applied: np.ndarray, wall_s: float
+) -> SimulationResult:
+    y = pieces.y
+    end_time = pieces.end_time
+    if pieces.blowup_time is not None:
+        status = f"blow-up at t = {pieces.blowup_time:.4f} s: |qd| > {QD_BLOWUP:g}"
+    elif pieces.status == -1:
+        status = f"solver failure at t = {end_time:.4f} s: {pieces.message}"
     else:
         status = STATUS_COMPLETED
-    finite = np.all(np.isfinite(y), axis=1)
+    finite = np.all(np.isfinite(y), axis=1) & np.all(np.isfinite(applied[: len(y)]), axis=1)
     if not np.all(finite):  # never hand NaN on: cut at the first bad sample
         first_bad = int(np.argmin(finite))
         y = y[:first_bad]
-        end_time = float(sol.t[first_bad])
+        end_time = float(t_grid[first_bad])
         status = f"non-finite state at t = {end_time:.4f} s"
-
-    violation_time, violation = _first_violation(x0, sol.t_events[1:])
+    violation_time, violation = _first_violation(x0, pieces.limit_events)
+    n = len(y)
     return SimulationResult(
-        t=np.asarray(t_grid[: len(y)], dtype=float),
+        t=np.asarray(t_grid[:n], dtype=float),
         q=y[:, :3].copy(),
         qd=y[:, 3:].copy(),
+        tau=applied[:n].copy(),
         status=status,
         end_time=end_time,
-        nfev=int(sol.nfev),
+        nfev=pieces.nfev,
         wall_s=wall_s,
         limit_violation_time=violation_time,
         limit_violation=violation,

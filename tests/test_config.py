@@ -15,7 +15,8 @@ from rrp_arm.config import (
 def test_default_toml_has_every_key_and_reads_back():
     text = dump_toml(RunConfig())
     doc = tomllib.loads(text)
-    assert list(doc) == ["arm", "plan", "solver", "scenarios"]
+    assert list(doc) == ["arm", "plan", "solver", "control", "scenarios"]
+    assert list(doc["control"]) == ["omega_n", "zeta", "period", "continuous"]
     assert list(doc["arm"]) == ["l1", "l2", "l", "l4", "d", "rho", "M", "g"]
     assert list(doc["plan"]) == ["A", "B", "T", "profile", "dt"]
     assert list(doc["solver"]) == ["rtol", "atol", "torque_interp"]
@@ -53,6 +54,8 @@ def test_scenario_payload_follows_the_nominal_one_unless_given(tmp_path):
     [
         ("[arm]\nmass = 1.0\n", "unknown key 'mass' in [arm]: expected one of l1, l2, l, l4, d,"),
         ("[planner]\n", "unknown key 'planner' in [top level]: expected one of arm, plan,"),
+        ("[control]\nomega_n = 0\n", "[control] invalid parameter omega_n=0: expected a number"),
+        ("[control]\ncontinuous = 1\n", "[control] invalid parameter continuous=1: expected true"),
         ("[plan]\nT = 0.0\n", "[plan] invalid parameter T=0.0: expected a duration > 0 [s]"),
         ("[plan]\nT = -1\n", "[plan] invalid parameter T=-1: expected a duration > 0 [s]"),
         ("[plan]\ndt = nan\n", "[plan] invalid parameter dt=nan"),

@@ -46,7 +46,7 @@ def test_run_writes_the_documented_files(out):
     assert sorted(p.name for p in out.iterdir()) == sorted([*SCENARIOS, "summary.json"])
     for name in SCENARIOS:
         files = {p.name for p in (out / name).iterdir()}
-        expected = {"plan.csv", "simulation.csv", "animation.html"}
+        expected = {"plan.csv", "simulation.csv", "efforts.csv", "animation.html"}
         expected |= {f"{f}.{ext}" for f in FIGURES for ext in ("png", "svg")}
         assert files == expected
 
@@ -74,8 +74,10 @@ def test_summary_json(out):
     for record in summary["scenarios"].values():
         assert list(record) == [
             "max_ee_error_ratio", "final_ee_error_ratio", "limit_violation_time", "status",
-            "nfev", "wall_s",
+            "nfev", "wall_s", "controllers",
         ]  # fmt: skip
+        assert list(record["controllers"]) == ["open-loop"]
+        assert record["controllers"]["open-loop"]["max_abs_tau"][2] > 8.0
     nominal = summary["scenarios"]["nominal"]
     assert nominal["status"] == "tracked" and nominal["max_ee_error_ratio"] <= 1e-6
     assert nominal["limit_violation_time"] is None
@@ -95,6 +97,8 @@ def test_outputs_are_byte_identical_between_runs(results, tmp_path):
         for record in s["scenarios"].values():
             for field in pipeline.TIMING_FIELDS:
                 record.pop(field)
+                for c in record["controllers"].values():
+                    c.pop(field)
     assert sa == sb
 
 
@@ -127,7 +131,7 @@ def test_an_interrupted_run_leaves_no_folder(results, tmp_path, monkeypatch):
     def fail(*args, **kwargs):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(pipeline, "plot_scenario", fail)
+    monkeypatch.setattr(pipeline, "plot_plan", fail)
     with pytest.raises(KeyboardInterrupt):
         pipeline.write_run(results, tmp_path / "out")
     assert list(tmp_path.iterdir()) == []
@@ -186,6 +190,12 @@ def test_report_writes_check_and_markdown(tmp_path):
     assert check["passed"] is True and check["samples"] == 1000
     text = (folder / "report.md").read_text()
     assert "| nominal | 0.5 | tracked |" in text
+    assert "| heavy-payload | computed-torque |" in text
+    summary = json.loads((folder / "summary.json").read_text())
+    for name in ("perturbed-start", "heavy-payload"):
+        ct = summary["scenarios"][name]["controllers"]["computed-torque"]
+        assert ct["final_ee_error_ratio"] < 1e-3
+    assert (folder / "heavy-payload" / "pd" / "simulation.csv").exists()
     assert "![nominal: feed-forward efforts](nominal/torques.png)" in text
     for name in SCENARIOS:
         for figure in FIGURES:

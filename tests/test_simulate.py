@@ -88,7 +88,7 @@ def _energy(model, data, q, qd):
 def test_free_motion_conserves_energy(gravity):
     arm = load_arm(gravity=gravity)
     q0, qd0 = np.array([0.3, -0.4, 0.2]), np.array([1.5, -1.0, 0.4])
-    sim = simulate(arm, lambda t: np.zeros(3), q0, qd0, T_GRID)
+    sim = simulate(arm, lambda t, q, qd: np.zeros(3), q0, qd0, T_GRID)
     assert sim.completed
     data = arm.model.createData()
     energy = np.array(
@@ -101,7 +101,7 @@ def test_free_motion_conserves_energy(gravity):
 
 def test_blow_up_ends_cleanly_with_a_status():
     arm = load_arm()
-    sim = simulate(arm, lambda t: np.array([0.0, 0.0, 1e5]), np.array([0.0, 0.0, 0.2]),
+    sim = simulate(arm, lambda t, q, qd: np.array([0.0, 0.0, 1e5]), np.array([0.0, 0.0, 0.2]),
                    np.zeros(3), T_GRID)  # fmt: skip
     assert sim.status.startswith("blow-up at t = ")
     assert f"|qd| > {QD_BLOWUP:g}" in sim.status
