@@ -185,10 +185,8 @@ def _integrate_held(model, data, tau, x0, t_grid, period, options):
     nfev, status, message = 0, 0, ""
     blowup = None
     for a, b, keep, sample in zip(
-        breaks[:-1], breaks[1:], on_grid[1:], is_instant[:-1], strict=True
+        breaks[:-1], breaks[1:], on_grid[1:], is_instant[1:], strict=True
     ):
-        if sample:
-            held = tau(float(a), x[:3], x[3:])
 
         def rhs(t: float, state: np.ndarray, effort: np.ndarray = held) -> np.ndarray:
             qdd = pin.aba(model, data, state[:3], state[3:], effort)
@@ -204,6 +202,8 @@ def _integrate_held(model, data, tau, x0, t_grid, period, options):
                 blowup = float(sol.t_events[0][0])
             break
         x = sol.y[:, -1].copy()
+        if sample:  # a new sample, held from b on: record it with the state at b
+            held = tau(float(b), x[:3], x[3:])
         if keep:
             ys.append(x.copy())
             applied.append(held.copy())
