@@ -30,8 +30,9 @@ from rrp_arm.config import (
 )
 from rrp_arm.exceptions import OutputError, RRPArmError
 from rrp_arm.parameters import ArmParameters
-from rrp_arm.pipeline import RunResults, run, write_report, write_run
+from rrp_arm.pipeline import RunResults, run, run_sweep, write_report, write_run
 from rrp_arm.scenarios import check_names, prepare, run_scenario
+from rrp_arm.sweep import run_sweeps
 from rrp_arm.urdf import render_urdf
 
 EXIT_OK = 0
@@ -163,6 +164,24 @@ def _build_parser() -> argparse.ArgumentParser:
     view.add_argument("--urdf", type=Path, metavar="FILE", help="URDF to use")
     view.set_defaults(handler=_cmd_view, torque_interp=None)
 
+    sweep = sub.add_parser(
+        "sweep",
+        help="sensitivity sweeps over the start offset and the payload, per controller",
+        description="Sweep the start offset (41 values over ±2 cm) and the payload (51 values "
+        "over 0.3 to 0.8 kg) for every controller, map (δz, M) on 21 × 21 for the open loop and "
+        "computed torque, and linearise the open loop along the plan. Writes CSV files, figures "
+        "and summary.json into DIR.",
+    )
+    sweep.add_argument(
+        "--out", type=Path, default=Path("out/sweep"), metavar="DIR", help="output folder"
+    )
+    sweep.add_argument("--config", type=Path, metavar="FILE", help="TOML file over the defaults")
+    sweep.add_argument("--urdf", type=Path, metavar="FILE", help="URDF to use")
+    sweep.add_argument(
+        "--force", action="store_true", help="write into an existing DIR (replaces what it writes)"
+    )
+    sweep.set_defaults(handler=_cmd_sweep, torque_interp=None)
+
     config = sub.add_parser(
         "config",
         help="print the complete default configuration as TOML",
@@ -233,7 +252,8 @@ def _cmd_report(args: argparse.Namespace) -> int:
     check = run_check(params=config.arm, urdf=args.urdf)
     print(check.format_table())
     results = run(config, SCENARIO_NAMES, urdf=args.urdf, controllers=CONTROLLER_NAMES)
-    write_report(results, check, args.out, force=args.force)
+    sweeps = run_sweeps(prepare(config, args.urdf), _progress_bar())
+    write_report(results, check, args.out, force=args.force, sweeps=sweeps)
     _print_results(results, args.out)
     print(f"report: {args.out / 'report.md'}")
     return EXIT_OK if check.passed else EXIT_FAILED
@@ -285,6 +305,48 @@ def _wait_for_enter() -> bool:
 def _wait_forever() -> None:
     while True:  # until Ctrl-C (or SIGINT from a parent process)
         time.sleep(3600)
+
+
+def _progress_bar():
+    """A one-line progress bar on stderr when it is a terminal (nothing in logs)."""
+    if not sys.stderr.isatty():
+        return None
+
+    def show(label: str, done: int, total: int) -> None:
+        width = 30
+        filled = round(width * done / total)
+        bar = "#" * filled + "." * (width - filled)
+        end = "\n" if done == total else ""
+        print(f"\r{label:<13} [{bar}] {100 * done / total:3.0f} %", end=end, file=sys.stderr)
+
+    return show
+
+
+def _print_sweep(results, out: Path) -> None:
+    s = results.summary()
+    lin = s["linearisation"]
+    sims = s["simulations"]
+    print(
+        f"{sum(sims.values())} simulations: start offset {sims['dz']} "
+        f"({s['wall_s']['dz']:.2f} s), payload {sims['M']} ({s['wall_s']['M']:.2f} s), "
+        f"map {sims['map']} ({s['wall_s']['map']:.2f} s)"
+    )
+    sigma = lin["sigma_max_position_block"]
+    print(
+        f"linearised open loop: largest singular value of Phi_qq(T) {sigma:.4g}, "
+        f"tip amplification {lin['sigma_max_tip']:.4g} m/m"
+    )
+    print(f"wrote {out}")
+
+
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    config = _load_run_config(args)
+    _refuse_existing(args.out, args.force)
+    results = run_sweep(
+        config, args.out, force=args.force, urdf=args.urdf, progress=_progress_bar()
+    )
+    _print_sweep(results, args.out)
+    return EXIT_OK
 
 
 def _cmd_config(args: argparse.Namespace) -> int:

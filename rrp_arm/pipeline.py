@@ -38,11 +38,13 @@ from rrp_arm.outputs import (
     simulation_table,
     write_text,
 )
-from rrp_arm.plots import plot_plan, plot_simulation
+from rrp_arm.plots import plot_plan, plot_simulation, plot_sweeps
 from rrp_arm.scenarios import ScenarioResult, check_names, prepare, run_scenario
+from rrp_arm.sweep import Progress, SweepResults, run_sweeps, sweep_tables
 from rrp_arm.viewer import animation_html, meshcat_available
 
 ANIMATION_FILE = "animation.html"
+SWEEP_FOLDER = "sweep"
 
 TIMING_FIELDS = ("wall_s",)
 """Fields of ``summary.json`` that change from run to run (everything else is reproducible)."""
@@ -243,12 +245,15 @@ def controllers_table(summary: dict[str, Any]) -> list[str]:
     return lines
 
 
-def report_markdown(results: RunResults, check: CheckReport) -> str:
-    """``report.md``: the checker's verdict, the results table and the figures.
+def report_markdown(
+    results: RunResults, check: CheckReport, sweeps: SweepResults | None = None
+) -> str:
+    """``report.md``: the checker's verdict, the results tables and the figures.
 
     Args:
         results: The run.
         check: The checker's report.
+        sweeps: The sensitivity sweeps, if run.
 
     Returns:
         Markdown text.
@@ -303,28 +308,110 @@ def report_markdown(results: RunResults, check: CheckReport) -> str:
                 f"![{name}, {r.controller}: end-effector error ratio]({folder}/ee_error.png)",
             ]
         lines.append("")
+    if sweeps is not None:
+        lines += ["## Sensitivity sweeps", "", *sweep_markdown(sweeps, SWEEP_FOLDER)]
     return "\n".join(lines)
 
 
 def write_report(
-    results: RunResults, check: CheckReport, out: str | os.PathLike[str], *, force: bool = False
+    results: RunResults,
+    check: CheckReport,
+    out: str | os.PathLike[str],
+    *,
+    force: bool = False,
+    sweeps: SweepResults | None = None,
 ) -> Path:
-    """Write the run, ``check.json`` and ``report.md`` into ``out`` atomically.
+    """Write the run, ``check.json``, the sweeps (``sweep/``) and ``report.md`` atomically.
 
     Args:
         results: From :func:`run`.
         check: From :func:`rrp_arm.checker.run_check`.
         out: Output folder.
         force: Replace what this writes in an existing folder.
+        sweeps: From :func:`rrp_arm.sweep.run_sweeps`, if run.
 
     Returns:
         The output folder.
     """
     with staged_folder(out, force=force) as stage:
         write_scenarios(results, stage)
+        if sweeps is not None:
+            write_sweeps(sweeps, stage / SWEEP_FOLDER)
         write_text(stage, "check.json", json_text(check.as_json_dict()))
-        write_text(stage, "report.md", report_markdown(results, check))
+        write_text(stage, "report.md", report_markdown(results, check, sweeps))
     return Path(out)
+
+
+def sweep_markdown(sweeps: SweepResults, folder: str = "sweep") -> list[str]:
+    """The sweeps' section of a report: worst cases, the linearisation, the figures."""
+    lines = [
+        "| controller | worst final error ratio, δz ∈ [−2, 2] cm | worst final error ratio, "
+        "M ∈ [0.3, 0.8] kg |",
+        "|---|---|---|",
+    ]
+    for controller in CONTROLLER_NAMES:
+        worst = []
+        for result in (sweeps.dz, sweeps.M):
+            cols = [i for i, s in enumerate(result.specs) if s.controller == controller]
+            worst.append(float(result.final_error[cols].max()))
+        lines.append(f"| {controller} | {worst[0]:.3e} | {worst[1]:.3e} |")
+    lin = sweeps.summary()["linearisation"]
+    direction = ", ".join(f"{v:.3f}" for v in lin["direction_q"])
+    tip = ", ".join(f"{v:.3f}" for v in lin["direction_tip"])
+    lines += [
+        "",
+        f"Linearised open loop along the plan: the largest singular value of the position block "
+        f"of Φ(T) is {lin['sigma_max_position_block']:.4g}, along δq(0) ∝ ({direction}); a "
+        f"start offset of the tip grows at most {lin['sigma_max_tip']:.4g} times, along "
+        f"({tip}). A 1 cm offset along z is predicted to end at an error ratio of "
+        f"{lin['predicted_final_error_ratio_per_cm']:.4g}.",
+        "",
+    ]
+    for name, caption in (
+        ("dz", "error ratio against the start offset"),
+        ("M", "error ratio against the payload"),
+        ("map_open-loop", "open loop over (δz, M)"),
+        ("map_computed-torque", "computed torque over (δz, M)"),
+        ("linearisation", "linearised prediction against simulation"),
+    ):
+        lines.append(f"![{caption}]({folder}/{name}.png)")
+    lines.append("")
+    return lines
+
+
+def write_sweeps(results: SweepResults, folder: Path, *, plots: bool = True) -> None:
+    """Write the sweeps' tables, figures and ``summary.json`` into a (staging) folder."""
+    for name, (columns, table) in sweep_tables(results).items():
+        write_text(folder, name, csv_text(columns, table))
+    write_text(folder, "summary.json", json_text(results.summary()))
+    if plots:
+        plot_sweeps(results, folder)
+
+
+def run_sweep(
+    config: RunConfig,
+    out: str | os.PathLike[str],
+    *,
+    force: bool = False,
+    urdf: str | os.PathLike[str] | None = None,
+    progress: Progress | None = None,
+) -> SweepResults:
+    """Run the sweeps and write them into ``out`` atomically.
+
+    Args:
+        config: The configuration.
+        out: Output folder.
+        force: Replace what this writes in an existing folder.
+        urdf: A URDF to use instead of rendering ``config.arm``.
+        progress: Progress callback.
+
+    Returns:
+        The sweeps' results.
+    """
+    results = run_sweeps(prepare(config, urdf), progress)
+    with staged_folder(out, force=force) as stage:
+        write_sweeps(results, stage)
+    return results
 
 
 def package_versions() -> dict[str, str]:

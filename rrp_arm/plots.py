@@ -13,7 +13,16 @@ import matplotlib
 import numpy as np
 from matplotlib.figure import Figure
 
+from rrp_arm.config import CONTROLLER_NAMES
 from rrp_arm.scenarios import TRACKING_THRESHOLD, ScenarioResult
+from rrp_arm.sweep import (
+    MAP_CONTROLLERS,
+    MAP_DZ,
+    MAP_M,
+    SweepResults,
+    linear_comparison,
+    open_loop_histories,
+)
 
 # SVG ids and metadata fixed, so that a figure's file does not change from run to run.
 matplotlib.rcParams["svg.hashsalt"] = "rrp_arm"
@@ -134,3 +143,80 @@ def plot_plan(result: ScenarioResult, folder: Path) -> list[Path]:
 def plot_simulation(result: ScenarioResult, folder: Path) -> list[Path]:
     """Write a simulation's figures (joints against the plan, error ratio) into ``folder``."""
     return plot_joints(result, folder) + plot_ee_error(result, folder)
+
+
+def plot_sweeps(results: SweepResults, folder: Path) -> list[Path]:
+    """Write the sweeps' figures: error against δz and M, the two maps, the linearisation."""
+    from matplotlib.colors import LogNorm
+
+    paths = []
+    for key, result, unit, scale in (
+        ("dz", results.dz, "start offset δz [cm]", 100.0),
+        ("M", results.M, "payload M [kg]", 1.0),
+    ):
+        fig = Figure(figsize=(8, 5), layout="constrained")
+        ax = fig.subplots()
+        for k, controller in enumerate(CONTROLLER_NAMES):
+            cols = [i for i, s in enumerate(result.specs) if s.controller == controller]
+            x = np.array([getattr(result.specs[i], key) for i in cols]) * scale
+            ax.semilogy(x, np.maximum(result.final_error[cols], ERROR_FLOOR), "o-", ms=3,
+                        color=f"C{k}", label=f"{controller}, final")  # fmt: skip
+            ax.semilogy(x, np.maximum(result.max_error[cols], ERROR_FLOOR), "--", lw=1,
+                        color=f"C{k}", label=f"{controller}, max")  # fmt: skip
+        if key == "dz":
+            table = linear_comparison(results)
+            table = table[table[:, 0] != 0.0]  # the prediction is exactly 0 on the plan
+            ax.semilogy(table[:, 0] * scale, table[:, 1], ":", color="k",
+                        label="open-loop, final, linearised")  # fmt: skip
+        ax.axhline(TRACKING_THRESHOLD, color="0.5", lw=0.8, ls="-.")
+        ax.set_xlabel(unit)
+        ax.set_ylabel("end-effector error ratio [-]")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=8, ncol=2)
+        ax.set_title(f"Error ratio against the {unit.split(' [')[0]} (2 s motion)")
+        paths += _save(fig, folder, key)
+
+    for controller in MAP_CONTROLLERS:
+        cols = [i for i, s in enumerate(results.map.specs) if s.controller == controller]
+        final = results.map.final_error[cols].reshape(len(MAP_M), len(MAP_DZ))
+        fig = Figure(figsize=(7, 5.5), layout="constrained")
+        ax = fig.subplots()
+        mesh = ax.pcolormesh(
+            MAP_DZ * 100.0, MAP_M, np.maximum(final, ERROR_FLOOR), shading="nearest",
+            norm=LogNorm(vmin=max(final.min(), ERROR_FLOOR), vmax=final.max()), cmap="viridis",
+        )  # fmt: skip
+        fig.colorbar(mesh, ax=ax, label="final end-effector error ratio [-]")
+        ax.set_xlabel("start offset δz [cm]")
+        ax.set_ylabel("payload M [kg]")
+        ax.set_title(f"{controller}: final error ratio over (δz, M)")
+        paths += _save(fig, folder, f"map_{controller}")
+
+    offsets = (0.001, 0.005, 0.01, 0.02)
+    histories = open_loop_histories(results, offsets)
+    fig = Figure(figsize=(12, 4.8), layout="constrained")
+    ax_t, ax_dz = fig.subplots(1, 2)
+    t = results.dz.t
+    for k, dz in enumerate(offsets):
+        simulated, predicted = histories[dz]
+        ax_t.semilogy(t, np.maximum(simulated, ERROR_FLOOR), color=f"C{k}",
+                      label=f"δz = {dz * 100:g} cm, simulated")  # fmt: skip
+        ax_t.semilogy(t, np.maximum(predicted, ERROR_FLOOR), "--", color=f"C{k}",
+                      label=f"δz = {dz * 100:g} cm, linearised")  # fmt: skip
+    ax_t.set_xlabel("t [s]")
+    ax_t.set_ylabel("open-loop error ratio [-]")
+    ax_t.set_title("Linear growth until the nonlinearity takes over")
+    ax_t.grid(True, which="both", alpha=0.3)
+    ax_t.legend(fontsize=7, ncol=2)
+    table = linear_comparison(results)
+    table = table[table[:, 0] != 0.0]
+    ax_dz.semilogy(table[:, 0] * 100, table[:, 1], "-", color="k",
+                   label="linearised (Φ from ABA derivatives)")  # fmt: skip
+    ax_dz.semilogy(table[:, 0] * 100, np.maximum(table[:, 2], ERROR_FLOOR), "o", ms=4,
+                   color="C3", label="nonlinear simulation")  # fmt: skip
+    ax_dz.set_xlabel("start offset δz [cm]")
+    ax_dz.set_ylabel("final error ratio at t = T [-]")
+    ax_dz.set_title("Final error: prediction against simulation")
+    ax_dz.grid(True, which="both", alpha=0.3)
+    ax_dz.legend(fontsize=8)
+    paths += _save(fig, folder, "linearisation")
+    return paths
