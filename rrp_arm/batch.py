@@ -192,8 +192,11 @@ class BatchSimulator:
                 if cols is None:
                     pin.abaInParallel(self.threads, pool, qs, vs, efforts, a)
                 else:
-                    a[:, cols] = pin.abaInParallel(
-                        self.threads, pool, qs[:, cols], vs[:, cols], efforts[:, cols]
+                    a[:, cols] = np.reshape(  # a one-column batch comes back as a vector
+                        pin.abaInParallel(
+                            self.threads, pool, qs[:, cols], vs[:, cols], efforts[:, cols]
+                        ),
+                        (3, -1),
                     )
             return a.copy()
 
@@ -261,14 +264,18 @@ class BatchSimulator:
         if pd_cols.size:
             qs = q[:, pd_cols]
             zero = np.zeros_like(qs)
-            gravity = pin.rneaInParallel(self.threads, self.nominal_pool, qs, zero, zero)
+            gravity = np.reshape(
+                pin.rneaInParallel(self.threads, self.nominal_pool, qs, zero, zero), (3, -1)
+            )
             held[:, pd_cols] = (
                 self.pd_kp * (q_d - qs) + self.pd_kd * (qd_d - v[:, pd_cols]) + gravity
             )
         if ct_cols.size:
             qs, vs = q[:, ct_cols], v[:, ct_cols]
             a_ref = qdd_d + self.ct_kd * (qd_d - vs) + self.ct_kp * (q_d - qs)
-            held[:, ct_cols] = pin.rneaInParallel(self.threads, self.nominal_pool, qs, vs, a_ref)
+            held[:, ct_cols] = np.reshape(
+                pin.rneaInParallel(self.threads, self.nominal_pool, qs, vs, a_ref), (3, -1)
+            )
 
 
 def _tip_error(params, q: np.ndarray, p_plan: np.ndarray, length: float) -> np.ndarray:
