@@ -30,9 +30,16 @@ from rrp_arm.config import (
 )
 from rrp_arm.exceptions import OutputError, RRPArmError
 from rrp_arm.parameters import ArmParameters
-from rrp_arm.pipeline import RunResults, run, run_sweep, write_report, write_run
+from rrp_arm.pipeline import (
+    RunResults,
+    SweepsInBackground,
+    run,
+    run_sweep,
+    write_report,
+    write_run,
+)
+from rrp_arm.progress import terminal_progress
 from rrp_arm.scenarios import check_names, prepare, run_scenario
-from rrp_arm.sweep import run_sweeps
 from rrp_arm.urdf import render_urdf
 
 EXIT_OK = 0
@@ -249,11 +256,11 @@ def _cmd_run(args: argparse.Namespace) -> int:
 def _cmd_report(args: argparse.Namespace) -> int:
     config = _load_run_config(args)
     _refuse_existing(args.out, args.force)
-    check = run_check(params=config.arm, urdf=args.urdf)
-    print(check.format_table())
-    results = run(config, SCENARIO_NAMES, urdf=args.urdf, controllers=CONTROLLER_NAMES)
-    sweeps = run_sweeps(prepare(config, args.urdf), _progress_bar())
-    write_report(results, check, args.out, force=args.force, sweeps=sweeps)
+    with SweepsInBackground(config, args.urdf) as sweeps:
+        check = run_check(params=config.arm, urdf=args.urdf)
+        print(check.format_table())
+        results = run(config, SCENARIO_NAMES, urdf=args.urdf, controllers=CONTROLLER_NAMES)
+        write_report(results, check, args.out, force=args.force, sweeps=sweeps)
     _print_results(results, args.out)
     print(f"report: {args.out / 'report.md'}")
     return EXIT_OK if check.passed else EXIT_FAILED
@@ -307,21 +314,6 @@ def _wait_forever() -> None:
         time.sleep(3600)
 
 
-def _progress_bar():
-    """A one-line progress bar on stderr when it is a terminal (nothing in logs)."""
-    if not sys.stderr.isatty():
-        return None
-
-    def show(label: str, done: int, total: int) -> None:
-        width = 30
-        filled = round(width * done / total)
-        bar = "#" * filled + "." * (width - filled)
-        end = "\n" if done == total else ""
-        print(f"\r{label:<13} [{bar}] {100 * done / total:3.0f} %", end=end, file=sys.stderr)
-
-    return show
-
-
 def _print_sweep(results, out: Path) -> None:
     s = results.summary()
     lin = s["linearisation"]
@@ -343,7 +335,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     config = _load_run_config(args)
     _refuse_existing(args.out, args.force)
     results = run_sweep(
-        config, args.out, force=args.force, urdf=args.urdf, progress=_progress_bar()
+        config, args.out, force=args.force, urdf=args.urdf, progress=terminal_progress()
     )
     _print_sweep(results, args.out)
     return EXIT_OK

@@ -54,6 +54,11 @@ class Linearisation:
     direction_task: np.ndarray
     nfev: int
 
+    def growth(self, window: float) -> float:
+        """How much ‖Φ‖ grows over the last ``window`` seconds of the motion [-]."""
+        k = int(np.searchsorted(self.t, self.t[-1] - window - 1e-12))
+        return float(np.linalg.norm(self.phi[-1]) / np.linalg.norm(self.phi[k]))
+
     def predicted_error_ratio(self, dz: float, length: float) -> np.ndarray:
         """Predicted error ratio e(t) for a start offset dz [m] (linear in |dz|), shape (T,)."""
         return abs(dz) * np.linalg.norm(self.tip_per_dz, axis=1) / length

@@ -15,8 +15,10 @@ Output layout (a contract other tools read)::
 
 from __future__ import annotations
 
+import multiprocessing
 import os
 import warnings
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from importlib.metadata import version
 from pathlib import Path
@@ -26,7 +28,7 @@ from rrp_arm import __version__
 from rrp_arm.atomic import staged_folder
 from rrp_arm.checker import CheckReport
 from rrp_arm.config import CONTROLLER_NAMES, SCENARIO_NAMES, RunConfig
-from rrp_arm.exceptions import UnknownNameError
+from rrp_arm.exceptions import RRPArmError, UnknownNameError
 from rrp_arm.outputs import (
     EFFORT_COLUMNS,
     PLAN_COLUMNS,
@@ -39,6 +41,7 @@ from rrp_arm.outputs import (
     write_text,
 )
 from rrp_arm.plots import plot_plan, plot_simulation, plot_sweeps
+from rrp_arm.progress import terminal_progress
 from rrp_arm.scenarios import ScenarioResult, check_names, prepare, run_scenario
 from rrp_arm.sweep import Progress, SweepResults, run_sweeps, sweep_tables
 from rrp_arm.viewer import animation_html, meshcat_available
@@ -319,7 +322,7 @@ def write_report(
     out: str | os.PathLike[str],
     *,
     force: bool = False,
-    sweeps: SweepResults | None = None,
+    sweeps: SweepResults | SweepsInBackground | None = None,
 ) -> Path:
     """Write the run, ``check.json``, the sweeps (``sweep/``) and ``report.md`` atomically.
 
@@ -328,13 +331,16 @@ def write_report(
         check: From :func:`rrp_arm.checker.run_check`.
         out: Output folder.
         force: Replace what this writes in an existing folder.
-        sweeps: From :func:`rrp_arm.sweep.run_sweeps`, if run.
+        sweeps: From :func:`rrp_arm.sweep.run_sweeps`, or still running in the background
+            (waited for once the scenarios are written), or None.
 
     Returns:
         The output folder.
     """
     with staged_folder(out, force=force) as stage:
         write_scenarios(results, stage)
+        if isinstance(sweeps, SweepsInBackground):
+            sweeps = sweeps.result()
         if sweeps is not None:
             write_sweeps(sweeps, stage / SWEEP_FOLDER)
         write_text(stage, "check.json", json_text(check.as_json_dict()))
@@ -356,15 +362,16 @@ def sweep_markdown(sweeps: SweepResults, folder: str = "sweep") -> list[str]:
             worst.append(float(result.final_error[cols].max()))
         lines.append(f"| {controller} | {worst[0]:.3e} | {worst[1]:.3e} |")
     lin = sweeps.summary()["linearisation"]
-    direction = ", ".join(f"{v:.3f}" for v in lin["direction_q"])
-    tip = ", ".join(f"{v:.3f}" for v in lin["direction_tip"])
+    direction = ", ".join(f"{round(v, 3) + 0.0:.3f}" for v in lin["direction_q"])  # no "-0.000"
+    tip = ", ".join(f"{round(v, 3) + 0.0:.3f}" for v in lin["direction_tip"])
     lines += [
         "",
         f"Linearised open loop along the plan: the largest singular value of the position block "
         f"of Φ(T) is {lin['sigma_max_position_block']:.4g}, along δq(0) ∝ ({direction}); a "
         f"start offset of the tip grows at most {lin['sigma_max_tip']:.4g} times, along "
         f"({tip}). A 1 cm offset along z is predicted to end at an error ratio of "
-        f"{lin['predicted_final_error_ratio_per_cm']:.4g}.",
+        f"{lin['predicted_final_error_ratio_per_cm']:.4g}; over the last second of the motion "
+        f"‖Φ‖ grows {lin['phi_growth_last_second']:.4g} times.",
         "",
     ]
     for name, caption in (
@@ -412,6 +419,55 @@ def run_sweep(
     with staged_folder(out, force=force) as stage:
         write_sweeps(results, stage)
     return results
+
+
+class SweepsInBackground:
+    """Run the sweeps in a forked child process while the caller writes the rest of a report.
+
+    The sweeps spend their time in Pinocchio's parallel ABA, the scenarios' figures in Python:
+    on two cores the two overlap and ``make report`` takes the longer of them, not the sum. The
+    child is forked on entry, before this process has started any OpenMP thread (GNU OpenMP
+    does not survive a fork once its threads exist).
+
+    Args:
+        config: The configuration.
+        urdf: A URDF to use instead of rendering ``config.arm``.
+    """
+
+    def __init__(self, config: RunConfig, urdf: str | os.PathLike[str] | None = None) -> None:
+        self.config = config
+        self.urdf = urdf
+
+    def __enter__(self) -> SweepsInBackground:
+        """Fork the child and start the sweeps."""
+        context = multiprocessing.get_context("fork")
+        self._pool = ProcessPoolExecutor(max_workers=1, mp_context=context)
+        self._future = self._pool.submit(_sweeps_in_child, self.config, self.urdf)
+        return self
+
+    def result(self) -> SweepResults:
+        """Wait for the sweeps.
+
+        Raises:
+            RRPArmError: The sweeps failed for a reason of the input (its message).
+        """
+        outcome = self._future.result()
+        if isinstance(outcome, str):
+            raise RRPArmError(outcome)
+        return outcome
+
+    def __exit__(self, *exc) -> None:
+        """Stop the child (waiting for it, or cancelling it when the caller failed)."""
+        self._pool.shutdown(wait=True, cancel_futures=exc[0] is not None)
+
+
+def _sweeps_in_child(config: RunConfig, urdf) -> SweepResults | str:
+    # Exceptions with their own constructors do not survive pickling; send the message.
+    # One thread: the other core is the parent's, writing figures.
+    try:
+        return run_sweeps(prepare(config, urdf), terminal_progress(), num_threads=1)
+    except RRPArmError as exc:
+        return str(exc)
 
 
 def package_versions() -> dict[str, str]:

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rrp_arm.batch import BatchResult, BatchSimulator, Spec
+from rrp_arm.batch import DEFAULT_THREADS, BatchResult, BatchSimulator, Spec
 from rrp_arm.config import CONTROLLER_NAMES
 from rrp_arm.linearise import Linearisation, linearise
 from rrp_arm.scenarios import Setup
@@ -66,21 +66,25 @@ class SweepResults:
                 "predicted_final_error_ratio_per_cm": float(
                     lin.predicted_error_ratio(0.01, self.length)[-1]
                 ),
+                "phi_growth_last_second": lin.growth(1.0),
             },
         }
 
 
-def run_sweeps(setup: Setup, progress: Progress | None = None) -> SweepResults:
+def run_sweeps(
+    setup: Setup, progress: Progress | None = None, num_threads: int = DEFAULT_THREADS
+) -> SweepResults:
     """Run the three sweeps as three batches, and linearise the open loop.
 
     Args:
         setup: The plan and the nominal arm (the configuration's ``[control]`` gains apply).
         progress: Progress callback.
+        num_threads: Threads of Pinocchio's parallel algorithms.
 
     Returns:
         The results.
     """
-    sim = BatchSimulator(setup)
+    sim = BatchSimulator(setup, num_threads=num_threads)
     M0 = setup.config.arm.M
 
     def batch(label: str, specs: list[Spec]) -> BatchResult:

@@ -1,9 +1,9 @@
-"""Copy a run's results into the docs: the results table (README, docs/scenarios.md) and figures.
+"""Copy a report's results (tables and figures) into README.md and docs/.
 
 Usage: ``python scripts/update_docs.py [OUT]`` (default ``out``, as ``make report`` writes it).
 
-The table goes between the ``<!-- results:start -->`` and ``<!-- results:end -->`` markers,
-without the wall times, so that the committed docs change only when the results do.
+Each table goes between ``<!-- NAME:start -->`` and ``<!-- NAME:end -->`` markers, without wall
+times, so that the committed docs change only when the results do.
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ import shutil
 import sys
 from pathlib import Path
 
-from rrp_arm.pipeline import results_table
+from rrp_arm.pipeline import controllers_table, results_table
 
 DOCS_FIGURES = (
     ("nominal", "torques"),
@@ -24,18 +24,25 @@ DOCS_FIGURES = (
     ("perturbed-start", "ee_error"),
     ("heavy-payload", "joints"),
     ("heavy-payload", "ee_error"),
+    ("perturbed-start/computed-torque", "ee_error"),
+    ("heavy-payload/computed-torque", "ee_error"),
+    ("sweep", "dz"),
+    ("sweep", "M"),
+    ("sweep", "map_open-loop"),
+    ("sweep", "map_computed-torque"),
+    ("sweep", "linearisation"),
 )
-START, END = "<!-- results:start -->", "<!-- results:end -->"
 
 
-def replace_block(path: Path, block: str) -> None:
-    """Replace the text between the markers in a file."""
+def replace_block(path: Path, name: str, block: str) -> None:
+    """Replace the text between the ``name`` markers in a file."""
+    start, end = f"<!-- {name}:start -->", f"<!-- {name}:end -->"
     text = path.read_text(encoding="utf-8")
-    head, sep, rest = text.partition(START)
-    _, sep2, tail = rest.partition(END)
+    head, sep, rest = text.partition(start)
+    _, sep2, tail = rest.partition(end)
     if not (sep and sep2):
-        raise SystemExit(f"error: {path} has no {START} ... {END} block")
-    path.write_text(f"{head}{START}\n{block}\n{END}{tail}", encoding="utf-8")
+        raise SystemExit(f"error: {path} has no {start} ... {end} block")
+    path.write_text(f"{head}{start}\n{block}\n{end}{tail}", encoding="utf-8")
 
 
 def main() -> None:
@@ -45,12 +52,30 @@ def main() -> None:
     summary = json.loads((out / "summary.json").read_text(encoding="utf-8"))
     table = "\n".join(results_table(summary, timing=False))
     for doc in (repo / "README.md", repo / "docs" / "scenarios.md"):
-        replace_block(doc, table)
+        replace_block(doc, "results", table)
+    controllers = "\n".join(controllers_table(summary))
+    for doc in (repo / "README.md", repo / "docs" / "control.md"):
+        replace_block(doc, "controllers", controllers)
+    sweep = json.loads((out / "sweep" / "summary.json").read_text(encoding="utf-8"))
+    replace_block(repo / "docs" / "control.md", "sweep", _sweep_block(out, sweep))
     figures = repo / "docs" / "img" / "scenarios"
     figures.mkdir(parents=True, exist_ok=True)
-    for scenario, name in DOCS_FIGURES:
-        shutil.copyfile(out / scenario / f"{name}.png", figures / f"{scenario}_{name}.png")
-    print(f"updated README.md, docs/scenarios.md and {figures.relative_to(repo)} from {out}")
+    for folder, name in DOCS_FIGURES:
+        target = f"{folder.replace('/', '_')}_{name}.png"
+        shutil.copyfile(out / folder / f"{name}.png", figures / target)
+    print(f"updated the docs' tables and {figures.relative_to(repo)} from {out}")
+
+
+def _sweep_block(out: Path, sweep: dict) -> str:
+    """The sweeps' worst cases and the linearisation, from the report's own Markdown."""
+    report = (out / "report.md").read_text(encoding="utf-8")
+    section = report.partition("## Sensitivity sweeps")[2]
+    lines = [line for line in section.strip().splitlines() if not line.startswith("![")]
+    sims = sweep["simulations"]
+    lines.append(
+        f"({sims['dz']} + {sims['M']} + {sims['map']} simulations of 2 s in three batches.)"
+    )
+    return "\n".join(lines).strip()
 
 
 if __name__ == "__main__":
