@@ -29,7 +29,6 @@ from rrp_arm.config import (
     load_config,
 )
 from rrp_arm.exceptions import OutputError, RRPArmError
-from rrp_arm.parameters import ArmParameters
 from rrp_arm.pipeline import (
     RunResults,
     SweepsInBackground,
@@ -109,12 +108,17 @@ def _build_parser() -> argparse.ArgumentParser:
     )
     check.set_defaults(handler=_cmd_check)
 
+    check.add_argument(
+        "--config", type=Path, metavar="FILE", help="TOML file whose [arm] is checked"
+    )
+
     urdf = sub.add_parser(
         "urdf",
         help="render the arm's URDF",
-        description="Render the URDF of the arm from the default parameters.",
+        description="Render the URDF of the arm from the default parameters (or a config's [arm]).",
     )
     urdf.add_argument("--out", type=Path, metavar="FILE", help="write to FILE (default: stdout)")
+    urdf.add_argument("--config", type=Path, metavar="FILE", help="TOML file with an [arm] table")
     urdf.set_defaults(handler=_cmd_urdf)
 
     run = sub.add_parser(
@@ -353,7 +357,8 @@ def _refuse_existing(out: Path, force: bool) -> None:
 
 
 def _cmd_check(args: argparse.Namespace) -> int:
-    report = run_check(urdf=args.urdf, samples=args.samples, seed=args.seed)
+    params = load_config(args.config).arm
+    report = run_check(params=params, urdf=args.urdf, samples=args.samples, seed=args.seed)
     payload = json.dumps(report.as_json_dict())
     if args.json_out is not None:
         _write(args.json_out, payload + "\n")
@@ -362,7 +367,7 @@ def _cmd_check(args: argparse.Namespace) -> int:
 
 
 def _cmd_urdf(args: argparse.Namespace) -> int:
-    text = render_urdf(ArmParameters())
+    text = render_urdf(load_config(args.config).arm)
     if args.out is None:
         sys.stdout.write(text)
     else:

@@ -133,19 +133,55 @@ def simulate(
     if period is None:
 
         def rhs(t: float, x: np.ndarray) -> np.ndarray:
-            qdd = pin.aba(model, data, x[:3], x[3:], tau(t, x[:3], x[3:]))
-            return np.concatenate((x[3:], qdd))
+            return _derivative(model, data, t, x, tau(t, x[:3], x[3:]))
 
-        sol = solve_ivp(
-            rhs, (float(t_grid[0]), float(t_grid[-1])), x0, t_eval=t_grid,
-            events=[_blowup, *_limit_events()], **options,
-        )  # fmt: skip
-        pieces = _Pieces.from_solution(sol)
-        applied = np.array([tau(t, x[:3], x[3:]) for t, x in zip(sol.t, sol.y.T, strict=True)])
+        grid, failure = t_grid, None
+        for _ in range(3):  # after a failure, integrate again up to the last sample before it
+            try:
+                sol = solve_ivp(
+                    rhs, (float(grid[0]), float(grid[-1])), x0, t_eval=grid,
+                    events=[_blowup, *_limit_events()], **options,
+                )  # fmt: skip
+                break
+            except _NonFinite as exc:
+                failure = failure or exc
+                grid = t_grid[t_grid < exc.t]
+                if len(grid) < 2:
+                    sol = None
+                    break
+        pieces = _Pieces.from_solution(sol, x0, float(t_grid[0]))
+        if failure is not None:
+            pieces.failure = failure.describe(model)
+        applied = np.array([tau(t, y[:3], y[3:]) for t, y in zip(pieces.t, pieces.y, strict=True)])
     else:
         pieces, applied = _integrate_held(model, data, tau, x0, t_grid, period, options)
     wall_s = time.perf_counter() - start
     return _result(x0, t_grid, pieces, applied.reshape(-1, 3), wall_s)
+
+
+class _NonFinite(Exception):
+    """ABA returned NaN or infinite accelerations (a singular mass matrix, or worse)."""
+
+    def __init__(self, t: float, x: np.ndarray) -> None:
+        super().__init__(t)
+        self.t = t
+        self.x = x.copy()
+
+    def describe(self, model: pin.Model) -> str:
+        """The status: which failure, at what time."""
+        H = pin.crba(model, model.createData(), self.x[:3])
+        eigenvalues = np.linalg.eigvalsh(0.5 * (H + H.T)) if np.all(np.isfinite(H)) else [np.nan]
+        if not eigenvalues[0] > 1e-12 * max(abs(eigenvalues[-1]), 1e-300):
+            smallest = f"smallest eigenvalue {eigenvalues[0]:.3g}"
+            return f"singular mass matrix at t = {self.t:.4f} s ({smallest})"
+        return f"non-finite accelerations at t = {self.t:.4f} s"
+
+
+def _derivative(model, data, t: float, x: np.ndarray, effort: np.ndarray) -> np.ndarray:
+    qdd = pin.aba(model, data, x[:3], x[3:], effort)
+    if not np.all(np.isfinite(qdd)):
+        raise _NonFinite(t, x)
+    return np.concatenate((x[3:], qdd))
 
 
 @dataclass
@@ -160,11 +196,14 @@ class _Pieces:
     end_time: float
     blowup_time: float | None
     limit_events: list[np.ndarray]
+    failure: str | None = None
 
     @classmethod
-    def from_solution(cls, sol) -> _Pieces:
+    def from_solution(cls, sol, x0: np.ndarray, t0: float) -> _Pieces:
+        if sol is None:  # failed at the first step: only the initial state
+            return cls(np.array([t0]), x0[None, :], 0, -1, "", t0, None, [np.empty(0)] * 6)
         blowup = float(sol.t_events[0][0]) if sol.t_events[0].size else None
-        end = float(sol.t[-1]) if sol.t.size else 0.0
+        end = float(sol.t[-1]) if sol.t.size else t0
         return cls(
             sol.t, sol.y.T, int(sol.nfev), int(sol.status), str(sol.message),
             blowup if blowup is not None else end, blowup, list(sol.t_events[1:]),
@@ -183,16 +222,21 @@ def _integrate_held(model, data, tau, x0, t_grid, period, options):
     held = tau(t0, x[:3], x[3:])
     ys, applied, limit_events = [x.copy()], [held.copy()], [[] for _ in range(6)]
     nfev, status, message = 0, 0, ""
-    blowup = None
+    blowup, failure = None, None
     for a, b, keep, sample in zip(
         breaks[:-1], breaks[1:], on_grid[1:], is_instant[1:], strict=True
     ):
 
         def rhs(t: float, state: np.ndarray, effort: np.ndarray = held) -> np.ndarray:
-            qdd = pin.aba(model, data, state[:3], state[3:], effort)
-            return np.concatenate((state[3:], qdd))
+            return _derivative(model, data, t, state, effort)
 
-        sol = solve_ivp(rhs, (float(a), float(b)), x, events=[_blowup, *_limit_events()], **options)
+        try:
+            sol = solve_ivp(
+                rhs, (float(a), float(b)), x, events=[_blowup, *_limit_events()], **options
+            )
+        except _NonFinite as exc:
+            failure = exc.describe(model)
+            break
         nfev += int(sol.nfev)
         for k, times in enumerate(sol.t_events[1:]):
             limit_events[k].extend(times.tolist())
@@ -211,7 +255,7 @@ def _integrate_held(model, data, tau, x0, t_grid, period, options):
     end = blowup if blowup is not None else float(t_done[-1])
     pieces = _Pieces(
         np.asarray(t_done), np.array(ys), nfev, status, message, end, blowup,
-        [np.asarray(e) for e in limit_events],
+        [np.asarray(e) for e in limit_events], failure,
     )  # fmt: skip
     return pieces, np.array(applied)
 
@@ -221,7 +265,9 @@ def _result(
 ) -> SimulationResult:
     y = pieces.y
     end_time = pieces.end_time
-    if pieces.blowup_time is not None:
+    if pieces.failure is not None:
+        status = pieces.failure
+    elif pieces.blowup_time is not None:
         status = f"blow-up at t = {pieces.blowup_time:.4f} s: |qd| > {QD_BLOWUP:g}"
     elif pieces.status == -1:
         status = f"solver failure at t = {end_time:.4f} s: {pieces.message}"

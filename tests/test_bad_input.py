@@ -1,0 +1,199 @@
+"""Every entry point refuses bad input with one line, exit code 2, and nothing left behind.
+
+The command line is called in-process (``rrp_arm.cli.main``): the same code path as the console
+script, without the start-up cost of a new interpreter per case.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from conftest import COMMITTED_URDF, example_robot_urdf
+
+from rrp_arm.cli import main
+from rrp_arm.model import load_arm
+from rrp_arm.simulate import simulate
+
+UNWRITABLE = "/sys/rrp-arm-out"  # even root cannot create entries in sysfs
+
+
+def refused(capsys, argv: list[str]) -> str:
+    """Run the CLI; assert exit code 2 and a single stderr line; return that line."""
+    try:
+        code = main(argv)
+    except SystemExit as exc:  # argparse's own errors
+        code = exc.code
+    captured = capsys.readouterr()
+    assert code == 2, captured
+    lines = captured.err.splitlines()
+    assert len(lines) == 1, captured.err
+    assert lines[0].startswith("rrp-arm"), lines[0]
+    assert "Traceback" not in captured.err
+    return lines[0]
+
+
+def toml(tmp_path, text: str) -> str:
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    return str(path)
+
+
+BAD_TOML = [
+    ("[arm]\nl1 = -0.4\n", "[arm] invalid parameter l1=-0.4: expected a length > 0 [m]"),
+    ("[arm]\nd = 0.0\n", "[arm] invalid parameter d=0.0: expected a diameter > 0 [m]"),
+    ("[arm]\nrho = nan\n", "[arm] invalid parameter rho=nan: expected a finite number"),
+    ("[arm]\nM = inf\n", "[arm] invalid parameter M=inf: expected a finite number"),
+    ('[arm]\ng = "9.81"\n', "[arm] invalid parameter g='9.81': expected a real number"),
+    ("[arm]\nl4 = 0.7\n", "[arm] invalid parameter l4=0.7: expected a tip offset in [0, l=0.6]"),
+    ("[arm]\nmass = 1\n", "unknown key 'mass' in [arm]: expected one of l1, l2, l, l4, d, rho,"),
+]
+BAD_RUN_TOML = [
+    ("[plan]\nT = 0.0\n", "[plan] invalid parameter T=0.0: expected a duration > 0 [s]"),
+    ("[plan]\ndt = -0.001\n", "[plan] invalid parameter dt=-0.001: expected a time step > 0"),
+    ("[plan]\ndt = 0.0007\n", "invalid parameter dt=0.0007: expected a time step that divides T"),
+    ("[solver]\nrtol = 1.5\n", "[solver] invalid parameter rtol=1.5: expected a tolerance in"),
+    ("[solver]\natol = 0\n", "[solver] invalid parameter atol=0: expected a tolerance in (0, 1)"),
+    ('[solver]\ntorque_interp = "cubic"\n', "unknown torque_interp 'cubic': expected one of"),
+    ("[control]\nperiod = -1\n", "[control] invalid parameter period=-1: expected a period"),
+    ("[plan]\nA = [0.0, 0.0, 0.6]\n", "A = (0.0000, 0.0000, 0.6000) m is not reachable: it lies"),
+    ("[plan]\nB = [0.35, 0.0, -0.3]\n", "theta2 = -2.48509 rad is below its lower limit"),
+    (
+        "[plan]\nA = [0.33, -0.1, 0.4]\nB = [-0.1, 0.33, 0.4]\n",
+        "the path from A to B is not feasible at t = 0.8618 s",
+    ),
+    ("[scenarios.perturbed-start]\nstart_offset = [0, 0, 0.5]\n", "the start of 'perturbed-start'"),
+    ("[scenarios.wobbly]\n", "unknown scenario [scenarios.wobbly]: expected one of nominal,"),
+]
+
+
+@pytest.mark.parametrize(("text", "message"), BAD_TOML)
+@pytest.mark.parametrize("command", ["check", "urdf", "run", "sweep", "view", "config"])
+def test_bad_arm_in_any_command(capsys, tmp_path, command, text, message):
+    out = tmp_path / "out"
+    argv = [command, "--config", toml(tmp_path, text)]
+    if command in ("run", "sweep"):
+        argv += ["--out", str(out)]
+    if command == "view":
+        argv += ["--no-open"]
+    assert message in refused(capsys, argv)
+    assert not out.exists()
+
+
+@pytest.mark.parametrize(
+    ("command", "text", "message"),
+    [
+        (command, text, message)
+        for command in ("run", "sweep")
+        for text, message in BAD_RUN_TOML
+        # The sweeps use their own start offsets, not the scenarios'.
+        if not (command == "sweep" and "start_offset" in text)
+    ],
+)
+def test_bad_plan_solver_or_scenario(capsys, tmp_path, command, text, message):
+    out = tmp_path / "out"
+    line = refused(capsys, [command, "--config", toml(tmp_path, text), "--out", str(out)])
+    assert message in line
+    assert not out.exists()
+    assert list(tmp_path.iterdir()) == [tmp_path / "bad.toml"]  # no staging folder left
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["check", "--samples", "0"], "argument --samples: expected an integer >= 1, got 0"),
+        (["check", "--samples", "2.5"], "argument --samples: expected an integer >= 1, got '2.5'"),
+        (["check", "--seed", "-1"], "argument --seed: expected an integer >= 0, got -1"),
+        (["view", "--speed", "nan"], "argument --speed: expected a number > 0, got nan"),
+        (["view", "--speed", "-2"], "argument --speed: expected a number > 0, got -2"),
+        (["view", "--speed", "fast"], "argument --speed: expected a number > 0, got 'fast'"),
+        (["view", "--port", "0"], "argument --port: expected an integer >= 1, got 0"),
+        (["view", "--port", "70000", "--no-open"], "invalid port 70000: expected 1 to 65535"),
+        (["run", "wobbly"], "unknown scenario 'wobbly': expected one of nominal, perturbed-start"),
+        (["run", "--controller", "pid"], "argument --controller: invalid choice: 'pid'"),
+        (["view", "wobbly"], "unknown scenario 'wobbly': expected one of nominal"),
+        (["config", "--config", "/no/such.toml"], "/no/such.toml: cannot read it"),
+    ],
+)
+def test_bad_flags(capsys, argv, message):
+    assert message in refused(capsys, argv)
+
+
+@pytest.mark.parametrize(
+    ("command", "case"),
+    [
+        (command, case)
+        for command in (["check"], ["run", "nominal"], ["sweep"], ["view", "--no-open"])
+        for case in ("missing", "not-xml", "other-robot", "other-arm")
+        # The checker reports another arm as a failed check (exit 1, tests/test_cli.py).
+        if not (command == ["check"] and case == "other-arm")
+    ],
+)
+def test_bad_urdf(capsys, tmp_path, command, case):
+    if case == "missing":
+        path, message = tmp_path / "missing.urdf", "cannot read the URDF: No such file"
+    elif case == "not-xml":
+        path, message = tmp_path / "bad.urdf", "not a URDF: invalid XML"
+        path.write_text("{not: xml}")
+    elif case == "other-robot":
+        path = example_robot_urdf("double_pendulum.urdf")
+        message = "expected the joints theta1, theta2, d3 (nq = 3), got joint1, joint2 (nq = 2)"
+    else:
+        path = tmp_path / "long.urdf"
+        path.write_text(COMMITTED_URDF.read_text().replace('xyz="0 0 0.4"', 'xyz="0 0 0.5"'))
+        message = "the [arm] parameters put it at"
+    out = tmp_path / "out"
+    argv = [*command, "--urdf", str(path)]
+    if command[0] in ("run", "sweep"):
+        argv += ["--out", str(out)]
+    assert message in refused(capsys, argv)
+    assert not out.exists()
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["run", "nominal", "--out", UNWRITABLE],
+        ["sweep", "--out", UNWRITABLE],
+        ["urdf", "--out", f"{UNWRITABLE}/arm.urdf"],
+        ["check", "--samples", "5", "--json-out", f"{UNWRITABLE}/check.json"],
+    ],
+)
+def test_unwritable_output(capsys, argv):
+    line = refused(capsys, argv)
+    assert "cannot write /sys/rrp-arm-out" in line
+
+
+@pytest.mark.parametrize("command", [["run", "nominal"], ["sweep"], ["report"]])
+def test_existing_folder_is_refused_and_untouched(capsys, tmp_path, command):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "mine.txt").write_text("keep me")
+    line = refused(capsys, [*command, "--out", str(out)])
+    assert line == (
+        f"rrp-arm: error: cannot write {out}: the folder exists (use --force to replace what a "
+        "run writes)"
+    )
+    assert [p.name for p in out.iterdir()] == ["mine.txt"]
+    assert (out / "mine.txt").read_text() == "keep me"
+
+
+def test_output_path_that_is_a_file(capsys, tmp_path):
+    target = tmp_path / "file"
+    target.write_text("x")
+    line = refused(capsys, ["run", "nominal", "--out", str(target), "--force"])
+    assert line.endswith("it exists and is not a folder")
+    assert target.read_text() == "x"
+
+
+def test_singular_mass_matrix_is_a_status_not_a_crash():
+    arm = load_arm()
+    for j in (1, 2, 3):  # massless bodies: ABA divides by zero
+        arm.model.inertias[j] = pin.Inertia.Zero()
+    t = np.arange(101) * 1e-3
+    for period in (None, 1e-3):
+        sim = simulate(arm, lambda t, q, qd: np.zeros(3), [0.1, 0.2, 0.2], np.zeros(3), t,
+                       period=period)  # fmt: skip
+        assert sim.status.startswith("singular mass matrix at t = 0.0000 s")
+        assert np.all(np.isfinite(sim.q)) and np.all(np.isfinite(sim.tau))
+        assert len(sim.t) == 1
