@@ -24,6 +24,10 @@ UNITS = ("rad", "rad", "m")
 # there and q̇ = J⁻¹ṗ is not defined.
 SINGULAR_TOL = 1e-9  # [m]
 
+# Round-off allowance at the joint limits: a point computed from q on a limit comes back a few
+# ulps outside it, and is still the limit.
+LIMIT_TOL = 1e-12  # [rad] or [m]
+
 
 class ReachError(RRPArmError, ValueError):
     """A task-space point cannot be reached within the joint limits.
@@ -77,9 +81,9 @@ def limit_violation(q: npt.ArrayLike) -> str | None:
     q = np.asarray(q, dtype=float)
     for i, name in enumerate(JOINT_NAMES):
         unit = UNITS[i]
-        if q[i] < Q_LOWER[i]:
+        if q[i] < Q_LOWER[i] - LIMIT_TOL:
             return f"{name} = {q[i]:.6g} {unit} is below its lower limit {Q_LOWER[i]:.6g} {unit}"
-        if q[i] > Q_UPPER[i]:
+        if q[i] > Q_UPPER[i] + LIMIT_TOL:
             return f"{name} = {q[i]:.6g} {unit} is above its upper limit {Q_UPPER[i]:.6g} {unit}"
     return None
 
@@ -107,7 +111,7 @@ def inverse_kinematics(p: ArmParameters, p_world_ee: npt.ArrayLike) -> np.ndarra
     reason = limit_violation(q)
     if reason is not None:
         raise ReachError(point, reason)
-    return q
+    return np.clip(q, Q_LOWER, Q_UPPER)  # within LIMIT_TOL outside: onto the limit
 
 
 def singularity(p: ArmParameters, p_world_ee: np.ndarray) -> str | None:

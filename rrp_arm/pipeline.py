@@ -50,7 +50,8 @@ ANIMATION_FILE = "animation.html"
 SWEEP_FOLDER = "sweep"
 
 TIMING_FIELDS = ("wall_s",)
-"""Fields of ``summary.json`` that change from run to run (everything else is reproducible)."""
+"""Keys, at any depth of ``summary.json`` and ``sweep/summary.json``, whose values are wall
+times and change from run to run. Every other CSV and JSON byte is reproducible."""
 
 
 @dataclass(frozen=True)

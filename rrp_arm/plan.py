@@ -18,6 +18,7 @@ import numpy.typing as npt
 
 from rrp_arm.exceptions import ParameterError, RRPArmError, UnknownNameError
 from rrp_arm.kinematics import (
+    LIMIT_TOL,
     ReachError,
     format_point,
     inverse_kinematics,
@@ -160,7 +161,8 @@ class StraightLinePlan:
         s = np.linspace(0.0, 1.0, PATH_CHECK_POINTS)
         points = A + s[:, None] * (B - A)
         q = self._inverse_kinematics(points)
-        bad = ~np.all(np.isfinite(q), axis=1) | np.any((q < Q_LOWER) | (q > Q_UPPER), axis=1)
+        outside = (q < Q_LOWER - LIMIT_TOL) | (q > Q_UPPER + LIMIT_TOL)
+        bad = ~np.all(np.isfinite(q), axis=1) | np.any(outside, axis=1)
         xy = np.hypot(points[:, 0], points[:, 1])
         if np.any(bad) or np.any(xy < 1e-9):
             k = int(np.argmax(bad | (xy < 1e-9)))

@@ -3,16 +3,32 @@
 from __future__ import annotations
 
 import importlib.metadata
+import os
 from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, settings
 
 from rrp_arm.dynamics import ArmDynamics
 from rrp_arm.model import ArmModel, load_arm
 from rrp_arm.parameters import Q_LOWER, Q_UPPER, ArmParameters
 
 REPO = Path(__file__).resolve().parent.parent
+
+# Property-based tests: "ci" (the default, used by make test) is derandomized, so a run is
+# reproducible; "long" explores more: pytest --hypothesis-profile=long (or HYPOTHESIS_PROFILE).
+settings.register_profile(
+    "ci",
+    max_examples=30,
+    derandomize=True,
+    deadline=None,
+    suppress_health_check=[HealthCheck.too_slow],
+)
+settings.register_profile(
+    "long", max_examples=500, deadline=None, suppress_health_check=[HealthCheck.too_slow]
+)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
 COMMITTED_URDF = REPO / "urdf" / "rrp_arm.urdf"
 
 
@@ -52,3 +68,20 @@ def example_robot_urdf(filename: str) -> Path:
     matches = [f for f in dist.files or [] if f.name == filename]
     assert matches, f"{filename} is not in example-robot-data {dist.version}"
     return Path(dist.locate_file(matches[0]))
+
+
+@pytest.fixture(scope="session")
+def report_dir(tmp_path_factory) -> Path:
+    """One full ``rrp-arm report`` (checker, scenarios, controllers, sweeps) for the tests."""
+    import subprocess
+    import sys
+
+    out = tmp_path_factory.mktemp("report") / "out"
+    result = subprocess.run(
+        [sys.executable, "-m", "rrp_arm", "report", "--out", str(out)],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert result.returncode == 0, result.stderr
+    return out

@@ -6,8 +6,10 @@ import subprocess
 import sys
 import tomllib
 
+import pinocchio as pin
 import pytest
 
+import rrp_arm
 from rrp_arm import pipeline
 from rrp_arm.config import RunConfig
 from rrp_arm.outputs import PLAN_COLUMNS, SIMULATION_COLUMNS
@@ -82,7 +84,9 @@ def test_summary_json(out):
     assert nominal["status"] == "tracked" and nominal["max_ee_error_ratio"] <= 1e-6
     assert nominal["limit_violation_time"] is None
     assert summary["scenarios"]["heavy-payload"]["status"] == "diverged"
-    assert summary["versions"]["rrp_arm"]
+    assert summary["versions"]["rrp_arm"] == rrp_arm.__version__
+    assert summary["versions"]["pin"] == pin.__version__
+    assert summary["config"]["solver"] == {"rtol": 1e-10, "atol": 1e-12, "torque_interp": "exact"}
 
 
 def test_outputs_are_byte_identical_between_runs(results, tmp_path):
@@ -182,21 +186,45 @@ def test_config_prints_toml_that_reads_back():
     assert tomllib.loads(result.stdout)["solver"]["torque_interp"] == "exact"
 
 
-def test_report_writes_check_and_markdown(tmp_path):
-    folder = tmp_path / "report"
-    result = cli("report", "--out", str(folder))
-    assert result.returncode == 0, result.stderr
+def test_report_writes_check_and_markdown(report_dir):
+    folder = report_dir
     check = json.loads((folder / "check.json").read_text())
     assert check["passed"] is True and check["samples"] == 1000
     text = (folder / "report.md").read_text()
     assert "| nominal | 0.5 | tracked |" in text
     assert "| heavy-payload | computed-torque |" in text
+    assert "## Sensitivity sweeps" in text and "(sweep/map_open-loop.png)" in text
     summary = json.loads((folder / "summary.json").read_text())
     for name in ("perturbed-start", "heavy-payload"):
         ct = summary["scenarios"][name]["controllers"]["computed-torque"]
         assert ct["final_ee_error_ratio"] < 1e-3
     assert (folder / "heavy-payload" / "pd" / "simulation.csv").exists()
-    assert "![nominal: feed-forward efforts](nominal/torques.png)" in text
+    assert (folder / "sweep" / "map_computed-torque.csv").exists()
     for name in SCENARIOS:
         for figure in FIGURES:
             assert (folder / name / f"{figure}.png").exists()
+
+
+def _without_timing(document):
+    if isinstance(document, dict):
+        return {
+            k: _without_timing(v) for k, v in document.items() if k not in pipeline.TIMING_FIELDS
+        }
+    if isinstance(document, list):
+        return [_without_timing(v) for v in document]
+    return document
+
+
+def test_two_reports_write_the_same_csv_and_json_bytes(report_dir, tmp_path):
+    second = tmp_path / "again"
+    result = cli("report", "--out", str(second))
+    assert result.returncode == 0, result.stderr
+    files = sorted(p.relative_to(report_dir) for p in report_dir.rglob("*.csv"))
+    assert len(files) > 20
+    for name in files:
+        assert (second / name).read_bytes() == (report_dir / name).read_bytes(), name
+    for name in sorted(p.relative_to(report_dir) for p in report_dir.rglob("*.json")):
+        a, b = (json.loads((d / name).read_text()) for d in (report_dir, second))
+        assert _without_timing(a) == _without_timing(b), name
+        # Only the timing fields differ, and the rest is byte-for-byte the same layout.
+        assert json.dumps(_without_timing(a)) == json.dumps(_without_timing(b))
