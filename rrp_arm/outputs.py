@@ -15,6 +15,12 @@ import numpy as np
 
 from rrp_arm.scenarios import ScenarioResult
 
+ANIMATION_FILE = "animation.html"
+"""A simulation's meshcat page, in its folder."""
+
+SWEEP_FOLDER = "sweep"
+"""Where ``rrp-arm report`` puts the sweeps, in its output folder."""
+
 PLAN_COLUMNS = (
     "t", "q1", "q2", "q3", "dq1", "dq2", "dq3", "ddq1", "ddq2", "ddq3",
     "tau1", "tau2", "tau3", "f2_axis",
