@@ -17,6 +17,8 @@ import numpy.typing as npt
 import pinocchio as pin
 from scipy.integrate import solve_ivp
 
+from rrp_arm._validation import as_vector
+from rrp_arm.exceptions import ParameterError
 from rrp_arm.kinematics import UNITS, limit_violation
 from rrp_arm.model import ArmModel
 from rrp_arm.parameters import JOINT_NAMES, Q_LOWER, Q_UPPER
@@ -124,10 +126,28 @@ def simulate(
 
     Returns:
         The sampled motion, with its status and cost.
+
+    Raises:
+        ShapeError: q0 or qd0 is not of shape (3,).
+        NonFiniteError: q0 or qd0 holds NaN or infinite values.
+        ParameterError: The grid is not increasing, a tolerance is outside (0, 1), or the
+            period is not positive.
     """
+    x0 = np.concatenate([as_vector(q0, 3, "q0"), as_vector(qd0, 3, "qd0")])
+    t_grid = np.asarray(t_grid, dtype=float)
+    if t_grid.ndim != 1 or len(t_grid) < 2 or not np.all(np.isfinite(t_grid)):
+        raise ParameterError("t_grid", t_grid.shape, "at least two finite times [s]")
+    if not np.all(np.diff(t_grid) > 0):
+        raise ParameterError("t_grid", "not increasing", "strictly increasing times [s]")
+    for name, value in (("rtol", rtol), ("atol", atol)):
+        if not (isinstance(value, int | float) and 0 < value < 1):
+            raise ParameterError(name, value, "a tolerance in (0, 1)")
+    if period is not None and not (
+        isinstance(period, int | float) and math.isfinite(period) and period > 0
+    ):
+        raise ParameterError("period", period, "a sample period > 0 [s], or None")
     model = arm.model
     data = model.createData()
-    x0 = np.concatenate([np.asarray(q0, dtype=float), np.asarray(qd0, dtype=float)])
     options = {"method": method, "rtol": rtol, "atol": atol, "max_step": max_step}
     start = time.perf_counter()
     if period is None:

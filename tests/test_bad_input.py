@@ -197,3 +197,25 @@ def test_singular_mass_matrix_is_a_status_not_a_crash():
         assert sim.status.startswith("singular mass matrix at t = 0.0000 s")
         assert np.all(np.isfinite(sim.q)) and np.all(np.isfinite(sim.tau))
         assert len(sim.t) == 1
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"q0": [0.0, 0.0]}, "expected q0 of shape (3,), got (2,)"),
+        ({"qd0": [0.0, np.nan, 0.0]}, "expected finite values in qd0"),
+        ({"t_grid": np.array([0.0])}, "invalid parameter t_grid=(1,): expected at least two"),
+        ({"t_grid": np.array([0.0, 0.2, 0.1])}, "expected strictly increasing times [s]"),
+        ({"rtol": 0.0}, "invalid parameter rtol=0.0: expected a tolerance in (0, 1)"),
+        ({"atol": 2.0}, "invalid parameter atol=2.0: expected a tolerance in (0, 1)"),
+        ({"period": -1e-3}, "invalid parameter period=-0.001: expected a sample period > 0"),
+    ],
+)
+def test_simulate_checks_its_arguments(kwargs, message):
+    from rrp_arm.exceptions import RRPArmError
+
+    args = {"q0": [0.0, -0.8, 0.2], "qd0": np.zeros(3), "t_grid": np.arange(11) * 1e-3}
+    args |= kwargs
+    with pytest.raises(RRPArmError) as info:
+        simulate(load_arm(), lambda t, q, qd: np.zeros(3), **args)
+    assert message in str(info.value)
