@@ -7,43 +7,21 @@ ends with exit code 1.
 from __future__ import annotations
 
 import argparse
-import dataclasses
-import json
 import math
 import sys
-import time
 import warnings
-import webbrowser
 from pathlib import Path
 from typing import NoReturn
 
-from rrp_arm import __version__
-from rrp_arm.atomic import write_text_atomic
-from rrp_arm.checker import DEFAULT_SAMPLES, DEFAULT_SEED, run_check
+from rrp_arm import __version__, commands
+from rrp_arm.checker import DEFAULT_SAMPLES, DEFAULT_SEED
+from rrp_arm.commands import EXIT_USAGE
 from rrp_arm.config import (
     CONTROLLER_NAMES,
     SCENARIO_NAMES,
     TORQUE_INTERPS,
-    RunConfig,
-    dump_toml,
-    load_config,
 )
-from rrp_arm.exceptions import OutputError, RRPArmError
-from rrp_arm.pipeline import (
-    RunResults,
-    SweepsInBackground,
-    run,
-    run_sweep,
-    write_report,
-    write_run,
-)
-from rrp_arm.progress import terminal_progress
-from rrp_arm.scenarios import check_names, prepare, run_scenario
-from rrp_arm.urdf import render_urdf
-
-EXIT_OK = 0
-EXIT_FAILED = 1
-EXIT_USAGE = 2
+from rrp_arm.exceptions import RRPArmError
 
 
 class _Parser(argparse.ArgumentParser):
@@ -106,7 +84,7 @@ def _build_parser() -> argparse.ArgumentParser:
     check.add_argument(
         "--urdf", type=Path, metavar="FILE", help="URDF for Pinocchio (default: rendered)"
     )
-    check.set_defaults(handler=_cmd_check)
+    check.set_defaults(handler=commands.cmd_check)
 
     check.add_argument(
         "--config", type=Path, metavar="FILE", help="TOML file whose [arm] is checked"
@@ -119,7 +97,7 @@ def _build_parser() -> argparse.ArgumentParser:
     )
     urdf.add_argument("--out", type=Path, metavar="FILE", help="write to FILE (default: stdout)")
     urdf.add_argument("--config", type=Path, metavar="FILE", help="TOML file with an [arm] table")
-    urdf.set_defaults(handler=_cmd_urdf)
+    urdf.set_defaults(handler=commands.cmd_urdf)
 
     run = sub.add_parser(
         "run",
@@ -141,7 +119,7 @@ def _build_parser() -> argparse.ArgumentParser:
         default="open-loop",
         help="controller of the simulated arm (default open-loop; all: every one)",
     )
-    run.set_defaults(handler=_cmd_run)
+    run.set_defaults(handler=commands.cmd_run)
 
     report = sub.add_parser(
         "report",
@@ -150,7 +128,7 @@ def _build_parser() -> argparse.ArgumentParser:
         "report.md into DIR.",
     )
     _add_run_options(report, default_out="out")
-    report.set_defaults(handler=_cmd_report, scenarios=[])
+    report.set_defaults(handler=commands.cmd_report, scenarios=[])
 
     view = sub.add_parser(
         "view",
@@ -173,7 +151,7 @@ def _build_parser() -> argparse.ArgumentParser:
     )
     view.add_argument("--config", type=Path, metavar="FILE", help="TOML file over the defaults")
     view.add_argument("--urdf", type=Path, metavar="FILE", help="URDF to use")
-    view.set_defaults(handler=_cmd_view, torque_interp=None)
+    view.set_defaults(handler=commands.cmd_view, torque_interp=None)
 
     sweep = sub.add_parser(
         "sweep",
@@ -191,7 +169,7 @@ def _build_parser() -> argparse.ArgumentParser:
     sweep.add_argument(
         "--force", action="store_true", help="write into an existing DIR (replaces what it writes)"
     )
-    sweep.set_defaults(handler=_cmd_sweep, torque_interp=None)
+    sweep.set_defaults(handler=commands.cmd_sweep, torque_interp=None)
 
     config = sub.add_parser(
         "config",
@@ -200,7 +178,7 @@ def _build_parser() -> argparse.ArgumentParser:
         "TOML, every key with its unit.",
     )
     config.add_argument("--config", type=Path, metavar="FILE", help="apply FILE to the defaults")
-    config.set_defaults(handler=_cmd_config)
+    config.set_defaults(handler=commands.cmd_config)
     return parser
 
 
@@ -220,169 +198,6 @@ def _add_run_options(parser: argparse.ArgumentParser, default_out: str) -> None:
         choices=TORQUE_INTERPS,
         help="override [solver] torque_interp: exact, or linear (the report's method)",
     )
-
-
-def _load_run_config(args: argparse.Namespace) -> RunConfig:
-    config = load_config(args.config)
-    if args.torque_interp is not None:
-        config = dataclasses.replace(
-            config, solver=dataclasses.replace(config.solver, torque_interp=args.torque_interp)
-        )
-    return config
-
-
-def _print_results(results: RunResults, out: Path) -> None:
-    for r in results.scenarios:
-        s = r.summary()
-        violation = s["limit_violation_time"]
-        print(
-            f"{r.name:<16} {r.controller:<16} {s['status']:<10} "
-            f"max error ratio {s['max_ee_error_ratio']:.3e}  "
-            f"final {s['final_ee_error_ratio']:.3e}  "
-            f"limits left at {'-' if violation is None else f'{violation:.3f} s'}  "
-            f"simulation {s['wall_s']:.3f} s ({s['nfev']} evaluations)"
-        )
-    print(f"wrote {out}")
-
-
-def _cmd_run(args: argparse.Namespace) -> int:
-    names = tuple(args.scenarios) or SCENARIO_NAMES
-    check_names(names)
-    config = _load_run_config(args)
-    _refuse_existing(args.out, args.force)
-    controllers = CONTROLLER_NAMES if args.controller == "all" else (args.controller,)
-    results = run(config, names, urdf=args.urdf, controllers=controllers)
-    write_run(results, args.out, force=args.force)
-    _print_results(results, args.out)
-    return EXIT_OK
-
-
-def _cmd_report(args: argparse.Namespace) -> int:
-    config = _load_run_config(args)
-    _refuse_existing(args.out, args.force)
-    with SweepsInBackground(config, args.urdf) as sweeps:
-        check = run_check(params=config.arm, urdf=args.urdf)
-        print(check.format_table())
-        results = run(config, SCENARIO_NAMES, urdf=args.urdf, controllers=CONTROLLER_NAMES)
-        write_report(results, check, args.out, force=args.force, sweeps=sweeps)
-    _print_results(results, args.out)
-    print(f"report: {args.out / 'report.md'}")
-    return EXIT_OK if check.passed else EXIT_FAILED
-
-
-def _cmd_view(args: argparse.Namespace) -> int:
-    from rrp_arm.live import LiveViewer, ViewerError
-    from rrp_arm.viewer import meshcat_available
-
-    if args.scenario is not None:
-        check_names([args.scenario])
-    if not meshcat_available():
-        raise ViewerError("meshcat is not installed: install the 'viz' extra")
-    config = _load_run_config(args)
-    setup = prepare(config, args.urdf)
-    result = run_scenario(setup, args.scenario, args.controller) if args.scenario else None
-    with LiveViewer(setup.arm, zmq_url=args.zmq_url, port=args.port) as viewer:
-        print(f"meshcat viewer: {viewer.url}", flush=True)
-        if not args.no_open:
-            webbrowser.open(viewer.url)
-        try:
-            if result is None:
-                viewer.display(setup.samples.q[0])
-                print("showing the arm at the plan's start; Ctrl-C quits", flush=True)
-                _wait_forever()
-            while True:
-                seconds = viewer.play(result, speed=args.speed)
-                print(
-                    f"playing {result.name} ({result.status}, {seconds:.1f} s); "
-                    "Enter replays, Ctrl-C quits",
-                    flush=True,
-                )
-                if not _wait_for_enter():
-                    _wait_forever()
-        except KeyboardInterrupt:
-            print("viewer closed", file=sys.stderr)
-    return EXIT_OK
-
-
-def _wait_for_enter() -> bool:
-    """Wait for Enter on stdin; False when there is no terminal to read (EOF)."""
-    try:
-        input()
-    except EOFError:
-        return False
-    return True
-
-
-def _wait_forever() -> None:
-    while True:  # until Ctrl-C (or SIGINT from a parent process)
-        time.sleep(3600)
-
-
-def _print_sweep(results, out: Path) -> None:
-    s = results.summary()
-    lin = s["linearisation"]
-    sims = s["simulations"]
-    print(
-        f"{sum(sims.values())} simulations: start offset {sims['dz']} "
-        f"({s['wall_s']['dz']:.2f} s), payload {sims['M']} ({s['wall_s']['M']:.2f} s), "
-        f"map {sims['map']} ({s['wall_s']['map']:.2f} s)"
-    )
-    sigma = lin["sigma_max_position_block"]
-    print(
-        f"linearised open loop: largest singular value of Phi_qq(T) {sigma:.4g}, "
-        f"tip amplification {lin['sigma_max_tip']:.4g} m/m"
-    )
-    print(f"wrote {out}")
-
-
-def _cmd_sweep(args: argparse.Namespace) -> int:
-    config = _load_run_config(args)
-    _refuse_existing(args.out, args.force)
-    results = run_sweep(
-        config, args.out, force=args.force, urdf=args.urdf, progress=terminal_progress()
-    )
-    _print_sweep(results, args.out)
-    return EXIT_OK
-
-
-def _cmd_config(args: argparse.Namespace) -> int:
-    sys.stdout.write(dump_toml(load_config(args.config)))
-    return EXIT_OK
-
-
-def _refuse_existing(out: Path, force: bool) -> None:
-    # Checked before the work starts, and again (atomically) when the outputs are moved in.
-    if out.exists() and not force:
-        raise OutputError(out, "the folder exists (use --force to replace what a run writes)")
-
-
-def _cmd_check(args: argparse.Namespace) -> int:
-    params = load_config(args.config).arm
-    report = run_check(params=params, urdf=args.urdf, samples=args.samples, seed=args.seed)
-    payload = json.dumps(report.as_json_dict())
-    if args.json_out is not None:
-        _write(args.json_out, payload + "\n")
-    print(payload if args.json else report.format_table())
-    return EXIT_OK if report.passed else EXIT_FAILED
-
-
-def _cmd_urdf(args: argparse.Namespace) -> int:
-    text = render_urdf(load_config(args.config).arm)
-    if args.out is None:
-        sys.stdout.write(text)
-    else:
-        _write(args.out, text)
-        print(f"wrote {args.out}", file=sys.stderr)
-    return EXIT_OK
-
-
-def _write(path: Path, text: str) -> None:
-    if not path.parent.is_dir():
-        raise OutputError(path, f"the folder {path.parent} does not exist")
-    try:
-        write_text_atomic(path, text)
-    except OSError as exc:
-        raise OutputError(path, exc.strerror or str(exc)) from None
 
 
 def main(argv: list[str] | None = None) -> int:
