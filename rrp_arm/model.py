@@ -53,17 +53,6 @@ class ArmModel:
         """Magnitude of gravity along −z of the world [m/s²]."""
         return float(-self.model.gravity.linear[2])
 
-    def joint_id(self, name: str) -> int:
-        """Pinocchio joint id of an actuated joint.
-
-        Args:
-            name: One of ``theta1``, ``theta2``, ``d3``.
-
-        Returns:
-            The joint id (1, 2 or 3).
-        """
-        return int(self.model.getJointId(name))
-
 
 def _payload_frame(model: pin.Model) -> pin.Frame:
     # Pinocchio merges the fixed payload link into joint d3 and keeps the link's inertia on the
