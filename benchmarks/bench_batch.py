@@ -17,9 +17,9 @@ import time
 import numpy as np
 import pinocchio as pin
 
-from rrp_arm.batch import BatchSimulator, Spec
-from rrp_arm.config import RunConfig
-from rrp_arm.scenarios import prepare
+from rrp_arm.sim.batch import BatchSimulator, Spec
+from rrp_arm.study.config import RunConfig
+from rrp_arm.study.scenarios import prepare
 
 
 def raw_aba_per_state(model: pin.Model, n: int, threads: int, repeat: int = 400) -> float:

@@ -12,8 +12,8 @@ from __future__ import annotations
 import argparse
 import dataclasses
 
-from rrp_arm.config import RunConfig
-from rrp_arm.scenarios import prepare, run_scenario
+from rrp_arm.study.config import RunConfig
+from rrp_arm.study.scenarios import prepare, run_scenario
 
 
 def main() -> None:

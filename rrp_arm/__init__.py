@@ -5,8 +5,10 @@ Data flows one way: parameters → URDF → Pinocchio model → dynamics → che
 
 __version__ = "0.1.0"
 
-from rrp_arm.checker import CheckReport, CheckResult, run_check
-from rrp_arm.dynamics import ArmDynamics, JointWrench
+from rrp_arm.arm.dynamics import ArmDynamics, JointWrench
+from rrp_arm.arm.model import ArmModel, load_arm, with_payload
+from rrp_arm.arm.parameters import JOINT_NAMES, Q_LOWER, Q_UPPER, ArmParameters
+from rrp_arm.arm.urdf import render_urdf
 from rrp_arm.exceptions import (
     ModelError,
     NonFiniteError,
@@ -16,10 +18,8 @@ from rrp_arm.exceptions import (
     ShapeError,
     UnknownNameError,
 )
-from rrp_arm.identities import IdentityReport, check_identities
-from rrp_arm.model import ArmModel, load_arm, with_payload
-from rrp_arm.parameters import JOINT_NAMES, Q_LOWER, Q_UPPER, ArmParameters
-from rrp_arm.urdf import render_urdf
+from rrp_arm.verify.checker import CheckReport, CheckResult, run_check
+from rrp_arm.verify.identities import IdentityReport, check_identities
 
 __all__ = [
     "JOINT_NAMES",

@@ -9,6 +9,8 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
+
 
 class RRPArmError(Exception):
     """Base class of every error raised by rrp_arm."""
@@ -110,3 +112,48 @@ class OutputError(RRPArmError, OSError):
     def __str__(self) -> str:
         """One-line message (OSError would format its args otherwise)."""
         return f"cannot write {self.path}: {self.reason}"
+
+
+class ConfigError(RRPArmError, ValueError):
+    """A configuration file cannot be used.
+
+    Attributes:
+        source: The file.
+        reason: What is wrong, naming the table and key.
+    """
+
+    def __init__(self, source: str, reason: str) -> None:
+        self.source = source
+        self.reason = reason
+        super().__init__(f"{source}: {reason}")
+
+
+class PlanError(RRPArmError, ValueError):
+    """A plan cannot be followed: an end is unreachable or the path crosses a joint limit.
+
+    Attributes:
+        reason: What is wrong, naming the point or the time and the limit.
+    """
+
+    def __init__(self, reason: str) -> None:
+        self.reason = reason
+        super().__init__(reason)
+
+
+class ReachError(RRPArmError, ValueError):
+    """A task-space point cannot be reached within the joint limits.
+
+    Attributes:
+        point: The point [m].
+        reason: What is violated (which limit, or why no solution exists).
+    """
+
+    def __init__(self, point: Any, reason: str) -> None:
+        self.point = tuple(float(c) for c in np.asarray(point, dtype=float).ravel())
+        self.reason = reason
+        shown = ", ".join(f"{c:.4f}" for c in self.point)
+        super().__init__(f"point ({shown}) m is not reachable: {reason}")
+
+
+class ViewerError(RRPArmError):
+    """The live viewer cannot start: a busy port, a server that does not answer, no meshcat."""

@@ -6,8 +6,8 @@ import argparse
 import sys
 from pathlib import Path
 
-from rrp_arm.config import RunConfig, load_config
 from rrp_arm.exceptions import RRPArmError
+from rrp_arm.study.config import RunConfig, load_config
 
 
 def parse(description: str, default_out: str) -> tuple[RunConfig, Path]:

@@ -5,8 +5,8 @@ Usage: ``python scripts/forward_dynamics.py [--out out/sections] [--config FILE]
 
 from _common import parse
 
-from rrp_arm.pipeline import run
-from rrp_arm.plots import plot_ee_error, plot_joints
+from rrp_arm.io.pipeline import run
+from rrp_arm.io.plots import plot_ee_error, plot_joints
 
 if __name__ == "__main__":
     config, out = parse(__doc__.splitlines()[0], "out/sections")

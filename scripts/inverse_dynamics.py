@@ -5,8 +5,8 @@ Usage: ``python scripts/inverse_dynamics.py [--out out/sections] [--config FILE]
 
 from _common import parse
 
-from rrp_arm.pipeline import run
-from rrp_arm.plots import plot_torques
+from rrp_arm.io.pipeline import run
+from rrp_arm.io.plots import plot_torques
 
 if __name__ == "__main__":
     config, out = parse(__doc__.splitlines()[0], "out/sections")

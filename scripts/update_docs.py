@@ -13,7 +13,7 @@ import shutil
 import sys
 from pathlib import Path
 
-from rrp_arm.report import controllers_table, results_table
+from rrp_arm.io.report import controllers_table, results_table
 
 DOCS_FIGURES = (
     ("nominal", "torques"),

@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, settings
 
-from rrp_arm.dynamics import ArmDynamics
-from rrp_arm.model import ArmModel, load_arm
-from rrp_arm.parameters import Q_LOWER, Q_UPPER, ArmParameters
+from rrp_arm.arm.dynamics import ArmDynamics
+from rrp_arm.arm.model import ArmModel, load_arm
+from rrp_arm.arm.parameters import Q_LOWER, Q_UPPER, ArmParameters
 
 REPO = Path(__file__).resolve().parent.parent
 

@@ -1,6 +1,6 @@
 """Every entry point refuses bad input with one line, exit code 2, and nothing left behind.
 
-The command line is called in-process (``rrp_arm.cli.main``): the same code path as the console
+The command line is called in-process (``rrp_arm.app.cli.main``): the same code path as the console
 script, without the start-up cost of a new interpreter per case.
 """
 
@@ -11,9 +11,9 @@ import pinocchio as pin
 import pytest
 from conftest import COMMITTED_URDF, example_robot_urdf
 
-from rrp_arm.cli import main
-from rrp_arm.model import load_arm
-from rrp_arm.simulate import simulate
+from rrp_arm.app.cli import main
+from rrp_arm.arm.model import load_arm
+from rrp_arm.sim.simulate import simulate
 
 UNWRITABLE = "/sys/rrp-arm-out"  # even root cannot create entries in sysfs
 

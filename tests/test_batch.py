@@ -6,14 +6,14 @@ import json
 import numpy as np
 import pytest
 
-from rrp_arm.batch import BatchSimulator, Spec
-from rrp_arm.config import ControlConfig, RunConfig
 from rrp_arm.exceptions import ParameterError, UnknownNameError
-from rrp_arm.feedforward import FeedForward
-from rrp_arm.linearise import linearise
-from rrp_arm.plan import PlanError
-from rrp_arm.scenarios import prepare, run_scenario
-from rrp_arm.simulate import simulate
+from rrp_arm.motion.feedforward import FeedForward
+from rrp_arm.motion.plan import PlanError
+from rrp_arm.sim.batch import BatchSimulator, Spec
+from rrp_arm.sim.linearise import linearise
+from rrp_arm.sim.simulate import simulate
+from rrp_arm.study.config import ControlConfig, RunConfig
+from rrp_arm.study.scenarios import prepare, run_scenario
 
 CASES = {(0.0, 0.5): "nominal", (0.01, 0.5): "perturbed-start", (0.0, 0.6): "heavy-payload"}
 

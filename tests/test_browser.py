@@ -20,11 +20,11 @@ import pinocchio as pin
 import pytest
 from conftest import REPO
 
-from rrp_arm import pipeline
-from rrp_arm.config import RunConfig
-from rrp_arm.plan import StraightLinePlan
-from rrp_arm.urdf import COLORS
-from rrp_arm.viewer import CAMERA_OFFSET, CAMERA_TARGET
+from rrp_arm.arm.urdf import COLORS
+from rrp_arm.io import pipeline
+from rrp_arm.io.animation import CAMERA_OFFSET, CAMERA_TARGET
+from rrp_arm.motion.plan import StraightLinePlan
+from rrp_arm.study.config import RunConfig
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 SHOTS = REPO / "out" / "screenshots"

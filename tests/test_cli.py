@@ -5,9 +5,9 @@ import sys
 import pytest
 from conftest import COMMITTED_URDF
 
-from rrp_arm.cli import main
-from rrp_arm.parameters import ArmParameters
-from rrp_arm.urdf import render_urdf
+from rrp_arm.app.cli import main
+from rrp_arm.arm.parameters import ArmParameters
+from rrp_arm.arm.urdf import render_urdf
 
 
 def run(*args):
@@ -85,4 +85,4 @@ def test_console_script_is_installed():
         text=True,
         check=True,
     )
-    assert "rrp-arm" in result.stdout and "rrp_arm.cli:main" in result.stdout
+    assert "rrp-arm" in result.stdout and "rrp_arm.app.cli:main" in result.stdout

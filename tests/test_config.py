@@ -2,7 +2,7 @@ import tomllib
 
 import pytest
 
-from rrp_arm.config import (
+from rrp_arm.study.config import (
     SCENARIO_NAMES,
     ConfigError,
     RunConfig,

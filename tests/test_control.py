@@ -3,10 +3,10 @@ import dataclasses
 import numpy as np
 import pytest
 
-from rrp_arm.config import ControlConfig, RunConfig
-from rrp_arm.control import CONTROLLERS, make_controller
+from rrp_arm.control.base import CONTROLLERS, make_controller
 from rrp_arm.exceptions import UnknownNameError
-from rrp_arm.scenarios import prepare, run_scenario
+from rrp_arm.study.config import ControlConfig, RunConfig
+from rrp_arm.study.scenarios import prepare, run_scenario
 
 
 @pytest.fixture(scope="module")

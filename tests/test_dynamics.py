@@ -3,7 +3,7 @@ import pinocchio as pin
 import pytest
 from conftest import random_states
 
-from rrp_arm import closed_form as cf
+from rrp_arm.arm import closed_form as cf
 from rrp_arm.exceptions import NonFiniteError, ShapeError
 
 STATES = random_states(seed=3, n=20)

@@ -3,14 +3,14 @@
 import numpy as np
 import pytest
 
-from rrp_arm import closed_form as cf
-from rrp_arm.feedforward import (
+from rrp_arm.arm import closed_form as cf
+from rrp_arm.motion.feedforward import (
     FeedForward,
     InterpolatedFeedForward,
     joint_axis,
     plan_dynamics,
 )
-from rrp_arm.plan import StraightLinePlan
+from rrp_arm.motion.plan import StraightLinePlan
 
 sp = pytest.importorskip("sympy")
 

@@ -4,11 +4,11 @@ import pytest
 from conftest import example_robot_urdf
 
 from rrp_arm.exceptions import ParameterError
-from rrp_arm.identities import EXACT_RTOL, FD_RTOL, check_identities
+from rrp_arm.verify.identities import EXACT_RTOL, FD_RTOL, check_identities
 
 
 def _models():
-    from rrp_arm.model import load_arm
+    from rrp_arm.arm.model import load_arm
 
     return {
         "rrp_arm": lambda: load_arm().model,

@@ -2,9 +2,9 @@ import numpy as np
 import pytest
 from conftest import random_states
 
-from rrp_arm import closed_form as cf
-from rrp_arm.kinematics import ReachError, inverse_kinematics, inverse_kinematics_unchecked
-from rrp_arm.parameters import ArmParameters
+from rrp_arm.arm import closed_form as cf
+from rrp_arm.arm.kinematics import ReachError, inverse_kinematics, inverse_kinematics_unchecked
+from rrp_arm.arm.parameters import ArmParameters
 
 
 def _on_branch(q):

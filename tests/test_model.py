@@ -3,10 +3,10 @@ import pinocchio as pin
 import pytest
 from conftest import COMMITTED_URDF, random_states
 
-from rrp_arm.dynamics import ArmDynamics
+from rrp_arm.arm.dynamics import ArmDynamics
+from rrp_arm.arm.model import load_arm, with_payload
+from rrp_arm.arm.parameters import JOINT_NAMES, Q_LOWER, Q_UPPER, ArmParameters
 from rrp_arm.exceptions import ModelError, ParameterError
-from rrp_arm.model import load_arm, with_payload
-from rrp_arm.parameters import JOINT_NAMES, Q_LOWER, Q_UPPER, ArmParameters
 
 
 def test_joints_limits_gravity_and_frames(arm):

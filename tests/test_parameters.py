@@ -3,8 +3,8 @@ import math
 
 import pytest
 
+from rrp_arm.arm.parameters import Q_LOWER, Q_UPPER, ArmParameters, rod_mass
 from rrp_arm.exceptions import ParameterError
-from rrp_arm.parameters import Q_LOWER, Q_UPPER, ArmParameters, rod_mass
 
 
 def test_rod_masses_match_the_report(params):

@@ -10,12 +10,12 @@ import pinocchio as pin
 import pytest
 
 import rrp_arm
-from rrp_arm import pipeline
-from rrp_arm.config import RunConfig
-from rrp_arm.outputs import PLAN_COLUMNS, SIMULATION_COLUMNS
-from rrp_arm.parameters import ArmParameters
-from rrp_arm.plots import FIGURES
-from rrp_arm.urdf import render_urdf
+from rrp_arm.arm.parameters import ArmParameters
+from rrp_arm.arm.urdf import render_urdf
+from rrp_arm.io import pipeline
+from rrp_arm.io.plots import FIGURES
+from rrp_arm.io.tables import PLAN_COLUMNS, SIMULATION_COLUMNS
+from rrp_arm.study.config import RunConfig
 
 SCENARIOS = ("nominal", "perturbed-start", "heavy-payload")
 

@@ -4,10 +4,10 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from rrp_arm import closed_form as cf
+from rrp_arm.arm import closed_form as cf
+from rrp_arm.arm.kinematics import inverse_kinematics_unchecked
 from rrp_arm.exceptions import ParameterError, UnknownNameError
-from rrp_arm.kinematics import inverse_kinematics_unchecked
-from rrp_arm.plan import PlanError, StraightLinePlan, time_scaling
+from rrp_arm.motion.plan import PlanError, StraightLinePlan, time_scaling
 
 A = (0.35, 0.0, 0.50)
 B = (0.0, 0.35, 0.70)

@@ -13,12 +13,12 @@ import numpy as np
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
-from rrp_arm import closed_form as cf
-from rrp_arm.dynamics import ArmDynamics
-from rrp_arm.kinematics import ReachError, inverse_kinematics
-from rrp_arm.model import load_arm
-from rrp_arm.parameters import Q_LOWER, Q_UPPER, ArmParameters
-from rrp_arm.plan import PlanError, StraightLinePlan
+from rrp_arm.arm import closed_form as cf
+from rrp_arm.arm.dynamics import ArmDynamics
+from rrp_arm.arm.kinematics import ReachError, inverse_kinematics
+from rrp_arm.arm.model import load_arm
+from rrp_arm.arm.parameters import Q_LOWER, Q_UPPER, ArmParameters
+from rrp_arm.motion.plan import PlanError, StraightLinePlan
 
 RTOL = 1e-10
 

@@ -2,11 +2,11 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from rrp_arm.config import RunConfig
-from rrp_arm.model import load_arm
-from rrp_arm.parameters import Q_LOWER, Q_UPPER
-from rrp_arm.scenarios import prepare, run_scenario
-from rrp_arm.simulate import QD_BLOWUP, simulate
+from rrp_arm.arm.model import load_arm
+from rrp_arm.arm.parameters import Q_LOWER, Q_UPPER
+from rrp_arm.sim.simulate import QD_BLOWUP, simulate
+from rrp_arm.study.config import RunConfig
+from rrp_arm.study.scenarios import prepare, run_scenario
 
 T_GRID = np.arange(2001) * 1e-3
 

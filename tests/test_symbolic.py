@@ -3,7 +3,7 @@
 Section 1a derives the equations of motion from the bodies' kinetic and potential energies
 (Lagrange); section 1b states H, C and G in closed form. Here the energies are built from the
 geometry alone (positions and rotations of each body), and the closed form that the package uses
-(``rrp_arm.closed_form``) is evaluated on sympy symbols: every difference must simplify to zero,
+(``rrp_arm.arm.closed_form``) is evaluated on sympy symbols: every difference must simplify to zero,
 for all parameter values, not only the defaults.
 """
 
@@ -13,7 +13,7 @@ import pytest
 
 sp = pytest.importorskip("sympy")
 
-from rrp_arm import closed_form as cf  # noqa: E402
+from rrp_arm.arm import closed_form as cf  # noqa: E402
 
 t1, t2, d3 = sp.symbols("theta1 theta2 d3", real=True)
 w1, w2, v3 = sp.symbols("dtheta1 dtheta2 dd3", real=True)

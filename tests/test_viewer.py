@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 import umsgpack
 
-from rrp_arm import pipeline
-from rrp_arm.config import RunConfig
-from rrp_arm.viewer import ANIMATION_FPS, ArmScene, RecordingWindow, recorded_visualizer
+from rrp_arm.io import pipeline
+from rrp_arm.io.animation import ANIMATION_FPS, ArmScene, RecordingWindow, recorded_visualizer
+from rrp_arm.study.config import RunConfig
 
 
 @pytest.fixture(scope="module")
@@ -80,7 +80,7 @@ def test_run_without_meshcat_skips_animations_with_one_warning(tmp_path):
         "        if name == 'meshcat' or name.startswith('meshcat.'):\n"
         "            raise ImportError('blocked for the test')\n"
         "sys.meta_path.insert(0, Block())\n"
-        "from rrp_arm.cli import main\n"
+        "from rrp_arm.app.cli import main\n"
         f"sys.exit(main(['run', 'nominal', '--out', {str(out)!r}]))\n"
     )
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)

@@ -1,0 +1,232 @@
+"""The ``rrp-arm`` command line: thin wrappers that parse, call the library and write files.
+
+Every failure the user can cause ends with one line on stderr and exit code 2; a failed check
+ends with exit code 1.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import typing
+import warnings
+from pathlib import Path
+from typing import NoReturn
+
+from rrp_arm import __version__
+from rrp_arm.app import commands
+from rrp_arm.app.commands import EXIT_USAGE
+from rrp_arm.control import controller_names
+from rrp_arm.exceptions import RRPArmError
+from rrp_arm.study.schema import DEFAULT_SCENARIOS, SolverConfig
+from rrp_arm.verify.checker import DEFAULT_SAMPLES, DEFAULT_SEED
+
+
+class _Parser(argparse.ArgumentParser):
+    """An argparse parser whose errors are one line (argparse prints the usage too)."""
+
+    def error(self, message: str) -> NoReturn:
+        """Print ``rrp-arm: error: ...`` on one line and exit 2."""
+        self.exit(EXIT_USAGE, f"{self.prog}: error: {message}\n")
+
+
+def _int_at_least(minimum: int):
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(
+                f"expected an integer >= {minimum}, got {text!r}"
+            ) from None
+        if value < minimum:
+            raise argparse.ArgumentTypeError(f"expected an integer >= {minimum}, got {value}")
+        return value
+
+    return parse
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number > 0, got {text!r}") from None
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"expected a number > 0, got {text}")
+    return value
+
+
+def _choices(table: type, key: str) -> tuple[str, ...]:
+    """The values a ``Literal`` key of the schema takes."""
+    return typing.get_args(table.model_fields[key].annotation)
+
+
+def _build_parser() -> argparse.ArgumentParser:
+    scenarios = ", ".join(DEFAULT_SCENARIOS)
+    controllers = controller_names()
+    parser = _Parser(prog="rrp-arm", description="Dynamics of a 3-DoF RRP arm with Pinocchio.")
+    parser.add_argument("--version", action="version", version=f"rrp-arm {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    check = sub.add_parser(
+        "check",
+        help="compare Pinocchio with the report's closed-form dynamics",
+        description="Compare Pinocchio (from the URDF) with the report's closed form (from the "
+        "parameters) at random and edge states. Exit 0 if every check passes, 1 otherwise.",
+    )
+    check.add_argument(
+        "--samples",
+        type=_int_at_least(1),
+        default=DEFAULT_SAMPLES,
+        help=f"number of random states (default {DEFAULT_SAMPLES})",
+    )
+    check.add_argument(
+        "--seed", type=_int_at_least(0), default=DEFAULT_SEED, help="random seed (default 0)"
+    )
+    check.add_argument("--json", action="store_true", help="print the results as JSON")
+    check.add_argument(
+        "--json-out", type=Path, metavar="FILE", help="also write the JSON results to FILE"
+    )
+    check.add_argument(
+        "--urdf", type=Path, metavar="FILE", help="URDF for Pinocchio (default: rendered)"
+    )
+    check.set_defaults(handler=commands.cmd_check)
+
+    check.add_argument(
+        "--config", type=Path, metavar="FILE", help="TOML file whose [arm] is checked"
+    )
+
+    urdf = sub.add_parser(
+        "urdf",
+        help="render the arm's URDF",
+        description="Render the URDF of the arm from the default parameters (or a config's [arm]).",
+    )
+    urdf.add_argument("--out", type=Path, metavar="FILE", help="write to FILE (default: stdout)")
+    urdf.add_argument("--config", type=Path, metavar="FILE", help="TOML file with an [arm] table")
+    urdf.set_defaults(handler=commands.cmd_urdf)
+
+    run = sub.add_parser(
+        "run",
+        help="plan, compute the efforts and simulate the scenarios",
+        description="Plan the straight line, compute the feed-forward efforts and the joint-2 "
+        "reaction, and simulate each scenario (default: all of them). Writes CSV files, figures "
+        "and summary.json into DIR.",
+    )
+    run.add_argument(
+        "scenarios",
+        nargs="*",
+        metavar="SCENARIO",
+        help=f"scenarios of the configuration (default: all; built in: {scenarios}; more "
+        "from [scenarios.NAME] tables)",
+    )
+    _add_run_options(run, default_out="out")
+    run.add_argument(
+        "--controller",
+        choices=(*controllers, "all"),
+        default="open-loop",
+        help="controller of the simulated arm (default open-loop; all: every one)",
+    )
+    run.set_defaults(handler=commands.cmd_run)
+
+    report = sub.add_parser(
+        "report",
+        help="the main job: checker, all scenarios, and report.md",
+        description="Run the checker and every scenario; write their outputs, check.json and "
+        "report.md into DIR.",
+    )
+    _add_run_options(report, default_out="out")
+    report.set_defaults(handler=commands.cmd_report, scenarios=[])
+
+    view = sub.add_parser(
+        "view",
+        help="watch a scenario in meshcat (live, in the browser)",
+        description="Start a meshcat viewer (or connect to one), show the arm, and play the "
+        "scenario's simulated motion beside the plan's translucent ghost. Without a scenario, "
+        "show the arm at the plan's start. Enter replays; Ctrl-C quits.",
+    )
+    view.add_argument(
+        "scenario",
+        nargs="?",
+        metavar="SCENARIO",
+        help=f"a scenario of the configuration ({scenarios}, ...)",
+    )
+    view.add_argument(
+        "--controller", choices=controllers, default="open-loop", help="controller to run"
+    )
+    view.add_argument("--zmq-url", metavar="URL", help="use the meshcat server at URL")
+    view.add_argument("--port", type=_int_at_least(1), help="web port of the server to start")
+    view.add_argument("--no-open", action="store_true", help="do not open a browser")
+    view.add_argument(
+        "--speed", type=_positive_float, default=1.0, help="playback speed (default 1: real time)"
+    )
+    view.add_argument("--config", type=Path, metavar="FILE", help="TOML file over the defaults")
+    view.add_argument("--urdf", type=Path, metavar="FILE", help="URDF to use")
+    view.set_defaults(handler=commands.cmd_view, torque_interp=None)
+
+    sweep = sub.add_parser(
+        "sweep",
+        help="sensitivity sweeps over the start offset and the payload, per controller",
+        description="Sweep the start offset and the payload for the [sweep] controllers (by "
+        "default every one: δz in 41 values over ±2 cm, M in 51 over 0.3 to 0.8 kg), map (δz, M) "
+        "(21 × 21, open loop and computed torque), and linearise the open loop along the plan. "
+        "Writes CSV files, figures and summary.json into DIR.",
+    )
+    sweep.add_argument(
+        "--out", type=Path, default=Path("out/sweep"), metavar="DIR", help="output folder"
+    )
+    sweep.add_argument("--config", type=Path, metavar="FILE", help="TOML file over the defaults")
+    sweep.add_argument("--urdf", type=Path, metavar="FILE", help="URDF to use")
+    sweep.add_argument(
+        "--force", action="store_true", help="write into an existing DIR (replaces what it writes)"
+    )
+    sweep.set_defaults(handler=commands.cmd_sweep, torque_interp=None)
+
+    config = sub.add_parser(
+        "config",
+        help="print the complete default configuration as TOML",
+        description="Print the complete configuration (the defaults, or FILE applied to them) as "
+        "TOML, every key with its unit.",
+    )
+    config.add_argument("--config", type=Path, metavar="FILE", help="apply FILE to the defaults")
+    config.set_defaults(handler=commands.cmd_config)
+    return parser
+
+
+def _add_run_options(parser: argparse.ArgumentParser, default_out: str) -> None:
+    parser.add_argument(
+        "--out", type=Path, default=Path(default_out), metavar="DIR", help="output folder"
+    )
+    parser.add_argument("--config", type=Path, metavar="FILE", help="TOML file over the defaults")
+    parser.add_argument(
+        "--urdf", type=Path, metavar="FILE", help="URDF to use (default: rendered from [arm])"
+    )
+    parser.add_argument(
+        "--force", action="store_true", help="write into an existing DIR (replaces what it writes)"
+    )
+    parser.add_argument(
+        "--torque-interp",
+        choices=_choices(SolverConfig, "torque_interp"),
+        help="override [solver] torque_interp: exact, or linear (the report's method)",
+    )
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the command line.
+
+    Args:
+        argv: Arguments without the program name (default: ``sys.argv[1:]``).
+
+    Returns:
+        The exit code: 0 success, 1 a check failed, 2 bad input.
+    """
+    # Library warnings (a skipped animation, ...) as one line each.
+    warnings.formatwarning = lambda message, *_, **__: f"rrp-arm: warning: {message}\n"
+    args = _build_parser().parse_args(argv)
+    try:
+        return args.handler(args)
+    except RRPArmError as exc:
+        print(f"rrp-arm: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print("rrp-arm: interrupted", file=sys.stderr)
+        return 130

@@ -1,0 +1,204 @@
+"""What each ``rrp-arm`` subcommand does, once :mod:`rrp_arm.app.cli` has parsed its arguments.
+
+Each handler takes the parsed arguments, calls the library, writes files and prints a summary;
+it returns the exit code. Errors are raised as :class:`~rrp_arm.exceptions.RRPArmError` and
+turned into one line by :func:`rrp_arm.app.cli.main`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+import webbrowser
+from pathlib import Path
+
+from rrp_arm.app.background import SweepsInBackground
+from rrp_arm.app.progress import terminal_progress
+from rrp_arm.arm.urdf import render_urdf
+from rrp_arm.exceptions import OutputError
+from rrp_arm.io.atomic import write_text_atomic
+from rrp_arm.io.writers import write_output, write_report, write_study, write_sweeps
+from rrp_arm.study.config import RunConfig
+from rrp_arm.study.config_file import dump_toml, load_config
+from rrp_arm.study.run import StudyResults, resolve_controllers, run_study
+from rrp_arm.study.scenarios import check_scenarios, prepare, run_scenario
+from rrp_arm.study.sweep import SweepResults, run_sweeps
+from rrp_arm.verify.checker import run_check
+
+EXIT_OK = 0
+EXIT_FAILED = 1
+EXIT_USAGE = 2
+
+
+def _load_run_config(args: argparse.Namespace) -> RunConfig:
+    config = load_config(args.config)
+    if getattr(args, "torque_interp", None) is not None:
+        config = config.with_changes(solver={"torque_interp": args.torque_interp})
+    return config
+
+
+def _print_results(results: StudyResults, out: Path) -> None:
+    for r in results.results():
+        s = r.to_document()
+        violation = s["limit_violation_time"]
+        print(
+            f"{r.name:<16} {r.controller:<16} {s['status']:<10} "
+            f"max error ratio {s['max_ee_error_ratio']:.3e}  "
+            f"final {s['final_ee_error_ratio']:.3e}  "
+            f"limits left at {'-' if violation is None else f'{violation:.3f} s'}  "
+            f"simulation {s['wall_s']:.3f} s ({s['nfev']} evaluations)"
+        )
+    print(f"wrote {out}")
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    """``rrp-arm run``: simulate the scenarios under the controllers; write DIR."""
+    config = _load_run_config(args)
+    names = tuple(args.scenarios) or tuple(config.scenarios)
+    check_scenarios(config, names)
+    controllers = resolve_controllers(args.controller)
+    _refuse_existing(args.out, args.force)
+    results = run_study(config, names, controllers, urdf=args.urdf)
+    write_output(args.out, lambda stage: write_study(results, stage), force=args.force)
+    _print_results(results, args.out)
+    return EXIT_OK
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    """``rrp-arm report``: checker, scenarios, controllers and sweeps; write DIR and report.md."""
+    config = _load_run_config(args)
+    _refuse_existing(args.out, args.force)
+    with SweepsInBackground(config, args.urdf) as sweeps:
+        check = run_check(params=config.arm, urdf=args.urdf)
+        print(check.format_table())
+        results = run_study(config, None, resolve_controllers("all"), urdf=args.urdf)
+        write_output(
+            args.out,
+            lambda stage: write_report(results, check, stage, sweeps.result),
+            force=args.force,
+        )
+    _print_results(results, args.out)
+    print(f"report: {args.out / 'report.md'}")
+    return EXIT_OK if check.passed else EXIT_FAILED
+
+
+def cmd_view(args: argparse.Namespace) -> int:
+    """``rrp-arm view``: the live meshcat viewer, until Ctrl-C."""
+    from rrp_arm.app.live import LiveViewer, ViewerError
+    from rrp_arm.io.animation import meshcat_available
+
+    config = _load_run_config(args)
+    if args.scenario is not None:
+        check_scenarios(config, [args.scenario])
+    resolve_controllers(args.controller)
+    if not meshcat_available():
+        raise ViewerError("meshcat is not installed: install the 'viz' extra")
+    setup = prepare(config, args.urdf)
+    result = run_scenario(setup, args.scenario, args.controller) if args.scenario else None
+    with LiveViewer(setup.arm, zmq_url=args.zmq_url, port=args.port) as viewer:
+        print(f"meshcat viewer: {viewer.url}", flush=True)
+        if not args.no_open:
+            webbrowser.open(viewer.url)
+        try:
+            if result is None:
+                viewer.display(setup.samples.q[0])
+                print("showing the arm at the plan's start; Ctrl-C quits", flush=True)
+                _wait_forever()
+            while True:
+                seconds = viewer.play(result, speed=args.speed)
+                print(
+                    f"playing {result.name} ({result.status}, {seconds:.1f} s); "
+                    "Enter replays, Ctrl-C quits",
+                    flush=True,
+                )
+                if not _wait_for_enter():
+                    _wait_forever()
+        except KeyboardInterrupt:
+            print("viewer closed", file=sys.stderr)
+    return EXIT_OK
+
+
+def _wait_for_enter() -> bool:
+    """Wait for Enter on stdin; False when there is no terminal to read (EOF)."""
+    try:
+        input()
+    except EOFError:
+        return False
+    return True
+
+
+def _wait_forever() -> None:
+    while True:  # until Ctrl-C (or SIGINT from a parent process)
+        time.sleep(3600)
+
+
+def _print_sweep(results: SweepResults, out: Path) -> None:
+    s = results.to_document()
+    lin = s["linearisation"]
+    sims = s["simulations"]
+    print(
+        f"{sum(sims.values())} simulations: start offset {sims['dz']} "
+        f"({s['wall_s']['dz']:.2f} s), payload {sims['M']} ({s['wall_s']['M']:.2f} s), "
+        f"map {sims['map']} ({s['wall_s']['map']:.2f} s)"
+    )
+    sigma = lin["sigma_max_position_block"]
+    print(
+        f"linearised open loop: largest singular value of Phi_qq(T) {sigma:.4g}, "
+        f"tip amplification {lin['sigma_max_tip']:.4g} m/m"
+    )
+    print(f"wrote {out}")
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    """``rrp-arm sweep``: the sensitivity sweeps and the linearisation; write DIR."""
+    config = _load_run_config(args)
+    _refuse_existing(args.out, args.force)
+    results = run_sweeps(prepare(config, args.urdf), terminal_progress())
+    write_output(args.out, lambda stage: write_sweeps(results, stage), force=args.force)
+    _print_sweep(results, args.out)
+    return EXIT_OK
+
+
+def cmd_config(args: argparse.Namespace) -> int:
+    """``rrp-arm config``: print the complete configuration as TOML."""
+    sys.stdout.write(dump_toml(load_config(args.config)))
+    return EXIT_OK
+
+
+def _refuse_existing(out: Path, force: bool) -> None:
+    # Checked before the work starts, and again (atomically) when the outputs are moved in.
+    if out.exists() and not force:
+        raise OutputError(out, "the folder exists (use --force to replace what a run writes)")
+
+
+def cmd_check(args: argparse.Namespace) -> int:
+    """``rrp-arm check``: Pinocchio against the closed form; exit 1 if a check fails."""
+    params = load_config(args.config).arm
+    report = run_check(params=params, urdf=args.urdf, samples=args.samples, seed=args.seed)
+    payload = json.dumps(report.as_json_dict())
+    if args.json_out is not None:
+        _write(args.json_out, payload + "\n")
+    print(payload if args.json else report.format_table())
+    return EXIT_OK if report.passed else EXIT_FAILED
+
+
+def cmd_urdf(args: argparse.Namespace) -> int:
+    """``rrp-arm urdf``: render the URDF to stdout or a file."""
+    text = render_urdf(load_config(args.config).arm)
+    if args.out is None:
+        sys.stdout.write(text)
+    else:
+        _write(args.out, text)
+        print(f"wrote {args.out}", file=sys.stderr)
+    return EXIT_OK
+
+
+def _write(path: Path, text: str) -> None:
+    if not path.parent.is_dir():
+        raise OutputError(path, f"the folder {path.parent} does not exist")
+    try:
+        write_text_atomic(path, text)
+    except OSError as exc:
+        raise OutputError(path, exc.strerror or str(exc)) from None

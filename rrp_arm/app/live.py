@@ -1,0 +1,183 @@
+"""The live meshcat viewer: a server on loopback, the arm and the plan's ghost in the browser.
+
+>>> from rrp_arm.app.live import LiveViewer            # doctest: +SKIP
+>>> from rrp_arm.arm.model import load_arm             # doctest: +SKIP
+>>> viewer = LiveViewer(load_arm())                # starts a meshcat server   # doctest: +SKIP
+>>> print(viewer.url)                              # open it in a browser      # doctest: +SKIP
+>>> viewer.display([0.3, -0.5, 0.2])               # doctest: +SKIP
+>>> viewer.close()                                 # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import re
+import socket
+import subprocess
+import sys
+import time
+from collections.abc import Sequence
+
+from rrp_arm.arm.model import ArmModel
+from rrp_arm.exceptions import ViewerError
+from rrp_arm.io.animation import ANIMATION_FPS, ArmScene
+from rrp_arm.study.scenarios import ScenarioResult
+
+SERVER_TIMEOUT = 3.0
+"""Seconds to wait for a meshcat server to answer (or to start)."""
+
+
+def check_port_free(port: int) -> None:
+    """Refuse a web port that is out of range or already in use on loopback.
+
+    Raises:
+        ViewerError: The port is not in 1..65535, or something listens on it.
+    """
+    if not 1 <= port <= 65535:
+        raise ViewerError(f"invalid port {port}: expected 1 to 65535")
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as probe:
+        try:
+            probe.bind(("127.0.0.1", port))
+        except OSError:
+            raise ViewerError(f"port {port} is already in use on 127.0.0.1") from None
+
+
+def check_server(zmq_url: str, timeout: float = SERVER_TIMEOUT) -> str:
+    """Ask a meshcat server for its web address, giving up after ``timeout`` seconds.
+
+    meshcat's own client would wait forever for an answer; this asks first, with a deadline.
+
+    Args:
+        zmq_url: The server's ZeroMQ address, e.g. ``tcp://127.0.0.1:6000``.
+        timeout: Seconds to wait [s].
+
+    Returns:
+        The server's web URL.
+
+    Raises:
+        ViewerError: The address is malformed or nothing answers in time.
+    """
+    import zmq
+
+    if not re.fullmatch(r"(tcp|ipc)://\S+", zmq_url):
+        raise ViewerError(f"invalid --zmq-url {zmq_url!r}: expected tcp://HOST:PORT")
+    context = zmq.Context.instance()
+    sock = context.socket(zmq.REQ)
+    sock.setsockopt(zmq.LINGER, 0)
+    try:
+        sock.connect(zmq_url)
+        sock.send(b"url")
+        if not sock.poll(int(timeout * 1000)):
+            raise ViewerError(f"no meshcat server answers at {zmq_url} within {timeout:g} s")
+        return sock.recv().decode("utf-8")
+    except zmq.ZMQError as exc:
+        raise ViewerError(f"cannot reach a meshcat server at {zmq_url}: {exc}") from None
+    finally:
+        sock.close()
+
+
+def start_server(port: int | None = None, timeout: float = 10.0):
+    """Start ``rrp_arm.app.meshcat_server`` as a child process and wait for its addresses.
+
+    Args:
+        port: Web port (default: the first free one from 7000).
+        timeout: Seconds to wait for the server to start [s].
+
+    Returns:
+        (process, zmq_url, web_url).
+
+    Raises:
+        ViewerError: The port is busy, or the server did not start.
+    """
+    if port is not None:
+        check_port_free(port)
+    args = [sys.executable, "-u", "-m", "rrp_arm.app.meshcat_server"]
+    if port is not None:
+        args += ["--port", str(port)]
+    proc = subprocess.Popen(
+        args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True
+    )
+    urls: dict[str, str] = {}
+    deadline = time.monotonic() + timeout
+    while len(urls) < 2:
+        line = proc.stdout.readline()
+        if not line:
+            err = proc.stderr.read().strip().splitlines()
+            proc.wait()
+            raise ViewerError(
+                f"the meshcat server did not start: {err[-1] if err else 'no output'}"
+            )
+        key, _, value = line.strip().partition("=")
+        if key in ("zmq_url", "web_url"):
+            urls[key] = value
+        if time.monotonic() > deadline:
+            proc.kill()
+            raise ViewerError(f"the meshcat server did not start within {timeout:g} s")
+    return proc, urls["zmq_url"], urls["web_url"]
+
+
+class LiveViewer:
+    """The arm in a live meshcat viewer, with the plan's ghost and the tip paths.
+
+    Args:
+        arm: The arm to show.
+        zmq_url: Connect to this running meshcat server instead of starting one.
+        port: Web port of the server to start (ignored with ``zmq_url``).
+
+    Raises:
+        ViewerError: See :func:`check_server` and :func:`start_server`.
+    """
+
+    def __init__(self, arm: ArmModel, *, zmq_url: str | None = None, port: int | None = None):
+        import meshcat
+
+        self._proc = None
+        if zmq_url is None:
+            self._proc, zmq_url, self.url = start_server(port)
+        else:
+            self.url = check_server(zmq_url)
+        self.zmq_url = zmq_url
+        # meshcat prints its own "You can open the visualizer..." line; the CLI prints the URL.
+        with contextlib.redirect_stdout(io.StringIO()):
+            self.vis = meshcat.Visualizer(zmq_url=zmq_url)
+        self.scene = ArmScene(arm, self.vis)
+
+    def display(self, q: Sequence[float], q_plan: Sequence[float] | None = None) -> None:
+        """Show the arm at ``q`` (and the ghost at ``q_plan``, default: with it)."""
+        self.scene.display(q, q_plan)
+
+    def play(self, result: ScenarioResult, speed: float = 1.0) -> float:
+        """Play a scenario: the simulated arm, the plan's ghost and both tip paths.
+
+        Args:
+            result: The scenario's results.
+            speed: Playback speed, 1 for real time.
+
+        Returns:
+            How long the playback lasts [s].
+        """
+        dt = float(result.samples.t[1] - result.samples.t[0])
+        stride = max(1, round(1.0 / (ANIMATION_FPS * dt)))
+        self.scene.draw_paths(result.samples.p, result.p_world_ee)
+        self.scene.display(result.simulation.q[0], result.samples.q[0])
+        anim = self.scene.animation(
+            result.simulation.q, result.samples.q, stride=stride, fps=speed / (stride * dt)
+        )
+        self.vis.set_animation(anim, play=True, repetitions=1)
+        return float(result.samples.t[-1] - result.samples.t[0]) / speed
+
+    def close(self) -> None:
+        """Stop the server this viewer started (a server given by ``zmq_url`` is left alone)."""
+        if self._proc is not None:
+            self._proc.kill()
+            self._proc.wait()
+            self._proc = None
+
+    def __enter__(self) -> LiveViewer:
+        """Use as a context manager: the server stops on exit."""
+        return self
+
+    def __exit__(self, *exc) -> None:
+        """Stop the server."""
+        self.close()

@@ -1,0 +1,250 @@
+r"""Rigid-body dynamics of the arm with Pinocchio.
+
+Conventions: ``q = (θ1 [rad], θ2 [rad], d3 [m])``; efforts ``τ = (τ1 [N·m], τ2 [N·m], f3 [N])``;
+end-effector forces are given in the world frame and act at the ``ee`` point, so that
+
+.. math:: H(q)\ddot q + C(q, \dot q)\dot q + G(q) = \tau + J_L(q)^T F_e .
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+import numpy.typing as npt
+import pinocchio as pin
+
+from rrp_arm._validation import as_vector
+from rrp_arm.arm.model import ArmModel
+
+NV = 3
+
+
+class JointWrench(NamedTuple):
+    """Spatial force that a joint transmits from the parent body to the child body.
+
+    Both parts are expressed in the child's joint frame, about the joint's origin.
+
+    Attributes:
+        force: Linear part [N], shape (3,).
+        torque: Angular part [N·m], shape (3,).
+    """
+
+    force: np.ndarray
+    torque: np.ndarray
+
+
+class ArmDynamics:
+    """Pinocchio's algorithms on the arm, with checked inputs and world-frame tip forces.
+
+    One instance owns one ``pinocchio.Data``: it is not thread-safe; make one per thread.
+
+    Args:
+        arm: The loaded arm (see :func:`rrp_arm.arm.model.load_arm`).
+    """
+
+    def __init__(self, arm: ArmModel) -> None:
+        self.arm = arm
+        self.model: pin.Model = arm.model
+        self.data: pin.Data = arm.model.createData()
+        ee = self.model.frames[arm.ee_frame_id]
+        self._ee_joint: int = int(ee.parentJoint)
+        self._joint_M_ee: pin.SE3 = ee.placement
+        self._model_no_gravity: pin.Model | None = None
+        self._data_no_gravity: pin.Data | None = None
+
+    def _q(self, q: npt.ArrayLike) -> np.ndarray:
+        return as_vector(q, NV, "q")
+
+    def mass_matrix(self, q: npt.ArrayLike) -> np.ndarray:
+        """Joint-space inertia matrix H(q) by CRBA.
+
+        Args:
+            q: Joint positions [rad, rad, m], shape (3,).
+
+        Returns:
+            H [kg·m², kg·m, kg], shape (3, 3), symmetric.
+        """
+        H = pin.crba(self.model, self.data, self._q(q)).copy()
+        # The C++ CRBA fills only the upper triangle: mirror it here rather than rely on the
+        # binding to do so.
+        return np.triu(H) + np.triu(H, 1).T
+
+    def mass_matrix_derivative(self, q: npt.ArrayLike, qd: npt.ArrayLike) -> np.ndarray:
+        """Time derivative Ḣ(q, q̇) = Σ_k ∂H/∂q_k q̇_k, exact (no finite differences).
+
+        At zero velocity RNEA is ``τ = H(q) a + G(q)``, so with gravity removed its
+        q-derivative at ``a = e_j`` is ``∂(H e_j)/∂q``; applying it to q̇ gives column j of Ḣ.
+
+        Args:
+            q: Joint positions, shape (3,).
+            qd: Joint velocities, shape (3,).
+
+        Returns:
+            Ḣ, shape (3, 3).
+        """
+        q = self._q(q)
+        qd = as_vector(qd, NV, "qd")
+        if self._model_no_gravity is None:
+            self._model_no_gravity = self.model.copy()
+            self._model_no_gravity.gravity = pin.Motion.Zero()
+            self._data_no_gravity = self._model_no_gravity.createData()
+        Hdot = np.empty((NV, NV))
+        zero = np.zeros(NV)
+        for j in range(NV):
+            dtau_dq, _, _ = pin.computeRNEADerivatives(
+                self._model_no_gravity, self._data_no_gravity, q, zero, np.eye(NV)[j]
+            )
+            Hdot[:, j] = dtau_dq @ qd
+        return Hdot
+
+    def coriolis_matrix(self, q: npt.ArrayLike, qd: npt.ArrayLike) -> np.ndarray:
+        """Coriolis matrix C(q, q̇) (Pinocchio's choice, for which Ḣ − 2C is skew-symmetric).
+
+        Args:
+            q: Joint positions, shape (3,).
+            qd: Joint velocities [rad/s, rad/s, m/s], shape (3,).
+
+        Returns:
+            C, shape (3, 3); ``C @ qd`` is the Coriolis and centrifugal effort.
+        """
+        return pin.computeCoriolisMatrix(
+            self.model, self.data, self._q(q), as_vector(qd, NV, "qd")
+        ).copy()
+
+    def gravity(self, q: npt.ArrayLike) -> np.ndarray:
+        """Generalised gravity G(q).
+
+        Args:
+            q: Joint positions, shape (3,).
+
+        Returns:
+            G [N·m, N·m, N], shape (3,).
+        """
+        return pin.computeGeneralizedGravity(self.model, self.data, self._q(q)).copy()
+
+    def external_forces(
+        self, q: npt.ArrayLike, f_world_ee: npt.ArrayLike | None
+    ) -> list[pin.Force]:
+        """Express a world-frame force at the end effector as Pinocchio's per-joint forces.
+
+        Args:
+            q: Joint positions, shape (3,).
+            f_world_ee: Force at the ``ee`` point, world axes [N], shape (3,); None for none.
+
+        Returns:
+            One ``pinocchio.Force`` per joint (universe included), each in its joint's frame,
+            as ``rnea`` and ``aba`` take them (LOCAL convention).
+        """
+        q = self._q(q)
+        fext = [pin.Force.Zero() for _ in range(self.model.njoints)]
+        if f_world_ee is None:
+            return fext
+        f_world = as_vector(f_world_ee, 3, "f_world_ee")
+        pin.forwardKinematics(self.model, self.data, q)
+        R_world_ee = self.data.oMi[self._ee_joint].rotation @ self._joint_M_ee.rotation
+        # A pure force at the ee point is a wrench with no moment there; moving it to the joint
+        # origin adds the moment arm, which is what SE3.act does for forces.
+        fext[self._ee_joint] = self._joint_M_ee.act(pin.Force(R_world_ee.T @ f_world, np.zeros(3)))
+        return fext
+
+    def inverse_dynamics(
+        self,
+        q: npt.ArrayLike,
+        qd: npt.ArrayLike,
+        qdd: npt.ArrayLike,
+        f_world_ee: npt.ArrayLike | None = None,
+    ) -> np.ndarray:
+        """Joint efforts for a motion, by RNEA: τ = Hq̈ + Cq̇ + G − J_Lᵀ F_e.
+
+        Args:
+            q: Joint positions, shape (3,).
+            qd: Joint velocities, shape (3,).
+            qdd: Joint accelerations [rad/s², rad/s², m/s²], shape (3,).
+            f_world_ee: Optional world-frame force at the end effector [N], shape (3,).
+
+        Returns:
+            τ [N·m, N·m, N], shape (3,).
+        """
+        q = self._q(q)
+        qd = as_vector(qd, NV, "qd")
+        qdd = as_vector(qdd, NV, "qdd")
+        if f_world_ee is None:
+            return pin.rnea(self.model, self.data, q, qd, qdd).copy()
+        fext = self.external_forces(q, f_world_ee)
+        return pin.rnea(self.model, self.data, q, qd, qdd, fext).copy()
+
+    def forward_dynamics(
+        self,
+        q: npt.ArrayLike,
+        qd: npt.ArrayLike,
+        tau: npt.ArrayLike,
+        f_world_ee: npt.ArrayLike | None = None,
+    ) -> np.ndarray:
+        """Joint accelerations under given efforts, by ABA.
+
+        Args:
+            q: Joint positions, shape (3,).
+            qd: Joint velocities, shape (3,).
+            tau: Joint efforts [N·m, N·m, N], shape (3,).
+            f_world_ee: Optional world-frame force at the end effector [N], shape (3,).
+
+        Returns:
+            q̈ [rad/s², rad/s², m/s²], shape (3,).
+        """
+        q = self._q(q)
+        qd = as_vector(qd, NV, "qd")
+        tau = as_vector(tau, NV, "tau")
+        if f_world_ee is None:
+            return pin.aba(self.model, self.data, q, qd, tau).copy()
+        fext = self.external_forces(q, f_world_ee)
+        return pin.aba(self.model, self.data, q, qd, tau, fext).copy()
+
+    def ee_position(self, q: npt.ArrayLike) -> np.ndarray:
+        """Position of the end effector in the world, ``p_world_ee`` [m], shape (3,)."""
+        pin.framesForwardKinematics(self.model, self.data, self._q(q))
+        return self.data.oMf[self.arm.ee_frame_id].translation.copy()
+
+    def ee_jacobian(self, q: npt.ArrayLike) -> np.ndarray:
+        """Linear Jacobian of the end-effector point in world axes, J_L(q), shape (3, 3).
+
+        LOCAL_WORLD_ALIGNED is the frame whose origin is the ee point and whose axes are the
+        world's: its linear rows map q̇ to the world velocity of that point, which is what the
+        report's :math:`J_L^{World}` is (WORLD would give the velocity of the point at the
+        world origin).
+        """
+        J = pin.computeFrameJacobian(
+            self.model, self.data, self._q(q), self.arm.ee_frame_id, pin.LOCAL_WORLD_ALIGNED
+        )
+        return J[:3, :].copy()
+
+    def joint_wrenches(
+        self,
+        q: npt.ArrayLike,
+        qd: npt.ArrayLike,
+        qdd: npt.ArrayLike,
+        f_world_ee: npt.ArrayLike | None = None,
+    ) -> dict[str, JointWrench]:
+        """Reaction wrenches in the joints for a motion, from RNEA's backward pass.
+
+        ``data.f[i]`` after RNEA is the spatial force that body ``parent(i)`` exerts on body
+        ``i`` through joint ``i``: the inertial forces and weight of everything beyond the joint
+        minus the external forces there. It is exactly the joint's reaction, in the joint's frame,
+        so no separate supported-force computation is needed.
+
+        Args:
+            q: Joint positions, shape (3,).
+            qd: Joint velocities, shape (3,).
+            qdd: Joint accelerations, shape (3,).
+            f_world_ee: Optional world-frame force at the end effector [N], shape (3,).
+
+        Returns:
+            For each joint name (``theta1``, ``theta2``, ``d3``), its :class:`JointWrench`.
+        """
+        self.inverse_dynamics(q, qd, qdd, f_world_ee)
+        return {
+            self.model.names[i]: JointWrench(
+                self.data.f[i].linear.copy(), self.data.f[i].angular.copy()
+            )
+            for i in range(1, self.model.njoints)
+        }

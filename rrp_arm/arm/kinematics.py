@@ -1,0 +1,123 @@
+"""Closed-form inverse kinematics and the Jacobian's time derivative.
+
+In the vertical plane of the arm, with ``a`` the horizontal reach of the tip from the base axis and
+``h = z − l1`` its height above joint 2, the tip is link 2 (``l2``) followed at a right angle by
+the slider (``r = d3 + l4``), turned by θ2::
+
+    (a, h) = R(θ2) · (l2, r),   so   a² + h² = l2² + r².
+
+The branch is the report's: the tip in front of link 2 (``a > 0``, θ1 = atan2(y, x)) and the
+slider pointing out (``r > 0``). Everything works on arrays of points, shape (..., 3).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import numpy.typing as npt
+
+from rrp_arm.arm.parameters import JOINT_NAMES, Q_LOWER, Q_UPPER, ArmParameters
+from rrp_arm.exceptions import ReachError
+
+UNITS = ("rad", "rad", "m")
+
+# Closer than this to a singular set (the base axis, r = 0) a point is refused: J is singular
+# there and q̇ = J⁻¹ṗ is not defined.
+SINGULAR_TOL = 1e-9  # [m]
+
+# Round-off allowance at the joint limits: a point computed from q on a limit comes back a few
+# ulps outside it, and is still the limit.
+LIMIT_TOL = 1e-12  # [rad] or [m]
+
+
+def format_point(p: npt.ArrayLike) -> str:
+    """Format a point as ``(x, y, z) m`` with 4 decimals."""
+    return "(" + ", ".join(f"{c:.4f}" for c in np.asarray(p, dtype=float).ravel()) + ") m"
+
+
+def inverse_kinematics_unchecked(p: ArmParameters, p_world_ee: npt.ArrayLike) -> np.ndarray:
+    """Joint positions for tip positions, without limit checks (NaN where no solution exists).
+
+    Args:
+        p: Parameters (l1, l2, l4 are used).
+        p_world_ee: Tip positions [m], shape (..., 3).
+
+    Returns:
+        q, shape (..., 3).
+    """
+    pts = np.asarray(p_world_ee, dtype=float)
+    x, y, z = pts[..., 0], pts[..., 1], pts[..., 2]
+    a = np.hypot(x, y)
+    h = z - p.l1
+    with np.errstate(invalid="ignore"):
+        r = np.sqrt(a**2 + h**2 - p.l2**2)
+    theta1 = np.arctan2(y, x)
+    theta2 = np.arctan2(h, a) - np.arctan2(r, p.l2)
+    return np.stack([theta1, theta2, r - p.l4], axis=-1)
+
+
+def limit_violation(q: npt.ArrayLike) -> str | None:
+    """Describe the first joint limit that ``q`` violates, or None.
+
+    Args:
+        q: Joint positions, shape (3,).
+
+    Returns:
+        For example ``"d3 = 0.52 m is above its upper limit 0.5 m"``, or None.
+    """
+    q = np.asarray(q, dtype=float)
+    for i, name in enumerate(JOINT_NAMES):
+        unit = UNITS[i]
+        if q[i] < Q_LOWER[i] - LIMIT_TOL:
+            return f"{name} = {q[i]:.6g} {unit} is below its lower limit {Q_LOWER[i]:.6g} {unit}"
+        if q[i] > Q_UPPER[i] + LIMIT_TOL:
+            return f"{name} = {q[i]:.6g} {unit} is above its upper limit {Q_UPPER[i]:.6g} {unit}"
+    return None
+
+
+def inverse_kinematics(p: ArmParameters, p_world_ee: npt.ArrayLike) -> np.ndarray:
+    """Joint positions that put the tip at a point, inside the joint limits.
+
+    Args:
+        p: Parameters.
+        p_world_ee: Tip position in the world [m], shape (3,).
+
+    Returns:
+        q = (θ1 [rad], θ2 [rad], d3 [m]).
+
+    Raises:
+        ReachError: The point is on the base axis, out of reach, or needs a joint beyond a limit.
+    """
+    point = np.asarray(p_world_ee, dtype=float)
+    if point.shape != (3,) or not np.all(np.isfinite(point)):
+        raise ReachError(np.resize(point, 3), "expected three finite coordinates [m]")
+    reason = singularity(p, point)
+    if reason is not None:
+        raise ReachError(point, reason)
+    q = inverse_kinematics_unchecked(p, point)
+    reason = limit_violation(q)
+    if reason is not None:
+        raise ReachError(point, reason)
+    return np.clip(q, Q_LOWER, Q_UPPER)  # within LIMIT_TOL outside: onto the limit
+
+
+def singularity(p: ArmParameters, p_world_ee: np.ndarray) -> str | None:
+    """Why a point has no regular inverse kinematics (None if it has one).
+
+    Args:
+        p: Parameters.
+        p_world_ee: Tip position [m], shape (3,).
+
+    Returns:
+        A reason, or None.
+    """
+    a = float(np.hypot(p_world_ee[0], p_world_ee[1]))
+    h = float(p_world_ee[2] - p.l1)
+    if a < SINGULAR_TOL:
+        return "it lies on the base axis, where θ1 is undefined"
+    r_squared = a**2 + h**2 - p.l2**2
+    if r_squared <= SINGULAR_TOL**2:
+        return (
+            f"it is {np.sqrt(a**2 + h**2):.4f} m from joint 2, closer than link 2 "
+            f"(l2 = {p.l2:.4f} m) allows"
+        )
+    return None

@@ -1,0 +1,203 @@
+"""Load the arm's URDF into Pinocchio and make payload variants of it.
+
+The URDF is the single description of the arm for Pinocchio: nothing here knows a length or a
+mass. Only gravity, which a URDF does not carry, comes from the caller.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import os
+import sys
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from rrp_arm.arm.parameters import JOINT_NAMES, ArmParameters
+from rrp_arm.arm.urdf import EE_FRAME, PAYLOAD_LINK, render_urdf
+from rrp_arm.exceptions import ModelError, ParameterError
+
+PAYLOAD_JOINT = "payload_joint"
+
+_EXPECTED_JOINTS = (
+    (JOINT_NAMES[0], "JointModelRZ"),
+    (JOINT_NAMES[1], "JointModelRevoluteUnaligned"),
+    (JOINT_NAMES[2], "JointModelPZ"),
+)
+
+
+@dataclass(frozen=True)
+class ArmModel:
+    """The arm as Pinocchio sees it.
+
+    Attributes:
+        model: Kinematic tree with inertias (3 joints: theta1, theta2, d3).
+        visual_model: Visual geometry (cylinders and a sphere) from the URDF.
+        ee_frame_id: Id of the end-effector frame ``ee``.
+        payload_mass: Point mass at the tip currently in ``model`` [kg].
+        source: Where the URDF came from (a path, or ``"<rendered>"``).
+    """
+
+    model: pin.Model
+    visual_model: pin.GeometryModel = field(repr=False)
+    ee_frame_id: int
+    payload_mass: float
+    source: str
+
+    @property
+    def gravity(self) -> float:
+        """Magnitude of gravity along −z of the world [m/s²]."""
+        return float(-self.model.gravity.linear[2])
+
+
+def _payload_frame(model: pin.Model) -> pin.Frame:
+    # Pinocchio merges the fixed payload link into joint d3 and keeps the link's inertia on the
+    # frame of the fixed joint, not on the body frame.
+    if not model.existFrame(PAYLOAD_JOINT):
+        raise ModelError("model", f"no fixed joint {PAYLOAD_JOINT!r} carrying the payload")
+    return model.frames[model.getFrameId(PAYLOAD_JOINT)]
+
+
+def _validate(model: pin.Model, source: str) -> None:
+    names = tuple(model.names)[1:]
+    if model.nq != 3 or model.nv != 3 or names != JOINT_NAMES:
+        got = ", ".join(names) or "none"
+        raise ModelError(
+            source,
+            f"expected the joints {', '.join(JOINT_NAMES)} (nq = 3), got {got} (nq = {model.nq})",
+        )
+    for (name, kind), joint in zip(_EXPECTED_JOINTS, list(model.joints)[1:], strict=True):
+        if joint.shortname() != kind:
+            raise ModelError(source, f"joint {name!r} is a {joint.shortname()}, expected a {kind}")
+    for frame in (EE_FRAME, PAYLOAD_LINK, PAYLOAD_JOINT):
+        if not model.existFrame(frame):
+            raise ModelError(source, f"no frame {frame!r}")
+
+
+def _read_urdf(path: Path) -> str:
+    try:
+        xml = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ModelError(str(path), f"cannot read the URDF: {exc.strerror or exc}") from None
+    except UnicodeDecodeError:
+        raise ModelError(str(path), "not a URDF: the file is not UTF-8 text") from None
+    # Check the XML here: urdfdom would print its own multi-line parse errors on stderr.
+    try:
+        root = ET.fromstring(xml)
+    except ET.ParseError as exc:
+        raise ModelError(str(path), f"not a URDF: invalid XML ({exc})") from None
+    if root.tag != "robot":
+        raise ModelError(
+            str(path), f"not a URDF: the root element is <{root.tag}>, expected <robot>"
+        )
+    return xml
+
+
+@contextlib.contextmanager
+def _quiet_stderr():
+    """Silence what the C++ URDF parser prints on file descriptor 2 (it also raises)."""
+    sys.stderr.flush()
+    saved = os.dup(2)
+    try:
+        with Path(os.devnull).open("w") as devnull:
+            os.dup2(devnull.fileno(), 2)
+            yield
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+
+
+def _parse(source: str, build, *args):
+    try:
+        with _quiet_stderr():
+            return build(*args)
+    except (ValueError, RuntimeError) as exc:
+        reason = str(exc).strip().splitlines()[0] if str(exc).strip() else "rejected by the parser"
+        raise ModelError(source, f"not a valid URDF: {reason}") from None
+
+
+def load_arm(
+    urdf: str | os.PathLike[str] | None = None,
+    *,
+    params: ArmParameters | None = None,
+    gravity: float | None = None,
+) -> ArmModel:
+    """Load the arm into Pinocchio.
+
+    Args:
+        urdf: Path of a URDF file. If omitted, the URDF is rendered from ``params`` in memory.
+        params: Parameters to render when ``urdf`` is omitted (defaults if omitted too).
+        gravity: Magnitude of gravity along −z [m/s²]; defaults to ``params.g`` (9.81).
+
+    Returns:
+        The model, its visual geometry and the end-effector frame.
+
+    Raises:
+        ModelError: The file is missing, is not a URDF, or is not this arm.
+        ParameterError: ``gravity`` is negative or not finite.
+    """
+    p = params if params is not None else ArmParameters()
+    g = p.g if gravity is None else gravity
+    if not (isinstance(g, int | float) and math.isfinite(g) and g >= 0):
+        raise ParameterError("g", g, "a gravity magnitude >= 0 [m/s²]")
+    if urdf is None:
+        source = "<rendered>"
+        xml = render_urdf(p)
+    else:
+        source = str(urdf)
+        xml = _read_urdf(Path(urdf))
+    model = _parse(source, pin.buildModelFromXML, xml)
+    # Check the joints before the geometry, whose meshes another robot's URDF may not resolve.
+    _validate(model, source)
+    visual_model = _parse(source, pin.buildGeomFromUrdfString, model, xml, pin.GeometryType.VISUAL)
+    model.gravity = pin.Motion(np.array([0.0, 0.0, -float(g), 0.0, 0.0, 0.0]))
+    return ArmModel(
+        model=model,
+        visual_model=visual_model,
+        ee_frame_id=int(model.getFrameId(EE_FRAME)),
+        payload_mass=float(_payload_frame(model).inertia.mass),
+        source=source,
+    )
+
+
+def with_payload(arm: ArmModel, M: float) -> ArmModel:
+    """Return a copy of the arm carrying another point-mass payload.
+
+    The payload's inertia is swapped on joint ``d3``'s body by spatial-inertia arithmetic
+    (subtract the old point mass, add the new one at the same place), so no file is edited.
+
+    Args:
+        arm: The loaded arm.
+        M: New payload mass [kg], >= 0.
+
+    Returns:
+        A new :class:`ArmModel`; ``arm`` is not modified.
+
+    Raises:
+        ParameterError: ``M`` is negative or not finite.
+    """
+    if isinstance(M, bool) or not isinstance(M, int | float) or not math.isfinite(M) or M < 0:
+        raise ParameterError("M", M, "a payload mass >= 0 [kg]")
+    model = arm.model.copy()
+    frame_id = model.getFrameId(PAYLOAD_JOINT)
+    frame = model.frames[frame_id]
+    joint_id = frame.parentJoint
+    old_local = frame.inertia
+    new_local = pin.Inertia(float(M), old_local.lever.copy(), np.zeros((3, 3)))
+    # Frame inertias are expressed in the frame; the joint's inertia in the joint frame.
+    model.inertias[joint_id] = (
+        model.inertias[joint_id] - frame.placement.act(old_local) + frame.placement.act(new_local)
+    )
+    frame.inertia = new_local
+    model.frames[frame_id] = frame
+    return ArmModel(
+        model=model,
+        visual_model=arm.visual_model,
+        ee_frame_id=arm.ee_frame_id,
+        payload_mass=float(M),
+        source=f"{arm.source} (payload {float(M)!r} kg)",
+    )

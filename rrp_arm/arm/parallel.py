@@ -1,0 +1,60 @@
+"""Pinocchio's dynamics on batches of states: one column per state, shape (3, n).
+
+Controllers and integrators work on batches so that a single simulation (n = 1) and a sweep of
+hundreds share one code path. A batch of one goes through the serial algorithms (no thread pool
+to wake for three joints); larger ones through ``rneaInParallel`` / ``abaInParallel`` on a
+``ModelPool``, which holds one model copy per thread, not per column.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from rrp_arm.arm.model import ArmModel
+from rrp_arm.exceptions import ParameterError
+
+
+class ParallelDynamics:
+    """RNEA, ABA and gravity of one arm on batches of states.
+
+    Args:
+        arm: The arm (its payload is part of the model).
+        threads: Threads of Pinocchio's parallel algorithms, >= 1.
+
+    Raises:
+        ParameterError: ``threads`` is not an integer >= 1.
+    """
+
+    def __init__(self, arm: ArmModel, threads: int = 1) -> None:
+        if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
+            raise ParameterError("threads", threads, "an integer >= 1")
+        self.arm = arm
+        self.threads = threads
+        self._model = arm.model
+        self._data = arm.model.createData()
+        self._pool: pin.ModelPool | None = None
+
+    def _parallel(self) -> pin.ModelPool:
+        if self._pool is None:  # built on first use: a single run never needs one
+            self._pool = pin.ModelPool(self._model, self.threads)
+        return self._pool
+
+    def rnea(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
+        """Inverse dynamics τ = H(q) a + C(q, v) v + G(q) [N·m, N·m, N], shape (3, n)."""
+        if q.shape[1] == 1:
+            return pin.rnea(self._model, self._data, q[:, 0], v[:, 0], a[:, 0]).reshape(3, 1)
+        out = pin.rneaInParallel(self.threads, self._parallel(), q, v, a)
+        return np.reshape(out, (3, -1))  # Pinocchio returns a one-column batch as a vector
+
+    def aba(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """Forward dynamics q̈ = H(q)⁻¹ (τ − C(q, v) v − G(q)), shape (3, n)."""
+        if q.shape[1] == 1:
+            return pin.aba(self._model, self._data, q[:, 0], v[:, 0], tau[:, 0]).reshape(3, 1)
+        out = pin.abaInParallel(self.threads, self._parallel(), q, v, tau)
+        return np.reshape(out, (3, -1))
+
+    def gravity(self, q: np.ndarray) -> np.ndarray:
+        """Generalised gravity G(q), shape (3, n)."""
+        zero = np.zeros_like(q)
+        return self.rnea(q, zero, zero)

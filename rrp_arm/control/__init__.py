@@ -1,0 +1,36 @@
+"""Controllers: one interface on batches of states, one module per control law, one registry.
+
+Importing this package registers the built-in controllers, in this order: ``open-loop``,
+``pd``, ``computed-torque``. A new controller is one module defining a
+:class:`~rrp_arm.control.base.Controller` subclass decorated with
+:func:`~rrp_arm.control.registry.register`, imported here.
+"""
+
+# isort: off
+# Import order is registration order: the order of --controller all, the sweeps and the tables.
+from rrp_arm.control.base import Controller, Gains
+from rrp_arm.control.open_loop import OpenLoop
+from rrp_arm.control.pd import PD
+from rrp_arm.control.computed_torque import ComputedTorque
+
+# isort: on
+from rrp_arm.control.registry import (
+    check_controller,
+    controller_names,
+    make_controller,
+    register,
+    unregister,
+)
+
+__all__ = [
+    "PD",
+    "ComputedTorque",
+    "Controller",
+    "Gains",
+    "OpenLoop",
+    "check_controller",
+    "controller_names",
+    "make_controller",
+    "register",
+    "unregister",
+]

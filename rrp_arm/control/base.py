@@ -1,0 +1,94 @@
+"""What every controller is: efforts for a batch of states, from the nominal model and the plan.
+
+A controller maps time and a batch of measured states, each of shape (3, n), to efforts of shape
+(3, n) [N·m, N·m, N]; a single simulation is n = 1. The single-run integrators and the batched
+one call the same object, so a control law is written once.
+
+``feedback = False`` marks a controller whose efforts do not depend on the state (the
+feed-forward): integrators evaluate it at every stage time. A feedback controller is sampled
+every ``[control] period`` and held in between (zero-order hold), unless ``[control]
+continuous``.
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+
+from rrp_arm.arm.parallel import ParallelDynamics
+from rrp_arm.exceptions import ParameterError
+from rrp_arm.motion.plan import StraightLinePlan
+
+
+@dataclass(frozen=True)
+class Gains:
+    """Design of the error dynamics ``ë + K_d ė + K_p e = 0``.
+
+    Attributes:
+        omega_n: Natural frequency [rad/s].
+        zeta: Damping ratio [-].
+    """
+
+    omega_n: float = 50.0
+    zeta: float = 1.0
+
+    def __post_init__(self) -> None:
+        """Refuse gains that are not finite and positive."""
+        for name in ("omega_n", "zeta"):
+            value = getattr(self, name)
+            if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
+                raise ParameterError(name, value, "a finite number > 0")
+
+    @property
+    def kp(self) -> float:
+        """Proportional gain ω_n² [1/s²]."""
+        return self.omega_n**2
+
+    @property
+    def kd(self) -> float:
+        """Derivative gain 2ζω_n [1/s]."""
+        return 2.0 * self.zeta * self.omega_n
+
+
+class Controller(ABC):
+    """Efforts from time and a batch of measured states.
+
+    Subclasses set :attr:`name` (the registry key) and implement :meth:`efforts`.
+
+    Args:
+        nominal: The controller's model of the arm (the nominal payload), on batches.
+        plan: The plan to track.
+        gains: The feedback design.
+    """
+
+    name: ClassVar[str]
+    feedback: ClassVar[bool] = True
+
+    def __init__(self, nominal: ParallelDynamics, plan: StraightLinePlan, gains: Gains) -> None:
+        self.nominal = nominal
+        self.plan = plan
+        self.gains = gains
+
+    def reset(self, n: int) -> None:  # noqa: B027 (an optional hook, not abstract)
+        """Prepare for a run of ``n`` simulations (controllers with internal state size it)."""
+
+    @abstractmethod
+    def efforts(self, t: float, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        """Efforts at time t [s] for the states (q, q̇), each of shape (3, n).
+
+        Returns:
+            Efforts [N·m, N·m, N], shape (3, n).
+        """
+
+    def reference(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(q_d, q̇_d, q̈_d) at time t, each of shape (3, 1) (broadcasts over a batch)."""
+        q, qd, qdd = self.plan.state(t)
+        return (
+            np.array(q).reshape(3, 1),
+            np.array(qd).reshape(3, 1),
+            np.array(qdd).reshape(3, 1),
+        )

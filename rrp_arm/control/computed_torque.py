@@ -1,0 +1,26 @@
+r"""Computed torque with the nominal model.
+
+:math:`\tau = H(q)(\ddot q_d + K_d \dot e + K_p e) + C(q, \dot q)\dot q + G(q)`, one RNEA call at
+the reference acceleration. For a perfect model the error obeys ``ë + K_d ė + K_p e = 0``, so
+``K_p = ω_n²`` and ``K_d = 2ζω_n`` [1/s², 1/s].
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from rrp_arm.control.base import Controller
+from rrp_arm.control.registry import register
+
+
+@register
+class ComputedTorque(Controller):
+    """Computed torque: RNEA of the nominal model at the reference acceleration."""
+
+    name = "computed-torque"
+
+    def efforts(self, t: float, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        """H(q)(q̈_d + K_d ė + K_p e) + C(q, q̇)q̇ + G(q), shape (3, n)."""
+        q_d, qd_d, qdd_d = self.reference(t)
+        a_ref = qdd_d + self.gains.kd * (qd_d - qd) + self.gains.kp * (q_d - q)
+        return self.nominal.rnea(q, qd, a_ref)

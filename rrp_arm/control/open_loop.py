@@ -1,0 +1,65 @@
+r"""The open loop: the plan's feed-forward efforts :math:`\tau = \tau_{ff}(t)`, what the report did.
+
+:math:`\tau_{ff}(t)` is the nominal model's RNEA at the plan's state at time t, evaluated in
+closed form at every time an integrator asks for (no interpolation). The report's own method,
+1 ms samples linearly interpolated, is :meth:`OpenLoop.interpolated`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from functools import lru_cache
+
+import numpy as np
+
+from rrp_arm.arm.parallel import ParallelDynamics
+from rrp_arm.control.base import Controller, Gains
+from rrp_arm.control.registry import register
+from rrp_arm.motion.feedforward import FeedForward, InterpolatedFeedForward
+from rrp_arm.motion.plan import StraightLinePlan
+
+
+@register
+class OpenLoop(Controller):
+    """The feed-forward efforts, whatever the state.
+
+    Args:
+        nominal: The nominal arm (the one the efforts are computed for).
+        plan: The plan.
+        gains: Unused (no feedback).
+    """
+
+    name = "open-loop"
+    feedback = False
+
+    def __init__(self, nominal: ParallelDynamics, plan: StraightLinePlan, gains: Gains) -> None:
+        super().__init__(nominal, plan, gains)
+        self._source: Callable[[float], np.ndarray] = FeedForward(nominal.arm, plan)
+        # A fixed-step integrator asks for t + h/2 twice per step, and a batch of any size asks
+        # for one time: one RNEA per distinct time.
+        self._at = lru_cache(maxsize=8)(self._tau)
+
+    @classmethod
+    def interpolated(
+        cls, nominal: ParallelDynamics, plan: StraightLinePlan, t: np.ndarray, tau: np.ndarray
+    ) -> OpenLoop:
+        """The report's method: efforts sampled at times t, linearly interpolated in between.
+
+        Args:
+            nominal: The nominal arm.
+            plan: The plan.
+            t: Sample times [s], shape (m,).
+            tau: Efforts at those times, shape (m, 3).
+        """
+        controller = cls(nominal, plan, Gains())
+        controller._source = InterpolatedFeedForward(t, tau)
+        return controller
+
+    def _tau(self, t: float) -> np.ndarray:
+        tau = np.asarray(self._source(t), dtype=float).reshape(3, 1)
+        tau.setflags(write=False)
+        return tau
+
+    def efforts(self, t: float, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        """τ_ff(t) for every column, shape (3, n)."""
+        return np.repeat(self._at(float(t)), q.shape[1], axis=1)

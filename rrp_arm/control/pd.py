@@ -1,0 +1,42 @@
+r"""PD with gravity compensation: :math:`\tau = K_p e + K_d \dot e + G(q)`, e = q_d − q.
+
+PD has no model inverse, so the error-dynamics gains ω_n², 2ζω_n are scaled by the diagonal of
+the nominal H at the plan's start: :math:`K_{p,i} = \omega_n^2 H_{ii}`,
+:math:`K_{d,i} = 2\zeta\omega_n H_{ii}` (N·m/rad, N/m, ...), the bandwidth each joint would have
+alone.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from rrp_arm.arm.dynamics import ArmDynamics
+from rrp_arm.arm.parallel import ParallelDynamics
+from rrp_arm.control.base import Controller, Gains
+from rrp_arm.control.registry import register
+from rrp_arm.motion.plan import StraightLinePlan
+
+
+@register
+class PD(Controller):
+    """PD on the joint error plus the nominal model's gravity.
+
+    Args:
+        nominal: The nominal arm.
+        plan: The plan.
+        gains: ω_n and ζ; the joint gains are scaled by the diagonal of H at the plan's start.
+    """
+
+    name = "pd"
+
+    def __init__(self, nominal: ParallelDynamics, plan: StraightLinePlan, gains: Gains) -> None:
+        super().__init__(nominal, plan, gains)
+        H_diag = np.diag(ArmDynamics(nominal.arm).mass_matrix(plan.state(0.0)[0]))
+        self.kp = gains.kp * H_diag
+        self.kd = gains.kd * H_diag
+
+    def efforts(self, t: float, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        """K_p e + K_d ė + G(q), shape (3, n)."""
+        q_d, qd_d, _ = self.reference(t)
+        gravity = self.nominal.gravity(q)
+        return self.kp[:, None] * (q_d - q) + self.kd[:, None] * (qd_d - qd) + gravity

@@ -1,0 +1,76 @@
+"""Controllers by name: the registry that ``--controller``, ``[sweep]`` and the sweeps read.
+
+A controller module registers its class with :func:`register`; importing :mod:`rrp_arm.control`
+registers the built-in ones in order (open loop, PD, computed torque). A name that is not
+registered is an error wherever it is used, never τ = 0.
+"""
+
+from __future__ import annotations
+
+from typing import TypeVar
+
+from rrp_arm.arm.parallel import ParallelDynamics
+from rrp_arm.control.base import Controller, Gains
+from rrp_arm.exceptions import ParameterError, UnknownNameError
+from rrp_arm.motion.plan import StraightLinePlan
+
+_REGISTRY: dict[str, type[Controller]] = {}
+C = TypeVar("C", bound=type[Controller])
+
+
+def register(cls: C) -> C:
+    """Class decorator: make a controller available under ``cls.name``.
+
+    Raises:
+        ParameterError: The name is taken by another class, or is ``"all"`` (the CLI's word for
+            every controller).
+    """
+    name = getattr(cls, "name", None)
+    if not isinstance(name, str) or not name or name == "all":
+        raise ParameterError("name", name, "a controller name other than 'all'")
+    if _REGISTRY.get(name, cls) is not cls:
+        raise ParameterError("name", name, "a controller name not registered yet")
+    _REGISTRY[name] = cls
+    return cls
+
+
+def unregister(name: str) -> None:
+    """Remove a controller (tests that register a toy one clean up with this)."""
+    _REGISTRY.pop(name, None)
+
+
+def controller_names() -> tuple[str, ...]:
+    """Registered controller names, in registration order."""
+    return tuple(_REGISTRY)
+
+
+def check_controller(name: str) -> str:
+    """Return ``name`` if it is a registered controller.
+
+    Raises:
+        UnknownNameError: It is not (the message lists the registered ones).
+    """
+    if name not in _REGISTRY:
+        raise UnknownNameError("controller", name, controller_names())
+    return name
+
+
+def make_controller(
+    name: str, nominal: ParallelDynamics, plan: StraightLinePlan, gains: Gains | None = None
+) -> Controller:
+    """Build a registered controller.
+
+    Args:
+        name: A registered controller name.
+        nominal: The controller's model (the nominal arm) on batches.
+        plan: The plan to track.
+        gains: The feedback design (defaults if omitted).
+
+    Returns:
+        The controller.
+
+    Raises:
+        UnknownNameError: The name is not registered.
+    """
+    cls = _REGISTRY[check_controller(name)]
+    return cls(nominal, plan, gains if gains is not None else Gains())

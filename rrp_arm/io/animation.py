@@ -1,0 +1,261 @@
+"""See the arm move in meshcat: a live viewer, and self-contained animation pages.
+
+The arm is loaded through Pinocchio's ``MeshcatVisualizer`` from the URDF's visual geometry,
+twice: the simulated arm in the URDF's colours, and a translucent ghost that follows the plan.
+The planned and simulated tip paths are drawn as lines.
+
+An animation page is a meshcat scene recorded without any server: :class:`RecordingWindow`
+stands where meshcat's ZeroMQ connection would, keeps the scene tree exactly as meshcat's own
+server does, and writes it out as the same static HTML (the viewer's JavaScript inlined).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from rrp_arm.arm.model import ArmModel
+
+GHOST_RGBA = (0.55, 0.65, 0.80, 0.35)
+"""Colour of the plan's ghost arm (translucent)."""
+
+PLAN_PATH_COLOR = 0x2A6FDB  # planned tip path (blue)
+SIM_PATH_COLOR = 0xD6336C  # simulated tip path (pink: not the orange of link 3)
+ANIMATION_FPS = 50
+"""Frames per second of an animation: every 20th sample of the 1 ms grid."""
+
+CAMERA_TARGET = (0.15, 0.15, 0.40)  # [m], world
+SCENE_NODES = ("arm", "plan", "paths", "/Grid", "/Axes")  # the floor and axes are absolute
+CAMERA_OFFSET = (0.9, -0.4, 0.3)  # [m], from the target, world axes
+
+
+def meshcat_available() -> bool:
+    """Whether the ``meshcat`` package can be imported (it is the ``viz`` extra)."""
+    try:
+        import meshcat  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+class RecordingWindow:
+    """A stand-in for meshcat's ``ViewerWindow`` that records the scene instead of sending it.
+
+    It keeps the last object, transform, properties and animation of every path, as meshcat's
+    server does, and renders them as the server's static HTML.
+    """
+
+    def __init__(self) -> None:
+        from meshcat.servers.tree import SceneTree
+
+        self.tree = SceneTree()
+
+    def send(self, command) -> None:
+        """Record one meshcat command (set_object, set_transform, ...)."""
+        import umsgpack
+        from meshcat.servers.tree import SceneTree, find_node
+
+        data = command.lower()
+        packed = umsgpack.packb(data)
+        path = [p for p in data["path"].split("/") if p]
+        kind = data["type"]
+        if kind == "set_object":
+            node = find_node(self.tree, path)
+            node.object = packed
+            node.properties = []
+        elif kind == "set_transform":
+            find_node(self.tree, path).transform = packed
+        elif kind == "set_property":
+            find_node(self.tree, path).properties.append(packed)
+        elif kind == "set_animation":
+            find_node(self.tree, path).animation = packed
+        elif kind == "delete":
+            if path:
+                parent = find_node(self.tree, path[:-1])
+                parent.pop(path[-1], None)
+            else:
+                self.tree = SceneTree()
+
+    def get_image(self):
+        """Images need a browser; a recording has none."""
+        raise NotImplementedError("a recorded scene has no browser to render an image")
+
+    def static_html(self) -> str:
+        """The recorded scene as one self-contained HTML page (the viewer's JS inlined)."""
+        from meshcat.servers.tree import walk
+        from meshcat.servers.zmqserver import VIEWER_ROOT, create_command
+
+        commands = []
+        for node in walk(self.tree):
+            if node.object is not None:
+                commands.append(create_command(node.object))
+            commands.extend(create_command(p) for p in node.properties)
+            if node.transform is not None:
+                commands.append(create_command(node.transform))
+            if node.animation is not None:
+                commands.append(create_command(node.animation))
+        viewer_js = (Path(VIEWER_ROOT) / "main.min.js").read_text(encoding="utf-8")
+        return _HTML.format(viewer_js=viewer_js, commands="".join(commands))
+
+
+_HTML = """<!DOCTYPE html>
+<html>
+<head><meta charset="utf-8"><title>rrp_arm animation</title>
+<style>body {{ margin: 0; }} #meshcat-pane {{ width: 100vw; height: 100vh; overflow: hidden; }}
+</style></head>
+<body>
+<div id="meshcat-pane"></div>
+<script>
+{viewer_js}
+</script>
+<script>
+var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));
+{commands}
+</script>
+</body>
+</html>
+"""
+
+
+class ArmScene:
+    """The simulated arm, the plan's ghost and the tip paths in one meshcat visualizer.
+
+    Args:
+        arm: The arm to draw (its visual geometry).
+        visualizer: A ``meshcat.Visualizer`` (live, or on a :class:`RecordingWindow`).
+    """
+
+    def __init__(self, arm: ArmModel, visualizer) -> None:
+        from pinocchio.visualize import MeshcatVisualizer
+
+        self.arm = arm
+        self.vis = visualizer
+        self.robot = MeshcatVisualizer(arm.model, None, arm.visual_model)
+        self.robot.initViewer(viewer=visualizer)
+        self.robot.loadViewerModel(rootNodeName="arm")
+        self.ghost = MeshcatVisualizer(arm.model, None, arm.visual_model)
+        self.ghost.initViewer(viewer=visualizer)
+        self.ghost.loadViewerModel(rootNodeName="plan", visual_color=list(GHOST_RGBA))
+        self.set_camera()
+
+    def set_camera(
+        self,
+        target: Sequence[float] = CAMERA_TARGET,
+        offset: Sequence[float] = CAMERA_OFFSET,
+    ) -> None:
+        """Look at ``target`` from ``target + offset`` (world, z up) [m].
+
+        meshcat's orbit controls always look at the viewer's origin, so the scene (arm, ghost,
+        paths, floor grid and axes together) is shifted by −target instead of the camera.
+        """
+        import meshcat.transformations as tf
+
+        shift = tf.translation_matrix([-c for c in target])
+        for node in SCENE_NODES:
+            self.vis[node].set_transform(shift)
+        # The camera object lives in meshcat's y-up frame: (x, y, z)_world -> (x, z, -y).
+        x, y, z = offset
+        self.vis["/Cameras/default/rotated/<object>"].set_property("position", [x, z, -y])
+
+    def display(self, q: Sequence[float], q_plan: Sequence[float] | None = None) -> None:
+        """Place the arm at ``q`` and the ghost at ``q_plan`` (default: with the arm)."""
+        self.robot.display(np.asarray(q, dtype=float))
+        self.ghost.display(np.asarray(q if q_plan is None else q_plan, dtype=float))
+
+    def draw_paths(self, p_plan: np.ndarray, p_simulated: np.ndarray | None = None) -> None:
+        """Draw the planned (and simulated) tip paths, shape (n, 3) [m], as lines."""
+        import meshcat.geometry as mg
+
+        for name, points, color in (
+            ("plan", p_plan, PLAN_PATH_COLOR),
+            ("simulated", p_simulated, SIM_PATH_COLOR),
+        ):
+            if points is None or len(points) < 2:
+                continue
+            geometry = mg.PointsGeometry(np.asarray(points, dtype=np.float32).T)
+            self.vis["paths"][name].set_object(
+                mg.Line(geometry, mg.LineBasicMaterial(color=color, linewidth=2))
+            )
+
+    def animation(
+        self,
+        q: np.ndarray,
+        q_plan: np.ndarray,
+        *,
+        stride: int,
+        fps: float = ANIMATION_FPS,
+    ):
+        """A meshcat animation of the arm along ``q`` and the ghost along ``q_plan``.
+
+        Pinocchio's visualizer places each body with ``viewer[name].set_transform``; pointing
+        its ``viewer`` at an animation frame records those placements as key frames instead.
+
+        Args:
+            q: Simulated joint positions, shape (n, 3).
+            q_plan: Planned joint positions, shape (m, 3), m >= n (the plan outlasts a run
+                that stopped early; the ghost then finishes the plan).
+            stride: Samples per frame (20 on the 1 ms grid gives 50 frames per second).
+            fps: Frames per second of playback (``fps`` above 50 plays faster than real time).
+
+        Returns:
+            A ``meshcat.animation.Animation``.
+        """
+        import meshcat.animation
+
+        anim = meshcat.animation.Animation(default_framerate=fps)
+        frames = range(0, len(q_plan), stride)
+        for frame, k in enumerate(frames):
+            with anim.at_frame(self.vis, frame) as recorder:
+                for viz, qk in ((self.robot, q[min(k, len(q) - 1)]), (self.ghost, q_plan[k])):
+                    live = viz.viewer
+                    viz.viewer = recorder
+                    try:
+                        viz.display(np.asarray(qk, dtype=float))
+                    finally:
+                        viz.viewer = live
+        return anim
+
+
+def recorded_visualizer():
+    """A ``meshcat.Visualizer`` on a :class:`RecordingWindow` (no server, no network)."""
+    import meshcat
+
+    return meshcat.Visualizer(window=RecordingWindow())
+
+
+def animation_html(
+    arm: ArmModel,
+    q: np.ndarray,
+    q_plan: np.ndarray,
+    p_simulated: np.ndarray,
+    p_plan: np.ndarray,
+    *,
+    dt: float,
+    fps: float = ANIMATION_FPS,
+) -> str:
+    """A self-contained page that plays the simulated arm against the plan's ghost, looping.
+
+    Args:
+        arm: The simulated arm.
+        q: Simulated joint positions on the grid, shape (n, 3).
+        q_plan: Planned joint positions on the same grid, shape (m, 3).
+        p_simulated: Simulated tip positions, shape (n, 3) [m].
+        p_plan: Planned tip positions, shape (m, 3) [m].
+        dt: Grid step [s].
+        fps: Frames per second (decimated from the grid).
+
+    Returns:
+        The HTML text.
+    """
+    vis = recorded_visualizer()
+    scene = ArmScene(arm, vis)
+    scene.draw_paths(p_plan, p_simulated)
+    scene.display(q[0], q_plan[0])
+    stride = max(1, round(1.0 / (fps * dt)))
+    anim = scene.animation(q, q_plan, stride=stride, fps=1.0 / (stride * dt))
+    # Loop for as long as anyone watches (three.js counts repetitions).
+    vis.set_animation(anim, play=True, repetitions=math.inf)
+    return vis.window.static_html()

@@ -1,0 +1,206 @@
+"""The Markdown of ``report.md`` and of the docs' generated tables, from JSON documents only.
+
+Every function here reads documents (``summary.json``, ``check.json``, ``sweep/summary.json``),
+never results objects or another Markdown text, so the report and the committed docs are built
+from the same numbers by the same code.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from rrp_arm.io.layout import ANIMATION_FILE, CHECK_FILE, PLAN_FOLDER, SWEEP_FOLDER, run_folder
+from rrp_arm.study.scenarios import STATUS_MEANINGS, TRACKING_THRESHOLD
+
+Document = dict[str, Any]
+
+
+def _time(t: float | None) -> str:
+    return "—" if t is None else f"{t:.3f}"
+
+
+def results_table(summary: Document, controller: str = "open-loop") -> list[str]:
+    """One controller's results over the scenarios, as Markdown table lines.
+
+    Args:
+        summary: The ``summary.json`` document.
+        controller: Which controller's records.
+    """
+    lines = [
+        "| scenario | start offset [m] | simulated payload [kg] | status | max error ratio "
+        "| final error ratio | leaves joint limits at [s] | solver evaluations |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for name, s in summary["scenarios"].items():
+        c = s["controllers"].get(controller)
+        if c is None:
+            continue
+        offset = ", ".join(f"{v:g}" for v in s["start_offset"])
+        lines.append(
+            f"| {name} | ({offset}) | {s['M']:g} | {c['status']} | {c['max_ee_error_ratio']:.3e} "
+            f"| {c['final_ee_error_ratio']:.3e} | {_time(c['limit_violation_time'])} "
+            f"| {c['nfev']} |"
+        )
+    return lines
+
+
+def controllers_table(summary: Document) -> list[str]:
+    """Scenario × controller results as Markdown table lines."""
+    lines = [
+        "| scenario | controller | status | max error ratio | error ratio after 0.5 s "
+        "| final error ratio | peak \\|τ1\\| [N·m] | peak \\|τ2\\| [N·m] | peak \\|f3\\| [N] |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for name, record in summary["scenarios"].items():
+        for controller, c in record["controllers"].items():
+            tau = c["max_abs_tau"]
+            after = c["max_ee_error_ratio_after_0_5_s"]
+            lines.append(
+                f"| {name} | {controller} | {c['status']} | {c['max_ee_error_ratio']:.3e} "
+                f"| {'—' if after is None else f'{after:.3e}'} "
+                f"| {c['final_ee_error_ratio']:.3e} "
+                f"| {tau[0]:.3f} | {tau[1]:.3f} | {tau[2]:.3f} |"
+            )
+    return lines
+
+
+def sweep_markdown(sweep: Document) -> list[str]:
+    """The sweeps' worst cases and the linearisation, as Markdown lines (no figures)."""
+    g = sweep["grids"]
+    lines = [
+        f"| controller | worst final error ratio, δz ∈ [{100 * g['dz_min']:g}, "
+        f"{100 * g['dz_max']:g}] cm | worst final error ratio, M ∈ [{g['M_min']:g}, "
+        f"{g['M_max']:g}] kg |",
+        "|---|---|---|",
+    ]
+    for controller, worst in sweep["controllers"].items():
+        lines.append(
+            f"| {controller} | {worst['worst_final_ee_error_ratio_dz']:.3e} "
+            f"| {worst['worst_final_ee_error_ratio_M']:.3e} |"
+        )
+    lin = sweep["linearisation"]
+    direction = ", ".join(f"{round(v, 3) + 0.0:.3f}" for v in lin["direction_q"])  # no "-0.000"
+    tip = ", ".join(f"{round(v, 3) + 0.0:.3f}" for v in lin["direction_tip"])
+    sims = sweep["simulations"]
+    lines += [
+        "",
+        f"Linearised open loop along the plan: the largest singular value of the position block "
+        f"of Φ(T) is {lin['sigma_max_position_block']:.4g}, along δq(0) ∝ ({direction}); a "
+        f"start offset of the tip grows at most {lin['sigma_max_tip']:.4g} times, along "
+        f"({tip}). A 1 cm offset along z is predicted to end at an error ratio of "
+        f"{lin['predicted_final_error_ratio_per_cm']:.4g}; over the last second of the motion "
+        f"‖Φ‖ grows {lin['phi_growth_last_second']:.4g} times.",
+        "",
+        f"({sims['dz']} + {sims['M']} + {sims['map']} simulations of the whole motion, in three "
+        "batches.)",
+    ]
+    return lines
+
+
+def _sweep_figures(sweep: Document) -> list[str]:
+    g = sweep["grids"]
+    figures = [("dz", "error ratio against the start offset"),
+               ("M", "error ratio against the payload")]  # fmt: skip
+    figures += [(f"map_{c}", f"{c} over (δz, M)") for c in g["map_controllers"]]
+    if "open-loop" in g["controllers"]:
+        figures.append(("linearisation", "linearised prediction against simulation"))
+    return [f"![{caption}]({SWEEP_FOLDER}/{name}.png)" for name, caption in figures]
+
+
+def _scenario_section(name: str, record: Document) -> list[str]:
+    offset = ", ".join(f"{v:g}" for v in record["start_offset"])
+    moved = any(record["start_offset"])
+    lines = [
+        f"### {name}",
+        "",
+        f"Starts {'at rest at A + (' + offset + ') m' if moved else 'on the plan'}; the "
+        f"simulated arm carries {record['M']:g} kg.",
+        "",
+    ]
+    for controller, c in record["controllers"].items():
+        folder = run_folder(name, controller).as_posix()
+        if c["limit_violation_time"] is None:
+            limits = "stays within the joint limits"
+        else:
+            limits = f"{c['limit_violation']} at t = {c['limit_violation_time']:.3f} s"
+        lines += [
+            f"**{controller}**: {c['status']}; final error ratio "
+            f"{c['final_ee_error_ratio']:.3e}; {limits}. Animation, offline in a browser: "
+            f"[{folder}/{ANIMATION_FILE}]({folder}/{ANIMATION_FILE})",
+            "",
+            f"![{name}, {controller}: joints against the plan]({folder}/joints.png)",
+            f"![{name}, {controller}: end-effector error ratio]({folder}/ee_error.png)",
+            "",
+        ]
+    return lines
+
+
+def report_markdown(summary: Document, check: Document, sweep: Document | None = None) -> str:
+    """``report.md``: the checker's verdict, what each scenario is, the results and figures.
+
+    Args:
+        summary: The ``summary.json`` document.
+        check: The ``check.json`` document.
+        sweep: The ``sweep/summary.json`` document, if the sweeps ran.
+
+    Returns:
+        Markdown text.
+    """
+    rows = {**check["checks"], **check["skew"]}
+    worst_name = max(rows, key=lambda k: rows[k]["max_rel"] or float("inf"))
+    worst = rows[worst_name]
+    config = summary["config"]
+    control, solver = config["control"], config["solver"]
+    sampling = (
+        "evaluated continuously" if control["continuous"]
+        else f"sampled every {control['period']:g} s and held (zero-order hold)"
+    )  # fmt: skip
+    lines = [
+        "# rrp_arm report",
+        "",
+        "Written by `make report` (`rrp-arm report`); every number below comes from this run.",
+        "",
+        "## Pinocchio against the report's closed form",
+        "",
+        f"`rrp-arm check`: {check['samples']} random states (seed {check['seed']}) and "
+        f"{check['edge_states']} edge states; "
+        f"{'every check passed' if check['passed'] else 'SOME CHECKS FAILED'}. Largest relative "
+        f"error: {worst['max_rel']:.2e} ({worst_name}), tolerance {worst['tol']:.0e}. "
+        f"Details: [{CHECK_FILE}]({CHECK_FILE}).",
+        "",
+        "## The plan",
+        "",
+        f"A straight line from A = {tuple(config['plan']['A'])} m to B = "
+        f"{tuple(config['plan']['B'])} m in T = {config['plan']['T']:g} s "
+        f"({config['plan']['profile']} time scaling, {summary['plan']['length']:.4f} m). The "
+        "feed-forward efforts are the nominal model's RNEA along it; every controller uses that "
+        f"nominal model ({config['arm']['M']:g} kg payload), whatever the simulated arm carries.",
+        "",
+        f"![feed-forward efforts]({PLAN_FOLDER}/torques.png)",
+        f"![reaction force at joint 2]({PLAN_FOLDER}/reaction_force.png)",
+        "",
+        "## Scenarios",
+        "",
+        "The error ratio is e(t) = ‖p(t) − p_d(t)‖ / ‖B − A‖. A run is "
+        + "; ".join(f"**{k}** when {v}" for k, v in STATUS_MEANINGS.items())
+        + f" (the threshold is {TRACKING_THRESHOLD:.0%} of the path). The open loop is the "
+        "report's method of section 4–6: the feed-forward alone.",
+        "",
+        *results_table(summary),
+        "",
+        f"Open loop: `solve_ivp`, torque_interp = {solver['torque_interp']}, rtol "
+        f"{solver['rtol']:g}, atol {solver['atol']:g}.",
+        "",
+        "## Controllers",
+        "",
+        *controllers_table(summary),
+        "",
+        f"Feedback: ω_n = {control['omega_n']:g} rad/s, ζ = {control['zeta']:g}, {sampling}.",
+        "",
+    ]
+    for name, record in summary["scenarios"].items():
+        lines += _scenario_section(name, record)
+    if sweep is not None:
+        lines += ["## Sensitivity sweeps", "", *sweep_markdown(sweep), "", *_sweep_figures(sweep)]
+        lines.append("")
+    return "\n".join(lines)

@@ -1,0 +1,69 @@
+"""The text of a run's files: CSV tables and JSON.
+
+Numbers are written with ``repr`` (shortest round-trip form), so two runs of the same
+configuration write the same bytes, and a reader gets back the exact doubles.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from rrp_arm.study.scenarios import ScenarioResult, Setup
+
+PLAN_COLUMNS = (
+    "t", "q1", "q2", "q3", "dq1", "dq2", "dq3", "ddq1", "ddq2", "ddq3",
+    "tau1", "tau2", "tau3", "f2_axis",
+    "f2_fx", "f2_fy", "f2_fz", "f2_mx", "f2_my", "f2_mz",
+)  # fmt: skip
+EFFORT_COLUMNS = ("t", "tau1", "tau2", "tau3")
+SIMULATION_COLUMNS = (
+    "t", "q1", "q2", "q3", "dq1", "dq2", "dq3", "x", "y", "z", "ee_error_ratio",
+)  # fmt: skip
+
+
+def _number(x: float) -> str:
+    x = float(x)
+    return "0.0" if x == 0.0 else repr(x)  # no "-0.0"
+
+
+def csv_text(columns: Sequence[str], table: np.ndarray) -> str:
+    """A CSV table with a header row, every number in its shortest round-trip form.
+
+    Args:
+        columns: Column names.
+        table: Values, shape (rows, len(columns)).
+
+    Returns:
+        The CSV text, each line ending in a newline.
+    """
+    if table.shape[1] != len(columns):
+        raise ValueError(f"expected {len(columns)} columns, got {table.shape[1]}")
+    lines = [",".join(columns)]
+    lines.extend(",".join(_number(v) for v in row) for row in table)
+    return "\n".join(lines) + "\n"
+
+
+def plan_table(setup: Setup) -> np.ndarray:
+    """The ``plan.csv`` table (see :data:`PLAN_COLUMNS`)."""
+    s, d = setup.samples, setup.dynamics
+    return np.column_stack([s.t, s.q, s.qd, s.qdd, d.tau, d.f2_axis, d.wrench2])
+
+
+def simulation_table(result: ScenarioResult) -> np.ndarray:
+    """The ``simulation.csv`` table of a scenario (see :data:`SIMULATION_COLUMNS`)."""
+    sim = result.simulation
+    return np.column_stack([sim.t, sim.q, sim.qd, result.p_world_ee, result.ee_error_ratio])
+
+
+def efforts_table(result: ScenarioResult) -> np.ndarray:
+    """The ``efforts.csv`` table: the efforts applied at each simulated sample."""
+    return np.column_stack([result.simulation.t, result.simulation.tau])
+
+
+def json_text(document: Any) -> str:
+    """JSON with a stable layout (2-space indent, keys in insertion order)."""
+    return json.dumps(document, indent=2, allow_nan=False) + "\n"

@@ -1,0 +1,155 @@
+"""Turn results into files: a study, the sweeps, and the report, each written atomically.
+
+The layout is :mod:`rrp_arm.io.layout`'s. Each ``write_*`` function takes results (plain data
+from :mod:`rrp_arm.study`) and a staging folder; :func:`write_output` stages a whole output
+folder and moves it into place only when everything is written.
+"""
+
+from __future__ import annotations
+
+import os
+import warnings
+from collections.abc import Callable
+from pathlib import Path
+
+from rrp_arm.io.animation import animation_html, meshcat_available
+from rrp_arm.io.atomic import staged_folder
+from rrp_arm.io.layout import (
+    ANIMATION_FILE,
+    CHECK_FILE,
+    PLAN_FOLDER,
+    REPORT_FILE,
+    SUMMARY_FILE,
+    SWEEP_FOLDER,
+    run_folder,
+)
+from rrp_arm.io.plots import plot_plan, plot_simulation
+from rrp_arm.io.report import report_markdown
+from rrp_arm.io.sweep_plots import plot_sweeps
+from rrp_arm.io.tables import (
+    EFFORT_COLUMNS,
+    PLAN_COLUMNS,
+    SIMULATION_COLUMNS,
+    csv_text,
+    efforts_table,
+    json_text,
+    plan_table,
+    simulation_table,
+)
+from rrp_arm.study.run import StudyResults
+from rrp_arm.study.scenarios import ScenarioResult
+from rrp_arm.study.sweep import SweepResults
+from rrp_arm.verify.checker import CheckReport
+
+
+def write_text(folder: Path, name: str | Path, text: str) -> Path:
+    """Write a UTF-8 text file into a (staging) folder, creating sub-folders."""
+    path = folder / name
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+def write_study(
+    results: StudyResults, folder: Path, *, plots: bool = True, animations: bool = True
+) -> None:
+    """Write the plan once, every simulation's files, and ``summary.json``.
+
+    Args:
+        results: The study.
+        folder: Destination (a staging folder).
+        plots: Write the figures.
+        animations: Write ``animation.html`` (skipped with one warning if meshcat is missing).
+    """
+    if animations and not meshcat_available():
+        warnings.warn(
+            "meshcat is not installed (the 'viz' extra): animations skipped", stacklevel=2
+        )
+        animations = False
+    plan = folder / PLAN_FOLDER
+    write_text(plan, "plan.csv", csv_text(PLAN_COLUMNS, plan_table(results.setup)))
+    if plots:
+        plot_plan(results.setup, plan)
+    for result in results.results():
+        write_simulation(result, folder / run_folder(result.name, result.controller),
+                         plots=plots, animations=animations)  # fmt: skip
+    write_text(folder, SUMMARY_FILE, json_text(results.to_document()))
+
+
+def write_simulation(
+    result: ScenarioResult, folder: Path, *, plots: bool = True, animations: bool = True
+) -> None:
+    """Write one simulation's tables, figures and animation page into its folder."""
+    write_text(folder, "simulation.csv", csv_text(SIMULATION_COLUMNS, simulation_table(result)))
+    write_text(folder, "efforts.csv", csv_text(EFFORT_COLUMNS, efforts_table(result)))
+    if plots:
+        plot_simulation(result, folder)
+    if animations:
+        write_text(folder, ANIMATION_FILE, scenario_animation(result))
+
+
+def scenario_animation(result: ScenarioResult) -> str:
+    """The self-contained animation page of a simulation (the arm against the plan's ghost)."""
+    return animation_html(
+        result.arm,
+        result.simulation.q,
+        result.samples.q,
+        result.p_world_ee,
+        result.samples.p,
+        dt=float(result.samples.t[1] - result.samples.t[0]),
+    )
+
+
+def write_sweeps(results: SweepResults, folder: Path, *, plots: bool = True) -> None:
+    """Write the sweeps' tables, figures and ``summary.json`` into a (staging) folder."""
+    for name, (columns, table) in results.tables().items():
+        write_text(folder, name, csv_text(columns, table))
+    write_text(folder, SUMMARY_FILE, json_text(results.to_document()))
+    if plots:
+        plot_sweeps(results, folder)
+
+
+def write_report(
+    results: StudyResults,
+    check: CheckReport,
+    folder: Path,
+    sweeps: SweepResults | Callable[[], SweepResults] | None = None,
+) -> None:
+    """Write the study, ``check.json``, the sweeps (``sweep/``) and ``report.md``.
+
+    Args:
+        results: The study.
+        check: The checker's report.
+        folder: Destination (a staging folder).
+        sweeps: The sweeps, or a function that waits for them (they may still be running while
+            the study's figures are drawn), or None.
+    """
+    write_study(results, folder)
+    if callable(sweeps):
+        sweeps = sweeps()
+    sweep_document = None
+    if sweeps is not None:
+        write_sweeps(sweeps, folder / SWEEP_FOLDER)
+        sweep_document = sweeps.to_document()
+    check_document = check.as_json_dict()
+    write_text(folder, CHECK_FILE, json_text(check_document))
+    markdown = report_markdown(results.to_document(), check_document, sweep_document)
+    write_text(folder, REPORT_FILE, markdown)
+
+
+def write_output(
+    out: str | os.PathLike[str], write: Callable[[Path], None], *, force: bool = False
+) -> Path:
+    """Stage an output folder, fill it with ``write(stage)``, then move it into ``out``.
+
+    Args:
+        out: Output folder.
+        write: Writes the outputs into the staging folder it is given.
+        force: Replace what this writes in an existing folder.
+
+    Returns:
+        The output folder.
+    """
+    with staged_folder(out, force=force) as stage:
+        write(stage)
+    return Path(out)

@@ -1,0 +1,120 @@
+"""Inverse dynamics along the plan: feed-forward efforts and the reaction at joint 2.
+
+Section 2 of the report (τ = H q̈ + C q̇ + G along the plan) and section 3 (the force that link 1
+exerts on link 2 at joint 2), both from one RNEA pass per sample.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+import pinocchio as pin
+
+from rrp_arm.arm.model import ArmModel
+from rrp_arm.arm.parameters import JOINT_NAMES
+from rrp_arm.motion.plan import PlanSamples, StraightLinePlan
+
+JOINT2 = JOINT_NAMES[1]
+
+
+def joint_axis(arm: ArmModel, name: str) -> np.ndarray:
+    """Unit axis of a joint in its own frame, as the URDF declares it.
+
+    Args:
+        arm: The loaded arm.
+        name: Joint name.
+
+    Returns:
+        The axis, shape (3,): the angular part of a revolute joint's motion subspace, the linear
+        part of a prismatic one's.
+    """
+    model = arm.model
+    joint_id = model.getJointId(name)
+    data = model.createData()
+    pin.forwardKinematics(model, data, pin.neutral(model))
+    S = np.asarray(data.joints[joint_id].S).reshape(6)
+    axis = S[3:] if np.linalg.norm(S[3:]) > 0 else S[:3]
+    return axis / np.linalg.norm(axis)
+
+
+class PlanDynamics(NamedTuple):
+    """Efforts and the joint-2 reaction along the plan; arrays per sample.
+
+    Attributes:
+        tau: Feed-forward efforts (τ1 [N·m], τ2 [N·m], f3 [N]), shape (n, 3).
+        wrench2: Wrench that link 1 exerts on link 2 at joint 2, in link 2's frame about joint
+            2's origin: (fx, fy, fz [N], mx, my, mz [N·m]), shape (n, 6).
+        f2_axis: Component of its force along joint 2's unit axis (0, −1, 0) [N], shape (n,).
+            The report's f2(2) is the +y component: f2(2) = −f2_axis.
+    """
+
+    tau: np.ndarray
+    wrench2: np.ndarray
+    f2_axis: np.ndarray
+
+
+def plan_dynamics(arm: ArmModel, samples: PlanSamples) -> PlanDynamics:
+    """RNEA at every plan sample, keeping the efforts and the joint-2 wrench.
+
+    ``data.f[i]`` after RNEA is the spatial force that joint i's parent body exerts on its child
+    through the joint, in the joint's frame: with RNEA's gravity-as-base-acceleration trick it
+    already holds the weight and the inertial forces of everything beyond the joint.
+
+    Args:
+        arm: The arm whose efforts are computed (the nominal payload).
+        samples: The plan on its grid.
+
+    Returns:
+        The efforts and the joint-2 reaction.
+    """
+    model = arm.model
+    data = model.createData()
+    j2 = model.getJointId(JOINT2)
+    n = len(samples.t)
+    tau = np.empty((n, 3))
+    wrench2 = np.empty((n, 6))
+    for k in range(n):
+        tau[k] = pin.rnea(model, data, samples.q[k], samples.qd[k], samples.qdd[k])
+        wrench2[k] = data.f[j2].vector  # (linear, angular)
+    f2_axis = wrench2[:, :3] @ joint_axis(arm, JOINT2)
+    return PlanDynamics(tau=tau, wrench2=wrench2, f2_axis=f2_axis)
+
+
+class FeedForward:
+    """τ_ff(t): the nominal model's RNEA at the plan's state at time t, exactly.
+
+    Called at every right-hand-side evaluation of the simulator, so it evaluates the plan in
+    closed form there instead of interpolating samples.
+
+    Args:
+        arm: The nominal arm (the one the torques are computed for).
+        plan: The plan.
+    """
+
+    def __init__(self, arm: ArmModel, plan: StraightLinePlan) -> None:
+        self.model = arm.model
+        self.data = arm.model.createData()
+        self.plan = plan
+
+    def __call__(self, t: float, *_state: np.ndarray) -> np.ndarray:
+        """Efforts at time t [N·m, N·m, N], shape (3,); a measured state is ignored."""
+        q, qd, qdd = self.plan.state(t)
+        return pin.rnea(self.model, self.data, np.array(q), np.array(qd), np.array(qdd))
+
+
+class InterpolatedFeedForward:
+    """The report's method: efforts sampled on the plan grid, linearly interpolated in time.
+
+    Args:
+        t: Sample times [s], shape (n,), increasing.
+        tau: Efforts at those times, shape (n, 3).
+    """
+
+    def __init__(self, t: np.ndarray, tau: np.ndarray) -> None:
+        self.t = np.asarray(t, dtype=float)
+        self.tau = np.asarray(tau, dtype=float)
+
+    def __call__(self, t: float, *_state: np.ndarray) -> np.ndarray:
+        """Interpolated efforts at time t, shape (3,) (held at the ends outside the samples)."""
+        return np.array([np.interp(t, self.t, self.tau[:, k]) for k in range(3)])

@@ -1,0 +1,305 @@
+r"""Straight-line task-space plan with a polynomial time scaling, mapped to the joints.
+
+``p_d(t) = A + s(t/T) (B − A)``, with the quintic ``s(τ) = 10τ³ − 15τ⁴ + 6τ⁵`` (zero velocity and
+acceleration at both ends) or the cubic ``s(τ) = 3τ² − 2τ³`` (zero velocity only). The joints
+follow from the closed-form inverse kinematics; the joint rates are exact, not finite differences:
+
+.. math:: \dot q = J_L^{-1} \dot p, \qquad \ddot q = J_L^{-1} (\ddot p - \dot J_L \dot q)
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+import numpy.typing as npt
+
+from rrp_arm.arm.kinematics import (
+    LIMIT_TOL,
+    ReachError,
+    format_point,
+    inverse_kinematics,
+    inverse_kinematics_unchecked,
+    limit_violation,
+    singularity,
+)
+from rrp_arm.arm.parameters import Q_LOWER, Q_UPPER, ArmParameters
+from rrp_arm.exceptions import ParameterError, PlanError, UnknownNameError
+
+PROFILES: tuple[str, ...] = ("quintic", "cubic")
+
+# The path is checked against the joint limits at this many points, finer than any output grid.
+PATH_CHECK_POINTS = 20001
+
+
+def time_scaling(profile: str, tau: float) -> tuple[float, float, float]:
+    """Path parameter and its derivatives with respect to normalised time.
+
+    Args:
+        profile: ``"quintic"`` or ``"cubic"``.
+        tau: Normalised time t/T. On [0, 1] (ends included, so that the cubic's acceleration at
+            the ends is its one-sided value) the polynomial; outside, the plan holds still.
+
+    Returns:
+        (s, ds/dτ, d²s/dτ²).
+
+    Raises:
+        UnknownNameError: The profile is not one of :data:`PROFILES`.
+    """
+    if profile not in PROFILES:
+        raise UnknownNameError("profile", profile, PROFILES)
+    if tau < 0.0:
+        return 0.0, 0.0, 0.0
+    if tau > 1.0:
+        return 1.0, 0.0, 0.0
+    if profile == "quintic":
+        return (
+            tau**3 * (10.0 - 15.0 * tau + 6.0 * tau**2),
+            30.0 * tau**2 * (1.0 - tau) ** 2,
+            60.0 * tau * (1.0 - tau) * (1.0 - 2.0 * tau),
+        )
+    return tau**2 * (3.0 - 2.0 * tau), 6.0 * tau * (1.0 - tau), 6.0 - 12.0 * tau
+
+
+class PlanSamples(NamedTuple):
+    """The plan on a time grid; every array is read-only.
+
+    Attributes:
+        t: Times [s], shape (n,).
+        p: Tip positions [m], shape (n, 3).
+        pd: Tip velocities [m/s], shape (n, 3).
+        pdd: Tip accelerations [m/s²], shape (n, 3).
+        q: Joint positions [rad, rad, m], shape (n, 3).
+        qd: Joint velocities [rad/s, rad/s, m/s], shape (n, 3).
+        qdd: Joint accelerations [rad/s², rad/s², m/s²], shape (n, 3).
+    """
+
+    t: np.ndarray
+    p: np.ndarray
+    pd: np.ndarray
+    pdd: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+
+
+def _point(name: str, value: npt.ArrayLike) -> np.ndarray:
+    try:
+        point = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ParameterError(name, value, "three finite coordinates [m]") from None
+    if point.shape != (3,) or not np.all(np.isfinite(point)):
+        raise ParameterError(name, value, "three finite coordinates [m]")
+    return point
+
+
+@dataclass(frozen=True)
+class StraightLinePlan:
+    """A straight line from A to B in task space, timed by a polynomial profile.
+
+    Attributes:
+        params: Arm parameters (for the inverse kinematics).
+        A: Start point in the world [m].
+        B: End point in the world [m].
+        T: Duration [s], > 0.
+        profile: ``"quintic"`` (default) or ``"cubic"``.
+
+    Raises:
+        ParameterError: A or B is not three finite numbers, or T is not a positive finite number.
+        UnknownNameError: The profile is not one of :data:`PROFILES`.
+        PlanError: A or B is unreachable, or the path between them leaves the joint limits.
+    """
+
+    params: ArmParameters
+    A: tuple[float, float, float]
+    B: tuple[float, float, float]
+    T: float = 2.0
+    profile: str = "quintic"
+
+    def __post_init__(self) -> None:
+        """Validate, and check the whole path against the joint limits."""
+        A = _point("A", self.A)
+        B = _point("B", self.B)
+        object.__setattr__(self, "A", tuple(float(c) for c in A))
+        object.__setattr__(self, "B", tuple(float(c) for c in B))
+        if isinstance(self.T, bool) or not isinstance(self.T, int | float):
+            raise ParameterError("T", self.T, "a duration > 0 [s]")
+        if not (math.isfinite(self.T) and self.T > 0):
+            raise ParameterError("T", self.T, "a duration > 0 [s]")
+        object.__setattr__(self, "T", float(self.T))
+        if self.profile not in PROFILES:
+            raise UnknownNameError("profile", self.profile, PROFILES)
+        for name, point in (("A", A), ("B", B)):
+            try:
+                inverse_kinematics(self.params, point)
+            except ReachError as exc:
+                raise PlanError(
+                    f"{name} = {format_point(point)} is not reachable: {exc.reason}"
+                ) from None
+        self._check_path(A, B)
+
+    @property
+    def length(self) -> float:
+        """Length of the path ‖B − A‖ [m]."""
+        return float(np.linalg.norm(np.subtract(self.B, self.A)))
+
+    def _check_path(self, A: np.ndarray, B: np.ndarray) -> None:
+        s = np.linspace(0.0, 1.0, PATH_CHECK_POINTS)
+        points = A + s[:, None] * (B - A)
+        q = self._inverse_kinematics(points)
+        outside = (q < Q_LOWER - LIMIT_TOL) | (q > Q_UPPER + LIMIT_TOL)
+        bad = ~np.all(np.isfinite(q), axis=1) | np.any(outside, axis=1)
+        xy = np.hypot(points[:, 0], points[:, 1])
+        if np.any(bad) or np.any(xy < 1e-9):
+            k = int(np.argmax(bad | (xy < 1e-9)))
+            t = self._time_of_path_parameter(s[k])
+            reason = singularity(self.params, points[k]) or limit_violation(q[k])
+            raise PlanError(
+                f"the path from A to B is not feasible at t = {t:.4f} s, "
+                f"p = {format_point(points[k])}: {reason}"
+            )
+
+    def _time_of_path_parameter(self, s_target: float) -> float:
+        # s(τ) is monotonic on [0, 1]: bisect for the time at which the path reaches s_target.
+        lo, hi = 0.0, 1.0
+        for _ in range(60):
+            mid = 0.5 * (lo + hi)
+            if time_scaling(self.profile, mid)[0] < s_target:
+                lo = mid
+            else:
+                hi = mid
+        return hi * self.T
+
+    def _inverse_kinematics(self, points: np.ndarray) -> np.ndarray:
+        q = inverse_kinematics_unchecked(self.params, points)
+        # θ1 as the angle swept from A's direction, not atan2's wrapped value: a path that passes
+        # behind the base then leaves [−π, π] instead of jumping by 2π.
+        ax, ay = self.A[0], self.A[1]
+        x, y = points[..., 0], points[..., 1]
+        q[..., 0] = math.atan2(ay, ax) + np.arctan2(ax * y - ay * x, ax * x + ay * y)
+        return q
+
+    def task(self, t: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Tip position, velocity and acceleration at times t (held still outside [0, T]).
+
+        Args:
+            t: Times [s], any shape.
+
+        Returns:
+            (p [m], ṗ [m/s], p̈ [m/s²]), each of shape ``t.shape + (3,)``.
+        """
+        t = np.asarray(t, dtype=float)
+        scaling = np.array([time_scaling(self.profile, ti / self.T) for ti in t.ravel()])
+        s, ds, dds = (scaling[:, k].reshape(t.shape) for k in range(3))
+        delta = np.subtract(self.B, self.A)
+        p = np.asarray(self.A) + s[..., None] * delta
+        pd = (ds / self.T)[..., None] * delta
+        pdd = (dds / self.T**2)[..., None] * delta
+        return p, pd, pdd
+
+    def state(self, t: float) -> tuple[tuple[float, ...], tuple[float, ...], tuple[float, ...]]:
+        """Joint positions, velocities and accelerations at one time, in plain floats.
+
+        This is the simulator's hot path (once per right-hand-side evaluation), hence scalar
+        ``math`` rather than numpy on tiny arrays, and J_L solved in closed form: J_L = Rz(θ1) K
+        with ``K = [[0, −b, −s2], [a, 0, 0], [0, a, c2]]``, det K = a r, where a is the tip's
+        reach, ``b = z − l1`` its height above joint 2 and ``r = d3 + l4``.
+
+        Args:
+            t: Time [s]; the plan holds still outside [0, T].
+
+        Returns:
+            (q, q̇, q̈), each a 3-tuple [rad, rad, m] (and per s, per s²).
+        """
+        p = self.params
+        T = self.T
+        s, ds, dds = time_scaling(self.profile, t / T)
+        ax, ay, az = self.A
+        dx, dy, dz = self.B[0] - ax, self.B[1] - ay, self.B[2] - az
+        x, y, z = ax + s * dx, ay + s * dy, az + s * dz
+        k1, k2 = ds / T, dds / T**2
+        # Inverse kinematics (the report's branch: reach a > 0, r > 0).
+        a = math.hypot(x, y)
+        b = z - p.l1
+        r = math.sqrt(a * a + b * b - p.l2 * p.l2)
+        theta1 = math.atan2(ay, ax) + math.atan2(ax * y - ay * x, ax * x + ay * y)
+        theta2 = math.atan2(b, a) - math.atan2(r, p.l2)
+        c1, s1 = x / a, y / a
+        c2, s2 = math.cos(theta2), math.sin(theta2)
+
+        def solve(v1: float, v2: float, v3: float) -> tuple[float, float, float]:
+            u1 = c1 * v1 + s1 * v2  # R_z(θ1)ᵀ v
+            u2 = -s1 * v1 + c1 * v2
+            return u2 / a, -(c2 * u1 + s2 * v3) / r, (a * u1 + b * v3) / r
+
+        w1, w2, v3 = solve(k1 * dx, k1 * dy, k1 * dz)
+        # J̇_L q̇ from ȧ = −b θ̇2 − s2 ḋ3 and ḃ = a θ̇2 + c2 ḋ3.
+        a_dot = -b * w2 - s2 * v3
+        b_dot = a * w2 + c2 * v3
+        jdot_qd = (
+            (-c1 * w1 * a - s1 * a_dot) * w1
+            + (s1 * w1 * b - c1 * b_dot) * w2
+            + (s1 * w1 * s2 - c1 * c2 * w2) * v3,
+            (-s1 * w1 * a + c1 * a_dot) * w1
+            + (-c1 * w1 * b - s1 * b_dot) * w2
+            + (-c1 * w1 * s2 - s1 * c2 * w2) * v3,
+            a_dot * w2 - s2 * w2 * v3,
+        )
+        qdd = solve(k2 * dx - jdot_qd[0], k2 * dy - jdot_qd[1], k2 * dz - jdot_qd[2])
+        return (theta1, theta2, r - p.l4), (w1, w2, v3), qdd
+
+    def joint(self, t: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Joint positions, velocities and accelerations at times t (see :meth:`state`).
+
+        Args:
+            t: Times [s], any shape.
+
+        Returns:
+            (q, q̇, q̈), each of shape ``t.shape + (3,)``.
+        """
+        t = np.asarray(t, dtype=float)
+        states = np.array([self.state(float(ti)) for ti in t.ravel()]).reshape(*t.shape, 3, 3)
+        return states[..., 0, :], states[..., 1, :], states[..., 2, :]
+
+    def time_grid(self, dt: float) -> np.ndarray:
+        """Times 0, dt, 2 dt, ..., T (both ends included).
+
+        Args:
+            dt: Step [s]; T must be a whole number of steps (to 1e-9 relative).
+
+        Returns:
+            The grid, shape (round(T / dt) + 1,).
+
+        Raises:
+            ParameterError: dt is not positive, or T is not a multiple of it.
+        """
+        if (
+            isinstance(dt, bool)
+            or not isinstance(dt, int | float)
+            or not (math.isfinite(dt) and dt > 0)
+        ):
+            raise ParameterError("dt", dt, "a time step > 0 [s]")
+        n = round(self.T / dt)
+        if n < 1 or abs(n * dt - self.T) > 1e-9 * self.T:
+            raise ParameterError("dt", dt, f"a time step that divides T = {self.T} s")
+        # Integer multiples, not cumulative sums: the grid times are exact to one rounding.
+        return np.arange(n + 1) * (self.T / n)
+
+    def sample(self, dt: float) -> PlanSamples:
+        """The plan on the grid 0, dt, ..., T.
+
+        Args:
+            dt: Step [s].
+
+        Returns:
+            The samples, read-only.
+        """
+        t = self.time_grid(dt)
+        p, pd, pdd = self.task(t)
+        q, qd, qdd = self.joint(t)
+        arrays = [t, p, pd, pdd, q, qd, qdd]
+        for a in arrays:
+            a.setflags(write=False)
+        return PlanSamples(*arrays)

@@ -1,0 +1,228 @@
+"""Fixed-step RK4 on a batch of simulations: sampled feedback, sweeps, and single runs (n = 1).
+
+Every state is a column of one (3, n) array. The step h is the smaller of the output step and the
+feedback period, both whole multiples of it. A feedback controller is sampled at the start of
+every period and its efforts held through the stages (zero-order hold); a controller without
+feedback (the feed-forward) is evaluated at every stage time. One ABA call per payload group and
+stage advances the whole batch (:class:`Plant`).
+
+A column whose speed passes :data:`~rrp_arm.sim.result.QD_BLOWUP`, or whose accelerations are
+not finite, is frozen at its last state and its time recorded; the others go on undisturbed.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from rrp_arm.arm.kinematics import LIMIT_TOL
+from rrp_arm.arm.model import ArmModel, with_payload
+from rrp_arm.arm.parallel import ParallelDynamics
+from rrp_arm.arm.parameters import Q_LOWER, Q_UPPER
+from rrp_arm.control.base import Controller
+from rrp_arm.exceptions import ParameterError, ShapeError
+from rrp_arm.sim.result import QD_BLOWUP
+
+Observer = Callable[[int, np.ndarray, np.ndarray, np.ndarray, np.ndarray], None]
+"""Called as ``observe(k, q, q̇, τ, alive)`` at every output sample k, arrays (3, n) and (n,);
+τ is the effort applied from that sample on. Frozen columns keep their last state."""
+
+
+class Plant:
+    """The simulated arms of a batch: one :class:`ParallelDynamics` per distinct payload.
+
+    Args:
+        arm: The arm; each column carries its own payload.
+        payloads: Payload of each column [kg], shape (n,).
+        threads: Threads of Pinocchio's parallel ABA.
+    """
+
+    def __init__(self, arm: ArmModel, payloads: Sequence[float], threads: int = 1) -> None:
+        payloads = np.asarray(payloads, dtype=float)
+        self.n = len(payloads)
+        self.groups: list[tuple[ParallelDynamics, np.ndarray]] = []
+        for M in np.unique(payloads):
+            variant = arm if M == arm.payload_mass else with_payload(arm, float(M))
+            self.groups.append((ParallelDynamics(variant, threads), np.flatnonzero(payloads == M)))
+
+    def aba(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """Accelerations of every column, shape (3, n)."""
+        if len(self.groups) == 1:
+            return self.groups[0][0].aba(q, v, tau)
+        a = np.empty_like(q)
+        for dynamics, cols in self.groups:
+            a[:, cols] = dynamics.aba(q[:, cols], v[:, cols], tau[:, cols])
+        return a
+
+
+@dataclass(frozen=True)
+class FixedStepResult:
+    """How each column of a batch ended.
+
+    Attributes:
+        blowup_time: Time a column was frozen [s] (guard or non-finite), NaN if never, (n,).
+        nonfinite: Whether it was frozen for non-finite accelerations, (n,).
+        limit_violation_time: First time it left the joint limits [s] (linear interpolation
+            within the step), NaN if never, (n,).
+        limit_index: Which limit, ``2 * joint + upper``, -1 if none, (n,).
+        evaluations: State-derivative evaluations per column (4 per step).
+        wall_s: Wall time [s].
+    """
+
+    blowup_time: np.ndarray
+    nonfinite: np.ndarray
+    limit_violation_time: np.ndarray
+    limit_index: np.ndarray
+    evaluations: int
+    wall_s: float
+
+
+def step_counts(t: np.ndarray, period: float) -> tuple[float, int, int]:
+    """The RK4 step h [s] and how many steps make one output step and one sample period.
+
+    Raises:
+        ParameterError: The grid is not uniform, or the period and the output step are not
+            whole multiples of the smaller of them.
+    """
+    dt = float(t[1] - t[0])
+    if not np.allclose(np.diff(t), dt, rtol=1e-9, atol=0.0):
+        raise ParameterError("t_grid", "not uniform", "a uniform output grid [s]")
+    if not (isinstance(period, int | float) and math.isfinite(period) and period > 0):
+        raise ParameterError("period", period, "a sample period > 0 [s]")
+    h = min(dt, float(period))
+    per_output, per_sample = round(dt / h), round(period / h)
+    if abs(per_output * h - dt) > 1e-9 * dt or abs(per_sample * h - period) > 1e-9 * period:
+        raise ParameterError(
+            "period", period, f"a whole multiple or divisor of the output step {dt:g} s"
+        )
+    return h, per_output, per_sample
+
+
+def integrate(
+    plant: Plant,
+    controllers: Sequence[tuple[Controller, np.ndarray]],
+    q0: np.ndarray,
+    qd0: np.ndarray,
+    t: np.ndarray,
+    period: float,
+    observe: Observer | None = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> FixedStepResult:
+    """Integrate a batch over the output grid t with fixed-step RK4.
+
+    Args:
+        plant: The simulated arms.
+        controllers: Each controller with the columns it drives; every column has exactly one.
+        q0: Initial joint positions, shape (3, n).
+        qd0: Initial joint velocities, shape (3, n).
+        t: Output times [s], uniform, shape (T,).
+        period: Sample period of the feedback controllers [s].
+        observe: Called at every output sample (see :data:`Observer`).
+        progress: Called as ``progress(step, steps)`` now and then, and at the end.
+
+    Returns:
+        How each column ended.
+
+    Raises:
+        ShapeError: q0 or qd0 is not (3, n), or the controllers do not cover each column once.
+        ParameterError: The grid or the period (see :func:`step_counts`).
+    """
+    n = plant.n
+    for name, x in (("q0", q0), ("qd0", qd0)):
+        if x.shape != (3, n):
+            raise ShapeError(name, (3, n), x.shape)
+    owner = np.concatenate([cols for _, cols in controllers]) if controllers else np.empty(0)
+    if sorted(owner.tolist()) != list(range(n)):
+        raise ShapeError("controller columns", (n,), owner.shape)
+    h, per_output, per_sample = step_counts(t, period)
+    t0 = float(t[0])
+    sampled = [(c, cols) for c, cols in controllers if c.feedback]
+    continuous = [(c, cols) for c, cols in controllers if not c.feedback]
+    for c, cols in controllers:
+        c.reset(len(cols))
+
+    q, v = q0.astype(float, copy=True), qd0.astype(float, copy=True)
+    alive = np.ones(n, dtype=bool)
+    blowup = np.full(n, np.nan)
+    nonfinite = np.zeros(n, dtype=bool)
+    violation = np.full(n, np.nan)
+    limit_index = np.full(n, -1)
+    _first_crossing(violation, limit_index, None, q, t0, 0.0)
+    held = np.zeros((3, n))
+    steps = (len(t) - 1) * per_output
+
+    def efforts(time_s: float, qs: np.ndarray, vs: np.ndarray) -> np.ndarray:
+        tau = held.copy()
+        for c, cols in continuous:
+            tau[:, cols] = c.efforts(time_s, qs[:, cols], vs[:, cols])
+        return tau
+
+    start = time.perf_counter()
+    for j in range(steps + 1):
+        t_j = t0 + j * h
+        if j % per_sample == 0:
+            for c, cols in sampled:
+                held[:, cols] = c.efforts(t_j, q[:, cols], v[:, cols])
+        tau1 = efforts(t_j, q, v)
+        if observe is not None and j % per_output == 0:
+            observe(j // per_output, q, v, tau1, alive)
+        if j == steps:
+            break
+        with np.errstate(invalid="ignore", over="ignore"):
+            a1 = plant.aba(q, v, tau1)
+            q2, v2 = q + 0.5 * h * v, v + 0.5 * h * a1
+            a2 = plant.aba(q2, v2, efforts(t_j + 0.5 * h, q2, v2))
+            q3, v3 = q + 0.5 * h * v2, v + 0.5 * h * a2
+            a3 = plant.aba(q3, v3, efforts(t_j + 0.5 * h, q3, v3))
+            q4, v4 = q + h * v3, v + h * a3
+            a4 = plant.aba(q4, v4, efforts(t_j + h, q4, v4))
+            q_new = q + (h / 6.0) * (v + 2.0 * v2 + 2.0 * v3 + v4)
+            v_new = v + (h / 6.0) * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+            speed = np.sqrt(np.sum(v_new**2, axis=0))
+        finite = np.all(np.isfinite(q_new), axis=0) & np.isfinite(speed)
+        bad = alive & ~(finite & (speed <= QD_BLOWUP))
+        blowup[bad] = t_j + h
+        nonfinite |= bad & ~finite
+        alive &= ~bad
+        q_prev = q
+        q = np.where(alive, q_new, q)
+        v = np.where(alive, v_new, v)
+        _first_crossing(violation, limit_index, q_prev, q, t_j, h)
+        if progress is not None and (j + 1) % 200 == 0:
+            progress(j + 1, steps)
+    wall_s = time.perf_counter() - start
+    if progress is not None:
+        progress(steps, steps)
+    return FixedStepResult(blowup, nonfinite, violation, limit_index, 4 * steps, wall_s)
+
+
+def _first_crossing(
+    first: np.ndarray,
+    index: np.ndarray,
+    q_prev: np.ndarray | None,
+    q: np.ndarray,
+    t_prev: float,
+    h: float,
+) -> None:
+    """Record, for columns not yet out, the first crossing of a joint limit in this step."""
+    # Margins per bound, rows 2i (lower) and 2i + 1 (upper); negative is outside.
+    lower, upper = Q_LOWER[:, None] - LIMIT_TOL, Q_UPPER[:, None] + LIMIT_TOL
+    margin = np.stack([q - lower, upper - q], axis=1).reshape(6, -1)
+    outside = (margin < 0) & np.isnan(first)[None, :]
+    if not outside.any():
+        return
+    if q_prev is None:
+        frac = np.where(outside, 0.0, np.inf)
+    else:
+        before = np.stack([q_prev - lower, upper - q_prev], axis=1).reshape(6, -1)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            frac = np.where(outside, before / (before - margin), np.inf)
+        frac = np.clip(frac, 0.0, 1.0, where=outside, out=frac)
+    cols = np.flatnonzero(outside.any(axis=0))
+    k = np.argmin(frac[:, cols], axis=0)
+    first[cols] = t_prev + h * frac[k, cols]
+    index[cols] = k

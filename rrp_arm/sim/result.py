@@ -1,0 +1,79 @@
+"""A simulated motion on its output grid, and the words for how a simulation ended."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from rrp_arm.arm.kinematics import UNITS
+from rrp_arm.arm.parameters import JOINT_NAMES, Q_LOWER, Q_UPPER
+
+QD_BLOWUP = 1e3
+"""Blow-up guard on ‖q̇‖ [rad/s, m/s mixed]: far above anything a 2 s motion of this arm reaches
+with bounded efforts; past it the run is reported as blown up rather than integrated on."""
+
+STATUS_COMPLETED = "completed"
+
+
+@dataclass(frozen=True)
+class SimulationResult:
+    """A forward simulation sampled on the output grid, up to where it ended.
+
+    Attributes:
+        t: Times [s], shape (n,).
+        q: Joint positions, shape (n, 3).
+        qd: Joint velocities, shape (n, 3).
+        tau: Efforts applied from those times on [N·m, N·m, N], shape (n, 3).
+        status: ``"completed"``, or why it stopped early (with the time).
+        end_time: Time the integration reached [s].
+        nfev: Right-hand-side (state-derivative) evaluations.
+        wall_s: Wall time of the integration [s].
+        limit_violation_time: First time the state left the joint limits [s], or None.
+        limit_violation: Which limit, e.g. ``"theta2 went below its lower limit -1.5708 rad"``,
+            or None.
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    tau: np.ndarray
+    status: str
+    end_time: float
+    nfev: int
+    wall_s: float
+    limit_violation_time: float | None
+    limit_violation: str | None
+
+    @property
+    def completed(self) -> bool:
+        """Whether the integration reached the end of the grid."""
+        return self.status == STATUS_COMPLETED
+
+
+def blowup_status(t: float) -> str:
+    """The status of a run stopped by the ‖q̇‖ guard at time t [s]."""
+    return f"blow-up at t = {t:.4f} s: |qd| > {QD_BLOWUP:g}"
+
+
+def failure_status(model: pin.Model, t: float, q: np.ndarray) -> str:
+    """The status of a run whose accelerations became NaN or infinite at time t [s].
+
+    A singular (or indefinite) mass matrix is the usual cause, e.g. a massless link: say so.
+    """
+    H = pin.crba(model, model.createData(), np.asarray(q, dtype=float))
+    eigenvalues = np.linalg.eigvalsh(0.5 * (H + H.T)) if np.all(np.isfinite(H)) else [np.nan]
+    if not eigenvalues[0] > 1e-12 * max(abs(eigenvalues[-1]), 1e-300):
+        smallest = f"smallest eigenvalue {eigenvalues[0]:.3g}"
+        return f"singular mass matrix at t = {t:.4f} s ({smallest})"
+    return f"non-finite accelerations at t = {t:.4f} s"
+
+
+def describe_limit(index: int) -> str:
+    """Which limit a crossing index names: ``2 * joint + (1 if upper else 0)``."""
+    joint, upper = divmod(int(index), 2)
+    side, bound = (
+        ("above its upper", Q_UPPER[joint]) if upper else ("below its lower", Q_LOWER[joint])
+    )
+    return f"{JOINT_NAMES[joint]} went {side} limit {bound:.6g} {UNITS[joint]}"

@@ -1,0 +1,139 @@
+"""Many simulations of one plan at once: each a (controller, start offset δz, payload M) column.
+
+The columns share the fixed-step engine (:mod:`rrp_arm.sim.fixed_step`) that single sampled runs
+use, the controllers from the registry (one instance per controller, on its columns), and the
+start states of :func:`rrp_arm.study.scenarios.start_state`. Only the tip error is kept per
+sample, so a batch of a thousand costs no more memory than its states.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from rrp_arm.arm import closed_form as cf
+from rrp_arm.arm.parallel import ParallelDynamics
+from rrp_arm.control import check_controller, make_controller
+from rrp_arm.sim.fixed_step import Plant, integrate
+from rrp_arm.study.scenarios import Setup, start_state
+
+
+@dataclass(frozen=True)
+class Spec:
+    """One simulation of a batch.
+
+    Attributes:
+        controller: A registered controller.
+        dz: Start offset along world z [m]; non-zero starts at rest at IK(A + (0, 0, dz)).
+        M: Payload of the simulated arm [kg].
+    """
+
+    controller: str
+    dz: float
+    M: float
+
+
+@dataclass(frozen=True)
+class BatchResult:
+    """What a batch produced, one column per simulation.
+
+    Attributes:
+        specs: The simulations, in column order.
+        t: Output times [s], shape (T,).
+        ee_error_ratio: ‖p − p_d‖ / ‖B − A‖, shape (T, n); after a blow-up, the last value
+            before it is held.
+        blowup_time: Time each simulation was frozen [s], NaN if never, shape (n,).
+        limit_violation_time: First time each left the joint limits [s], NaN if never, (n,).
+        wall_s: Wall time of the integration [s].
+        evaluations: State-derivative evaluations per simulation (4 per step).
+    """
+
+    specs: tuple[Spec, ...]
+    t: np.ndarray
+    ee_error_ratio: np.ndarray
+    blowup_time: np.ndarray
+    limit_violation_time: np.ndarray
+    wall_s: float
+    evaluations: int
+
+    @property
+    def final_error(self) -> np.ndarray:
+        """Error ratio at the end, shape (n,)."""
+        return self.ee_error_ratio[-1]
+
+    @property
+    def max_error(self) -> np.ndarray:
+        """Largest error ratio over the motion, shape (n,)."""
+        return self.ee_error_ratio.max(axis=0)
+
+    def columns(self, controller: str) -> np.ndarray:
+        """Indices of a controller's columns, in spec order."""
+        return np.array([i for i, s in enumerate(self.specs) if s.controller == controller], int)
+
+
+def run_batch(
+    setup: Setup,
+    specs: Sequence[Spec],
+    *,
+    threads: int = 1,
+    progress: Callable[[int, int], None] | None = None,
+) -> BatchResult:
+    """Integrate every simulation of ``specs`` over the plan's grid.
+
+    Feedback is sampled every ``[control] period`` (zero-order hold), the open loop's
+    feed-forward evaluated exactly at every stage.
+
+    Args:
+        setup: The plan and the nominal arm (the controllers' model).
+        specs: The simulations.
+        threads: Threads of Pinocchio's parallel algorithms.
+        progress: Called as ``progress(step, steps)``.
+
+    Returns:
+        The batch's results.
+
+    Raises:
+        UnknownNameError: A controller is not registered.
+        PlanError: A start offset is unreachable.
+    """
+    specs = tuple(specs)
+    for s in specs:
+        check_controller(s.controller)
+    starts = [start_state(setup, (0.0, 0.0, s.dz), f"dz = {s.dz:g} m") for s in specs]
+    q0 = np.array([q for q, _ in starts]).T.reshape(3, -1)
+    qd0 = np.array([qd for _, qd in starts]).T.reshape(3, -1)
+    nominal = ParallelDynamics(setup.arm, threads)
+    names = np.array([s.controller for s in specs])
+    controllers = [
+        (make_controller(str(c), nominal, setup.plan, setup.config.control.gains), cols)
+        for c in dict.fromkeys(names.tolist())
+        if (cols := np.flatnonzero(names == c)).size
+    ]
+    plant = Plant(setup.arm, [s.M for s in specs], threads)
+    params, p_plan, length = setup.config.arm, setup.samples.p, setup.plan.length
+    error = np.empty((len(setup.samples.t), len(specs)))
+
+    def observe(k: int, q: np.ndarray, v, tau, alive: np.ndarray) -> None:
+        tip = np.array(cf.ee_position_entries(params, *_trig(q), q[2]))  # (3, n)
+        e = np.sqrt(np.sum((tip - p_plan[k][:, None]) ** 2, axis=0)) / length
+        error[k] = e if k == 0 else np.where(alive, e, error[k - 1])
+
+    result = integrate(
+        plant, controllers, q0, qd0, setup.samples.t, setup.config.control.period,
+        observe=observe, progress=progress,
+    )  # fmt: skip
+    return BatchResult(
+        specs=specs,
+        t=np.array(setup.samples.t),
+        ee_error_ratio=error,
+        blowup_time=result.blowup_time,
+        limit_violation_time=result.limit_violation_time,
+        wall_s=result.wall_s,
+        evaluations=result.evaluations,
+    )
+
+
+def _trig(q: np.ndarray) -> tuple[np.ndarray, ...]:
+    return np.cos(q[0]), np.sin(q[0]), np.cos(q[1]), np.sin(q[1])

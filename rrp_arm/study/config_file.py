@@ -1,0 +1,100 @@
+"""Configuration files: read TOML, write the complete commented file, document every key.
+
+tomllib reads; tomlkit writes (it keeps a comment on each key). The comments and the README's
+table come from the schema (:mod:`rrp_arm.study.schema`).
+"""
+
+from __future__ import annotations
+
+import os
+import tomllib
+from pathlib import Path
+from typing import Any
+
+import tomlkit
+
+from rrp_arm.study.config import ConfigError, RunConfig, expected, from_dict
+from rrp_arm.study.schema import TABLES, Table
+
+HEADER = "rrp-arm run configuration: every key, with its value. Units in brackets."
+
+
+def load_config(path: str | os.PathLike[str] | None) -> RunConfig:
+    """Read a TOML configuration file (the defaults when ``path`` is None).
+
+    Args:
+        path: The file.
+
+    Returns:
+        The configuration.
+
+    Raises:
+        ConfigError: The file cannot be read, is not TOML, or holds a bad value.
+    """
+    if path is None:
+        return RunConfig()
+    source = str(path)
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ConfigError(source, f"cannot read it: {exc.strerror or exc}") from None
+    except UnicodeDecodeError:
+        raise ConfigError(source, "not a TOML file: not UTF-8 text") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(source, f"not valid TOML: {exc}") from None
+    return from_dict(data, source)
+
+
+def _comment(schema: type[Table], name: str) -> str:
+    field = schema.model_fields[name]
+    extra = field.json_schema_extra
+    unit = f" [{extra['unit']}]" if isinstance(extra, dict) and "unit" in extra else ""
+    return f"{field.description}{unit}"
+
+
+def _table(schema: type[Table], values: dict[str, Any]) -> Any:
+    table = tomlkit.table()
+    for name, value in values.items():
+        item = tomlkit.item(value)
+        item.comment(_comment(schema, name))
+        table.add(name, item)
+    return table
+
+
+def dump_toml(config: RunConfig) -> str:
+    """The complete configuration as TOML, every key with a comment giving its meaning and unit.
+
+    Args:
+        config: The configuration to print.
+
+    Returns:
+        TOML text that :func:`load_config` reads back to the same configuration.
+    """
+    data = config.as_dict()
+    doc = tomlkit.document()
+    doc.add(tomlkit.comment(HEADER))
+    for name, schema in TABLES.items():
+        if name != "scenarios.NAME":
+            doc.add(name, _table(schema, data[name]))
+    scenarios = tomlkit.table(is_super_table=True)
+    for name, values in data["scenarios"].items():
+        scenarios.add(name, _table(TABLES["scenarios.NAME"], values))
+    doc.add("scenarios", scenarios)
+    return tomlkit.dumps(doc)
+
+
+def config_markdown() -> list[str]:
+    """Every key of every table as Markdown table lines: default, what it takes, meaning."""
+    defaults = RunConfig().as_dict()
+    lines = ["| key | default | takes | meaning |", "|---|---|---|---|"]
+    for table, schema in TABLES.items():
+        for name, field in schema.model_fields.items():
+            if table == "scenarios.NAME":
+                default = "see below"
+            else:
+                default = f"`{tomlkit.item(defaults[table][name]).as_string()}`"
+            takes = expected(field).replace("|", "\\|")
+            lines.append(f"| `[{table}] {name}` | {default} | {takes} | {field.description} |")
+    return lines

@@ -1,0 +1,112 @@
+"""A study: the plan once, then every asked scenario under every asked controller.
+
+The results are plain data; :meth:`StudyResults.to_document` is ``summary.json``, from which the
+report and the docs' tables are rendered. Nothing here writes a file.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from importlib.metadata import version
+from typing import Any
+
+from rrp_arm._version import __version__
+from rrp_arm.control import check_controller, controller_names
+from rrp_arm.study.config import RunConfig
+from rrp_arm.study.scenarios import ScenarioResult, Setup, check_scenarios, prepare, run_scenario
+
+TIMING_FIELDS = ("wall_s",)
+"""Keys, at any depth of ``summary.json`` and ``sweep/summary.json``, whose values are wall
+times and change from run to run. Every other CSV and JSON byte is reproducible."""
+
+
+@dataclass(frozen=True)
+class StudyResults:
+    """The scenarios of one study, with what they were run from.
+
+    Attributes:
+        setup: The configuration, the nominal arm, the plan and its efforts.
+        runs: Results by scenario, then by controller, in the order asked.
+    """
+
+    setup: Setup
+    runs: dict[str, dict[str, ScenarioResult]]
+
+    @property
+    def config(self) -> RunConfig:
+        """The configuration."""
+        return self.setup.config
+
+    def results(self) -> list[ScenarioResult]:
+        """Every run, scenario-major."""
+        return [r for by_controller in self.runs.values() for r in by_controller.values()]
+
+    def to_document(self) -> dict[str, Any]:
+        """The ``summary.json`` document; each fact once.
+
+        ``config``: the resolved configuration (parameters, plan, controllers' design, every
+        scenario's definition); ``plan``: facts of the planned motion; ``scenarios.<name>``: the
+        scenario's ``start_offset`` and simulated ``M``, and ``controllers.<controller>`` its
+        records (:meth:`ScenarioResult.to_document`); ``versions``: of the packages.
+        """
+        config = self.config.as_dict()
+        return {
+            "config": config,
+            "plan": self.setup.to_document(),
+            "scenarios": {
+                name: config["scenarios"][name]
+                | {"controllers": {c: r.to_document() for c, r in by_controller.items()}}
+                for name, by_controller in self.runs.items()
+            },
+            "versions": package_versions(),
+        }
+
+
+def resolve_controllers(choice: str | tuple[str, ...] | list[str]) -> tuple[str, ...]:
+    """Controller names from a CLI choice: ``"all"`` (every registered one), a name or names.
+
+    Raises:
+        UnknownNameError: A name is not registered.
+    """
+    if choice == "all":
+        return controller_names()
+    names = (choice,) if isinstance(choice, str) else tuple(choice)
+    return tuple(check_controller(name) for name in names)
+
+
+def run_study(
+    config: RunConfig,
+    names: tuple[str, ...] | list[str] | None = None,
+    controllers: tuple[str, ...] | list[str] = ("open-loop",),
+    urdf: str | os.PathLike[str] | None = None,
+) -> StudyResults:
+    """Prepare the plan and efforts once, then simulate each scenario under each controller.
+
+    Args:
+        config: The configuration.
+        names: Scenarios to run (default: every scenario of the configuration).
+        controllers: Registered controllers to run.
+        urdf: A URDF to use instead of rendering ``config.arm`` (it must agree with it).
+
+    Returns:
+        The results.
+
+    Raises:
+        UnknownNameError: A scenario or controller name is unknown.
+        PlanError: The plan or a start point is infeasible.
+        ModelError: The URDF is unusable.
+    """
+    names = tuple(config.scenarios) if names is None else tuple(names)
+    check_scenarios(config, names)
+    controllers = resolve_controllers(tuple(controllers))
+    setup = prepare(config, urdf)
+    runs = {name: {c: run_scenario(setup, name, c) for c in controllers} for name in names}
+    return StudyResults(setup, runs)
+
+
+def package_versions() -> dict[str, str]:
+    """Versions of rrp_arm and of the packages its numbers depend on (for the record)."""
+    return {"rrp_arm": __version__} | {
+        name: version(name) for name in ("pin", "numpy", "scipy", "matplotlib")
+    }

@@ -1,0 +1,163 @@
+"""The configuration's schema: every TOML key once, with its type, bounds, unit and meaning.
+
+Validation (:mod:`rrp_arm.study.config`), the commented ``rrp-arm config`` dump and the README's
+table (:mod:`rrp_arm.study.config_file`) all read these models; nothing restates a key.
+"""
+
+from __future__ import annotations
+
+import re
+from typing import Annotated, Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, Strict, field_validator, model_validator
+
+from rrp_arm.arm.parameters import ArmParameters
+from rrp_arm.control import Gains, check_controller, controller_names
+from rrp_arm.exceptions import RRPArmError
+
+Number = Annotated[float, Strict()]  # an int or a float from TOML, never a bool or a string
+Count = Annotated[int, Strict()]
+Flag = Annotated[bool, Strict()]
+Point = tuple[Number, Number, Number]
+
+SCENARIO_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,99}")
+RESERVED_NAMES = ("plan", "sweep")
+"""Folder names of a run's output that a scenario cannot take."""
+
+DEFAULT_SCENARIOS: dict[str, dict[str, Any]] = {
+    "nominal": {},
+    "perturbed-start": {"start_offset": (0.0, 0.0, 0.01)},
+    "heavy-payload": {"M": 0.6},
+}
+"""The report's three scenarios (sections 4–6), present unless a file redefines them."""
+
+
+def key(default: Any, description: str, unit: str | None = None, **bounds: float) -> Any:
+    """Declare a key: its default, what it means, its unit (shown as ``[unit]``) and bounds."""
+    extra = {"unit": unit} if unit is not None else None
+    if callable(default):
+        return Field(default_factory=default, description=description, json_schema_extra=extra)
+    return Field(default, description=description, json_schema_extra=extra, **bounds)
+
+
+class Table(BaseModel):
+    """A TOML table: unknown keys refused, values immutable, numbers finite."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+
+
+_ARM = ArmParameters()
+
+
+class ArmTable(Table):
+    """``[arm]``: the nominal arm (defaults: the report's, plus our l4)."""
+
+    l1: Number = key(_ARM.l1, "link 1, the vertical rod from the base to joint 2", "m", gt=0)
+    l2: Number = key(_ARM.l2, "link 2, from joint 2 to joint 3", "m", gt=0)
+    l: Number = key(_ARM.l, "rod of links 3+4, one body", "m", gt=0)  # noqa: E741
+    l4: Number = key(_ARM.l4, "tip offset: the end effector sits at d3 + l4 along joint 3's "
+                     "axis (at most l)", "m", ge=0)  # fmt: skip
+    d: Number = key(_ARM.d, "rod diameter", "m", gt=0)
+    rho: Number = key(_ARM.rho, "rod density", "kg/m^3", gt=0)
+    M: Number = key(_ARM.M, "nominal point-mass payload at the tip: the feed-forward's and "
+                    "the controllers' model", "kg", ge=0)  # fmt: skip
+    g: Number = key(_ARM.g, "gravity along -z of the world", "m/s^2", ge=0)
+
+
+class PlanConfig(Table):
+    """``[plan]``: the straight line A → B in T seconds."""
+
+    A: Point = key((0.35, 0.0, 0.50), "start point, world frame", "m")
+    B: Point = key((0.0, 0.35, 0.70), "end point, world frame", "m")
+    T: Number = key(2.0, "duration", "s", gt=0)
+    profile: Literal["quintic", "cubic"] = key("quintic", "time scaling")
+    dt: Number = key(0.001, "output sample step (T must be a whole number of steps)", "s", gt=0)
+
+
+class SolverConfig(Table):
+    """``[solver]``: the continuous integration (open loop, or ``[control] continuous``)."""
+
+    rtol: Number = key(1e-10, "relative tolerance of solve_ivp", gt=0, lt=1)
+    atol: Number = key(1e-12, "absolute tolerance of solve_ivp", gt=0, lt=1)
+    torque_interp: Literal["exact", "linear"] = key(
+        "exact",
+        'open loop: "exact" (tau from the plan at each solver time, DOP853) or "linear" (the '
+        "report's method: 1 ms samples interpolated, RK45, rtol 1e-8, max step 1e-4 s)",
+    )
+
+
+class ControlConfig(Table):
+    """``[control]``: the feedback controllers' design and sampling.
+
+    50 rad/s (8 Hz) is fast against the 2 s motion and the open-loop divergence (a few per
+    second), and slow against 1 kHz sampling (ω_n T = 0.05), so the zero-order hold costs little
+    phase; ζ = 1 is critically damped.
+    """
+
+    omega_n: Number = key(50.0, "natural frequency of the error dynamics", "rad/s", gt=0)
+    zeta: Number = key(1.0, "damping ratio of the error dynamics", "-", gt=0)
+    period: Number = key(0.001, "sample period of the feedback, efforts held in between (a "
+                         "multiple or divisor of [plan] dt)", "s", gt=0)  # fmt: skip
+    continuous: Flag = key(False, "evaluate the feedback continuously (DOP853) instead")
+
+    @property
+    def gains(self) -> Gains:
+        """The error-dynamics design the controllers take."""
+        return Gains(omega_n=self.omega_n, zeta=self.zeta)
+
+
+def _controllers(names: list[str]) -> list[str]:
+    for name in names:
+        try:
+            check_controller(name)
+        except RRPArmError as exc:
+            raise ValueError(str(exc)) from None
+    return names
+
+
+class SweepConfig(Table):
+    """``[sweep]``: the sensitivity sweeps' grids (δz and M ranges, the map) and controllers."""
+
+    dz_min: Number = key(-0.02, "start offset along z of the dz sweep and the map, lowest", "m")
+    dz_max: Number = key(0.02, "start offset along z, highest", "m")
+    dz_count: Count = key(41, "start offsets in the dz sweep", ge=1)
+    M_min: Number = key(0.3, "payload of the M sweep and the map, lowest", "kg", ge=0)
+    M_max: Number = key(0.8, "payload, highest", "kg", ge=0)
+    M_count: Count = key(51, "payloads in the M sweep", ge=1)
+    map_dz_count: Count = key(21, "start offsets of the (dz, M) map", ge=1)
+    map_M_count: Count = key(21, "payloads of the (dz, M) map", ge=1)
+    controllers: list[str] = key(lambda: list(controller_names()), "controllers of the sweeps")
+    map_controllers: list[str] = key(
+        lambda: ["open-loop", "computed-torque"], "controllers of the (dz, M) map"
+    )
+
+    _check_controllers = field_validator("controllers", "map_controllers")(_controllers)
+
+    @model_validator(mode="after")
+    def _ranges(self) -> SweepConfig:
+        for key in ("dz", "M"):
+            low, high = getattr(self, f"{key}_min"), getattr(self, f"{key}_max")
+            if low > high:
+                raise ValueError(f"{key}_min = {low!r} is above {key}_max = {high!r}")
+        return self
+
+
+class ScenarioConfig(Table):
+    """``[scenarios.NAME]``: how a scenario departs from the plan."""
+
+    start_offset: Point = key((0.0, 0.0, 0.0), "start point offset from A, world frame; "
+                              "non-zero: start at rest at the inverse kinematics of A + offset",
+                              "m")  # fmt: skip
+    M: Number | None = key(None, "payload of the simulated arm (default [arm] M; the "
+                           "controllers keep the nominal model)", "kg", ge=0)  # fmt: skip
+
+
+TABLES: dict[str, type[Table]] = {
+    "arm": ArmTable,
+    "plan": PlanConfig,
+    "solver": SolverConfig,
+    "control": ControlConfig,
+    "sweep": SweepConfig,
+    "scenarios.NAME": ScenarioConfig,
+}
+"""Every table of the schema, in file order."""

@@ -1,0 +1,187 @@
+"""Sensitivity sweeps: how the start offset and the payload spoil tracking, per controller.
+
+The grids and controllers come from ``[sweep]`` (defaults: δz ∈ [−2, 2] cm in 41 values and
+M ∈ [0.3, 0.8] kg in 51 for every controller; a 21 × 21 map over (δz, M) for the open loop and
+computed torque), plus the open loop's linearisation along the plan. Each sweep is one batch of
+:func:`rrp_arm.study.batch.run_batch`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from rrp_arm.sim.linearise import Linearisation, linearise
+from rrp_arm.study.batch import BatchResult, Spec, run_batch
+from rrp_arm.study.scenarios import Setup
+from rrp_arm.study.schema import SweepConfig
+
+DEFAULT_THREADS = 2  # the project's machines have 2 cores
+
+Progress = Callable[[str, int, int], None]
+"""Called as ``progress(label, done, total)`` while a sweep runs."""
+
+
+def grid(low: float, high: float, count: int) -> np.ndarray:
+    """``count`` evenly spaced values from low to high, rounded to 12 decimals (clean CSVs)."""
+    return np.round(np.linspace(low, high, count), 12)
+
+
+@dataclass(frozen=True)
+class SweepResults:
+    """The three sweeps and the linearisation.
+
+    Attributes:
+        config: The grids and controllers.
+        dz: The start-offset sweep (columns: controller-major, then δz).
+        M: The payload sweep (columns: controller-major, then M).
+        map: The (δz, M) map (columns: controller-major, then M-major, then δz).
+        linearisation: Φ(t) along the plan.
+        length: Path length ‖B − A‖ [m].
+    """
+
+    config: SweepConfig
+    dz: BatchResult
+    M: BatchResult
+    map: BatchResult
+    linearisation: Linearisation
+    length: float
+
+    @property
+    def map_dz(self) -> np.ndarray:
+        """The map's start offsets [m]."""
+        c = self.config
+        return grid(c.dz_min, c.dz_max, c.map_dz_count)
+
+    @property
+    def map_M(self) -> np.ndarray:
+        """The map's payloads [kg]."""
+        c = self.config
+        return grid(c.M_min, c.M_max, c.map_M_count)
+
+    def to_document(self) -> dict[str, Any]:
+        """``sweep/summary.json``: the grids, worst cases per controller, the linearisation."""
+        lin = self.linearisation
+        worst = {
+            c: {
+                "worst_final_ee_error_ratio_dz": float(
+                    self.dz.final_error[self.dz.columns(c)].max()
+                ),
+                "worst_final_ee_error_ratio_M": float(self.M.final_error[self.M.columns(c)].max()),
+            }
+            for c in self.config.controllers
+        }
+        return {
+            "grids": self.config.model_dump(),
+            "simulations": {
+                "dz": len(self.dz.specs),
+                "M": len(self.M.specs),
+                "map": len(self.map.specs),
+            },  # fmt: skip
+            "wall_s": {"dz": self.dz.wall_s, "M": self.M.wall_s, "map": self.map.wall_s},
+            "controllers": worst,
+            "linearisation": {
+                "sigma_max_position_block": lin.sigma_max,
+                "direction_q": [float(v) for v in lin.direction],
+                "sigma_max_tip": lin.sigma_max_task,
+                "direction_tip": [float(v) for v in lin.direction_task],
+                "predicted_final_error_ratio_per_cm": float(
+                    lin.predicted_error_ratio(0.01, self.length)[-1]
+                ),
+                "phi_growth_last_second": lin.growth(1.0),
+            },
+        }
+
+    def tables(self) -> dict[str, tuple[tuple[str, ...], np.ndarray]]:
+        """The sweeps as tables by file name: (columns, rows).
+
+        ``dz_<controller>.csv`` and ``M_<controller>.csv``: the swept value, the final and max
+        error ratio, and the first time out of the joint limits (empty if never);
+        ``map_<controller>.csv``: δz, M, final and max error ratio; ``linearisation.csv``: δz,
+        the linear prediction of the open loop's final error ratio and the simulated one.
+        """
+        tables = {}
+        header = ("final_ee_error_ratio", "max_ee_error_ratio", "limit_violation_time")
+        for controller in self.config.controllers:
+            for key, result in (("dz", self.dz), ("M", self.M)):
+                tables[f"{key}_{controller}.csv"] = ((key, *header), _rows(result, key, controller))
+        for controller in self.config.map_controllers:
+            cols = self.map.columns(controller)
+            specs = [self.map.specs[i] for i in cols]
+            rows = np.column_stack(
+                [[s.dz for s in specs], [s.M for s in specs], self.map.final_error[cols],
+                 self.map.max_error[cols]]
+            )  # fmt: skip
+            tables[f"map_{controller}.csv"] = (
+                ("dz", "M", "final_ee_error_ratio", "max_ee_error_ratio"), rows,
+            )  # fmt: skip
+        if "open-loop" in self.config.controllers:
+            tables["linearisation.csv"] = (
+                ("dz", "predicted_final_ee_error_ratio", "final_ee_error_ratio"),
+                self.linear_comparison(),
+            )
+        return tables
+
+    def linear_comparison(self) -> np.ndarray:
+        """Open loop: (δz, predicted final error ratio, simulated final error ratio) per δz."""
+        table = _rows(self.dz, "dz", "open-loop")
+        predicted = [
+            self.linearisation.predicted_error_ratio(dz, self.length)[-1] for dz in table[:, 0]
+        ]
+        return np.column_stack([table[:, 0], predicted, table[:, 1]])
+
+    def open_loop_histories(self, dz_values: tuple[float, ...]) -> dict[float, tuple]:
+        """Simulated and predicted e(t) of the open loop at the swept δz nearest each value."""
+        cols = self.dz.columns("open-loop")
+        swept = np.array([self.dz.specs[i].dz for i in cols])
+        out = {}
+        for dz in dz_values:
+            k = cols[int(np.argmin(np.abs(swept - dz)))]
+            actual = self.dz.specs[k].dz
+            out[actual] = (
+                self.dz.ee_error_ratio[:, k],
+                self.linearisation.predicted_error_ratio(actual, self.length),
+            )
+        return out
+
+
+def _rows(result: BatchResult, key: str, controller: str) -> np.ndarray:
+    cols = result.columns(controller)
+    values = np.array([getattr(result.specs[i], key) for i in cols])
+    return np.column_stack([values, result.final_error[cols], result.max_error[cols],
+                            result.limit_violation_time[cols]])  # fmt: skip
+
+
+def run_sweeps(
+    setup: Setup, progress: Progress | None = None, threads: int = DEFAULT_THREADS
+) -> SweepResults:
+    """Run the three sweeps of ``[sweep]`` as three batches, and linearise the open loop.
+
+    Args:
+        setup: The plan and the nominal arm (the configuration's ``[control]`` gains apply).
+        progress: Progress callback.
+        threads: Threads of Pinocchio's parallel algorithms.
+
+    Returns:
+        The results.
+    """
+    c = setup.config.sweep
+    M0 = setup.config.arm.M
+
+    def batch(label: str, specs: list[Spec]) -> BatchResult:
+        report = None if progress is None else (lambda k, n: progress(label, k, n))
+        return run_batch(setup, specs, threads=threads, progress=report)
+
+    dz_values, M_values = grid(c.dz_min, c.dz_max, c.dz_count), grid(c.M_min, c.M_max, c.M_count)
+    dz = batch("start offset", [Spec(k, float(v), M0) for k in c.controllers for v in dz_values])
+    M = batch("payload", [Spec(k, 0.0, float(v)) for k in c.controllers for v in M_values])
+    map_dz, map_M = grid(c.dz_min, c.dz_max, c.map_dz_count), grid(c.M_min, c.M_max, c.map_M_count)
+    plane = batch(
+        "map",
+        [Spec(k, float(d), float(m)) for k in c.map_controllers for m in map_M for d in map_dz],
+    )
+    lin = linearise(setup.arm, setup.plan, setup.samples)
+    return SweepResults(c, dz, M, plane, lin, setup.plan.length)

@@ -1,0 +1,317 @@
+"""Hold Pinocchio (from the URDF) against the report's closed form (from the parameters).
+
+At seeded random states inside the joint limits, plus edge states, compare:
+
+- ``H``: CRBA against the boxed H(q);
+- ``C_qd``: Pinocchio's C(q, q̇)q̇ against the Christoffel form's. C itself is not unique (any C
+  with the same C·q̇ and a skew-symmetric Ḣ − 2C is valid), so the matrices are compared only
+  for information, and Ḣ − 2C is checked to be skew-symmetric for both;
+- ``G``: generalised gravity;
+- ``tau``: RNEA with a world-frame tip force against Hq̈ + Cq̇ + G − J_Lᵀ F_e;
+- ``qdd``: ABA with that force against a linear solve of the closed form;
+- ``J``: the ee Jacobian (LOCAL_WORLD_ALIGNED, linear rows) against :math:`J_L^{World}`.
+
+Errors per state are norm-wise: ``abs = ‖x_pin − x_cf‖`` (2-norm, Frobenius for matrices) and
+``rel = abs / ‖x_cf‖`` (0 when both are exactly zero, as C·q̇ is at rest).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass, field
+from typing import NamedTuple
+
+import numpy as np
+
+from rrp_arm.arm import closed_form as cf
+from rrp_arm.arm.dynamics import ArmDynamics
+from rrp_arm.arm.model import load_arm
+from rrp_arm.arm.parameters import Q_LOWER, Q_UPPER, ArmParameters
+from rrp_arm.exceptions import ParameterError
+
+DEFAULT_SAMPLES = 1000
+DEFAULT_SEED = 0
+DEFAULT_RTOL = 1e-10
+
+CHECK_NAMES: tuple[str, ...] = ("H", "C_qd", "G", "tau", "qdd", "J")
+"""The compared quantities, in the order of the table and of the JSON."""
+
+SKEW_NAMES: tuple[str, ...] = ("skew_cf", "skew_pin")
+"""The skew-symmetry checks of Ḣ − 2C, closed form and Pinocchio."""
+
+LABELS: dict[str, str] = {
+    "H": "H(q)",
+    "C_qd": "C(q,qd) qd",
+    "G": "G(q)",
+    "tau": "tau (RNEA, F_e)",
+    "qdd": "qdd (ABA, F_e)",
+    "J": "J_L (world)",
+    "skew_cf": "Hdot-2C skew, closed form",
+    "skew_pin": "Hdot-2C skew, Pinocchio",
+}
+
+# Ranges of the random samples: velocities [rad/s, rad/s, m/s], accelerations [rad/s², ..., m/s²],
+# efforts [N·m, N·m, N], tip forces [N]. Wide enough that every term of the dynamics matters.
+QD_RANGE = np.array([2.0, 2.0, 1.0])
+QDD_RANGE = np.array([5.0, 5.0, 2.0])
+TAU_RANGE = np.array([5.0, 10.0, 20.0])
+F_RANGE = 20.0
+
+
+class States(NamedTuple):
+    """A batch of states to compare at; every field has shape (n, 3).
+
+    Attributes:
+        q: Joint positions [rad, rad, m].
+        qd: Joint velocities.
+        qdd: Joint accelerations (for ``tau``).
+        tau: Joint efforts (for ``qdd``).
+        f_world_ee: World-frame tip forces [N].
+    """
+
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+    tau: np.ndarray
+    f_world_ee: np.ndarray
+
+
+def sample_states(samples: int, seed: int) -> States:
+    """Seeded random states inside the joint limits, followed by the edge states.
+
+    The edge states put θ2 at −π/2, 0 and π/2 and d3 at both limits, each at rest and moving
+    (12 states), with θ1 at its limits on alternate states.
+
+    Args:
+        samples: Number of random states, >= 1.
+        seed: Seed of ``numpy.random.default_rng``, >= 0.
+
+    Returns:
+        ``samples + 12`` states.
+    """
+    rng = np.random.default_rng(seed)
+    n = samples
+    q = rng.uniform(Q_LOWER, Q_UPPER, size=(n, 3))
+    qd = rng.uniform(-QD_RANGE, QD_RANGE, size=(n, 3))
+    edges = []
+    for theta2 in (-math.pi / 2, 0.0, math.pi / 2):
+        for d3 in (Q_LOWER[2], Q_UPPER[2]):
+            for moving in (False, True):
+                theta1 = Q_UPPER[0] if moving else Q_LOWER[0]
+                edges.append(([theta1, theta2, d3], moving))
+    q_edge = np.array([e[0] for e in edges])
+    qd_edge = rng.uniform(-QD_RANGE, QD_RANGE, size=(len(edges), 3))
+    qd_edge[[not e[1] for e in edges]] = 0.0
+    q = np.vstack([q, q_edge])
+    qd = np.vstack([qd, qd_edge])
+    total = len(q)
+    return States(
+        q=q,
+        qd=qd,
+        qdd=rng.uniform(-QDD_RANGE, QDD_RANGE, size=(total, 3)),
+        tau=rng.uniform(-TAU_RANGE, TAU_RANGE, size=(total, 3)),
+        f_world_ee=rng.uniform(-F_RANGE, F_RANGE, size=(total, 3)),
+    )
+
+
+@dataclass(frozen=True)
+class CheckResult:
+    """Worst-case agreement of one quantity over all states.
+
+    Attributes:
+        name: Key of the quantity (see :data:`CHECK_NAMES`, :data:`SKEW_NAMES`).
+        max_abs: Largest norm of the difference (or of the skew residual).
+        max_rel: Largest relative difference.
+        tol: Tolerance on ``max_rel``.
+    """
+
+    name: str
+    max_abs: float
+    max_rel: float
+    tol: float
+
+    @property
+    def passed(self) -> bool:
+        """Whether the largest relative error is within tolerance (NaN fails)."""
+        return bool(self.max_rel <= self.tol)
+
+    def as_dict(self) -> dict[str, float | bool | None]:
+        """The JSON record: max_abs, max_rel (None where not finite), tol, passed."""
+        return {
+            "max_abs": _finite_or_none(self.max_abs),
+            "max_rel": _finite_or_none(self.max_rel),
+            "tol": self.tol,
+            "passed": self.passed,
+        }
+
+
+@dataclass(frozen=True)
+class CheckReport:
+    """Everything the checker found.
+
+    Attributes:
+        samples: Number of random states (the edge states come on top).
+        seed: Seed of the random states.
+        n_states: Number of states compared in all.
+        checks: One result per quantity, in the order of :data:`CHECK_NAMES`.
+        skew: The two skew-symmetry results, in the order of :data:`SKEW_NAMES`.
+        max_coriolis_matrix_diff: Largest ‖C_cf − C_pin‖_F (information only) .
+        source: Where the Pinocchio model came from.
+    """
+
+    samples: int
+    seed: int
+    n_states: int
+    checks: tuple[CheckResult, ...]
+    skew: tuple[CheckResult, ...]
+    max_coriolis_matrix_diff: float
+    source: str = field(default="<rendered>")
+
+    @property
+    def passed(self) -> bool:
+        """Whether every comparison and both skew checks pass."""
+        return all(c.passed for c in (*self.checks, *self.skew))
+
+    def as_json_dict(self) -> dict:
+        """The documented JSON document (strict: no NaN, None instead).
+
+        Keys: samples, seed, edge_states, source, checks (H, C_qd, G, tau, qdd, J), skew (the
+        two skew-symmetry rows, which ``passed`` includes), passed.
+        """
+        return {
+            "samples": self.samples,
+            "seed": self.seed,
+            "edge_states": self.n_states - self.samples,
+            "source": self.source,
+            "checks": {c.name: c.as_dict() for c in self.checks},
+            "skew": {c.name: c.as_dict() for c in self.skew},
+            "passed": self.passed,
+        }
+
+    def format_table(self) -> str:
+        """A plain-text table: quantity, max abs error, max rel error, tolerance, pass."""
+        header = (
+            f"{'quantity':<26} {'max abs error':>14} {'max rel error':>14} {'tolerance':>10}  pass"
+        )
+        lines = [
+            f"Pinocchio ({self.source}) vs closed form: {self.samples} random states "
+            f"(seed {self.seed}) + {self.n_states - self.samples} edge states",
+            header,
+            "-" * len(header),
+        ]
+        for c in (*self.checks, *self.skew):
+            lines.append(
+                f"{LABELS[c.name]:<26} {c.max_abs:>14.3e} {c.max_rel:>14.3e} {c.tol:>10.0e}  "
+                f"{'yes' if c.passed else 'NO'}"
+            )
+        lines.append("-" * len(header))
+        lines.append(
+            f"information: max |C_cf - C_pin|_F = {self.max_coriolis_matrix_diff:.3e} "
+            "(C is not unique; C(q,qd) qd is what must agree)"
+        )
+        lines.append("all checks passed" if self.passed else "SOME CHECKS FAILED")
+        return "\n".join(lines)
+
+
+def _finite_or_none(x: float) -> float | None:
+    return float(x) if math.isfinite(x) else None
+
+
+def _norm_errors(pin_values: np.ndarray, cf_values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    axes = tuple(range(1, pin_values.ndim))
+    diff = np.sqrt(np.sum((pin_values - cf_values) ** 2, axis=axes))
+    ref = np.sqrt(np.sum(cf_values**2, axis=axes))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rel = np.where(ref > 0, diff / ref, np.where(diff == 0, 0.0, np.inf))
+    return diff, rel
+
+
+def _skew_residuals(Hdot: np.ndarray, C: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """‖S + Sᵀ‖ for S = Ḣ − 2C, absolute and relative to ‖Ḣ‖ + 2‖C‖."""
+    S = Hdot - 2.0 * C
+    residual = np.sqrt(np.sum((S + np.swapaxes(S, 1, 2)) ** 2, axis=(1, 2)))
+    scale = np.sqrt(np.sum(Hdot**2, axis=(1, 2))) + 2.0 * np.sqrt(np.sum(C**2, axis=(1, 2)))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rel = np.where(scale > 0, residual / scale, np.where(residual == 0, 0.0, np.inf))
+    return residual, rel
+
+
+def run_check(
+    params: ArmParameters | None = None,
+    urdf: str | os.PathLike[str] | None = None,
+    samples: int = DEFAULT_SAMPLES,
+    seed: int = DEFAULT_SEED,
+    rtol: float = DEFAULT_RTOL,
+) -> CheckReport:
+    """Compare Pinocchio with the closed form.
+
+    Args:
+        params: Parameters of the closed form (defaults if omitted). When ``urdf`` is omitted the
+            URDF is rendered from them too.
+        urdf: URDF file for Pinocchio; it should describe the arm of ``params``.
+        samples: Number of random states, >= 1.
+        seed: Seed of the random states, >= 0.
+        rtol: Relative tolerance of every check, in (0, 1).
+
+    Returns:
+        The report.
+
+    Raises:
+        ParameterError: ``samples``, ``seed`` or ``rtol`` is out of range.
+        ModelError: The URDF cannot be loaded as the arm.
+    """
+    if isinstance(samples, bool) or not isinstance(samples, int) or samples < 1:
+        raise ParameterError("samples", samples, "an integer >= 1")
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ParameterError("seed", seed, "an integer >= 0")
+    if not (isinstance(rtol, int | float) and 0 < rtol < 1):
+        raise ParameterError("rtol", rtol, "a tolerance in (0, 1)")
+    p = params if params is not None else ArmParameters()
+    arm = load_arm(urdf, params=p)
+    dyn = ArmDynamics(arm)
+    states = sample_states(samples, seed)
+    n = len(states.q)
+
+    pin_out = {name: [] for name in (*CHECK_NAMES, "C", "Hdot")}
+    cf_out = {name: [] for name in (*CHECK_NAMES, "C", "Hdot")}
+    for q, qd, qdd, tau, f in zip(*states, strict=True):
+        C_pin = dyn.coriolis_matrix(q, qd)
+        C_cf = cf.coriolis_matrix(p, q, qd)
+        pin_out["H"].append(dyn.mass_matrix(q))
+        cf_out["H"].append(cf.mass_matrix(p, q))
+        pin_out["C"].append(C_pin)
+        cf_out["C"].append(C_cf)
+        pin_out["C_qd"].append(C_pin @ qd)
+        cf_out["C_qd"].append(C_cf @ qd)
+        pin_out["Hdot"].append(dyn.mass_matrix_derivative(q, qd))
+        cf_out["Hdot"].append(cf.mass_matrix_derivative(p, q, qd))
+        pin_out["G"].append(dyn.gravity(q))
+        cf_out["G"].append(cf.gravity_vector(p, q))
+        pin_out["tau"].append(dyn.inverse_dynamics(q, qd, qdd, f))
+        cf_out["tau"].append(cf.inverse_dynamics(p, q, qd, qdd, f))
+        pin_out["qdd"].append(dyn.forward_dynamics(q, qd, tau, f))
+        cf_out["qdd"].append(cf.forward_dynamics(p, q, qd, tau, f))
+        pin_out["J"].append(dyn.ee_jacobian(q))
+        cf_out["J"].append(cf.ee_jacobian(p, q))
+    pin_arr = {k: np.asarray(v) for k, v in pin_out.items()}
+    cf_arr = {k: np.asarray(v) for k, v in cf_out.items()}
+
+    checks = []
+    for name in CHECK_NAMES:
+        diff, rel = _norm_errors(pin_arr[name], cf_arr[name])
+        checks.append(CheckResult(name, float(diff.max()), float(rel.max()), rtol))
+    skew = []
+    for name, source in zip(SKEW_NAMES, (cf_arr, pin_arr), strict=True):
+        residual, rel = _skew_residuals(source["Hdot"], source["C"])
+        skew.append(CheckResult(name, float(residual.max()), float(rel.max()), rtol))
+    c_diff, _ = _norm_errors(pin_arr["C"], cf_arr["C"])
+    return CheckReport(
+        samples=samples,
+        seed=seed,
+        n_states=n,
+        checks=tuple(checks),
+        skew=tuple(skew),
+        max_coriolis_matrix_diff=float(c_diff.max()),
+        source=arm.source,
+    )
