@@ -17,7 +17,7 @@ import time
 import numpy as np
 import pinocchio as pin
 
-from rrp_arm.sim.batch import BatchSimulator, Spec
+from rrp_arm.study.batch import Spec, run_batch
 from rrp_arm.study.config import RunConfig
 from rrp_arm.study.scenarios import prepare
 
@@ -43,11 +43,10 @@ def main() -> None:
     args = parser.parse_args()
 
     setup = prepare(RunConfig())
-    sim = BatchSimulator(setup, num_threads=args.threads)
     print(f"{'n':>5} {'wall [s]':>9} {'per eval [us]':>14} {'raw ABA [us]':>13} {'ratio':>6}")
     for n in (10, 100, 441, 1000):
         specs = [Spec("open-loop", dz, 0.5) for dz in np.linspace(-0.02, 0.02, n)]
-        result = sim.run(specs)
+        result = run_batch(setup, specs, threads=args.threads)
         per_eval = result.wall_s / (result.evaluations * n)
         raw = raw_aba_per_state(setup.arm.model, n, args.threads)
         print(
@@ -58,7 +57,7 @@ def main() -> None:
     specs = [
         Spec("open-loop", float(a), float(b)) for a, b in zip(dz.ravel(), M.ravel(), strict=True)
     ]
-    result = sim.run(specs)
+    result = run_batch(setup, specs, threads=args.threads)
     print(f"21 x 21 open-loop map (441 simulations of 2 s, 21 payloads): {result.wall_s:.2f} s")
 
 

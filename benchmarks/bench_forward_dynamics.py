@@ -10,7 +10,6 @@ times and the fastest wall time is kept (the least disturbed by the rest of the 
 from __future__ import annotations
 
 import argparse
-import dataclasses
 
 from rrp_arm.study.config import RunConfig
 from rrp_arm.study.scenarios import prepare, run_scenario
@@ -23,11 +22,7 @@ def main() -> None:
 
     rows = {}
     for interp in ("exact", "linear"):
-        base = RunConfig()
-        config = dataclasses.replace(
-            base, solver=dataclasses.replace(base.solver, torque_interp=interp)
-        )
-        setup = prepare(config)
+        setup = prepare(RunConfig().with_changes(solver={"torque_interp": interp}))
         runs = [run_scenario(setup, "nominal") for _ in range(args.repeat)]
         best = min(runs, key=lambda r: r.simulation.wall_s)
         rows[interp] = best

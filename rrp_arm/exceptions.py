@@ -41,7 +41,7 @@ class ShapeError(RRPArmError, ValueError):
         got: Shape received.
     """
 
-    def __init__(self, name: str, expected: tuple[int, ...], got: tuple[int, ...]) -> None:
+    def __init__(self, name: str, expected: tuple[int, ...], got: tuple[int, ...] | str) -> None:
         self.name = name
         self.expected = expected
         self.got = got

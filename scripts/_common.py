@@ -7,7 +7,8 @@ import sys
 from pathlib import Path
 
 from rrp_arm.exceptions import RRPArmError
-from rrp_arm.study.config import RunConfig, load_config
+from rrp_arm.study.config import RunConfig
+from rrp_arm.study.config_file import load_config
 
 
 def parse(description: str, default_out: str) -> tuple[RunConfig, Path]:

@@ -3,7 +3,9 @@
 Usage: ``python scripts/update_docs.py [OUT]`` (default ``out``, as ``make report`` writes it).
 
 Each table goes between ``<!-- NAME:start -->`` and ``<!-- NAME:end -->`` markers, without wall
-times, so that the committed docs change only when the results do.
+times, so that the committed docs change only when the results do. Every table is rendered from
+the run's JSON documents (``summary.json``, ``sweep/summary.json``) or from the configuration's
+schema, by the same functions that write ``report.md``.
 """
 
 from __future__ import annotations
@@ -13,17 +15,18 @@ import shutil
 import sys
 from pathlib import Path
 
-from rrp_arm.io.report import controllers_table, results_table
+from rrp_arm.io.report import controllers_table, results_table, sweep_markdown
+from rrp_arm.study.config_file import config_markdown
 
 DOCS_FIGURES = (
-    ("nominal", "torques"),
-    ("nominal", "reaction_force"),
-    ("nominal", "joints"),
-    ("nominal", "ee_error"),
-    ("perturbed-start", "joints"),
-    ("perturbed-start", "ee_error"),
-    ("heavy-payload", "joints"),
-    ("heavy-payload", "ee_error"),
+    ("plan", "torques"),
+    ("plan", "reaction_force"),
+    ("nominal/open-loop", "joints"),
+    ("nominal/open-loop", "ee_error"),
+    ("perturbed-start/open-loop", "joints"),
+    ("perturbed-start/open-loop", "ee_error"),
+    ("heavy-payload/open-loop", "joints"),
+    ("heavy-payload/open-loop", "ee_error"),
     ("perturbed-start/computed-torque", "ee_error"),
     ("heavy-payload/computed-torque", "ee_error"),
     ("sweep", "dz"),
@@ -50,32 +53,21 @@ def main() -> None:
     out = Path(sys.argv[1] if len(sys.argv) > 1 else "out")
     repo = Path(__file__).resolve().parent.parent
     summary = json.loads((out / "summary.json").read_text(encoding="utf-8"))
-    table = "\n".join(results_table(summary, timing=False))
+    table = "\n".join(results_table(summary))
     for doc in (repo / "README.md", repo / "docs" / "scenarios.md"):
         replace_block(doc, "results", table)
     controllers = "\n".join(controllers_table(summary))
     for doc in (repo / "README.md", repo / "docs" / "control.md"):
         replace_block(doc, "controllers", controllers)
     sweep = json.loads((out / "sweep" / "summary.json").read_text(encoding="utf-8"))
-    replace_block(repo / "docs" / "control.md", "sweep", _sweep_block(out, sweep))
+    replace_block(repo / "docs" / "control.md", "sweep", "\n".join(sweep_markdown(sweep)))
+    replace_block(repo / "README.md", "config", "\n".join(config_markdown()))
     figures = repo / "docs" / "img" / "scenarios"
     figures.mkdir(parents=True, exist_ok=True)
     for folder, name in DOCS_FIGURES:
         target = f"{folder.replace('/', '_')}_{name}.png"
         shutil.copyfile(out / folder / f"{name}.png", figures / target)
     print(f"updated the docs' tables and {figures.relative_to(repo)} from {out}")
-
-
-def _sweep_block(out: Path, sweep: dict) -> str:
-    """The sweeps' worst cases and the linearisation, from the report's own Markdown."""
-    report = (out / "report.md").read_text(encoding="utf-8")
-    section = report.partition("## Sensitivity sweeps")[2]
-    lines = [line for line in section.strip().splitlines() if not line.startswith("![")]
-    sims = sweep["simulations"]
-    lines.append(
-        f"({sims['dz']} + {sims['M']} + {sims['map']} simulations of 2 s in three batches.)"
-    )
-    return "\n".join(lines).strip()
 
 
 if __name__ == "__main__":

@@ -13,6 +13,11 @@ from conftest import COMMITTED_URDF, example_robot_urdf
 
 from rrp_arm.app.cli import main
 from rrp_arm.arm.model import load_arm
+from rrp_arm.arm.parallel import ParallelDynamics
+from rrp_arm.arm.parameters import ArmParameters
+from rrp_arm.control import make_controller
+from rrp_arm.motion.plan import StraightLinePlan
+from rrp_arm.sim.sampled import simulate_sampled
 from rrp_arm.sim.simulate import simulate
 
 UNWRITABLE = "/sys/rrp-arm-out"  # even root cannot create entries in sysfs
@@ -40,22 +45,25 @@ def toml(tmp_path, text: str) -> str:
 
 
 BAD_TOML = [
-    ("[arm]\nl1 = -0.4\n", "[arm] invalid parameter l1=-0.4: expected a length > 0 [m]"),
-    ("[arm]\nd = 0.0\n", "[arm] invalid parameter d=0.0: expected a diameter > 0 [m]"),
-    ("[arm]\nrho = nan\n", "[arm] invalid parameter rho=nan: expected a finite number"),
-    ("[arm]\nM = inf\n", "[arm] invalid parameter M=inf: expected a finite number"),
-    ('[arm]\ng = "9.81"\n', "[arm] invalid parameter g='9.81': expected a real number"),
+    ("[arm]\nl1 = -0.4\n", "[arm] l1 = -0.4: expected a finite number > 0 [m]"),
+    ("[arm]\nd = 0.0\n", "[arm] d = 0.0: expected a finite number > 0 [m]"),
+    ("[arm]\nrho = nan\n", "[arm] rho = nan: expected a finite number > 0 [kg/m^3]"),
+    ("[arm]\nM = inf\n", "[arm] M = inf: expected a finite number >= 0 [kg]"),
+    ('[arm]\ng = "9.81"\n', "[arm] g = '9.81': expected a finite number >= 0 [m/s^2]"),
     ("[arm]\nl4 = 0.7\n", "[arm] invalid parameter l4=0.7: expected a tip offset in [0, l=0.6]"),
     ("[arm]\nmass = 1\n", "unknown key 'mass' in [arm]: expected one of l1, l2, l, l4, d, rho,"),
 ]
 BAD_RUN_TOML = [
-    ("[plan]\nT = 0.0\n", "[plan] invalid parameter T=0.0: expected a duration > 0 [s]"),
-    ("[plan]\ndt = -0.001\n", "[plan] invalid parameter dt=-0.001: expected a time step > 0"),
+    ("[plan]\nT = 0.0\n", "[plan] T = 0.0: expected a finite number > 0 [s]"),
+    ("[plan]\ndt = -0.001\n", "[plan] dt = -0.001: expected a finite number > 0 [s]"),
     ("[plan]\ndt = 0.0007\n", "invalid parameter dt=0.0007: expected a time step that divides T"),
-    ("[solver]\nrtol = 1.5\n", "[solver] invalid parameter rtol=1.5: expected a tolerance in"),
-    ("[solver]\natol = 0\n", "[solver] invalid parameter atol=0: expected a tolerance in (0, 1)"),
-    ('[solver]\ntorque_interp = "cubic"\n', "unknown torque_interp 'cubic': expected one of"),
-    ("[control]\nperiod = -1\n", "[control] invalid parameter period=-1: expected a period"),
+    ("[solver]\nrtol = 1.5\n", "[solver] rtol = 1.5: expected a finite number in (0, 1)"),
+    ("[solver]\natol = 0\n", "[solver] atol = 0: expected a finite number in (0, 1)"),
+    (
+        '[solver]\ntorque_interp = "cubic"\n',
+        "[solver] torque_interp = 'cubic': expected one of 'exact', 'linear'",
+    ),
+    ("[control]\nperiod = -1\n", "[control] period = -1: expected a finite number > 0 [s]"),
     ("[plan]\nA = [0.0, 0.0, 0.6]\n", "A = (0.0000, 0.0000, 0.6000) m is not reachable: it lies"),
     ("[plan]\nB = [0.35, 0.0, -0.3]\n", "theta2 = -2.48509 rad is below its lower limit"),
     (
@@ -63,7 +71,8 @@ BAD_RUN_TOML = [
         "the path from A to B is not feasible at t = 0.8618 s",
     ),
     ("[scenarios.perturbed-start]\nstart_offset = [0, 0, 0.5]\n", "the start of 'perturbed-start'"),
-    ("[scenarios.wobbly]\n", "unknown scenario [scenarios.wobbly]: expected one of nominal,"),
+    ('[scenarios."my case"]\n', "scenario name 'my case': expected letters, digits"),
+    ("[scenarios.plan]\n", "scenario name 'plan' is reserved for an output folder"),
 ]
 
 
@@ -191,10 +200,13 @@ def test_singular_mass_matrix_is_a_status_not_a_crash():
     for j in (1, 2, 3):  # massless bodies: ABA divides by zero
         arm.model.inertias[j] = pin.Inertia.Zero()
     t = np.arange(101) * 1e-3
-    for period in (None, 1e-3):
-        sim = simulate(arm, lambda t, q, qd: np.zeros(3), [0.1, 0.2, 0.2], np.zeros(3), t,
-                       period=period)  # fmt: skip
-        assert sim.status.startswith("singular mass matrix at t = 0.0000 s")
+    plan = StraightLinePlan(ArmParameters(), (0.35, 0.0, 0.5), (0.0, 0.35, 0.7))
+    pd = make_controller("pd", ParallelDynamics(load_arm()), plan)
+    continuous = simulate(arm, lambda t, q, qd: np.zeros(3), [0.1, 0.2, 0.2], np.zeros(3), t)
+    sampled = simulate_sampled(arm, pd, [0.1, 0.2, 0.2], np.zeros(3), t, 1e-3)
+    # The fixed-step engine finds it after its first step, solve_ivp at its first evaluation.
+    for sim, t_found in ((continuous, "0.0000"), (sampled, "0.0010")):
+        assert sim.status.startswith(f"singular mass matrix at t = {t_found} s"), sim.status
         assert np.all(np.isfinite(sim.q)) and np.all(np.isfinite(sim.tau))
         assert len(sim.t) == 1
 
@@ -208,7 +220,6 @@ def test_singular_mass_matrix_is_a_status_not_a_crash():
         ({"t_grid": np.array([0.0, 0.2, 0.1])}, "expected strictly increasing times [s]"),
         ({"rtol": 0.0}, "invalid parameter rtol=0.0: expected a tolerance in (0, 1)"),
         ({"atol": 2.0}, "invalid parameter atol=2.0: expected a tolerance in (0, 1)"),
-        ({"period": -1e-3}, "invalid parameter period=-0.001: expected a sample period > 0"),
     ],
 )
 def test_simulate_checks_its_arguments(kwargs, message):
@@ -218,4 +229,26 @@ def test_simulate_checks_its_arguments(kwargs, message):
     args |= kwargs
     with pytest.raises(RRPArmError) as info:
         simulate(load_arm(), lambda t, q, qd: np.zeros(3), **args)
+    assert message in str(info.value)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"period": -1e-3}, "invalid parameter period=-0.001: expected a sample period > 0"),
+        ({"period": 7e-4}, "expected a whole multiple or divisor of the output step 0.001 s"),
+        ({"t_grid": np.array([0.0, 0.001, 0.003])}, "expected a uniform output grid [s]"),
+        ({"q0": [0.0, 0.0]}, "expected q0 of shape (3,), got (2,)"),
+    ],
+)
+def test_simulate_sampled_checks_its_arguments(kwargs, message):
+    from rrp_arm.exceptions import RRPArmError
+
+    plan = StraightLinePlan(ArmParameters(), (0.35, 0.0, 0.5), (0.0, 0.35, 0.7))
+    arm = load_arm()
+    pd = make_controller("pd", ParallelDynamics(arm), plan)
+    args = {"q0": [0.0, -0.8, 0.2], "qd0": np.zeros(3), "t_grid": np.arange(11) * 1e-3,
+            "period": 1e-3} | kwargs  # fmt: skip
+    with pytest.raises(RRPArmError) as info:
+        simulate_sampled(arm, pd, **args)
     assert message in str(info.value)

@@ -1,21 +1,24 @@
-"""The batched RK4 integrator against per-simulation solve_ivp runs, and the sweeps around it."""
+"""The fixed-step engine on batches: against single runs and solve_ivp, blow-ups, the sweeps."""
 
-import dataclasses
 import json
 
 import numpy as np
 import pytest
+from scipy.integrate import solve_ivp
 
-from rrp_arm.exceptions import ParameterError, UnknownNameError
+from rrp_arm.arm.parallel import ParallelDynamics
+from rrp_arm.control import make_controller
+from rrp_arm.exceptions import ParameterError, PlanError, UnknownNameError
 from rrp_arm.motion.feedforward import FeedForward
-from rrp_arm.motion.plan import PlanError
-from rrp_arm.sim.batch import BatchSimulator, Spec
 from rrp_arm.sim.linearise import linearise
 from rrp_arm.sim.simulate import simulate
-from rrp_arm.study.config import ControlConfig, RunConfig
-from rrp_arm.study.scenarios import prepare, run_scenario
+from rrp_arm.study.batch import Spec, run_batch
+from rrp_arm.study.config import RunConfig, from_dict
+from rrp_arm.study.scenarios import prepare, run_scenario, start_state
+from rrp_arm.study.sweep import run_sweeps
 
 CASES = {(0.0, 0.5): "nominal", (0.01, 0.5): "perturbed-start", (0.0, 0.6): "heavy-payload"}
+SMALL_SWEEP = {"dz_count": 3, "M_count": 3, "map_dz_count": 3, "map_M_count": 3}
 
 
 @pytest.fixture(scope="module")
@@ -26,31 +29,60 @@ def setup():
 @pytest.fixture(scope="module")
 def batch(setup):
     specs = [Spec(c, dz, M) for c in ("open-loop", "pd", "computed-torque") for (dz, M) in CASES]
-    return BatchSimulator(setup).run(specs, keep_states=True)
+    return run_batch(setup, specs, threads=2)
 
 
 @pytest.mark.parametrize("k", range(9))
-def test_batch_matches_solve_ivp(setup, batch, k):
+def test_batch_matches_the_single_runs(setup, batch, k):
     spec = batch.specs[k]
     reference = run_scenario(setup, CASES[(spec.dz, spec.M)], spec.controller)
-    dq = np.abs(batch.q[:, k] - reference.simulation.q).max()
     de = np.abs(batch.ee_error_ratio[:, k] - reference.ee_error_ratio).max()
     if spec.controller == "open-loop":
-        # RK4's O(h⁴) error, amplified by the unstable open loop: ~1e-7 rad by t = 2 s.
-        assert dq < 2e-7 and de < 2e-7
+        # The single open-loop run is DOP853; RK4's O(h⁴) error, amplified by the unstable open
+        # loop, reaches ~1e-7 by t = 2 s.
+        assert de < 2e-7
     else:
-        # Feedback damps it: the two integrations agree to round-off.
-        assert dq < 1e-11 and de < 1e-11
+        # Sampled feedback: the same engine at n = 1 (serial ABA there, parallel here).
+        assert de < 1e-12
+
+
+def zoh_reference(setup, controller, q0, qd0, t, period):
+    """Sampled feedback the way the first release integrated it: solve_ivp between instants."""
+    model = setup.arm.model
+    data = model.createData()
+    x = np.r_[q0, qd0]
+    out = [x.copy()]
+    for a, b in zip(t[:-1], t[1:], strict=True):
+        tau = controller.efforts(a, x[:3, None], x[3:, None])[:, 0]
+
+        def rhs(_, s, tau=tau):
+            import pinocchio as pin
+
+            return np.r_[s[3:], pin.aba(model, data, s[:3], s[3:], tau)]
+
+        x = solve_ivp(rhs, (a, b), x, method="DOP853", rtol=1e-12, atol=1e-14).y[:, -1]
+        out.append(x.copy())
+    return np.array(out)
+
+
+@pytest.mark.parametrize("name", ["computed-torque", "pd"])
+def test_sampled_runs_match_the_previous_integrator(setup, name):
+    t = setup.samples.t[:501]  # 0.5 s: the transient of the perturbed start
+    q0, qd0 = start_state(setup, (0.0, 0.0, 0.01), "a test")
+    ctl = make_controller(name, ParallelDynamics(setup.arm), setup.plan)
+    reference = zoh_reference(setup, ctl, q0, qd0, t, 1e-3)
+    from rrp_arm.sim.sampled import simulate_sampled
+
+    sim = simulate_sampled(setup.arm, ctl, q0, qd0, t, 1e-3)
+    np.testing.assert_allclose(sim.q, reference[:, :3], rtol=0, atol=1e-11)
+    np.testing.assert_allclose(sim.qd, reference[:, 3:], rtol=0, atol=1e-9)
 
 
 def test_blow_up_is_frozen_and_reported():
     # ω_n T = 3 at 1 kHz: the sampled computed torque is unstable (the hold needs ω_n T < 2)
     # and blows up within milliseconds; the open-loop column beside it must not be disturbed.
-    unstable = dataclasses.replace(RunConfig(), control=ControlConfig(omega_n=3000.0))
-    setup = prepare(unstable)
-    result = BatchSimulator(setup).run(
-        [Spec("computed-torque", 0.01, 0.5), Spec("open-loop", 0.0, 0.5)]
-    )
+    setup = prepare(from_dict({"control": {"omega_n": 3000.0}}))
+    result = run_batch(setup, [Spec("computed-torque", 0.01, 0.5), Spec("open-loop", 0.0, 0.5)])
     assert 0 < result.blowup_time[0] < 0.05
     assert np.isnan(result.blowup_time[1])
     assert np.all(np.isfinite(result.ee_error_ratio))
@@ -58,17 +90,16 @@ def test_blow_up_is_frozen_and_reported():
 
 
 def test_bad_specs(setup):
-    sim = BatchSimulator(setup)
     with pytest.raises(UnknownNameError, match="unknown controller 'pid'"):
-        sim.run([Spec("pid", 0.0, 0.5)])
-    with pytest.raises(PlanError, match="the start offset dz = 0.5 m"):
-        sim.run([Spec("open-loop", 0.5, 0.5)])
-    with pytest.raises(ParameterError, match="num_threads"):
-        BatchSimulator(setup, num_threads=0)
+        run_batch(setup, [Spec("pid", 0.0, 0.5)])
+    with pytest.raises(PlanError, match="the start of dz = 0.5 m"):
+        run_batch(setup, [Spec("open-loop", 0.5, 0.5)])
+    with pytest.raises(ParameterError, match="threads"):
+        run_batch(setup, [Spec("open-loop", 0.0, 0.5)], threads=0)
 
 
 def test_state_transition_matrix_matches_finite_differences(setup):
-    lin = linearise(setup)
+    lin = linearise(setup.arm, setup.plan, setup.samples)
     ff = FeedForward(setup.arm, setup.plan)
     q0 = setup.samples.q[0]
     t = setup.samples.t[:501]  # to 0.5 s, where the growth (×280) keeps differences linear
@@ -86,9 +117,8 @@ def test_state_transition_matrix_matches_finite_differences(setup):
 
 
 def test_linear_prediction_holds_early_and_fails_late(setup):
-    lin = linearise(setup)
-    sim = BatchSimulator(setup)
-    result = sim.run([Spec("open-loop", 0.001, 0.5), Spec("open-loop", 0.02, 0.5)])
+    lin = linearise(setup.arm, setup.plan, setup.samples)
+    result = run_batch(setup, [Spec("open-loop", 0.001, 0.5), Spec("open-loop", 0.02, 0.5)])
     for k, dz in enumerate((0.001, 0.02)):
         predicted = lin.predicted_error_ratio(dz, setup.plan.length)
         early = slice(1, 201)  # the first 0.2 s
@@ -98,29 +128,48 @@ def test_linear_prediction_holds_early_and_fails_late(setup):
     np.testing.assert_allclose(np.linalg.norm(lin.direction), 1.0, rtol=1e-12)
 
 
+def test_sweep_grids_come_from_the_configuration():
+    config = from_dict({"sweep": SMALL_SWEEP | {"controllers": ["open-loop", "computed-torque"]}})
+    sweeps = run_sweeps(prepare(config), threads=1)
+    doc = sweeps.to_document()
+    assert doc["simulations"] == {"dz": 6, "M": 6, "map": 18}
+    assert [s.dz for s in sweeps.dz.specs[:3]] == [-0.02, 0.0, 0.02]
+    assert [s.M for s in sweeps.M.specs[:3]] == [0.3, 0.55, 0.8]
+    assert list(doc["controllers"]) == ["open-loop", "computed-torque"]
+    assert doc["controllers"]["computed-torque"]["worst_final_ee_error_ratio_M"] < 3e-3
+    assert doc["controllers"]["open-loop"]["worst_final_ee_error_ratio_dz"] > 1.0
+    assert set(sweeps.tables()) == {
+        "dz_open-loop.csv", "M_open-loop.csv", "dz_computed-torque.csv",
+        "M_computed-torque.csv", "map_open-loop.csv", "map_computed-torque.csv",
+        "linearisation.csv",
+    }  # fmt: skip
+
+
 def test_sweep_command_writes_tables_figures_and_summary(tmp_path):
     import subprocess
     import sys
 
+    (tmp_path / "small.toml").write_text(
+        "[sweep]\n" + "".join(f"{k} = {v}\n" for k, v in SMALL_SWEEP.items())
+    )
     out = tmp_path / "sweep"
     result = subprocess.run(
-        [sys.executable, "-m", "rrp_arm", "sweep", "--out", str(out)],
-        capture_output=True,
-        text=True,
-        check=False,
-    )
+        [sys.executable, "-m", "rrp_arm", "sweep", "--out", str(out),
+         "--config", str(tmp_path / "small.toml")],
+        capture_output=True, text=True, check=False,
+    )  # fmt: skip
     assert result.returncode == 0, result.stderr
     assert result.stderr == ""  # no progress bar when stderr is not a terminal
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["simulations"] == {"dz": 123, "M": 153, "map": 882}
+    assert summary["simulations"] == {"dz": 9, "M": 9, "map": 18}
     names = {p.name for p in out.iterdir()}
     for controller in ("open-loop", "pd", "computed-torque"):
         assert {f"dz_{controller}.csv", f"M_{controller}.csv"} <= names
     assert {"map_open-loop.png", "map_computed-torque.png", "linearisation.png"} <= names
     rows = (out / "dz_computed-torque.csv").read_text().splitlines()
     assert rows[0] == "dz,final_ee_error_ratio,max_ee_error_ratio,limit_violation_time"
-    assert len(rows) == 42
+    assert len(rows) == 4
     final = np.array([float(r.split(",")[1]) for r in rows[1:]])
     assert final.max() < 1e-3  # computed torque recovers from every start offset
     open_loop = np.loadtxt(out / "map_open-loop.csv", delimiter=",", skiprows=1)
-    assert open_loop.shape == (441, 4) and open_loop[:, 2].max() > 1.0
+    assert open_loop.shape == (9, 4) and open_loop[:, 2].max() > 1.0

@@ -21,10 +21,11 @@ import pytest
 from conftest import REPO
 
 from rrp_arm.arm.urdf import COLORS
-from rrp_arm.io import pipeline
 from rrp_arm.io.animation import CAMERA_OFFSET, CAMERA_TARGET
+from rrp_arm.io.writers import write_output, write_study
 from rrp_arm.motion.plan import StraightLinePlan
 from rrp_arm.study.config import RunConfig
+from rrp_arm.study.run import run_study
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 SHOTS = REPO / "out" / "screenshots"
@@ -114,10 +115,11 @@ def centroid(mask: np.ndarray) -> np.ndarray:
 
 @pytest.fixture(scope="module")
 def animated(tmp_path_factory):
-    results = pipeline.run(RunConfig(), ["perturbed-start"])
+    results = run_study(RunConfig(), ["perturbed-start"])
     out = tmp_path_factory.mktemp("anim") / "out"
-    pipeline.write_run(results, out, plots=False)
-    return results.scenarios[0], out / "perturbed-start" / "animation.html"
+    write_output(out, lambda stage: write_study(results, stage, plots=False))
+    page = out / "perturbed-start" / "open-loop" / "animation.html"
+    return results.runs["perturbed-start"]["open-loop"], page
 
 
 def test_animation_file_is_self_contained_and_small(animated):

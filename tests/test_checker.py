@@ -23,11 +23,13 @@ def test_every_check_passes_at_machine_precision(report):
 
 
 def test_json_has_exactly_the_documented_shape(report):
-    doc = json.loads(json.dumps(report.as_json_dict()))
-    assert list(doc) == ["samples", "seed", "checks", "passed"]
-    assert (doc["samples"], doc["seed"], doc["passed"]) == (200, 0, True)
+    doc = json.loads(json.dumps(report.as_json_dict(), allow_nan=False))
+    assert list(doc) == ["samples", "seed", "edge_states", "source", "checks", "skew", "passed"]
+    assert (doc["samples"], doc["seed"], doc["edge_states"], doc["passed"]) == (200, 0, 12, True)
     assert list(doc["checks"]) == list(CHECK_NAMES) == ["H", "C_qd", "G", "tau", "qdd", "J"]
-    for entry in doc["checks"].values():
+    # passed covers the skew-symmetry rows too, so the document carries them.
+    assert list(doc["skew"]) == ["skew_cf", "skew_pin"]
+    for entry in (*doc["checks"].values(), *doc["skew"].values()):
         assert list(entry) == ["max_abs", "max_rel", "tol", "passed"]
 
 

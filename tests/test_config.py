@@ -1,26 +1,26 @@
 import tomllib
+from pathlib import Path
 
 import pytest
 
-from rrp_arm.study.config import (
-    SCENARIO_NAMES,
-    ConfigError,
-    RunConfig,
-    dump_toml,
-    from_dict,
-    load_config,
-)
+from rrp_arm.exceptions import ConfigError
+from rrp_arm.study.config import RunConfig, from_dict
+from rrp_arm.study.config_file import config_markdown, dump_toml, load_config
+from rrp_arm.study.schema import DEFAULT_SCENARIOS, TABLES
+
+REPO = Path(__file__).resolve().parent.parent
 
 
 def test_default_toml_has_every_key_and_reads_back():
     text = dump_toml(RunConfig())
     doc = tomllib.loads(text)
-    assert list(doc) == ["arm", "plan", "solver", "control", "scenarios"]
+    assert list(doc) == ["arm", "plan", "solver", "control", "sweep", "scenarios"]
     assert list(doc["control"]) == ["omega_n", "zeta", "period", "continuous"]
     assert list(doc["arm"]) == ["l1", "l2", "l", "l4", "d", "rho", "M", "g"]
     assert list(doc["plan"]) == ["A", "B", "T", "profile", "dt"]
     assert list(doc["solver"]) == ["rtol", "atol", "torque_interp"]
-    assert list(doc["scenarios"]) == list(SCENARIO_NAMES)
+    assert list(doc["scenarios"]) == list(DEFAULT_SCENARIOS)
+    assert doc["sweep"]["dz_count"] == 41 and doc["sweep"]["map_M_count"] == 21
     assert doc["scenarios"]["perturbed-start"]["start_offset"] == [0.0, 0.0, 0.01]
     assert doc["scenarios"]["heavy-payload"]["M"] == 0.6
     assert from_dict(doc).as_dict() == RunConfig().as_dict()
@@ -53,22 +53,34 @@ def test_scenario_payload_follows_the_nominal_one_unless_given(tmp_path):
     ("text", "message"),
     [
         ("[arm]\nmass = 1.0\n", "unknown key 'mass' in [arm]: expected one of l1, l2, l, l4, d,"),
-        ("[planner]\n", "unknown key 'planner' in [top level]: expected one of arm, plan,"),
-        ("[control]\nomega_n = 0\n", "[control] invalid parameter omega_n=0: expected a number"),
-        ("[control]\ncontinuous = 1\n", "[control] invalid parameter continuous=1: expected true"),
-        ("[plan]\nT = 0.0\n", "[plan] invalid parameter T=0.0: expected a duration > 0 [s]"),
-        ("[plan]\nT = -1\n", "[plan] invalid parameter T=-1: expected a duration > 0 [s]"),
-        ("[plan]\ndt = nan\n", "[plan] invalid parameter dt=nan"),
-        ('[plan]\nT = "two"\n', "[plan] invalid parameter T='two'"),
-        ("[plan]\nA = [0.35, 0.0]\n", "[plan] invalid parameter A=[0.35, 0.0]"),
-        ('[plan]\nprofile = "linear"\n', "unknown profile 'linear': expected one of quintic"),
-        ("[solver]\nrtol = 0.0\n", "[solver] invalid parameter rtol=0.0: expected a tolerance"),
-        ("[solver]\natol = -1e-9\n", "[solver] invalid parameter atol=-1e-09"),
-        ("[solver]\nrtol = 2.0\n", "[solver] invalid parameter rtol=2.0"),
-        ("[arm]\nl1 = -0.4\n", "[arm] invalid parameter l1=-0.4: expected a length > 0 [m]"),
-        ("[arm]\nM = inf\n", "[arm] invalid parameter M=inf: expected a finite number"),
-        ("[scenarios.wobbly]\n", "unknown scenario [scenarios.wobbly]: expected one of nominal,"),
-        ("[scenarios.nominal]\nM = -1\n", "[scenarios.nominal] invalid parameter M=-1"),
+        (
+            "[planner]\n",
+            "unknown table [planner]: expected one of arm, plan, solver, control, sweep, scenarios",
+        ),
+        ("[control]\nomega_n = 0\n", "[control] omega_n = 0: expected a finite number > 0 [rad/s]"),
+        ("[control]\ncontinuous = 1\n", "[control] continuous = 1: expected true or false"),
+        ("[plan]\nT = 0.0\n", "[plan] T = 0.0: expected a finite number > 0 [s]"),
+        ("[plan]\nT = -1\n", "[plan] T = -1: expected a finite number > 0 [s]"),
+        ("[plan]\ndt = nan\n", "[plan] dt = nan: expected a finite number > 0 [s]"),
+        ('[plan]\nT = "two"\n', "[plan] T = 'two': expected a finite number > 0 [s]"),
+        ("[plan]\nA = [0.35, 0.0]\n", "[plan] A = [0.35, 0.0]: expected 3 numbers [m]"),
+        (
+            '[plan]\nprofile = "linear"\n',
+            "[plan] profile = 'linear': expected one of 'quintic', 'cubic'",
+        ),
+        ("[solver]\nrtol = 0.0\n", "[solver] rtol = 0.0: expected a finite number in (0, 1)"),
+        ("[solver]\natol = -1e-9\n", "[solver] atol = -1e-09: expected a finite number in (0, 1)"),
+        ("[solver]\nrtol = 2.0\n", "[solver] rtol = 2.0: expected a finite number in (0, 1)"),
+        ("[arm]\nl1 = -0.4\n", "[arm] l1 = -0.4: expected a finite number > 0 [m]"),
+        ("[arm]\nM = inf\n", "[arm] M = inf: expected a finite number >= 0 [kg]"),
+        ("[scenarios.sweep]\n", "scenario name 'sweep' is reserved for an output folder"),
+        ('[sweep]\ncontrollers = ["pid"]\n', "[sweep] controllers: unknown controller 'pid'"),
+        ("[sweep]\nM_min = 0.9\n", "[sweep] M_min = 0.9 is above M_max = 0.8"),
+        ("[sweep]\ndz_count = 2.5\n", "[sweep] dz_count = 2.5: expected an integer >= 1"),
+        (
+            "[scenarios.nominal]\nM = -1\n",
+            "[scenarios.nominal] M = -1: expected a finite number >= 0 [kg]",
+        ),
         ("[scenarios.nominal]\nspeed = 1\n", "unknown key 'speed' in [scenarios.nominal]"),
         ("arm = 3\n", "[arm] must be a table"),
         ("[plan\n", "not valid TOML"),
@@ -91,3 +103,35 @@ def test_unreadable_file(tmp_path):
     binary.write_bytes(b"\xff\xfe\x00")
     with pytest.raises(ConfigError, match="not UTF-8"):
         load_config(binary)
+
+
+def test_a_file_defines_new_scenarios_and_keeps_the_defaults(tmp_path):
+    path = tmp_path / "mine.toml"
+    path.write_text("[scenarios.my-case]\nstart_offset = [0.0, 0.005, 0.0]\nM = 0.55\n"
+                    "[scenarios.perturbed-start]\nM = 0.7\n")  # fmt: skip
+    config = load_config(path)
+    assert list(config.scenarios) == [*DEFAULT_SCENARIOS, "my-case"]
+    assert config.scenarios["my-case"].start_offset == (0.0, 0.005, 0.0)
+    assert config.scenario_payload("my-case") == 0.55
+    # A default scenario's table changes only the keys it names.
+    assert config.scenarios["perturbed-start"].start_offset == (0.0, 0.0, 0.01)
+    assert config.scenario_payload("perturbed-start") == 0.7
+
+
+def test_every_key_is_documented_in_the_schema_and_the_readme():
+    lines = config_markdown()
+    keys = [(table, name) for table, schema in TABLES.items() for name in schema.model_fields]
+    assert len(lines) == 2 + len(keys)
+    for table, schema in TABLES.items():
+        for name, field in schema.model_fields.items():
+            assert field.description, f"[{table}] {name} has no description"
+    readme = (REPO / "README.md").read_text(encoding="utf-8")
+    block = readme.partition("<!-- config:start -->\n")[2].partition("\n<!-- config:end -->")[0]
+    assert block == "\n".join(lines), "README's configuration table drifted: run make report"
+
+
+def test_with_changes_validates_like_a_file():
+    config = RunConfig().with_changes(control={"continuous": True}, plan={"T": 3.0})
+    assert config.control.continuous is True and config.plan.T == 3.0
+    with pytest.raises(ConfigError, match=r"\[control\] zeta = -1: expected a finite number > 0"):
+        RunConfig().with_changes(control={"zeta": -1})

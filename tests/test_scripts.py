@@ -41,4 +41,4 @@ def test_section_script_refuses_a_bad_config_in_one_line(tmp_path):
     )
     assert result.returncode == 2
     assert len(result.stderr.splitlines()) == 1
-    assert "invalid parameter T=-1" in result.stderr
+    assert "[plan] T = -1: expected a finite number > 0 [s]" in result.stderr

@@ -4,7 +4,8 @@ import pytest
 
 from rrp_arm.arm.model import load_arm
 from rrp_arm.arm.parameters import Q_LOWER, Q_UPPER
-from rrp_arm.sim.simulate import QD_BLOWUP, simulate
+from rrp_arm.sim.result import QD_BLOWUP
+from rrp_arm.sim.simulate import simulate
 from rrp_arm.study.config import RunConfig
 from rrp_arm.study.scenarios import prepare, run_scenario
 
@@ -63,18 +64,15 @@ def test_perturbed_start_is_at_rest_one_centimetre_above_A(results):
 
 def test_heavy_payload_simulates_0_6_kg_under_the_0_5_kg_torques(results):
     assert results["heavy-payload"].payload == 0.6
+    assert results["heavy-payload"].arm.payload_mass == 0.6
     np.testing.assert_array_equal(
-        results["heavy-payload"].dynamics.tau, results["nominal"].dynamics.tau
+        results["heavy-payload"].simulation.tau, results["nominal"].simulation.tau
     )
 
 
 def test_report_method_is_slower_and_less_accurate(setup, results):
-    import dataclasses
-
-    config = dataclasses.replace(
-        setup.config, solver=dataclasses.replace(setup.config.solver, torque_interp="linear")
-    )
-    linear = run_scenario(dataclasses.replace(setup, config=config), "nominal")
+    config = setup.config.with_changes(solver={"torque_interp": "linear"})
+    linear = run_scenario(prepare(config), "nominal")
     assert linear.simulation.nfev > 50 * results["nominal"].simulation.nfev
     assert 1e-4 < linear.ee_error_ratio.max() < 0.02  # the report saw < 2 %
     assert linear.ee_error_ratio.max() > 1e4 * results["nominal"].ee_error_ratio.max()

@@ -9,14 +9,15 @@ import numpy as np
 import pytest
 import umsgpack
 
-from rrp_arm.io import pipeline
 from rrp_arm.io.animation import ANIMATION_FPS, ArmScene, RecordingWindow, recorded_visualizer
+from rrp_arm.io.writers import scenario_animation
 from rrp_arm.study.config import RunConfig
+from rrp_arm.study.run import run_study
 
 
 @pytest.fixture(scope="module")
 def nominal():
-    return pipeline.run(RunConfig(), ["nominal"]).scenarios[0]
+    return run_study(RunConfig(), ["nominal"]).runs["nominal"]["open-loop"]
 
 
 def test_scene_records_both_arms_and_the_paths(arm, nominal):
@@ -58,7 +59,7 @@ def test_animation_is_decimated_to_50_frames_per_second(arm, nominal):
 
 
 def test_animation_page_is_self_contained(nominal):
-    html = pipeline.scenario_animation(nominal)
+    html = scenario_animation(nominal)
     assert html.startswith("<!DOCTYPE html>")
     assert "new MeshCat.Viewer" in html
     assert 'fetch("data:application/octet-binary;base64,' in html

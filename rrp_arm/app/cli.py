@@ -14,7 +14,9 @@ import warnings
 from pathlib import Path
 from typing import NoReturn
 
-from rrp_arm import __version__
+from pydantic import BaseModel
+
+from rrp_arm._version import __version__
 from rrp_arm.app import commands
 from rrp_arm.app.commands import EXIT_USAGE
 from rrp_arm.control import controller_names
@@ -56,7 +58,7 @@ def _positive_float(text: str) -> float:
     return value
 
 
-def _choices(table: type, key: str) -> tuple[str, ...]:
+def _choices(table: type[BaseModel], key: str) -> tuple[str, ...]:
     """The values a ``Literal`` key of the schema takes."""
     return typing.get_args(table.model_fields[key].annotation)
 

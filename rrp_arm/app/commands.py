@@ -106,6 +106,7 @@ def cmd_view(args: argparse.Namespace) -> int:
                 viewer.display(setup.samples.q[0])
                 print("showing the arm at the plan's start; Ctrl-C quits", flush=True)
                 _wait_forever()
+                return EXIT_OK
             while True:
                 seconds = viewer.play(result, speed=args.speed)
                 print(

@@ -62,7 +62,7 @@ def check_server(zmq_url: str, timeout: float = SERVER_TIMEOUT) -> str:
 
     if not re.fullmatch(r"(tcp|ipc)://\S+", zmq_url):
         raise ViewerError(f"invalid --zmq-url {zmq_url!r}: expected tcp://HOST:PORT")
-    context = zmq.Context.instance()
+    context: zmq.Context = zmq.Context.instance()
     sock = context.socket(zmq.REQ)
     sock.setsockopt(zmq.LINGER, 0)
     try:
@@ -100,6 +100,7 @@ def start_server(port: int | None = None, timeout: float = 10.0):
     )
     urls: dict[str, str] = {}
     deadline = time.monotonic() + timeout
+    assert proc.stdout is not None and proc.stderr is not None  # both are pipes
     while len(urls) < 2:
         line = proc.stdout.readline()
         if not line:

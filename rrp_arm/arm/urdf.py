@@ -97,7 +97,7 @@ def _visual(
     visual = ET.SubElement(link, "visual", name=f"{name}_visual")
     ET.SubElement(visual, "origin", xyz=_xyz(*xyz), rpy=_xyz(*rpy))
     geometry = ET.SubElement(visual, "geometry")
-    ET.SubElement(geometry, shape, **{k: _num(v) for k, v in dims.items()})
+    ET.SubElement(geometry, shape, {k: _num(v) for k, v in dims.items()})
     ET.SubElement(visual, "material", name=f"{name}_color")
 
 

@@ -42,12 +42,12 @@ class Plant:
     """
 
     def __init__(self, arm: ArmModel, payloads: Sequence[float], threads: int = 1) -> None:
-        payloads = np.asarray(payloads, dtype=float)
-        self.n = len(payloads)
+        masses = np.asarray(payloads, dtype=float)
+        self.n = len(masses)
         self.groups: list[tuple[ParallelDynamics, np.ndarray]] = []
-        for M in np.unique(payloads):
+        for M in np.unique(masses):
             variant = arm if M == arm.payload_mass else with_payload(arm, float(M))
-            self.groups.append((ParallelDynamics(variant, threads), np.flatnonzero(payloads == M)))
+            self.groups.append((ParallelDynamics(variant, threads), np.flatnonzero(masses == M)))
 
     def aba(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """Accelerations of every column, shape (3, n)."""

@@ -70,26 +70,25 @@ def simulate_sampled(
         period,
         observe=record,
     )
-    end = n
-    status = STATUS_COMPLETED
+    end, status = n, STATUS_COMPLETED
     t_stop = float(result.blowup_time[0])
     if not np.isnan(t_stop):
         end = int(np.searchsorted(t, t_stop - 1e-12))  # the samples before the stop
         last = q[max(end - 1, 0)]
-        status = failure_status(arm.model, t_stop, last) if result.nonfinite[0] else None
-        status = status or blowup_status(t_stop)
+        nonfinite = bool(result.nonfinite[0])
+        status = failure_status(arm.model, t_stop, last) if nonfinite else blowup_status(t_stop)
     if not np.all(np.isfinite(tau[:end])):  # never hand NaN on: a controller returned it
         end = int(np.argmin(np.all(np.isfinite(tau[:end]), axis=1)))
         t_stop = float(t[end])
         status = f"non-finite efforts at t = {t_stop:.4f} s"
     end = max(end, 1)
-    violation_time = float(result.limit_violation_time[0])
-    violation = None
-    if not np.isnan(violation_time) and violation_time <= t[end - 1] + 1e-12:
-        violation = limit_violation(q0) if violation_time == 0.0 else None
-        violation = violation or describe_limit(result.limit_index[0])
-    else:
-        violation_time = None
+    crossing = float(result.limit_violation_time[0])
+    violation_time: float | None = None
+    violation: str | None = None
+    if not np.isnan(crossing) and crossing <= t[end - 1] + 1e-12:
+        violation_time = crossing
+        violation = limit_violation(q0) if crossing == 0.0 else None
+        violation = violation or describe_limit(int(result.limit_index[0]))
     return SimulationResult(
         t=t[:end].copy(),
         q=q[:end],

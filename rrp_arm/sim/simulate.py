@@ -15,6 +15,7 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -36,12 +37,12 @@ from rrp_arm.sim.result import (
     failure_status,
 )
 
-REPORT_METHOD = {"method": "RK45", "rtol": 1e-8, "max_step": 1e-4}
+REPORT_METHOD: dict[str, Any] = {"method": "RK45", "rtol": 1e-8, "max_step": 1e-4}
 """The report's integration: ode45 (RK45) at rtol 1e-8 with steps of at most 0.1 ms."""
 
 
-def _limit_events() -> list[Callable[[float, np.ndarray], float]]:
-    events = []
+def _limit_events() -> list[Callable[..., float]]:
+    events: list[Callable[..., float]] = []
     for i in range(3):
 
         def below(t: float, x: np.ndarray, i: int = i) -> float:
@@ -51,7 +52,8 @@ def _limit_events() -> list[Callable[[float, np.ndarray], float]]:
             return Q_UPPER[i] - x[i]
 
         for event in (below, above):
-            event.direction = -1.0  # only on the way out
+            # solve_ivp reads the direction of an event function: only on the way out.
+            event.direction = -1.0  # type: ignore[attr-defined]
             events.append(event)
     return events
 
@@ -60,8 +62,9 @@ def _blowup(t: float, x: np.ndarray) -> float:
     return QD_BLOWUP - math.sqrt(x[3] * x[3] + x[4] * x[4] + x[5] * x[5])
 
 
-_blowup.terminal = True
-_blowup.direction = -1.0
+# solve_ivp reads these attributes of an event function.
+_blowup.terminal = True  # type: ignore[attr-defined]
+_blowup.direction = -1.0  # type: ignore[attr-defined]
 
 
 Efforts = Callable[[float, np.ndarray, np.ndarray], np.ndarray]

@@ -116,7 +116,8 @@ def run_batch(
     error = np.empty((len(setup.samples.t), len(specs)))
 
     def observe(k: int, q: np.ndarray, v, tau, alive: np.ndarray) -> None:
-        tip = np.array(cf.ee_position_entries(params, *_trig(q), q[2]))  # (3, n)
+        c1, s1, c2, s2 = np.cos(q[0]), np.sin(q[0]), np.cos(q[1]), np.sin(q[1])
+        tip = np.array(cf.ee_position_entries(params, c1, s1, c2, s2, q[2]))  # (3, n)
         e = np.sqrt(np.sum((tip - p_plan[k][:, None]) ** 2, axis=0)) / length
         error[k] = e if k == 0 else np.where(alive, e, error[k - 1])
 
@@ -133,7 +134,3 @@ def run_batch(
         wall_s=result.wall_s,
         evaluations=result.evaluations,
     )
-
-
-def _trig(q: np.ndarray) -> tuple[np.ndarray, ...]:
-    return np.cos(q[0]), np.sin(q[0]), np.cos(q[1]), np.sin(q[1])

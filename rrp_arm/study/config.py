@@ -89,7 +89,12 @@ class RunConfig(BaseModel):
                 )
             if name in RESERVED_NAMES:
                 raise ValueError(f"scenario name {name!r} is reserved for an output folder")
-        return {**DEFAULT_SCENARIOS, **value}
+        # A table for a default scenario changes only the keys it names.
+        merged: dict[str, Any] = dict(DEFAULT_SCENARIOS)
+        for name, table in value.items():
+            base = DEFAULT_SCENARIOS.get(name, {})
+            merged[name] = {**base, **table} if isinstance(table, dict) else table
+        return merged
 
     def scenario_payload(self, name: str) -> float:
         """Payload of the simulated arm in a scenario [kg]."""

@@ -9,7 +9,15 @@ from __future__ import annotations
 import re
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, Strict, field_validator, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    JsonValue,
+    Strict,
+    field_validator,
+    model_validator,
+)
 
 from rrp_arm.arm.parameters import ArmParameters
 from rrp_arm.control import Gains, check_controller, controller_names
@@ -32,9 +40,9 @@ DEFAULT_SCENARIOS: dict[str, dict[str, Any]] = {
 """The report's three scenarios (sections 4–6), present unless a file redefines them."""
 
 
-def key(default: Any, description: str, unit: str | None = None, **bounds: float) -> Any:
+def key(default: Any, description: str, unit: str | None = None, **bounds: Any) -> Any:
     """Declare a key: its default, what it means, its unit (shown as ``[unit]``) and bounds."""
-    extra = {"unit": unit} if unit is not None else None
+    extra: dict[str, JsonValue] | None = {"unit": unit} if unit is not None else None
     if callable(default):
         return Field(default_factory=default, description=description, json_schema_extra=extra)
     return Field(default, description=description, json_schema_extra=extra, **bounds)

@@ -103,7 +103,7 @@ class SweepResults:
         ``map_<controller>.csv``: δz, M, final and max error ratio; ``linearisation.csv``: δz,
         the linear prediction of the open loop's final error ratio and the simulated one.
         """
-        tables = {}
+        tables: dict[str, tuple[tuple[str, ...], np.ndarray]] = {}
         header = ("final_ee_error_ratio", "max_ee_error_ratio", "limit_violation_time")
         for controller in self.config.controllers:
             for key, result in (("dz", self.dz), ("M", self.M)):

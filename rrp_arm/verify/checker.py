@@ -273,8 +273,8 @@ def run_check(
     states = sample_states(samples, seed)
     n = len(states.q)
 
-    pin_out = {name: [] for name in (*CHECK_NAMES, "C", "Hdot")}
-    cf_out = {name: [] for name in (*CHECK_NAMES, "C", "Hdot")}
+    pin_out: dict[str, list[np.ndarray]] = {name: [] for name in (*CHECK_NAMES, "C", "Hdot")}
+    cf_out: dict[str, list[np.ndarray]] = {name: [] for name in (*CHECK_NAMES, "C", "Hdot")}
     for q, qd, qdd, tau, f in zip(*states, strict=True):
         C_pin = dyn.coriolis_matrix(q, qd)
         C_cf = cf.coriolis_matrix(p, q, qd)

@@ -1,4 +1,4 @@
-"""`rrp-arm run`, `config` and `report`: outputs, atomic folders, and bad input."""
+"""`rrp-arm run`, `config` and `report`: the output layout, documents, atomic folders, bad input."""
 
 import csv
 import json
@@ -12,12 +12,18 @@ import pytest
 import rrp_arm
 from rrp_arm.arm.parameters import ArmParameters
 from rrp_arm.arm.urdf import render_urdf
-from rrp_arm.io import pipeline
-from rrp_arm.io.plots import FIGURES
+from rrp_arm.io import writers
+from rrp_arm.io.layout import PLAN_FIGURES, SIMULATION_FIGURES
 from rrp_arm.io.tables import PLAN_COLUMNS, SIMULATION_COLUMNS
 from rrp_arm.study.config import RunConfig
+from rrp_arm.study.run import TIMING_FIELDS, StudyResults, run_study
 
 SCENARIOS = ("nominal", "perturbed-start", "heavy-payload")
+CONTROLLERS = ("open-loop", "pd", "computed-torque")
+
+
+def figures(names):
+    return {f"{f}.{ext}" for f in names for ext in ("png", "svg")}
 
 
 def cli(*args, cwd=None):
@@ -32,7 +38,7 @@ def cli(*args, cwd=None):
 
 @pytest.fixture(scope="module")
 def results():
-    return pipeline.run(RunConfig())
+    return run_study(RunConfig())
 
 
 @pytest.fixture(scope="module")
@@ -45,21 +51,22 @@ def out(tmp_path_factory):
 
 
 def test_run_writes_the_documented_files(out):
-    assert sorted(p.name for p in out.iterdir()) == sorted([*SCENARIOS, "summary.json"])
+    assert sorted(p.name for p in out.iterdir()) == sorted([*SCENARIOS, "plan", "summary.json"])
+    assert {p.name for p in (out / "plan").iterdir()} == {"plan.csv"} | figures(PLAN_FIGURES)
     for name in SCENARIOS:
-        files = {p.name for p in (out / name).iterdir()}
-        expected = {"plan.csv", "simulation.csv", "efforts.csv", "animation.html"}
-        expected |= {f"{f}.{ext}" for f in FIGURES for ext in ("png", "svg")}
-        assert files == expected
+        assert [p.name for p in (out / name).iterdir()] == ["open-loop"]
+        files = {p.name for p in (out / name / "open-loop").iterdir()}
+        expected = {"simulation.csv", "efforts.csv", "animation.html"}
+        assert files == expected | figures(SIMULATION_FIGURES)
 
 
 def test_csv_columns_and_rows(out):
-    with (out / "nominal" / "plan.csv").open() as fh:
+    with (out / "plan" / "plan.csv").open() as fh:
         rows = list(csv.reader(fh))
     assert tuple(rows[0]) == PLAN_COLUMNS
     assert len(rows) == 2002
     assert float(rows[1][0]) == 0.0 and float(rows[-1][0]) == 2.0
-    with (out / "nominal" / "simulation.csv").open() as fh:
+    with (out / "nominal" / "open-loop" / "simulation.csv").open() as fh:
         rows = list(csv.reader(fh))
     assert tuple(rows[0]) == SIMULATION_COLUMNS
     assert len(rows) == 2002
@@ -68,42 +75,76 @@ def test_csv_columns_and_rows(out):
 
 def test_summary_json(out):
     summary = json.loads((out / "summary.json").read_text())
-    assert list(summary)[:3] == ["parameters", "plan", "scenarios"]
-    assert summary["parameters"] == ArmParameters().as_dict()
-    assert summary["plan"] == {"A": [0.35, 0.0, 0.5], "B": [0.0, 0.35, 0.7], "T": 2.0,
-                               "profile": "quintic"}  # fmt: skip
+    assert list(summary) == ["config", "plan", "scenarios", "versions"]
+    assert summary["config"]["arm"] == ArmParameters().as_dict()
+    assert summary["config"]["plan"] == {"A": [0.35, 0.0, 0.5], "B": [0.0, 0.35, 0.7], "T": 2.0,
+                                         "profile": "quintic", "dt": 0.001}  # fmt: skip
+    assert summary["plan"]["length"] == pytest.approx(0.5338539126, rel=1e-9)
+    assert summary["plan"]["max_abs_tau"][2] > 8.0
     assert list(summary["scenarios"]) == list(SCENARIOS)
     for record in summary["scenarios"].values():
-        assert list(record) == [
-            "max_ee_error_ratio", "final_ee_error_ratio", "limit_violation_time", "status",
-            "nfev", "wall_s", "controllers",
-        ]  # fmt: skip
+        assert list(record) == ["start_offset", "M", "controllers"]
         assert list(record["controllers"]) == ["open-loop"]
-        assert record["controllers"]["open-loop"]["max_abs_tau"][2] > 8.0
-    nominal = summary["scenarios"]["nominal"]
+        assert list(record["controllers"]["open-loop"]) == [
+            "status", "max_ee_error_ratio", "final_ee_error_ratio",
+            "max_ee_error_ratio_after_0_5_s", "limit_violation_time", "limit_violation",
+            "end_time", "nfev", "wall_s", "max_abs_tau",
+        ]  # fmt: skip
+    assert summary["scenarios"]["perturbed-start"]["start_offset"] == [0.0, 0.0, 0.01]
+    assert summary["scenarios"]["heavy-payload"]["M"] == 0.6
+    nominal = summary["scenarios"]["nominal"]["controllers"]["open-loop"]
     assert nominal["status"] == "tracked" and nominal["max_ee_error_ratio"] <= 1e-6
     assert nominal["limit_violation_time"] is None
-    assert summary["scenarios"]["heavy-payload"]["status"] == "diverged"
+    heavy = summary["scenarios"]["heavy-payload"]["controllers"]["open-loop"]
+    assert heavy["status"] == "diverged"
+    assert heavy["limit_violation"] == "theta2 went below its lower limit -1.5708 rad"
+    assert heavy["limit_violation_time"] == pytest.approx(0.629, abs=1e-3)
     assert summary["versions"]["rrp_arm"] == rrp_arm.__version__
     assert summary["versions"]["pin"] == pin.__version__
     assert summary["config"]["solver"] == {"rtol": 1e-10, "atol": 1e-12, "torque_interp": "exact"}
 
 
+def test_a_controller_writes_the_same_bytes_alone_or_with_the_others(tmp_path):
+    alone, together = tmp_path / "alone", tmp_path / "all"
+    assert cli("run", "nominal", "--controller", "pd", "--out", str(alone)).returncode == 0
+    assert cli("run", "nominal", "--controller", "all", "--out", str(together)).returncode == 0
+    assert sorted(p.name for p in (together / "nominal").iterdir()) == sorted(CONTROLLERS)
+    for name in ("simulation.csv", "efforts.csv"):
+        a = (alone / "nominal" / "pd" / name).read_bytes()
+        assert a == (together / "nominal" / "pd" / name).read_bytes()
+    assert (alone / "plan" / "plan.csv").read_bytes() == (
+        together / "plan" / "plan.csv"
+    ).read_bytes()
+
+
+def test_a_scenario_defined_only_in_a_file_runs(tmp_path):
+    (tmp_path / "mine.toml").write_text(
+        "[scenarios.my-case]\nstart_offset = [0.0, 0.008, 0.0]\nM = 0.55\n"
+    )
+    out = tmp_path / "out"
+    result = cli("run", "my-case", "--config", str(tmp_path / "mine.toml"), "--out", str(out),
+                 "--controller", "computed-torque")  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    record = summary["scenarios"]["my-case"]
+    assert record["start_offset"] == [0.0, 0.008, 0.0] and record["M"] == 0.55
+    ct = record["controllers"]["computed-torque"]
+    assert ct["status"] == "converged" and ct["final_ee_error_ratio"] < 1e-3
+    assert (out / "my-case" / "computed-torque" / "simulation.csv").exists()
+    assert "my-case" in result.stdout
+
+
 def test_outputs_are_byte_identical_between_runs(results, tmp_path):
     a, b = tmp_path / "a", tmp_path / "b"
-    pipeline.write_run(results, a, plots=False)
-    pipeline.write_run(pipeline.run(RunConfig()), b, plots=False)
+    for folder, study in ((a, results), (b, run_study(RunConfig()))):
+        writers.write_output(folder, lambda stage, s=study: writers.write_study(s, stage,
+                             plots=False, animations=False))  # fmt: skip
+    assert (a / "plan" / "plan.csv").read_bytes() == (b / "plan" / "plan.csv").read_bytes()
     for name in SCENARIOS:
-        for f in ("plan.csv", "simulation.csv"):
-            assert (a / name / f).read_bytes() == (b / name / f).read_bytes()
+        f = "open-loop/simulation.csv"
+        assert (a / name / f).read_bytes() == (b / name / f).read_bytes()
     sa, sb = (json.loads((d / "summary.json").read_text()) for d in (a, b))
-    for s in (sa, sb):
-        for record in s["scenarios"].values():
-            for field in pipeline.TIMING_FIELDS:
-                record.pop(field)
-                for c in record["controllers"].values():
-                    c.pop(field)
-    assert sa == sb
+    assert _without_timing(sa) == _without_timing(sb)
 
 
 def test_existing_folder_is_refused_and_left_alone(out):
@@ -123,11 +164,13 @@ def test_force_replaces_only_what_the_run_writes(results, tmp_path):
     (folder / "notes.txt").write_text("mine")
     (folder / "nominal").mkdir()
     (folder / "nominal" / "stale.csv").write_text("old")
-    single = pipeline.RunResults(results.config, results.scenarios[:1])
-    pipeline.write_run(single, folder, force=True, plots=False)
+    single = StudyResults(results.setup, {"nominal": results.runs["nominal"]})
+    writers.write_output(
+        folder, lambda stage: writers.write_study(single, stage, plots=False), force=True
+    )
     assert (folder / "notes.txt").read_text() == "mine"
     assert not (folder / "nominal" / "stale.csv").exists()  # the run's own folder is replaced
-    assert (folder / "nominal" / "plan.csv").exists()
+    assert (folder / "nominal" / "open-loop" / "simulation.csv").exists()
     assert not [p for p in folder.iterdir() if p.name.startswith(".")]
 
 
@@ -135,9 +178,9 @@ def test_an_interrupted_run_leaves_no_folder(results, tmp_path, monkeypatch):
     def fail(*args, **kwargs):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(pipeline, "plot_plan", fail)
+    monkeypatch.setattr(writers, "plot_plan", fail)
     with pytest.raises(KeyboardInterrupt):
-        pipeline.write_run(results, tmp_path / "out")
+        writers.write_output(tmp_path / "out", lambda stage: writers.write_study(results, stage))
     assert list(tmp_path.iterdir()) == []
 
 
@@ -145,10 +188,10 @@ def test_an_interrupted_run_leaves_no_folder(results, tmp_path, monkeypatch):
     ("args", "toml", "message"),
     [
         (["run", "wobbly"], None, "unknown scenario 'wobbly': expected one of nominal, "),
-        (["run"], "[plan]\nT = 0\n", "[plan] invalid parameter T=0: expected a duration > 0"),
-        (["run"], "[plan]\nT = -2.0\n", "invalid parameter T=-2.0"),
-        (["run"], "[solver]\nrtol = 0\n", "[solver] invalid parameter rtol=0: expected a"),
-        (["run"], "[solver]\natol = -1.0\n", "[solver] invalid parameter atol=-1.0"),
+        (["run"], "[plan]\nT = 0\n", "[plan] T = 0: expected a finite number > 0 [s]"),
+        (["run"], "[plan]\nT = -2.0\n", "[plan] T = -2.0: expected"),
+        (["run"], "[solver]\nrtol = 0\n", "[solver] rtol = 0: expected a finite number in (0, 1)"),
+        (["run"], "[solver]\natol = -1.0\n", "[solver] atol = -1.0: expected"),
         (["run"], "[plan]\nB = [0.9, 0.0, 0.4]\n", "B = (0.9000, 0.0000, 0.4000) m is not"),
         (["run", "--config", "/no/such.toml"], None, "/no/such.toml: cannot read it"),
         (["run", "--torque-interp", "cubic"], None, "invalid choice: 'cubic'"),
@@ -189,27 +232,31 @@ def test_config_prints_toml_that_reads_back():
 def test_report_writes_check_and_markdown(report_dir):
     folder = report_dir
     check = json.loads((folder / "check.json").read_text())
-    assert check["passed"] is True and check["samples"] == 1000
+    assert check["passed"] is True and check["samples"] == 1000 and check["edge_states"] == 12
+    assert set(check["skew"]) == {"skew_cf", "skew_pin"}
     text = (folder / "report.md").read_text()
-    assert "| nominal | 0.5 | tracked |" in text
+    assert "| nominal | (0, 0, 0) | 0.5 | tracked |" in text
     assert "| heavy-payload | computed-torque |" in text
+    assert "**converged** when" in text
+    assert "theta2 went below its lower limit -1.5708 rad at t = 0.629 s" in text
     assert "## Sensitivity sweeps" in text and "(sweep/map_open-loop.png)" in text
     summary = json.loads((folder / "summary.json").read_text())
     for name in ("perturbed-start", "heavy-payload"):
         ct = summary["scenarios"][name]["controllers"]["computed-torque"]
         assert ct["final_ee_error_ratio"] < 1e-3
-    assert (folder / "heavy-payload" / "pd" / "simulation.csv").exists()
     assert (folder / "sweep" / "map_computed-torque.csv").exists()
+    for figure in PLAN_FIGURES:
+        assert (folder / "plan" / f"{figure}.png").exists()
     for name in SCENARIOS:
-        for figure in FIGURES:
-            assert (folder / name / f"{figure}.png").exists()
+        for controller in CONTROLLERS:
+            assert (folder / name / controller / "simulation.csv").exists()
+            for figure in SIMULATION_FIGURES:
+                assert (folder / name / controller / f"{figure}.png").exists()
 
 
 def _without_timing(document):
     if isinstance(document, dict):
-        return {
-            k: _without_timing(v) for k, v in document.items() if k not in pipeline.TIMING_FIELDS
-        }
+        return {k: _without_timing(v) for k, v in document.items() if k not in TIMING_FIELDS}
     if isinstance(document, list):
         return [_without_timing(v) for v in document]
     return document
