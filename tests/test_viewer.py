@@ -89,8 +89,8 @@ def test_run_without_meshcat_skips_animations_with_one_warning(tmp_path):
     assert result.stderr.splitlines() == [
         "rrp-arm: warning: meshcat is not installed (the 'viz' extra): animations skipped"
     ]
-    assert (out / "nominal" / "simulation.csv").exists()
-    assert not (out / "nominal" / "animation.html").exists()
+    assert (out / "nominal" / "open-loop" / "simulation.csv").exists()
+    assert not (out / "nominal" / "open-loop" / "animation.html").exists()
 
 
 def view(*args, timeout=60):

@@ -7,7 +7,6 @@ mass. Only gravity, which a URDF does not carry, comes from the caller.
 from __future__ import annotations
 
 import contextlib
-import math
 import os
 import sys
 import xml.etree.ElementTree as ET
@@ -17,9 +16,10 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from rrp_arm._validation import as_real
 from rrp_arm.arm.parameters import JOINT_NAMES, ArmParameters
 from rrp_arm.arm.urdf import EE_FRAME, PAYLOAD_LINK, render_urdf
-from rrp_arm.exceptions import ModelError, ParameterError
+from rrp_arm.exceptions import ModelError
 
 PAYLOAD_JOINT = "payload_joint"
 
@@ -142,8 +142,7 @@ def load_arm(
     """
     p = params if params is not None else ArmParameters()
     g = p.g if gravity is None else gravity
-    if not (isinstance(g, int | float) and math.isfinite(g) and g >= 0):
-        raise ParameterError("g", g, "a gravity magnitude >= 0 [m/s²]")
+    g = as_real("g", g, "a gravity magnitude >= 0 [m/s²]", ge=0.0)
     if urdf is None:
         source = "<rendered>"
         xml = render_urdf(p)
@@ -180,8 +179,7 @@ def with_payload(arm: ArmModel, M: float) -> ArmModel:
     Raises:
         ParameterError: ``M`` is negative or not finite.
     """
-    if isinstance(M, bool) or not isinstance(M, int | float) or not math.isfinite(M) or M < 0:
-        raise ParameterError("M", M, "a payload mass >= 0 [kg]")
+    M = as_real("M", M, "a payload mass >= 0 [kg]", ge=0.0)
     model = arm.model.copy()
     frame_id = model.getFrameId(PAYLOAD_JOINT)
     frame = model.frames[frame_id]

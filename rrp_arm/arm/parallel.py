@@ -11,8 +11,8 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from rrp_arm._validation import as_count
 from rrp_arm.arm.model import ArmModel
-from rrp_arm.exceptions import ParameterError
 
 
 class ParallelDynamics:
@@ -27,10 +27,8 @@ class ParallelDynamics:
     """
 
     def __init__(self, arm: ArmModel, threads: int = 1) -> None:
-        if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
-            raise ParameterError("threads", threads, "an integer >= 1")
         self.arm = arm
-        self.threads = threads
+        self.threads = as_count("threads", threads, 1)
         self._model = arm.model
         self._data = arm.model.createData()
         self._pool: pin.ModelPool | None = None

@@ -12,15 +12,14 @@ continuous``.
 
 from __future__ import annotations
 
-import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from typing import ClassVar
 
 import numpy as np
 
+from rrp_arm._validation import as_real
 from rrp_arm.arm.parallel import ParallelDynamics
-from rrp_arm.exceptions import ParameterError
 from rrp_arm.motion.plan import StraightLinePlan
 
 
@@ -39,9 +38,7 @@ class Gains:
     def __post_init__(self) -> None:
         """Refuse gains that are not finite and positive."""
         for name in ("omega_n", "zeta"):
-            value = getattr(self, name)
-            if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
-                raise ParameterError(name, value, "a finite number > 0")
+            as_real(name, getattr(self, name), "a finite number > 0", gt=0.0)
 
     @property
     def kp(self) -> float:

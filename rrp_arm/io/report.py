@@ -15,6 +15,10 @@ from rrp_arm.study.scenarios import STATUS_MEANINGS, TRACKING_THRESHOLD
 Document = dict[str, Any]
 
 
+def _or_inf(x: float | None) -> float:
+    return float("inf") if x is None else x
+
+
 def _time(t: float | None) -> str:
     return "—" if t is None else f"{t:.3f}"
 
@@ -147,7 +151,8 @@ def report_markdown(summary: Document, check: Document, sweep: Document | None =
         Markdown text.
     """
     rows = {**check["checks"], **check["skew"]}
-    worst_name = max(rows, key=lambda k: rows[k]["max_rel"] or float("inf"))
+    # A row whose error is not finite (null in JSON) is the worst one.
+    worst_name = max(rows, key=lambda k: _or_inf(rows[k]["max_rel"]))
     worst = rows[worst_name]
     config = summary["config"]
     control, solver = config["control"], config["solver"]
@@ -165,7 +170,7 @@ def report_markdown(summary: Document, check: Document, sweep: Document | None =
         f"`rrp-arm check`: {check['samples']} random states (seed {check['seed']}) and "
         f"{check['edge_states']} edge states; "
         f"{'every check passed' if check['passed'] else 'SOME CHECKS FAILED'}. Largest relative "
-        f"error: {worst['max_rel']:.2e} ({worst_name}), tolerance {worst['tol']:.0e}. "
+        f"error: {_or_inf(worst['max_rel']):.2e} ({worst_name}), tolerance {worst['tol']:.0e}. "
         f"Details: [{CHECK_FILE}]({CHECK_FILE}).",
         "",
         "## The plan",
@@ -183,7 +188,7 @@ def report_markdown(summary: Document, check: Document, sweep: Document | None =
         "",
         "The error ratio is e(t) = ‖p(t) − p_d(t)‖ / ‖B − A‖. A run is "
         + "; ".join(f"**{k}** when {v}" for k, v in STATUS_MEANINGS.items())
-        + f" (the threshold is {TRACKING_THRESHOLD:.0%} of the path). The open loop is the "
+        + f" (the threshold is {100 * TRACKING_THRESHOLD:g} % of the path). The open loop is the "
         "report's method of section 4–6: the feed-forward alone.",
         "",
         *results_table(summary),

@@ -16,6 +16,7 @@ from typing import NamedTuple
 import numpy as np
 import numpy.typing as npt
 
+from rrp_arm._validation import as_real
 from rrp_arm.arm.kinematics import (
     LIMIT_TOL,
     ReachError,
@@ -124,11 +125,7 @@ class StraightLinePlan:
         B = _point("B", self.B)
         object.__setattr__(self, "A", tuple(float(c) for c in A))
         object.__setattr__(self, "B", tuple(float(c) for c in B))
-        if isinstance(self.T, bool) or not isinstance(self.T, int | float):
-            raise ParameterError("T", self.T, "a duration > 0 [s]")
-        if not (math.isfinite(self.T) and self.T > 0):
-            raise ParameterError("T", self.T, "a duration > 0 [s]")
-        object.__setattr__(self, "T", float(self.T))
+        object.__setattr__(self, "T", as_real("T", self.T, "a duration > 0 [s]", gt=0.0))
         if self.profile not in PROFILES:
             raise UnknownNameError("profile", self.profile, PROFILES)
         for name, point in (("A", A), ("B", B)):
@@ -275,12 +272,7 @@ class StraightLinePlan:
         Raises:
             ParameterError: dt is not positive, or T is not a multiple of it.
         """
-        if (
-            isinstance(dt, bool)
-            or not isinstance(dt, int | float)
-            or not (math.isfinite(dt) and dt > 0)
-        ):
-            raise ParameterError("dt", dt, "a time step > 0 [s]")
+        dt = as_real("dt", dt, "a time step > 0 [s]", gt=0.0)
         n = round(self.T / dt)
         if n < 1 or abs(n * dt - self.T) > 1e-9 * self.T:
             raise ParameterError("dt", dt, f"a time step that divides T = {self.T} s")

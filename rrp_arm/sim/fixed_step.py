@@ -12,13 +12,13 @@ not finite, is frozen at its last state and its time recorded; the others go on 
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
+from rrp_arm._validation import as_real
 from rrp_arm.arm.kinematics import LIMIT_TOL
 from rrp_arm.arm.model import ArmModel, with_payload
 from rrp_arm.arm.parallel import ParallelDynamics
@@ -91,9 +91,17 @@ def step_counts(t: np.ndarray, period: float) -> tuple[float, int, int]:
     dt = float(t[1] - t[0])
     if not np.allclose(np.diff(t), dt, rtol=1e-9, atol=0.0):
         raise ParameterError("t_grid", "not uniform", "a uniform output grid [s]")
-    if not (isinstance(period, int | float) and math.isfinite(period) and period > 0):
-        raise ParameterError("period", period, "a sample period > 0 [s]")
-    h = min(dt, float(period))
+    return sampling_steps(dt, period)
+
+
+def sampling_steps(dt: float, period: float) -> tuple[float, int, int]:
+    """The step h = min(dt, period) [s], and the steps per output step and per sample period.
+
+    Raises:
+        ParameterError: The period is not positive, or it and dt are not whole multiples of h.
+    """
+    period = as_real("period", period, "a sample period > 0 [s]", gt=0.0)
+    h = min(dt, period)
     per_output, per_sample = round(dt / h), round(period / h)
     if abs(per_output * h - dt) > 1e-9 * dt or abs(per_sample * h - period) > 1e-9 * period:
         raise ParameterError(

@@ -22,7 +22,7 @@ import numpy.typing as npt
 import pinocchio as pin
 from scipy.integrate import solve_ivp
 
-from rrp_arm._validation import as_vector
+from rrp_arm._validation import as_real, as_vector
 from rrp_arm.arm.kinematics import limit_violation
 from rrp_arm.arm.model import ArmModel
 from rrp_arm.arm.parameters import Q_LOWER, Q_UPPER
@@ -120,8 +120,7 @@ def simulate(
     if not np.all(np.diff(t_grid) > 0):
         raise ParameterError("t_grid", "not increasing", "strictly increasing times [s]")
     for name, value in (("rtol", rtol), ("atol", atol)):
-        if not (isinstance(value, int | float) and 0 < value < 1):
-            raise ParameterError(name, value, "a tolerance in (0, 1)")
+        as_real(name, value, "a tolerance in (0, 1)", gt=0.0, lt=1.0)
     model = arm.model
     data = model.createData()
     options = {"method": method, "rtol": rtol, "atol": atol, "max_step": max_step}

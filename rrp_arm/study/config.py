@@ -17,12 +17,21 @@ from __future__ import annotations
 
 from typing import Any, Literal, get_args, get_origin
 
-from pydantic import BaseModel, ConfigDict, Field, InstanceOf, ValidationError, field_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    InstanceOf,
+    ValidationError,
+    field_validator,
+    model_validator,
+)
 from pydantic.fields import FieldInfo
 from pydantic_core import PydanticCustomError
 
 from rrp_arm.arm.parameters import ArmParameters
 from rrp_arm.exceptions import ConfigError, ParameterError
+from rrp_arm.sim.fixed_step import sampling_steps
 from rrp_arm.study.schema import (
     DEFAULT_SCENARIOS,
     RESERVED_NAMES,
@@ -66,15 +75,15 @@ class RunConfig(BaseModel):
         if isinstance(value, ArmParameters):
             return value
         if not isinstance(value, dict):
-            raise PydanticCustomError("arm", "[arm] must be a table")
+            raise PydanticCustomError("explained", "[arm] must be a table")
         try:
             table = ArmTable.model_validate(value)
         except ValidationError as exc:  # keep the key in the message: [arm] is one field here
-            raise PydanticCustomError("arm", explain(exc.errors()[0], value, "arm")) from None
+            raise PydanticCustomError("explained", explain(exc.errors()[0], value, "arm")) from None
         try:
             return ArmParameters(**table.model_dump())
         except ParameterError as exc:  # l4 > l: a bound across keys
-            raise PydanticCustomError("arm", f"[arm] {exc}") from None
+            raise PydanticCustomError("explained", f"[arm] {exc}") from None
 
     @field_validator("scenarios", mode="before")
     @classmethod
@@ -95,6 +104,15 @@ class RunConfig(BaseModel):
             base = DEFAULT_SCENARIOS.get(name, {})
             merged[name] = {**base, **table} if isinstance(table, dict) else table
         return merged
+
+    @model_validator(mode="after")
+    def _sampling(self) -> RunConfig:
+        # The fixed-step engine steps at min(dt, period): the two must be whole multiples of it.
+        try:
+            sampling_steps(self.plan.dt, self.control.period)
+        except ParameterError as exc:
+            raise PydanticCustomError("explained", f"[control] {exc}") from None
+        return self
 
     def scenario_payload(self, name: str) -> float:
         """Payload of the simulated arm in a scenario [kg]."""
@@ -162,7 +180,7 @@ def explain(error: Any, data: Any, table: str | None = None) -> str:
         The message.
     """
     loc = list(error["loc"])
-    if error["type"] == "arm":  # already explained by the [arm] validator
+    if error["type"] == "explained":  # a validator of ours wrote the whole message
         return str(error["msg"])
     if table is None:
         if not loc:

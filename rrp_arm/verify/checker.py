@@ -24,11 +24,11 @@ from typing import NamedTuple
 
 import numpy as np
 
+from rrp_arm._validation import as_count, as_real
 from rrp_arm.arm import closed_form as cf
 from rrp_arm.arm.dynamics import ArmDynamics
 from rrp_arm.arm.model import load_arm
 from rrp_arm.arm.parameters import Q_LOWER, Q_UPPER, ArmParameters
-from rrp_arm.exceptions import ParameterError
 
 DEFAULT_SAMPLES = 1000
 DEFAULT_SEED = 0
@@ -261,12 +261,9 @@ def run_check(
         ParameterError: ``samples``, ``seed`` or ``rtol`` is out of range.
         ModelError: The URDF cannot be loaded as the arm.
     """
-    if isinstance(samples, bool) or not isinstance(samples, int) or samples < 1:
-        raise ParameterError("samples", samples, "an integer >= 1")
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise ParameterError("seed", seed, "an integer >= 0")
-    if not (isinstance(rtol, int | float) and 0 < rtol < 1):
-        raise ParameterError("rtol", rtol, "a tolerance in (0, 1)")
+    as_count("samples", samples, 1)
+    as_count("seed", seed, 0)
+    as_real("rtol", rtol, "a tolerance in (0, 1)", gt=0.0, lt=1.0)
     p = params if params is not None else ArmParameters()
     arm = load_arm(urdf, params=p)
     dyn = ArmDynamics(arm)

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from rrp_arm.exceptions import ParameterError
+from rrp_arm._validation import as_count
 
 EXACT_RTOL = 1e-10
 """Relative tolerance of the identities computed without finite differences."""
@@ -116,8 +116,7 @@ def check_identities(model: pin.Model, *, samples: int = 20, seed: int = 0) -> I
     Raises:
         ParameterError: ``samples`` is not a positive integer.
     """
-    if isinstance(samples, bool) or not isinstance(samples, int) or samples < 1:
-        raise ParameterError("samples", samples, "an integer >= 1")
+    as_count("samples", samples, 1)
     rng = np.random.default_rng(seed)
     data = model.createData()
     worst = dict.fromkeys(("symmetry", "aba", "nle", "skew", "energy"), 0.0)
