@@ -77,7 +77,7 @@ def test_scenario_payload_follows_the_nominal_one_unless_given(tmp_path):
         ('[sweep]\ncontrollers = ["pid"]\n', "[sweep] controllers: unknown controller 'pid'"),
         ("[sweep]\nM_min = 0.9\n", "[sweep] M_min = 0.9 is above M_max = 0.8"),
         ("[sweep]\ndz_count = 2.5\n", "[sweep] dz_count = 2.5: expected an integer >= 1"),
-        ("[control]\nperiod = 0.0007\n", "[control] invalid parameter period=0.0007: expected a whole"),
+        ("[control]\nperiod = 0.0007\n", "[control] invalid parameter period=0.0007: expected"),
         (
             "[scenarios.nominal]\nM = -1\n",
             "[scenarios.nominal] M = -1: expected a finite number >= 0 [kg]",

@@ -1,6 +1,7 @@
 """Figures of a scenario: efforts, joint-2 reaction, joints against the plan, tip error.
 
-Each figure is written as PNG and SVG with a title, axis units and a legend. Figures are built on
+Each figure is written as PNG and SVG with a title, axis units and a legend, the legend outside
+the plotting area so that it never hides a curve. Figures are built on
 ``matplotlib.figure.Figure`` (no pyplot state), so plotting is safe in any thread and needs no
 display.
 """
@@ -8,11 +9,16 @@ display.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 import numpy as np
+from matplotlib.axes import Axes
 from matplotlib.figure import Figure
+from matplotlib.legend_handler import HandlerTuple
+from matplotlib.patches import Patch
 
+from rrp_arm.arm.parameters import Q_LOWER, Q_UPPER
 from rrp_arm.study.scenarios import TRACKING_THRESHOLD, ScenarioResult, Setup
 
 # SVG ids and metadata fixed, so that a figure's file does not change from run to run.
@@ -20,11 +26,19 @@ matplotlib.rcParams["svg.hashsalt"] = "rrp_arm"
 _SVG_METADATA = {"Date": None}
 _PNG_METADATA = {"Software": None}
 
-JOINT_LABELS = ("θ1 [rad]", "θ2 [rad]", "d3 [m]")
-RATE_LABELS = ("θ̇1 [rad/s]", "θ̇2 [rad/s]", "ḋ3 [m/s]")
-EFFORT_LABELS = ("τ1 [N·m]", "τ2 [N·m]", "f3 [N]")
+# Mathtext, not Unicode combining dots: a combining dot is placed badly by most fonts.
+JOINT_LABELS = (r"$\theta_1$ [rad]", r"$\theta_2$ [rad]", r"$d_3$ [m]")
+RATE_LABELS = (r"$\dot\theta_1$ [rad/s]", r"$\dot\theta_2$ [rad/s]", r"$\dot d_3$ [m/s]")
+EFFORT_LABELS = (r"$\tau_1$ [N·m]", r"$\tau_2$ [N·m]", r"$f_3$ [N]")
 PLAN_DOT_EVERY = 40  # plan samples between two dots: every 40 ms on the 1 ms grid
 ERROR_FLOOR = 1e-16  # log axis: exact zeros (t = 0 on the plan) are drawn at this floor
+LIMIT_MARGIN = 0.1  # of a joint's range: how much of the region past a limit stays visible
+LIMIT_NEAR = 0.25  # of a joint's range: a limit this close to the plan is brought into view
+LIMIT_STYLE: dict[str, Any] = {"color": "0.55", "alpha": 0.2, "lw": 0}
+THRESHOLD_LABEL = (
+    f"{TRACKING_THRESHOLD * 100:g} % threshold "
+    "(tracked: stays below; converged: ends below; diverged: ends above)"
+)
 
 
 def save(fig: Figure, folder: Path, name: str) -> list[Path]:
@@ -36,68 +50,154 @@ def save(fig: Figure, folder: Path, name: str) -> list[Path]:
     return paths
 
 
-def _mark_violation(axes, result: ScenarioResult) -> None:
+def legend_below(fig: Figure, handles: list, labels: list[str], ncol: int) -> None:
+    """One legend for the whole figure, below the axes (constrained layout makes room)."""
+    fig.legend(handles, labels, loc="outside lower center", ncol=ncol, fontsize=8,
+               frameon=False, handler_map={tuple: HandlerTuple(ndivide=None)})  # fmt: skip
+
+
+def _mark_violation(axes, result: ScenarioResult) -> tuple[list, list[str]]:
+    """Mark the first time out of the joint limits; return its legend entry (none if never)."""
     t_violation = result.simulation.limit_violation_time
     if t_violation is None:
-        return
-    for i, ax in enumerate(axes):
-        ax.axvline(
-            t_violation,
-            color="tab:red",
-            ls=":",
-            lw=1.2,
-            label=f"leaves joint limits, t = {t_violation:.3f} s" if i == 0 else None,
-        )
+        return [], []
+    lines = [ax.axvline(t_violation, color="tab:red", ls=":", lw=1.2) for ax in axes]
+    return lines[:1], [f"leaves joint limits, t = {t_violation:.3f} s"]
 
 
 def plot_torques(setup: Setup, folder: Path) -> list[Path]:
     """Feed-forward efforts along the plan (section 2)."""
     t, tau = setup.samples.t, setup.dynamics.tau
-    fig = Figure(figsize=(8, 7), layout="constrained")
+    fig = Figure(figsize=(8, 7.3), layout="constrained")
     axes = fig.subplots(3, 1, sharex=True)
+    lines = []
     for k, ax in enumerate(axes):
-        ax.plot(t, tau[:, k], color=f"C{k}", label=EFFORT_LABELS[k].split(" ")[0])
+        lines += ax.plot(t, tau[:, k], color=f"C{k}")
         ax.set_ylabel(EFFORT_LABELS[k])
         ax.grid(True, alpha=0.3)
-        ax.legend(loc="best")
     axes[-1].set_xlabel("t [s]")
-    fig.suptitle("Feed-forward joint efforts along the plan, τ = RNEA(q, q̇, q̈), nominal payload")
+    legend_below(fig, lines, [label.split(" [")[0] for label in EFFORT_LABELS], ncol=3)
+    fig.suptitle(
+        r"Feed-forward joint efforts along the plan, $\tau = \mathrm{RNEA}(q, \dot q, \ddot q)$,"
+        " nominal payload"
+    )
     return save(fig, folder, "torques")
 
 
 def plot_reaction_force(setup: Setup, folder: Path) -> list[Path]:
     """Force along joint 2's axis that link 1 exerts on link 2 (section 3)."""
     t, f2 = setup.samples.t, setup.dynamics.f2_axis
-    fig = Figure(figsize=(8, 4), layout="constrained")
+    fig = Figure(figsize=(8, 4.4), layout="constrained")
     ax = fig.subplots()
-    ax.plot(t, f2, color="C3", label="f2_axis (along (0, −1, 0) of link 2)")
-    ax.plot(t, -f2, color="C7", ls="--", lw=1, label="report's f2(2) = −f2_axis (along +y)")
+    lines = ax.plot(t, f2, color="C3") + ax.plot(t, -f2, color="C7", ls="--", lw=1)
     ax.set_xlabel("t [s]")
     ax.set_ylabel("force [N]")
     ax.grid(True, alpha=0.3)
-    ax.legend(loc="best")
+    labels = ["f2_axis (along (0, −1, 0) of link 2)", "report's f2(2) = −f2_axis (along +y)"]
+    legend_below(fig, lines, labels, ncol=2)
     ax.set_title("Reaction force at joint 2 along its axis (link 2 frame)")
     return save(fig, folder, "reaction_force")
 
 
+def _y_range(shown: list[np.ndarray], lowest: float, highest: float) -> tuple[float, float]:
+    """What ``shown`` spans within ``[lowest, highest]``, padded by 5 %, never past that range."""
+    # Clip before padding: a curve that runs far out must not widen the padding either.
+    # NaN-aware: a simulation that failed may end in NaN, which must not make the range NaN.
+    bottom = max(min(float(np.nanmin(a)) for a in shown), lowest)
+    top = min(max(float(np.nanmax(a)) for a in shown), highest)
+    pad = 0.05 * max(top - bottom, 1e-9)
+    return max(bottom - pad, lowest), min(top + pad, highest)
+
+
+def _position_range(k: int, planned: np.ndarray, simulated: np.ndarray) -> tuple[float, float]:
+    """The plan, the simulated curve and the nearby limits of joint k, up to a margin past them.
+
+    A limit within ``LIMIT_NEAR`` of the joint's range from the plan is brought into view with
+    ``LIMIT_MARGIN`` of the region past it; the axis never reaches further, so that a joint that
+    runs far out does not squash the plan.
+    """
+    lower, upper = float(Q_LOWER[k]), float(Q_UPPER[k])
+    margin, near = LIMIT_MARGIN * (upper - lower), LIMIT_NEAR * (upper - lower)
+    shown = [planned, simulated]
+    if planned.min() - lower < near:
+        shown.append(np.array([lower - margin]))
+    if upper - planned.max() < near:
+        shown.append(np.array([upper + margin]))
+    return _y_range(shown, lower - margin, upper + margin)
+
+
+def _shade_limits(ax: Axes, k: int, view: tuple[float, float]) -> bool:
+    """Shade what of the view lies past joint k's limits; return whether anything did."""
+    lower, upper = float(Q_LOWER[k]), float(Q_UPPER[k])
+    if view[0] < lower:
+        ax.axhspan(view[0], lower, **LIMIT_STYLE)
+    if view[1] > upper:
+        ax.axhspan(upper, view[1], **LIMIT_STYLE)
+    return view[0] < lower or view[1] > upper
+
+
+def _note_off_axis(ax: Axes, t: np.ndarray, y: np.ndarray, view: tuple[float, float], unit: str,
+                   color: str) -> None:  # fmt: skip
+    """Say where and how far the simulated curve leaves the visible range (nothing if never)."""
+    bottom, top = view
+    outside = (y < bottom) | (y > top)
+    if not np.any(outside):
+        return
+    first = int(np.argmax(outside))
+    farthest = y[int(np.argmax(np.maximum(y - top, bottom - y)))]
+    above = bool(y[first] > top)
+    # A triangle on the edge where the curve leaves, in its colour, pointing the way it goes.
+    ax.plot(t[first], 1.0 if above else 0.0, "^" if above else "v", color=color, ms=6,
+            transform=ax.get_xaxis_transform(), clip_on=False)  # fmt: skip
+    # The note is the axes' title: inside the plotting area it would cover some curve.
+    ax.set_title(
+        f"simulated leaves the axis at t = {t[first]:.2f} s,\n"
+        f"reaches {farthest:#.3g} {unit}".replace("-", "\N{MINUS SIGN}"),
+        fontsize=8,
+        color="0.25",
+    )
+
+
 def plot_joints(result: ScenarioResult, folder: Path) -> list[Path]:
-    """Simulated joint positions and velocities against the plan (plan as dots)."""
+    """Simulated joint positions and velocities against the plan (plan as dots).
+
+    Positions show the region past each joint's limits shaded. Each axis is clipped around the
+    plan (positions: up to a margin past the limits; velocities: one plan span either side), and
+    a simulated curve that leaves it is marked on the edge with a note of how far it goes.
+    """
     s, sim = result.samples, result.simulation
     dots = slice(None, None, PLAN_DOT_EVERY)
-    fig = Figure(figsize=(11, 6.5), layout="constrained")
+    fig = Figure(figsize=(11, 7), layout="constrained")
     axes = fig.subplots(2, 3, sharex=True)
+    position_lines, shaded = [], False
     for k in range(3):
-        for row, (planned, simulated, label) in enumerate(
-            ((s.q, sim.q, JOINT_LABELS), (s.qd, sim.qd, RATE_LABELS))
+        for row, (planned, simulated, names) in enumerate(
+            ((s.q[:, k], sim.q[:, k], JOINT_LABELS), (s.qd[:, k], sim.qd[:, k], RATE_LABELS))
         ):
             ax = axes[row, k]
-            ax.plot(sim.t, simulated[:, k], color=f"C{k}", label="simulated")
-            ax.plot(s.t[dots], planned[dots, k], ".", color="k", ms=3.5, label="plan")
-            ax.set_ylabel(label[k])
+            (line,) = ax.plot(sim.t, simulated, color=f"C{k}")
+            (plan_dots,) = ax.plot(s.t[dots], planned[dots], ".", color="k", ms=3.5)
+            if row == 0:
+                position_lines.append(line)
+                view = _position_range(k, planned, simulated)
+                shaded = _shade_limits(ax, k, view) or shaded
+            else:
+                span = max(float(np.ptp(planned)), 1e-3)
+                view = _y_range([planned, simulated], planned.min() - span, planned.max() + span)
+            unit = names[k].split("[")[1].rstrip("]")
+            _note_off_axis(ax, sim.t, simulated, view, unit, f"C{k}")
+            ax.set_ylim(*view)
+            ax.set_ylabel(names[k])
             ax.grid(True, alpha=0.3)
         axes[1, k].set_xlabel("t [s]")
-    _mark_violation(axes.ravel(), result)
-    axes[0, 0].legend(loc="best", fontsize=8)
+    # One "simulated" entry drawn in the three joints' colours.
+    handles = [tuple(position_lines), plan_dots]
+    labels = [r"simulated ($\theta_1$, $\theta_2$, $d_3$)", "plan"]
+    if shaded:
+        handles.append(Patch(**LIMIT_STYLE))
+        labels.append("outside the joint limits")
+    violation = _mark_violation(axes.ravel(), result)
+    legend_below(fig, handles + violation[0], labels + violation[1], ncol=4)
     fig.suptitle(
         f"{result.name}, {result.controller}: joint positions (top) and velocities (bottom), "
         f"simulated payload {result.payload:g} kg"
@@ -106,17 +206,17 @@ def plot_joints(result: ScenarioResult, folder: Path) -> list[Path]:
 
 
 def plot_ee_error(result: ScenarioResult, folder: Path) -> list[Path]:
-    """End-effector error ratio ‖p − p_d‖ / ‖B − A‖ on a log axis."""
+    """End-effector error ratio ‖p − p_d‖ / ‖B − A‖ on a log axis, against the 1 % threshold."""
     sim = result.simulation
-    fig = Figure(figsize=(8, 4.5), layout="constrained")
+    fig = Figure(figsize=(8, 5), layout="constrained")
     ax = fig.subplots()
-    ax.semilogy(sim.t, np.maximum(result.ee_error_ratio, ERROR_FLOOR), color="C0", label="e(t)")
-    ax.axhline(TRACKING_THRESHOLD, color="0.4", ls="--", lw=1, label="1 % (diverged above)")
-    _mark_violation([ax], result)
+    lines = ax.semilogy(sim.t, np.maximum(result.ee_error_ratio, ERROR_FLOOR), color="C0")
+    lines.append(ax.axhline(TRACKING_THRESHOLD, color="0.4", ls="--", lw=1))
+    violation = _mark_violation([ax], result)
     ax.set_xlabel("t [s]")
-    ax.set_ylabel("e = ‖p − p_d‖ / ‖B − A‖ [-]")
+    ax.set_ylabel(r"$e = \Vert p - p_d \Vert \,/\, \Vert B - A \Vert$ [-]")
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(loc="best")
+    legend_below(fig, lines + violation[0], ["e(t)", THRESHOLD_LABEL] + violation[1], ncol=2)
     ax.set_title(
         f"{result.name}, {result.controller}: end-effector error ratio, "
         f"max {result.ee_error_ratio.max():.3g} ({result.status})"

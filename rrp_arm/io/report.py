@@ -10,7 +10,7 @@ from __future__ import annotations
 from typing import Any
 
 from rrp_arm.io.layout import ANIMATION_FILE, CHECK_FILE, PLAN_FOLDER, SWEEP_FOLDER, run_folder
-from rrp_arm.study.scenarios import STATUS_MEANINGS, TRACKING_THRESHOLD
+from rrp_arm.study.scenarios import STATUS_MEANINGS
 
 Document = dict[str, Any]
 
@@ -188,8 +188,7 @@ def report_markdown(summary: Document, check: Document, sweep: Document | None =
         "",
         "The error ratio is e(t) = ‖p(t) − p_d(t)‖ / ‖B − A‖. A run is "
         + "; ".join(f"**{k}** when {v}" for k, v in STATUS_MEANINGS.items())
-        + f" (the threshold is {100 * TRACKING_THRESHOLD:g} % of the path). The open loop is the "
-        "report's method of section 4–6: the feed-forward alone.",
+        + ". The open loop is what the report did in sections 4–6: the feed-forward alone.",
         "",
         *results_table(summary),
         "",

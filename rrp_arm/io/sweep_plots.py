@@ -1,92 +1,146 @@
-"""Figures of the sweeps: error against δz and M per controller, the maps, the linearisation."""
+"""Figures of the sweeps: error against δz and M per controller, the maps, the linearisation.
+
+Legends sit outside the plotting area. The linear prediction of the open loop is proportional to
+|δz|, hence exactly 0 at δz = 0, which a log axis cannot show: its two branches (δz < 0 and
+δz > 0) are drawn apart. In the linearisation figure the δz = 0 simulation (round-off on the
+plan) is marked on the bottom edge with its value in the legend, so as not to squash the axis.
+"""
 
 from __future__ import annotations
 
+from math import ceil
 from pathlib import Path
 
 import numpy as np
+from matplotlib.axes import Axes
 from matplotlib.colors import LogNorm
 from matplotlib.figure import Figure
 
-from rrp_arm.io.plots import ERROR_FLOOR, save
+from rrp_arm.io.plots import ERROR_FLOOR, legend_below, save
 from rrp_arm.study.scenarios import TRACKING_THRESHOLD
 from rrp_arm.study.sweep import SweepResults
 
 SWEEP_FIGURES: tuple[str, ...] = ("dz", "M", "linearisation")
 """Base names of the sweeps' figures, besides one ``map_<controller>`` per map controller."""
 
+THRESHOLD_LABEL = f"{TRACKING_THRESHOLD * 100:g} % threshold"
 
-def plot_sweeps(results: SweepResults, folder: Path) -> list[Path]:
-    """Write the sweeps' figures: error against δz and M, the two maps, the linearisation."""
-    paths = []
-    for key, result, unit, scale in (
-        ("dz", results.dz, "start offset δz [cm]", 100.0),
-        ("M", results.M, "payload M [kg]", 1.0),
-    ):
-        fig = Figure(figsize=(8, 5), layout="constrained")
-        ax = fig.subplots()
-        for k, controller in enumerate(results.config.controllers):
-            cols = result.columns(controller)
-            x = np.array([getattr(result.specs[i], key) for i in cols]) * scale
-            ax.semilogy(x, np.maximum(result.final_error[cols], ERROR_FLOOR), "o-", ms=3,
-                        color=f"C{k}", label=f"{controller}, final")  # fmt: skip
-            ax.semilogy(x, np.maximum(result.max_error[cols], ERROR_FLOOR), "--", lw=1,
-                        color=f"C{k}", label=f"{controller}, max")  # fmt: skip
-        if key == "dz" and "open-loop" in results.config.controllers:
-            table = results.linear_comparison()
-            table = table[table[:, 0] != 0.0]  # the prediction is exactly 0 on the plan
-            ax.semilogy(table[:, 0] * scale, table[:, 1], ":", color="k",
-                        label="open-loop, final, linearised")  # fmt: skip
-        ax.axhline(TRACKING_THRESHOLD, color="0.5", lw=0.8, ls="-.")
-        ax.set_xlabel(unit)
-        ax.set_ylabel("end-effector error ratio [-]")
-        ax.grid(True, which="both", alpha=0.3)
-        ax.legend(fontsize=8, ncol=2)
-        ax.set_title(f"Error ratio against the {unit.split(' [')[0]} (2 s motion)")
-        paths += save(fig, folder, key)
 
+def _branches(ax: Axes, dz: np.ndarray, values: np.ndarray, *args, **kwargs) -> list:
+    """Plot the δz < 0 and δz > 0 branches as two curves, so that none joins them across 0."""
+    lines = []
+    for side in (dz < 0.0, dz > 0.0):
+        if np.any(side):
+            lines += ax.semilogy(dz[side], values[side], *args, **kwargs)
+    return lines[:1]  # one legend entry for both
+
+
+def _legend_under(ax: Axes, handles: list, labels: list[str], ncol: int) -> None:
+    """A legend under one of two side-by-side axes, below its x label (the layout makes room)."""
+    ax.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=ncol,
+              fontsize=8, frameon=False)  # fmt: skip
+
+
+def _error_figure(results: SweepResults, key: str, unit: str, scale: float) -> Figure:
+    """Final and max error ratio of each controller against δz or M."""
+    result = results.dz if key == "dz" else results.M
+    fig = Figure(figsize=(8, 5.6), layout="constrained")
+    ax = fig.subplots()
+    handles, labels = [], []
+    for k, controller in enumerate(results.config.controllers):
+        cols = result.columns(controller)
+        x = np.array([getattr(result.specs[i], key) for i in cols]) * scale
+        handles += ax.semilogy(x, np.maximum(result.final_error[cols], ERROR_FLOOR), "o-", ms=3,
+                               color=f"C{k}")  # fmt: skip
+        handles += ax.semilogy(x, np.maximum(result.max_error[cols], ERROR_FLOOR), "--", lw=1,
+                               color=f"C{k}")  # fmt: skip
+        labels += [f"{controller}, final", f"{controller}, max"]
+    if key == "dz" and "open-loop" in results.config.controllers:
+        table = results.linear_comparison()
+        handles += _branches(ax, table[:, 0] * scale, table[:, 1], ":", color="k")
+        labels.append("open-loop, final, linearised (0 at δz = 0)")
+    handles.append(ax.axhline(TRACKING_THRESHOLD, color="0.5", lw=0.8, ls="-."))
+    labels.append(THRESHOLD_LABEL)
+    ax.set_xlabel(unit)
+    ax.set_ylabel("end-effector error ratio [-]")
+    ax.grid(True, which="both", alpha=0.3)
+    # Two entries a column: a controller's final and max, then the linearisation and threshold.
+    legend_below(fig, handles, labels, ncol=ceil(len(handles) / 2))
+    ax.set_title(f"Error ratio against the {unit.split(' [')[0]} (2 s motion)")
+    return fig
+
+
+def _map_figure(results: SweepResults, controller: str) -> Figure:
+    """Final error ratio of one controller over the (δz, M) grid."""
     map_dz, map_M = results.map_dz, results.map_M
-    for controller in results.config.map_controllers:
-        cols = results.map.columns(controller)
-        final = results.map.final_error[cols].reshape(len(map_M), len(map_dz))
-        fig = Figure(figsize=(7, 5.5), layout="constrained")
-        ax = fig.subplots()
-        mesh = ax.pcolormesh(
-            map_dz * 100.0, map_M, np.maximum(final, ERROR_FLOOR), shading="nearest",
-            norm=LogNorm(vmin=max(final.min(), ERROR_FLOOR), vmax=final.max()), cmap="viridis",
-        )  # fmt: skip
-        fig.colorbar(mesh, ax=ax, label="final end-effector error ratio [-]")
-        ax.set_xlabel("start offset δz [cm]")
-        ax.set_ylabel("payload M [kg]")
-        ax.set_title(f"{controller}: final error ratio over (δz, M)")
-        paths += save(fig, folder, f"map_{controller}")
+    cols = results.map.columns(controller)
+    final = results.map.final_error[cols].reshape(len(map_M), len(map_dz))
+    fig = Figure(figsize=(7, 5.5), layout="constrained")
+    ax = fig.subplots()
+    mesh = ax.pcolormesh(
+        map_dz * 100.0, map_M, np.maximum(final, ERROR_FLOOR), shading="nearest",
+        norm=LogNorm(vmin=max(final.min(), ERROR_FLOOR), vmax=final.max()), cmap="viridis",
+    )  # fmt: skip
+    fig.colorbar(mesh, ax=ax, label="final end-effector error ratio [-]")
+    ax.set_xlabel("start offset δz [cm]")
+    ax.set_ylabel("payload M [kg]")
+    ax.set_title(f"{controller}: final error ratio over (δz, M)")
+    return fig
 
-    if "open-loop" not in results.config.controllers:
-        return paths
+
+def _linearisation_figure(results: SweepResults) -> Figure:
+    """Open loop: e(t) simulated and linearised at a few δz, and e(T) against δz."""
     histories = results.open_loop_histories((0.001, 0.005, 0.01, 0.02))
-    fig = Figure(figsize=(12, 4.8), layout="constrained")
+    fig = Figure(figsize=(12, 5.6), layout="constrained")
     ax_t, ax_dz = fig.subplots(1, 2)
     t = results.dz.t
+    handles, labels = [], []
     for k, (dz, (simulated, predicted)) in enumerate(histories.items()):
-        ax_t.semilogy(t, np.maximum(simulated, ERROR_FLOOR), color=f"C{k}",
-                      label=f"δz = {dz * 100:g} cm, simulated")  # fmt: skip
-        ax_t.semilogy(t, np.maximum(predicted, ERROR_FLOOR), "--", color=f"C{k}",
-                      label=f"δz = {dz * 100:g} cm, linearised")  # fmt: skip
+        handles += ax_t.semilogy(t, np.maximum(simulated, ERROR_FLOOR), color=f"C{k}")
+        labels.append(f"δz = {dz * 100:g} cm, simulated")
+        if not np.any(predicted > 0.0):  # δz = 0: the prediction is 0 throughout, off the axis
+            labels[-1] += " (linearised: 0)"
+            continue
+        handles += ax_t.semilogy(t, np.maximum(predicted, ERROR_FLOOR), "--", color=f"C{k}")
+        labels.append(f"δz = {dz * 100:g} cm, linearised")
     ax_t.set_xlabel("t [s]")
     ax_t.set_ylabel("open-loop error ratio [-]")
     ax_t.set_title("Linear growth until the nonlinearity takes over")
     ax_t.grid(True, which="both", alpha=0.3)
-    ax_t.legend(fontsize=7, ncol=2)
+    _legend_under(ax_t, handles, labels, ncol=2)
+
     table = results.linear_comparison()
-    table = table[table[:, 0] != 0.0]
-    ax_dz.semilogy(table[:, 0] * 100, table[:, 1], "-", color="k",
-                   label="linearised (Φ from ABA derivatives)")  # fmt: skip
-    ax_dz.semilogy(table[:, 0] * 100, np.maximum(table[:, 2], ERROR_FLOOR), "o", ms=4,
-                   color="C3", label="nonlinear simulation")  # fmt: skip
+    x, predicted, simulated = table[:, 0] * 100, table[:, 1], table[:, 2]
+    handles = _branches(ax_dz, x, predicted, "-", color="k")
+    labels = ["linearised (Φ from ABA derivatives), ∝ |δz|"]
+    off = x != 0.0
+    handles += ax_dz.semilogy(x[off], np.maximum(simulated[off], ERROR_FLOOR), "o", ms=4,
+                              color="C3")  # fmt: skip
+    labels.append("nonlinear simulation")
+    if not np.all(off):
+        # At δz = 0 the simulation stays on the plan: its e(T) is round-off, orders of magnitude
+        # below the rest, so it is marked on the bottom edge and its value given, not plotted.
+        (on_plan,) = ax_dz.plot(0.0, 0.0, "v", ms=7, mfc="none", color="C3", clip_on=False,
+                                transform=ax_dz.get_xaxis_transform())  # fmt: skip
+        handles.append(on_plan)
+        labels.append(
+            f"δz = 0: e(T) = {simulated[~off][0]:.1e}, on the plan (below the axis); linearised: 0"
+        )
     ax_dz.set_xlabel("start offset δz [cm]")
     ax_dz.set_ylabel("final error ratio at t = T [-]")
     ax_dz.set_title("Final error: prediction against simulation")
     ax_dz.grid(True, which="both", alpha=0.3)
-    ax_dz.legend(fontsize=8)
-    paths += save(fig, folder, "linearisation")
+    _legend_under(ax_dz, handles, labels, ncol=1)
+    return fig
+
+
+def plot_sweeps(results: SweepResults, folder: Path) -> list[Path]:
+    """Write the sweeps' figures: error against δz and M, the two maps, the linearisation."""
+    paths = []
+    for key, unit, scale in (("dz", "start offset δz [cm]", 100.0), ("M", "payload M [kg]", 1.0)):
+        paths += save(_error_figure(results, key, unit, scale), folder, key)
+    for controller in results.config.map_controllers:
+        paths += save(_map_figure(results, controller), folder, f"map_{controller}")
+    if "open-loop" in results.config.controllers:
+        paths += save(_linearisation_figure(results), folder, "linearisation")
     return paths

@@ -34,9 +34,11 @@ TRACKING_THRESHOLD = 0.01
 """Error ratio that separates tracking from losing the plan (1 % of the path length)."""
 
 STATUS_MEANINGS = {
-    "tracked": "the error ratio stayed within 1 % of the path length throughout",
-    "converged": "it rose above 1 % (a perturbed start) and was back within 1 % at the end",
-    "diverged": "it ended above 1 %",
+    "tracked": f"the error ratio stayed within {100 * TRACKING_THRESHOLD:g} % of the path length "
+    "throughout",
+    "converged": f"it rose above {100 * TRACKING_THRESHOLD:g} % (a perturbed start) and was back "
+    "within it at the end",
+    "diverged": f"it ended above {100 * TRACKING_THRESHOLD:g} %",
 }
 """What each tracking status means (the simulator's own reasons are spelled out in full)."""
 
