@@ -96,6 +96,19 @@ def _point(name: str, value: npt.ArrayLike) -> np.ndarray:
     return point
 
 
+def grid_steps(T: float, dt: float) -> int:
+    """How many steps of dt [s] make T [s].
+
+    Raises:
+        ParameterError: dt is not positive, or T is not a whole number of steps (to 1e-9).
+    """
+    dt = as_real("dt", dt, "a time step > 0 [s]", gt=0.0)
+    n = round(T / dt)
+    if n < 1 or abs(n * dt - T) > 1e-9 * T:
+        raise ParameterError("dt", dt, f"a time step that divides T = {T} s")
+    return n
+
+
 @dataclass(frozen=True)
 class StraightLinePlan:
     """A straight line from A to B in task space, timed by a polynomial profile.
@@ -272,10 +285,7 @@ class StraightLinePlan:
         Raises:
             ParameterError: dt is not positive, or T is not a multiple of it.
         """
-        dt = as_real("dt", dt, "a time step > 0 [s]", gt=0.0)
-        n = round(self.T / dt)
-        if n < 1 or abs(n * dt - self.T) > 1e-9 * self.T:
-            raise ParameterError("dt", dt, f"a time step that divides T = {self.T} s")
+        n = grid_steps(self.T, dt)
         # Integer multiples, not cumulative sums: the grid times are exact to one rounding.
         return np.arange(n + 1) * (self.T / n)
 

@@ -31,6 +31,7 @@ from pydantic_core import PydanticCustomError
 
 from rrp_arm.arm.parameters import ArmParameters
 from rrp_arm.exceptions import ConfigError, ParameterError
+from rrp_arm.motion.plan import grid_steps
 from rrp_arm.sim.fixed_step import sampling_steps
 from rrp_arm.study.schema import (
     DEFAULT_SCENARIOS,
@@ -107,7 +108,12 @@ class RunConfig(BaseModel):
 
     @model_validator(mode="after")
     def _sampling(self) -> RunConfig:
-        # The fixed-step engine steps at min(dt, period): the two must be whole multiples of it.
+        # The grid must fit T, and the fixed-step engine steps at min(dt, period): the two must
+        # be whole multiples of it.
+        try:
+            grid_steps(self.plan.T, self.plan.dt)
+        except ParameterError as exc:
+            raise PydanticCustomError("explained", f"[plan] {exc}") from None
         try:
             sampling_steps(self.plan.dt, self.control.period)
         except ParameterError as exc:
