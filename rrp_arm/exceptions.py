@@ -157,3 +157,18 @@ class ReachError(RRPArmError, ValueError):
 
 class ViewerError(RRPArmError):
     """The live viewer cannot start: a busy port, a server that does not answer, no meshcat."""
+
+
+class Interrupted(KeyboardInterrupt):
+    """A signal (SIGINT, SIGTERM, SIGHUP) asked the run to stop.
+
+    Not an :class:`RRPArmError`: like ``KeyboardInterrupt`` it must pass through every
+    ``except Exception`` and reach the command line, which exits with 128 + the signal number.
+
+    Attributes:
+        signum: The signal's number.
+    """
+
+    def __init__(self, signum: int) -> None:
+        self.signum = signum
+        super().__init__(signum)

@@ -51,7 +51,10 @@ def out(tmp_path_factory):
 
 
 def test_run_writes_the_documented_files(out):
-    assert sorted(p.name for p in out.iterdir()) == sorted([*SCENARIOS, "plan", "summary.json"])
+    assert sorted(p.name for p in out.iterdir()) == sorted(
+        [*SCENARIOS, ".rrp-arm", "plan", "summary.json"]
+    )
+    assert sorted(p.name for p in (out / ".rrp-arm").iterdir()) == ["lock", "manifest.json"]
     assert {p.name for p in (out / "plan").iterdir()} == {"plan.csv"} | figures(PLAN_FIGURES)
     for name in SCENARIOS:
         assert [p.name for p in (out / name).iterdir()] == ["open-loop"]
@@ -169,9 +172,11 @@ def test_force_replaces_only_what_the_run_writes(results, tmp_path):
         folder, lambda stage: writers.write_study(single, stage, plots=False), force=True
     )
     assert (folder / "notes.txt").read_text() == "mine"
-    assert not (folder / "nominal" / "stale.csv").exists()  # the run's own folder is replaced
+    # A file the user put inside an output folder is theirs: it stays.
+    assert (folder / "nominal" / "stale.csv").read_text() == "old"
     assert (folder / "nominal" / "open-loop" / "simulation.csv").exists()
-    assert not [p for p in folder.iterdir() if p.name.startswith(".")]
+    assert [p.name for p in folder.iterdir() if p.name.startswith(".")] == [".rrp-arm"]
+    assert sorted(p.name for p in (folder / ".rrp-arm").iterdir()) == ["lock", "manifest.json"]
 
 
 def test_an_interrupted_run_leaves_no_folder(results, tmp_path, monkeypatch):

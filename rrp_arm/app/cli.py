@@ -1,14 +1,18 @@
 """The ``rrp-arm`` command line: thin wrappers that parse, call the library and write files.
 
 Every failure the user can cause ends with one line on stderr and exit code 2; a failed check
-ends with exit code 1.
+ends with exit code 1; anything else (a bug) with one line and exit code 3; a signal with
+128 + its number, after cleanup.
 """
 
 from __future__ import annotations
 
 import argparse
 import math
+import os
+import signal
 import sys
+import traceback
 import typing
 import warnings
 from pathlib import Path
@@ -18,9 +22,10 @@ from pydantic import BaseModel
 
 from rrp_arm._version import __version__
 from rrp_arm.app import commands
-from rrp_arm.app.commands import EXIT_USAGE
+from rrp_arm.app.commands import EXIT_INTERNAL, EXIT_USAGE
+from rrp_arm.app.lifecycle import signals_raise
 from rrp_arm.control import controller_names
-from rrp_arm.exceptions import RRPArmError
+from rrp_arm.exceptions import Interrupted, RRPArmError
 from rrp_arm.study.schema import DEFAULT_SCENARIOS, SolverConfig
 from rrp_arm.verify.checker import DEFAULT_SAMPLES, DEFAULT_SEED
 
@@ -30,7 +35,7 @@ class _Parser(argparse.ArgumentParser):
 
     def error(self, message: str) -> NoReturn:
         """Print ``rrp-arm: error: ...`` on one line and exit 2."""
-        self.exit(EXIT_USAGE, f"{self.prog}: error: {message}\n")
+        self.exit(EXIT_USAGE, f"{self.prog}: error: {one_line(message)}\n")
 
 
 def _int_at_least(minimum: int):
@@ -68,6 +73,9 @@ def _build_parser() -> argparse.ArgumentParser:
     controllers = controller_names()
     parser = _Parser(prog="rrp-arm", description="Dynamics of a 3-DoF RRP arm with Pinocchio.")
     parser.add_argument("--version", action="version", version=f"rrp-arm {__version__}")
+    parser.add_argument(
+        "--debug", action="store_true", help="show the traceback of an internal error"
+    )
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     check = sub.add_parser(
@@ -212,6 +220,11 @@ def _add_run_options(parser: argparse.ArgumentParser, default_out: str) -> None:
     )
 
 
+def one_line(text: str) -> str:
+    """Escape control characters (a newline in a path or a name must not break the line)."""
+    return "".join(c if c.isprintable() or c == " " else repr(c)[1:-1] for c in text)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the command line.
 
@@ -219,16 +232,35 @@ def main(argv: list[str] | None = None) -> int:
         argv: Arguments without the program name (default: ``sys.argv[1:]``).
 
     Returns:
-        The exit code: 0 success, 1 a check failed, 2 bad input.
+        The exit code: 0 success, 1 a check failed, 2 bad input, 3 an internal error, 128 + N
+        for signal N (130 SIGINT, 143 SIGTERM, 129 SIGHUP).
     """
     # Library warnings (a skipped animation, ...) as one line each.
-    warnings.formatwarning = lambda message, *_, **__: f"rrp-arm: warning: {message}\n"
+    warnings.formatwarning = lambda message, *_, **__: (
+        f"rrp-arm: warning: {one_line(str(message))}\n"
+    )
     args = _build_parser().parse_args(argv)
+    debug = args.debug or os.environ.get("RRP_ARM_DEBUG", "") not in ("", "0")
     try:
-        return args.handler(args)
+        with signals_raise():
+            return args.handler(args)
     except RRPArmError as exc:
-        print(f"rrp-arm: error: {exc}", file=sys.stderr)
+        print(f"rrp-arm: error: {one_line(str(exc))}", file=sys.stderr)
         return EXIT_USAGE
+    except Interrupted as exc:
+        name = signal.Signals(exc.signum).name
+        print(f"rrp-arm: interrupted by {name}", file=sys.stderr)
+        return 128 + exc.signum
     except KeyboardInterrupt:
-        print("rrp-arm: interrupted", file=sys.stderr)
-        return 130
+        print("rrp-arm: interrupted by SIGINT", file=sys.stderr)
+        return 128 + signal.SIGINT
+    except Exception as exc:
+        if debug:
+            traceback.print_exc()
+        reason = one_line(f"{type(exc).__name__}: {exc}")
+        print(
+            f"rrp-arm: internal error: {reason} (please report it; --debug or RRP_ARM_DEBUG=1 "
+            "shows the traceback)",
+            file=sys.stderr,
+        )
+        return EXIT_INTERNAL

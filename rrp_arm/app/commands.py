@@ -8,7 +8,6 @@ turned into one line by :func:`rrp_arm.app.cli.main`.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 import webbrowser
@@ -17,9 +16,10 @@ from pathlib import Path
 from rrp_arm.app.background import SweepsInBackground
 from rrp_arm.app.progress import terminal_progress
 from rrp_arm.arm.urdf import render_urdf
-from rrp_arm.exceptions import OutputError
-from rrp_arm.io.atomic import write_text_atomic
-from rrp_arm.io.writers import write_output, write_report, write_study, write_sweeps
+from rrp_arm.io.atomic import check_output_file, write_output_file
+from rrp_arm.io.output_folder import OutputFolder
+from rrp_arm.io.tables import json_text
+from rrp_arm.io.writers import write_report, write_study, write_sweeps
 from rrp_arm.study.config import RunConfig
 from rrp_arm.study.config_file import dump_toml, load_config
 from rrp_arm.study.run import StudyResults, resolve_controllers, run_study
@@ -30,6 +30,7 @@ from rrp_arm.verify.checker import run_check
 EXIT_OK = 0
 EXIT_FAILED = 1
 EXIT_USAGE = 2
+EXIT_INTERNAL = 3
 
 
 def _load_run_config(args: argparse.Namespace) -> RunConfig:
@@ -59,9 +60,10 @@ def cmd_run(args: argparse.Namespace) -> int:
     names = tuple(args.scenarios) or tuple(config.scenarios)
     check_scenarios(config, names)
     controllers = resolve_controllers(args.controller)
-    _refuse_existing(args.out, args.force)
-    results = run_study(config, names, controllers, urdf=args.urdf)
-    write_output(args.out, lambda stage: write_study(results, stage), force=args.force)
+    with OutputFolder(args.out, force=args.force) as output:  # before the work: fail fast
+        results = run_study(config, names, controllers, urdf=args.urdf)
+        write_study(results, output.stage)
+        output.commit()
     _print_results(results, args.out)
     return EXIT_OK
 
@@ -69,16 +71,15 @@ def cmd_run(args: argparse.Namespace) -> int:
 def cmd_report(args: argparse.Namespace) -> int:
     """``rrp-arm report``: checker, scenarios, controllers and sweeps; write DIR and report.md."""
     config = _load_run_config(args)
-    _refuse_existing(args.out, args.force)
-    with SweepsInBackground(config, args.urdf) as sweeps:
+    with (
+        OutputFolder(args.out, force=args.force) as output,
+        SweepsInBackground(config, args.urdf) as sweeps,
+    ):
         check = run_check(params=config.arm, urdf=args.urdf)
         print(check.format_table())
         results = run_study(config, None, resolve_controllers("all"), urdf=args.urdf)
-        write_output(
-            args.out,
-            lambda stage: write_report(results, check, stage, sweeps.result),
-            force=args.force,
-        )
+        write_report(results, check, output.stage, sweeps.result)
+        output.commit()
     _print_results(results, args.out)
     print(f"report: {args.out / 'report.md'}")
     return EXIT_OK if check.passed else EXIT_FAILED
@@ -155,9 +156,10 @@ def _print_sweep(results: SweepResults, out: Path) -> None:
 def cmd_sweep(args: argparse.Namespace) -> int:
     """``rrp-arm sweep``: the sensitivity sweeps and the linearisation; write DIR."""
     config = _load_run_config(args)
-    _refuse_existing(args.out, args.force)
-    results = run_sweeps(prepare(config, args.urdf), terminal_progress())
-    write_output(args.out, lambda stage: write_sweeps(results, stage), force=args.force)
+    with OutputFolder(args.out, force=args.force) as output:
+        results = run_sweeps(prepare(config, args.urdf), terminal_progress())
+        write_sweeps(results, output.stage)
+        output.commit()
     _print_sweep(results, args.out)
     return EXIT_OK
 
@@ -168,20 +170,16 @@ def cmd_config(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _refuse_existing(out: Path, force: bool) -> None:
-    # Checked before the work starts, and again (atomically) when the outputs are moved in.
-    if out.exists() and not force:
-        raise OutputError(out, "the folder exists (use --force to replace what a run writes)")
-
-
 def cmd_check(args: argparse.Namespace) -> int:
     """``rrp-arm check``: Pinocchio against the closed form; exit 1 if a check fails."""
     params = load_config(args.config).arm
-    report = run_check(params=params, urdf=args.urdf, samples=args.samples, seed=args.seed)
-    payload = json.dumps(report.as_json_dict())
     if args.json_out is not None:
-        _write(args.json_out, payload + "\n")
-    print(payload if args.json else report.format_table())
+        check_output_file(args.json_out)  # before the work: fail fast
+    report = run_check(params=params, urdf=args.urdf, samples=args.samples, seed=args.seed)
+    payload = json_text(report.as_json_dict(), indent=None)
+    if args.json_out is not None:
+        write_output_file(args.json_out, payload)
+    print(payload.rstrip("\n") if args.json else report.format_table())
     return EXIT_OK if report.passed else EXIT_FAILED
 
 
@@ -191,15 +189,6 @@ def cmd_urdf(args: argparse.Namespace) -> int:
     if args.out is None:
         sys.stdout.write(text)
     else:
-        _write(args.out, text)
+        write_output_file(args.out, text)
         print(f"wrote {args.out}", file=sys.stderr)
     return EXIT_OK
-
-
-def _write(path: Path, text: str) -> None:
-    if not path.parent.is_dir():
-        raise OutputError(path, f"the folder {path.parent} does not exist")
-    try:
-        write_text_atomic(path, text)
-    except OSError as exc:
-        raise OutputError(path, exc.strerror or str(exc)) from None

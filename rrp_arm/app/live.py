@@ -10,8 +10,10 @@
 
 from __future__ import annotations
 
+import atexit
 import contextlib
 import io
+import os
 import re
 import socket
 import subprocess
@@ -92,7 +94,7 @@ def start_server(port: int | None = None, timeout: float = 10.0):
     """
     if port is not None:
         check_port_free(port)
-    args = [sys.executable, "-u", "-m", "rrp_arm.app.meshcat_server"]
+    args = [sys.executable, "-u", "-m", "rrp_arm.app.meshcat_server", "--parent", str(os.getpid())]
     if port is not None:
         args += ["--port", str(port)]
     proc = subprocess.Popen(
@@ -133,9 +135,11 @@ class LiveViewer:
     def __init__(self, arm: ArmModel, *, zmq_url: str | None = None, port: int | None = None):
         import meshcat
 
-        self._proc = None
+        self._proc: subprocess.Popen[str] | None = None
         if zmq_url is None:
             self._proc, zmq_url, self.url = start_server(port)
+            # The server also dies with this process (--parent); stopping it at exit is tidier.
+            atexit.register(self.close)
         else:
             self.url = check_server(zmq_url)
         self.zmq_url = zmq_url
@@ -174,6 +178,7 @@ class LiveViewer:
             self._proc.kill()
             self._proc.wait()
             self._proc = None
+            atexit.unregister(self.close)
 
     def __enter__(self) -> LiveViewer:
         """Use as a context manager: the server stops on exit."""

@@ -3,7 +3,8 @@
 ``python -m rrp_arm.app.meshcat_server [--port PORT]`` is meshcat's own ``meshcat-server`` with two
 differences: the web port can be chosen (meshcat's command line takes the first free one from
 7000), and the web server listens on loopback only. It prints ``zmq_url=...`` and
-``web_url=...`` as meshcat's does.
+``web_url=...`` as meshcat's does. With ``--parent PID`` it dies with that process, even if the
+parent is killed with SIGKILL, so no server outlives the viewer that started it.
 """
 
 from __future__ import annotations
@@ -16,7 +17,12 @@ def main() -> None:
     """Run the bridge until killed."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--port", type=int, default=None, help="web port (default: first free)")
+    parser.add_argument("--parent", type=int, default=None, help="die with this process")
     args = parser.parse_args()
+    if args.parent is not None:
+        from rrp_arm.app.lifecycle import die_with_parent
+
+        die_with_parent(args.parent)
 
     from meshcat.servers.zmqserver import ZMQWebSocketBridge
 

@@ -7,6 +7,7 @@ mass. Only gravity, which a URDF does not carry, comes from the caller.
 from __future__ import annotations
 
 import contextlib
+import math
 import os
 import sys
 import xml.etree.ElementTree as ET
@@ -16,6 +17,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from rrp_arm._files import read_input_text
 from rrp_arm._validation import as_real
 from rrp_arm.arm.parameters import JOINT_NAMES, ArmParameters
 from rrp_arm.arm.urdf import EE_FRAME, PAYLOAD_LINK, render_urdf
@@ -76,15 +78,26 @@ def _validate(model: pin.Model, source: str) -> None:
     for frame in (EE_FRAME, PAYLOAD_LINK, PAYLOAD_JOINT):
         if not model.existFrame(frame):
             raise ModelError(source, f"no frame {frame!r}")
+    # A negative or non-finite inertia makes ABA meaningless (and can make it run away).
+    for name, inertia in zip(JOINT_NAMES, list(model.inertias)[1:], strict=True):
+        mass, rotational = float(inertia.mass), np.asarray(inertia.inertia)
+        if not (math.isfinite(mass) and mass > 0 and np.all(np.isfinite(rotational))):
+            raise ModelError(source, f"the body of joint {name!r} has mass {mass:g} kg: "
+                             "expected a finite mass > 0 and a finite inertia")  # fmt: skip
+        if np.linalg.eigvalsh(0.5 * (rotational + rotational.T))[0] < -1e-12 * max(mass, 1.0):
+            raise ModelError(source, f"the body of joint {name!r} has a rotational inertia that "
+                             "is not positive semi-definite")  # fmt: skip
 
 
 def _read_urdf(path: Path) -> str:
     try:
-        xml = path.read_text(encoding="utf-8")
+        xml = read_input_text(path)
     except OSError as exc:
         raise ModelError(str(path), f"cannot read the URDF: {exc.strerror or exc}") from None
     except UnicodeDecodeError:
         raise ModelError(str(path), "not a URDF: the file is not UTF-8 text") from None
+    except ValueError as exc:
+        raise ModelError(str(path), f"cannot read the URDF: {exc}") from None
     # Check the XML here: urdfdom would print its own multi-line parse errors on stderr.
     try:
         root = ET.fromstring(xml)

@@ -7,6 +7,7 @@ assume the end effector sits ``l4 = 0.10 m`` beyond joint 3's slider along its a
 from __future__ import annotations
 
 import math
+import sys
 from dataclasses import asdict, dataclass, fields
 from numbers import Real
 
@@ -46,7 +47,7 @@ def rod_mass(length: float, d: float, rho: float) -> float:
     Returns:
         :math:`\rho \, \mathrm{length} \, \pi d^2 / 4` [kg].
     """
-    return rho * length * math.pi * d**2 / 4.0
+    return rho * length * math.pi * (d * d) / 4.0  # d * d: inf on overflow, not an exception
 
 
 @dataclass(frozen=True)
@@ -94,6 +95,25 @@ class ArmParameters:
         _require("M", self.M, lambda v: v >= 0, "a payload mass >= 0 [kg]")
         _require("g", self.g, lambda v: v >= 0, "a gravity magnitude >= 0 [m/s²]")
         _require("l4", self.l4, lambda v: 0 <= v <= self.l, f"a tip offset in [0, l={self.l}] [m]")
+        # Each rod's mass and inertia m·length²/12 must be normal, finite floats: an overflow
+        # makes the dynamics NaN, an underflow to zero makes H singular (a massless arm).
+        for name, length, mass in (("l1", self.l1, self.m1), ("l2", self.l2, self.m2),
+                                   ("l", self.l, self.m3)):  # fmt: skip
+            inertia = mass * (length * length) / 12.0
+            if not all(math.isfinite(x) and x >= sys.float_info.min for x in (mass, inertia)):
+                raise ParameterError(
+                    name, length, f"a rod whose mass and inertia are finite and > 0 (rho = "
+                    f"{self.rho:g} kg/m³, d = {self.d:g} m give m = {mass:g} kg, "
+                    f"m·{name}²/12 = {inertia:g} kg·m²)",
+                )  # fmt: skip
+        reach = self.l1 + self.l2 + self.l
+        moment = (self.m1 + self.m2 + self.m3 + self.M) * self.g * reach
+        if not (math.isfinite(reach) and math.isfinite(moment)):
+            name = "M" if self.M > self.m1 + self.m2 + self.m3 else "g"
+            raise ParameterError(
+                name, getattr(self, name), f"a value whose weight moment on the arm is finite "
+                f"(M·g·reach = {moment:g} N·m)",
+            )  # fmt: skip
 
     @property
     def m1(self) -> float:

@@ -12,6 +12,7 @@ continuous``.
 
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from typing import ClassVar
@@ -20,6 +21,7 @@ import numpy as np
 
 from rrp_arm._validation import as_real
 from rrp_arm.arm.parallel import ParallelDynamics
+from rrp_arm.exceptions import ParameterError
 from rrp_arm.motion.plan import StraightLinePlan
 
 
@@ -39,11 +41,16 @@ class Gains:
         """Refuse gains that are not finite and positive."""
         for name in ("omega_n", "zeta"):
             as_real(name, getattr(self, name), "a finite number > 0", gt=0.0)
+        # The gains are ω_n² and 2ζω_n: they must be finite too.
+        if not (math.isfinite(self.kp) and math.isfinite(self.kd)):
+            raise ParameterError(
+                "omega_n", self.omega_n, f"gains ω_n² and 2ζω_n that are finite (ζ = {self.zeta:g})"
+            )
 
     @property
     def kp(self) -> float:
         """Proportional gain ω_n² [1/s²]."""
-        return self.omega_n**2
+        return self.omega_n * self.omega_n  # inf on overflow, not an exception
 
     @property
     def kd(self) -> float:

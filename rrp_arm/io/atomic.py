@@ -1,102 +1,87 @@
-"""Write files and folders so that a reader never sees them half-written."""
+"""Single-file outputs (``--json-out``, ``urdf --out``): checked first, never swapped for another.
+
+A regular file is replaced atomically (a temporary file beside it, then a rename), so a reader
+never sees it half-written. A symbolic link is written through: its target is replaced, the link
+stays. A FIFO or a device (``/dev/null``, ``/dev/stdout``) is opened and written to, never
+replaced by a regular file. A folder is refused.
+"""
 
 from __future__ import annotations
 
-import contextlib
 import os
-import shutil
+import stat
 import tempfile
-from collections.abc import Iterator
 from pathlib import Path
 
 from rrp_arm.exceptions import OutputError
 
 
 def _default_mode(base: int = 0o666) -> int:
-    # mkstemp and mkdtemp create private entries; give the result the permissions a plain
-    # open() or mkdir() would.
+    # mkstemp creates private files; give the result the permissions a plain open() would.
     umask = os.umask(0)
     os.umask(umask)
     return base & ~umask
 
 
-def write_text_atomic(path: str | os.PathLike[str], text: str) -> Path:
-    """Write a text file through a temporary file in the same folder and a rename.
-
-    An interrupted write leaves the previous file (or no file) in place, never a partial one.
+def check_output_file(path: str | os.PathLike[str]) -> Path:
+    """Refuse, before any work, a file output that cannot be written.
 
     Args:
-        path: Destination file.
-        text: Content to write (UTF-8).
+        path: The output file.
 
     Returns:
-        The destination path.
-    """
-    dest = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=dest.parent, prefix=f".{dest.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-        Path(tmp).chmod(_default_mode())
-        Path(tmp).replace(dest)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return dest
-
-
-@contextlib.contextmanager
-def staged_folder(dest: str | os.PathLike[str], *, force: bool) -> Iterator[Path]:
-    """Stage a run's output in a temporary folder; move it into ``dest`` on success.
-
-    Without ``force`` an existing ``dest`` is refused before anything is written. With it, each
-    top-level entry the run wrote replaces the entry of the same name in ``dest``; nothing else
-    in ``dest`` is touched.
-
-    Args:
-        dest: The output folder.
-        force: Whether an existing folder may be written into.
-
-    Yields:
-        The staging folder to write into.
+        Where the text will go: the path itself, or the target of a symbolic link.
 
     Raises:
-        OutputError: ``dest`` exists without ``force``, is not a folder, or cannot be written.
+        OutputError: It is a folder, its folder does not exist, or it cannot be written.
     """
-    dest = Path(dest)
-    if dest.exists() and not dest.is_dir():
-        raise OutputError(dest, "it exists and is not a folder")
-    if dest.exists() and not force:
-        raise OutputError(dest, "the folder exists (use --force to replace what a run writes)")
-    parent = dest.resolve().parent
-    if not parent.is_dir():
-        raise OutputError(dest, f"the folder {parent} does not exist")
+    dest = Path(path)
     try:
-        stage = Path(tempfile.mkdtemp(prefix=f".{dest.name}.", suffix=".tmp", dir=parent))
+        real = Path(os.path.realpath(dest, strict=False))
+        st = real.stat() if real.exists() else None
     except OSError as exc:
         raise OutputError(dest, exc.strerror or str(exc)) from None
-    try:
-        yield stage
-        _commit(stage, dest)
-    finally:
-        shutil.rmtree(stage, ignore_errors=True)
+    if st is not None and stat.S_ISDIR(st.st_mode):
+        raise OutputError(dest, "it is a folder")
+    if st is not None and not stat.S_ISREG(st.st_mode):
+        if not os.access(real, os.W_OK):
+            raise OutputError(dest, "it cannot be written")
+        return real
+    if not real.parent.is_dir():
+        raise OutputError(dest, f"the folder {real.parent} does not exist")
+    if not os.access(real.parent, os.W_OK | os.X_OK):
+        raise OutputError(dest, f"the folder {real.parent} cannot be written")
+    return real
 
 
-def _commit(stage: Path, dest: Path) -> None:
+def write_output_file(path: str | os.PathLike[str], text: str) -> Path:
+    """Write a text file as the module docstring says (atomic, or written through).
+
+    Args:
+        path: Destination.
+        text: Content (UTF-8).
+
+    Returns:
+        The path written (the link's target for a link).
+
+    Raises:
+        OutputError: It cannot be written.
+    """
+    real = check_output_file(path)
     try:
-        if not dest.exists():
-            stage.chmod(_default_mode(0o777))
-            stage.rename(dest)
-            return
-        for entry in sorted(stage.iterdir()):
-            target = dest / entry.name
-            if target.is_dir() and not target.is_symlink():
-                # Swap folders by renames so that the target is never half-replaced.
-                old = Path(tempfile.mkdtemp(prefix=f".{entry.name}.", suffix=".old", dir=dest))
-                target.rename(old / entry.name)
-                entry.rename(target)
-                shutil.rmtree(old, ignore_errors=True)
-            else:
-                entry.replace(target)
+        if real.exists() and not real.is_file():  # a FIFO or a device: write into it
+            with real.open("w", encoding="utf-8") as fh:
+                fh.write(text)
+            return real
+        fd, tmp = tempfile.mkstemp(dir=real.parent, prefix=".rrp-arm.", suffix=".tmp")
+        try:
+            with os.fdopen(fd, "w", encoding="utf-8") as fh:
+                fh.write(text)
+            Path(tmp).chmod(_default_mode())
+            Path(tmp).replace(real)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
     except OSError as exc:
-        raise OutputError(dest, exc.strerror or str(exc)) from None
+        raise OutputError(path, exc.strerror or str(exc)) from None
+    return real

@@ -7,6 +7,7 @@ configuration write the same bytes, and a reader gets back the exact doubles.
 from __future__ import annotations
 
 import json
+import math
 from collections.abc import Sequence
 from typing import Any
 
@@ -64,6 +65,16 @@ def efforts_table(result: ScenarioResult) -> np.ndarray:
     return np.column_stack([result.simulation.t, result.simulation.tau])
 
 
-def json_text(document: Any) -> str:
-    """JSON with a stable layout (2-space indent, keys in insertion order)."""
-    return json.dumps(document, indent=2, allow_nan=False) + "\n"
+def json_text(document: Any, indent: int | None = 2) -> str:
+    """Strict JSON with a stable layout (keys in insertion order); NaN and ±inf become null."""
+    return json.dumps(_strict(document), indent=indent, allow_nan=False) + "\n"
+
+
+def _strict(value: Any) -> Any:
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: _strict(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_strict(v) for v in value]
+    return value

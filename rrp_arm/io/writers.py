@@ -13,7 +13,6 @@ from collections.abc import Callable
 from pathlib import Path
 
 from rrp_arm.io.animation import animation_html, meshcat_available
-from rrp_arm.io.atomic import staged_folder
 from rrp_arm.io.layout import (
     ANIMATION_FILE,
     CHECK_FILE,
@@ -23,6 +22,7 @@ from rrp_arm.io.layout import (
     SWEEP_FOLDER,
     run_folder,
 )
+from rrp_arm.io.output_folder import OutputFolder
 from rrp_arm.io.plots import plot_plan, plot_simulation
 from rrp_arm.io.report import report_markdown
 from rrp_arm.io.sweep_plots import plot_sweeps
@@ -140,7 +140,7 @@ def write_report(
 def write_output(
     out: str | os.PathLike[str], write: Callable[[Path], None], *, force: bool = False
 ) -> Path:
-    """Stage an output folder, fill it with ``write(stage)``, then move it into ``out``.
+    """Lock an output folder, fill its staging with ``write(stage)``, then commit it.
 
     Args:
         out: Output folder.
@@ -150,6 +150,7 @@ def write_output(
     Returns:
         The output folder.
     """
-    with staged_folder(out, force=force) as stage:
-        write(stage)
+    with OutputFolder(out, force=force) as folder:
+        write(folder.stage)
+        folder.commit()
     return Path(out)

@@ -31,6 +31,9 @@ from rrp_arm.exceptions import ParameterError, PlanError, UnknownNameError
 
 PROFILES: tuple[str, ...] = ("quintic", "cubic")
 
+MAX_GRID_STEPS = 1_000_000
+"""Most output steps a plan is sampled at (1000 s at 1 ms): its arrays stay under 200 MB."""
+
 # The path is checked against the joint limits at this many points, finer than any output grid.
 PATH_CHECK_POINTS = 20001
 
@@ -103,7 +106,12 @@ def grid_steps(T: float, dt: float) -> int:
         ParameterError: dt is not positive, or T is not a whole number of steps (to 1e-9).
     """
     dt = as_real("dt", dt, "a time step > 0 [s]", gt=0.0)
-    n = round(T / dt)
+    ratio = T / dt
+    if ratio > MAX_GRID_STEPS:  # refused before anything the size of the grid is allocated
+        raise ParameterError(
+            "dt", dt, f"a time step giving at most {MAX_GRID_STEPS} steps (T / dt = {ratio:.3g})"
+        )
+    n = round(ratio)
     if n < 1 or abs(n * dt - T) > 1e-9 * T:
         raise ParameterError("dt", dt, f"a time step that divides T = {T} s")
     return n
@@ -141,6 +149,8 @@ class StraightLinePlan:
         object.__setattr__(self, "T", as_real("T", self.T, "a duration > 0 [s]", gt=0.0))
         if self.profile not in PROFILES:
             raise UnknownNameError("profile", self.profile, PROFILES)
+        if not np.linalg.norm(B - A) > 1e-9:  # the error ratio divides by the path's length
+            raise PlanError(f"A and B are the same point {format_point(A)}: the path has no length")
         for name, point in (("A", A), ("B", B)):
             try:
                 inverse_kinematics(self.params, point)

@@ -27,6 +27,9 @@ from rrp_arm.control.base import Controller
 from rrp_arm.exceptions import ParameterError, ShapeError
 from rrp_arm.sim.result import QD_BLOWUP
 
+MAX_STEPS = 10_000_000
+"""Most RK4 steps of one motion (10⁴ s at 1 ms): a bound on the time a run can take."""
+
 Observer = Callable[[int, np.ndarray, np.ndarray, np.ndarray, np.ndarray], None]
 """Called as ``observe(k, q, q̇, τ, alive)`` at every output sample k, arrays (3, n) and (n,);
 τ is the effort applied from that sample on. Frozen columns keep their last state."""
@@ -91,17 +94,28 @@ def step_counts(t: np.ndarray, period: float) -> tuple[float, int, int]:
     dt = float(t[1] - t[0])
     if not np.allclose(np.diff(t), dt, rtol=1e-9, atol=0.0):
         raise ParameterError("t_grid", "not uniform", "a uniform output grid [s]")
-    return sampling_steps(dt, period)
+    return sampling_steps(dt, period, float(t[-1] - t[0]))
 
 
-def sampling_steps(dt: float, period: float) -> tuple[float, int, int]:
+def sampling_steps(dt: float, period: float, duration: float = 0.0) -> tuple[float, int, int]:
     """The step h = min(dt, period) [s], and the steps per output step and per sample period.
 
+    Args:
+        dt: Output step [s].
+        period: Sample period [s].
+        duration: Length of the motion [s], to bound the number of steps.
+
     Raises:
-        ParameterError: The period is not positive, or it and dt are not whole multiples of h.
+        ParameterError: The period is not positive, it and dt are not whole multiples of h, or
+            the motion would take more than :data:`MAX_STEPS` steps.
     """
     period = as_real("period", period, "a sample period > 0 [s]", gt=0.0)
     h = min(dt, period)
+    if duration / h > MAX_STEPS:
+        raise ParameterError(
+            "period", period, f"a period giving at most {MAX_STEPS} RK4 steps over the motion "
+            f"({duration / h:.3g})",
+        )  # fmt: skip
     per_output, per_sample = round(dt / h), round(period / h)
     if abs(per_output * h - dt) > 1e-9 * dt or abs(per_sample * h - period) > 1e-9 * period:
         raise ParameterError(

@@ -46,6 +46,9 @@ from rrp_arm.study.schema import (
     SweepConfig,
 )
 
+MAX_SWEEP_BYTES = 2 * 2**30
+"""Most memory a sweep's batch may need for its error ratios [bytes]."""
+
 
 class RunConfig(BaseModel):
     """Everything a run depends on.
@@ -115,9 +118,19 @@ class RunConfig(BaseModel):
         except ParameterError as exc:
             raise PydanticCustomError("explained", f"[plan] {exc}") from None
         try:
-            sampling_steps(self.plan.dt, self.control.period)
+            sampling_steps(self.plan.dt, self.control.period, self.plan.T)
         except ParameterError as exc:
             raise PydanticCustomError("explained", f"[control] {exc}") from None
+        # A sweep keeps the error ratio of every column at every sample: bound that memory.
+        s, samples = self.sweep, round(self.plan.T / self.plan.dt) + 1
+        columns = max(len(s.controllers) * max(s.dz_count, s.M_count),
+                      len(s.map_controllers) * s.map_dz_count * s.map_M_count)  # fmt: skip
+        if columns * samples * 8 > MAX_SWEEP_BYTES:
+            raise PydanticCustomError(
+                "explained", f"[sweep] a batch of {columns} simulations × {samples} samples needs "
+                f"{columns * samples * 8 / 2**30:.3g} GiB: expected at most "
+                f"{MAX_SWEEP_BYTES // 2**30} GiB (fewer points, or a coarser [plan] dt)",
+            )  # fmt: skip
         return self
 
     def scenario_payload(self, name: str) -> float:

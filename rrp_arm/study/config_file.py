@@ -8,11 +8,11 @@ from __future__ import annotations
 
 import os
 import tomllib
-from pathlib import Path
 from typing import Any
 
 import tomlkit
 
+from rrp_arm._files import read_input_text
 from rrp_arm.study.config import ConfigError, RunConfig, expected, from_dict
 from rrp_arm.study.schema import TABLES, Table
 
@@ -35,15 +35,19 @@ def load_config(path: str | os.PathLike[str] | None) -> RunConfig:
         return RunConfig()
     source = str(path)
     try:
-        text = Path(path).read_text(encoding="utf-8")
+        text = read_input_text(path)
     except OSError as exc:
         raise ConfigError(source, f"cannot read it: {exc.strerror or exc}") from None
     except UnicodeDecodeError:
         raise ConfigError(source, "not a TOML file: not UTF-8 text") from None
+    except ValueError as exc:
+        raise ConfigError(source, f"cannot read it: {exc}") from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(source, f"not valid TOML: {exc}") from None
+    except RecursionError:
+        raise ConfigError(source, "not valid TOML: nested too deeply") from None
     return from_dict(data, source)
 
 

@@ -113,6 +113,14 @@ class ControlConfig(Table):
         """The error-dynamics design the controllers take."""
         return Gains(omega_n=self.omega_n, zeta=self.zeta)
 
+    @model_validator(mode="after")
+    def _finite_gains(self) -> ControlConfig:
+        try:
+            _ = self.gains
+        except RRPArmError as exc:  # ω_n² overflows
+            raise ValueError(str(exc)) from None
+        return self
+
 
 def _controllers(names: list[str]) -> list[str]:
     for name in names:

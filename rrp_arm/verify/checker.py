@@ -29,6 +29,7 @@ from rrp_arm.arm import closed_form as cf
 from rrp_arm.arm.dynamics import ArmDynamics
 from rrp_arm.arm.model import load_arm
 from rrp_arm.arm.parameters import Q_LOWER, Q_UPPER, ArmParameters
+from rrp_arm.exceptions import ParameterError
 
 DEFAULT_SAMPLES = 1000
 DEFAULT_SEED = 0
@@ -36,6 +37,9 @@ DEFAULT_RTOL = 1e-10
 
 CHECK_NAMES: tuple[str, ...] = ("H", "C_qd", "G", "tau", "qdd", "J")
 """The compared quantities, in the order of the table and of the JSON."""
+
+MAX_SAMPLES = 1_000_000
+"""Most random states one check compares (about a minute and 1 GB)."""
 
 SKEW_NAMES: tuple[str, ...] = ("skew_cf", "skew_pin")
 """The skew-symmetry checks of Ḣ − 2C, closed form and Pinocchio."""
@@ -261,7 +265,8 @@ def run_check(
         ParameterError: ``samples``, ``seed`` or ``rtol`` is out of range.
         ModelError: The URDF cannot be loaded as the arm.
     """
-    as_count("samples", samples, 1)
+    if as_count("samples", samples, 1) > MAX_SAMPLES:
+        raise ParameterError("samples", samples, f"at most {MAX_SAMPLES} random states")
     as_count("seed", seed, 0)
     as_real("rtol", rtol, "a tolerance in (0, 1)", gt=0.0, lt=1.0)
     p = params if params is not None else ArmParameters()
