@@ -97,6 +97,7 @@ class OutputFolder:
         self._lock_fd: int | None = None
         self._created = False
         self._created_internal = False
+        self._staged = False
         self._committed = False
 
     def __enter__(self) -> OutputFolder:
@@ -125,6 +126,7 @@ class OutputFolder:
                     self.path, "the folder exists (use --force to replace what a run writes)"
                 )
             self.stage.mkdir()
+            self._staged = True
         except BaseException:
             self._discard()
             raise
@@ -160,7 +162,7 @@ class OutputFolder:
             _check_target(self.path, rel, set(old))
         created = [d for d in new_folders if not (self.path / d).is_dir()]
         journal = {
-            "old": sorted(old),
+            "old": old,
             "new": {rel: _identity(self.stage / rel) for rel in new_files},
             "folders": sorted(set(manifest["folders"]) | set(created)),
         }
@@ -177,7 +179,18 @@ class OutputFolder:
         self._discard()
 
     def _discard(self) -> None:
-        shutil.rmtree(self.stage, ignore_errors=True)
+        if self._lock_fd is None:  # another run holds the folder: touch nothing of it
+            return
+        if (self.internal / "journal.json").exists():
+            # Interrupted between the commit point and the end of the moves: finish them now
+            # (or, if that fails too, leave the journal and the staging to the next run).
+            with contextlib.suppress(Exception):
+                recover(self.path)
+        elif self._staged:
+            shutil.rmtree(self.stage, ignore_errors=True)
+        if (self.internal / "journal.json").exists():  # the next run completes the commit
+            self._unlock()
+            return
         nothing_written = not self._committed and not (self.internal / "manifest.json").exists()
         if self._created_internal and nothing_written:  # leave a user's folder as it was
             shutil.rmtree(self.internal, ignore_errors=True)
@@ -185,6 +198,9 @@ class OutputFolder:
             shutil.rmtree(self.internal, ignore_errors=True)
             with contextlib.suppress(OSError):
                 self.path.rmdir()
+        self._unlock()
+
+    def _unlock(self) -> None:
         if self._lock_fd is not None:
             os.close(self._lock_fd)
             self._lock_fd = None
@@ -208,9 +224,10 @@ def _roll_forward(root: Path, journal: dict[str, Any]) -> None:
     """Finish a journalled commit; every step can be repeated after a kill."""
     internal = root / INTERNAL
     stage, trash = internal / "stage", internal / "trash"
-    for rel in journal["old"]:
+    for rel, ident in journal["old"].items():
         source = root / rel
-        if source.is_file() and not source.is_symlink():
+        # Only the old file itself: after a kill, the new one may already stand there.
+        if source.is_file() and not source.is_symlink() and _identity(source) == ident:
             (trash / rel).parent.mkdir(parents=True, exist_ok=True)
             source.replace(trash / rel)
     for rel in journal["new"]:

@@ -1,0 +1,236 @@
+"""The output contract: a user's files are never lost, runs commit whole, runs do not merge.
+
+Each test is named after a class of failure that the contract rules out.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import stat
+import sys
+from pathlib import Path
+
+import pytest
+
+from rrp_arm.app.cli import main
+from rrp_arm.exceptions import OutputError
+from rrp_arm.io import output_folder
+from rrp_arm.io.atomic import write_output_file
+from rrp_arm.io.output_folder import INTERNAL, OutputFolder, recover
+
+
+def write_run(out: Path, files: dict[str, str], *, force: bool = True) -> None:
+    """A run that writes these files (relative path -> text) through the contract."""
+    with OutputFolder(out, force=force) as folder:
+        for rel, text in files.items():
+            (folder.stage / rel).parent.mkdir(parents=True, exist_ok=True)
+            (folder.stage / rel).write_text(text)
+        folder.commit()
+
+
+def tree(root: Path) -> dict[str, str]:
+    """Every file below root except rrp-arm's own records, with its text."""
+    return {
+        p.relative_to(root).as_posix(): p.read_text()
+        for p in sorted(root.rglob("*"))
+        if p.is_file() and INTERNAL not in p.relative_to(root).parts
+    }
+
+
+OLD = {"summary.json": "old", "nominal/pd/simulation.csv": "old pd", "plan/plan.csv": "old plan"}
+NEW = {"summary.json": "new", "nominal/open-loop/simulation.csv": "new ol", "plan/plan.csv": "new"}
+
+
+def test_force_keeps_a_users_files_inside_and_beside_the_outputs(tmp_path):
+    out = tmp_path / "out"
+    write_run(out, OLD)
+    (out / "nominal" / "my_notes.txt").write_text("mine")
+    (out / "notes.txt").write_text("mine too")
+    write_run(out, NEW)
+    assert tree(out) == NEW | {"nominal/my_notes.txt": "mine", "notes.txt": "mine too"}
+    assert not (out / "nominal" / "pd").exists()  # the old run's own folder, now empty, went
+
+
+@pytest.mark.parametrize(
+    ("entry", "make"),
+    [
+        ("summary.json", lambda p: p.mkdir()),  # a user's folder bearing an output's name
+        ("nominal/open-loop/simulation.csv", lambda p: p.write_text("mine")),
+        ("plan", lambda p: p.write_text("a file where a folder goes")),
+    ],
+)
+def test_force_refuses_a_users_entry_where_an_output_goes(tmp_path, entry, make):
+    out = tmp_path / "out"
+    write_run(out, {"other.txt": "x"})
+    (out / entry).parent.mkdir(parents=True, exist_ok=True)
+    make(out / entry)
+    before = sorted(p.relative_to(out).as_posix() for p in out.rglob("*"))
+    with pytest.raises(OutputError) as info:
+        write_run(out, NEW)
+    assert str(out / entry) in str(info.value)
+    assert sorted(p.relative_to(out).as_posix() for p in out.rglob("*")) == before
+
+
+def test_force_refuses_an_output_the_user_changed(tmp_path):
+    out = tmp_path / "out"
+    write_run(out, OLD)
+    (out / "summary.json").write_text("edited by hand")  # it is the user's now
+    with pytest.raises(OutputError, match="did not write \\(or changed since\\)"):
+        write_run(out, NEW)
+    assert (out / "summary.json").read_text() == "edited by hand"
+
+
+@pytest.mark.parametrize("step", range(1, 9))
+def test_a_commit_interrupted_at_any_step_recovers_whole(tmp_path, monkeypatch, step):
+    out = tmp_path / "out"
+    write_run(out, OLD)
+    (out / "nominal" / "my_notes.txt").write_text("mine")
+    calls = {"n": 0}
+    real_replace = Path.replace
+
+    def failing_replace(self, target):
+        calls["n"] += 1
+        if calls["n"] == step:
+            raise KeyboardInterrupt  # a kill between two renames
+        return real_replace(self, target)
+
+    monkeypatch.setattr(Path, "replace", failing_replace)
+    with pytest.raises(KeyboardInterrupt):
+        write_run(out, NEW)
+    monkeypatch.setattr(Path, "replace", real_replace)
+    recover(out)  # what the next rrp-arm command on the folder does first
+    after = tree(out)
+    mine = {"nominal/my_notes.txt": "mine"}
+    assert after in (OLD | mine, NEW | mine), after
+    assert sorted(p.name for p in (out / INTERNAL).iterdir()) == ["lock", "manifest.json"]
+    manifest = json.loads((out / INTERNAL / "manifest.json").read_text())
+    assert set(manifest["files"]) == set(after) - set(mine)
+
+
+def test_an_interrupted_run_leaves_no_folder_and_no_staging(tmp_path):
+    out = tmp_path / "out"
+    with pytest.raises(KeyboardInterrupt), OutputFolder(out) as folder:
+        (folder.stage / "summary.json").write_text("half")
+        raise KeyboardInterrupt
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_two_runs_into_one_folder_do_not_merge(tmp_path):
+    out = tmp_path / "out"
+    with OutputFolder(out) as first:
+        with pytest.raises(OutputError, match="another rrp-arm run is writing it"):
+            OutputFolder(out, force=True).__enter__()
+        (first.stage / "summary.json").write_text("first")
+        first.commit()
+    assert tree(out) == {"summary.json": "first"}
+
+
+def test_a_second_run_into_a_new_folder_without_force_is_refused(tmp_path, capsys):
+    out = tmp_path / "out"
+    write_run(out, NEW, force=False)
+    assert main(["run", "nominal", "--out", str(out)]) == 2
+    assert "the folder exists" in capsys.readouterr().err
+    assert tree(out) == NEW
+
+
+def test_leftovers_of_a_killed_run_are_cleaned_by_the_next(tmp_path):
+    out = tmp_path / "out"
+    write_run(out, OLD)
+    (out / INTERNAL / "stage" / "nominal").mkdir(parents=True)  # as a SIGKILL leaves them
+    (out / INTERNAL / "trash").mkdir()
+    write_run(out, NEW)
+    assert sorted(p.name for p in (out / INTERNAL).iterdir()) == ["lock", "manifest.json"]
+
+
+@pytest.mark.parametrize("kind", ["symlink", "fifo", "devnull"])
+def test_single_file_outputs_write_through_special_targets(tmp_path, kind):
+    if kind == "symlink":
+        real = tmp_path / "real.json"
+        real.write_text("old")
+        target = tmp_path / "link.json"
+        target.symlink_to(real)
+        write_output_file(target, "new")
+        assert target.is_symlink() and real.read_text() == "new"
+    elif kind == "fifo":
+        target = tmp_path / "pipe"
+        os.mkfifo(target)
+        reader = os.open(target, os.O_RDONLY | os.O_NONBLOCK)
+        try:
+            write_output_file(target, "through the pipe")
+            assert os.read(reader, 100) == b"through the pipe"
+        finally:
+            os.close(reader)
+        assert stat.S_ISFIFO(target.lstat().st_mode)
+    else:
+        write_output_file("/dev/null", "gone")
+        assert stat.S_ISCHR(Path("/dev/null").stat().st_mode)
+
+
+def test_single_file_output_into_a_folder_is_refused(tmp_path, capsys):
+    assert main(["urdf", "--out", str(tmp_path)]) == 2
+    assert capsys.readouterr().err.strip().endswith("it is a folder")
+
+
+def test_failing_late_is_gone_the_output_is_checked_before_the_work(monkeypatch, capsys):
+    from rrp_arm.app import commands
+
+    def never(*args, **kwargs):
+        raise AssertionError("the work started before the output was checked")
+
+    monkeypatch.setattr(commands, "run_sweeps", never)
+    monkeypatch.setattr(commands, "run_study", never)
+    monkeypatch.setattr(commands, "run_check", never)
+    for argv in (["sweep", "--out", "/nonexistent/x"], ["report", "--out", "/proc/x"],
+                 ["run", "--out", "/nonexistent/x"],
+                 ["check", "--json-out", "/nonexistent/x.json"]):  # fmt: skip
+        assert main(argv) == 2, argv
+        assert "cannot write" in capsys.readouterr().err
+
+
+def test_an_internal_error_exits_3_in_one_line(monkeypatch, capsys):
+    from rrp_arm.app import commands
+
+    def broken(*args, **kwargs):
+        raise ZeroDivisionError("a bug")
+
+    monkeypatch.setattr(commands, "run_check", broken)
+    assert main(["check"]) == 3
+    err = capsys.readouterr().err.splitlines()
+    assert err == [
+        "rrp-arm: internal error: ZeroDivisionError: a bug (please report it; --debug or "
+        "RRP_ARM_DEBUG=1 shows the traceback)"
+    ]
+    assert main(["--debug", "check"]) == 3
+    assert "Traceback (most recent call last)" in capsys.readouterr().err
+
+
+def test_names_and_paths_with_a_newline_stay_on_one_line(tmp_path, capsys):
+    bad = tmp_path / "two\nlines.toml"
+    bad.write_text('[scenarios."a\\nb"]\n')
+    assert main(["run", "--config", str(bad), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert len(err.splitlines()) == 1 and "two\\nlines.toml" in err and "'a\\nb'" in err
+
+
+def test_check_json_is_strict_and_complete(tmp_path, capsys):
+    assert main(["check", "--samples", "3", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert set(doc["skew"]) == {"skew_cf", "skew_pin"}
+    text = json.dumps(doc, allow_nan=False)  # would raise on NaN
+    assert "NaN" not in text
+
+
+@pytest.mark.skipif(sys.platform != "linux", reason="flock and prctl are Linux's")
+def test_a_long_folder_name_is_accepted(tmp_path):
+    out = tmp_path / ("x" * 250)
+    write_run(out, {"summary.json": "ok"}, force=False)
+    assert tree(out) == {"summary.json": "ok"}
+
+
+def test_the_record_of_a_run_lists_exactly_its_files(tmp_path):
+    out = tmp_path / "out"
+    write_run(out, NEW)
+    manifest = json.loads((out / INTERNAL / "manifest.json").read_text())
+    assert sorted(manifest["files"]) == sorted(NEW)
+    assert output_folder.INTERNAL == ".rrp-arm"
