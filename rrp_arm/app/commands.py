@@ -98,27 +98,25 @@ def cmd_view(args: argparse.Namespace) -> int:
         raise ViewerError("meshcat is not installed: install the 'viz' extra")
     setup = prepare(config, args.urdf)
     result = run_scenario(setup, args.scenario, args.controller) if args.scenario else None
+    # A signal (Ctrl-C included) unwinds through the ``with``: the server stops, and the command
+    # line exits with 128 + the signal's number.
     with LiveViewer(setup.arm, zmq_url=args.zmq_url, port=args.port) as viewer:
         print(f"meshcat viewer: {viewer.url}", flush=True)
         if not args.no_open:
             webbrowser.open(viewer.url)
-        try:
-            if result is None:
-                viewer.display(setup.samples.q[0])
-                print("showing the arm at the plan's start; Ctrl-C quits", flush=True)
+        if result is None:
+            viewer.display(setup.samples.q[0])
+            print("showing the arm at the plan's start; Ctrl-C quits", flush=True)
+            _wait_forever()
+        while result is not None:
+            seconds = viewer.play(result, speed=args.speed)
+            print(
+                f"playing {result.name} ({result.status}, {seconds:.1f} s); "
+                "Enter replays, Ctrl-C quits",
+                flush=True,
+            )
+            if not _wait_for_enter():
                 _wait_forever()
-                return EXIT_OK
-            while True:
-                seconds = viewer.play(result, speed=args.speed)
-                print(
-                    f"playing {result.name} ({result.status}, {seconds:.1f} s); "
-                    "Enter replays, Ctrl-C quits",
-                    flush=True,
-                )
-                if not _wait_for_enter():
-                    _wait_forever()
-        except KeyboardInterrupt:
-            print("viewer closed", file=sys.stderr)
     return EXIT_OK
 
 
