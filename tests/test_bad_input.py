@@ -252,3 +252,72 @@ def test_simulate_sampled_checks_its_arguments(kwargs, message):
     with pytest.raises(RRPArmError) as info:
         simulate_sampled(arm, pd, **args)
     assert message in str(info.value)
+
+
+def test_mesh_loading_errors_keep_their_reason(capsys, tmp_path):
+    text = COMMITTED_URDF.read_text()
+    start = text.index("<cylinder")
+    end = text.index("/>", start) + 2
+    broken = tmp_path / "mesh.urdf"
+    broken.write_text(text[:start] + '<mesh filename="/nonexistent/x.stl"/>' + text[end:])
+    line = refused(capsys, ["check", "--samples", "2", "--urdf", str(broken)])
+    assert "Could not load resource /nonexistent/x.stl" in line
+    assert "From file:" not in line
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "message"),
+    [
+        ('<mass value="0.55', '<mass value="-0.55', "has mass -0.55"),
+        # urdfdom reads "nan" as 0: refused all the same.
+        ('<mass value="0.55', '<mass value="nan" other="0.55', "expected a finite mass > 0"),
+    ],
+)
+def test_a_urdf_with_a_non_positive_mass_is_refused(capsys, tmp_path, old, new, message):
+    text = COMMITTED_URDF.read_text()
+    assert old in text
+    bad = tmp_path / "bad.urdf"
+    bad.write_text(text.replace(old, new, 1))
+    line = refused(capsys, ["check", "--samples", "2", "--urdf", str(bad)])
+    assert message in line
+
+
+@pytest.mark.parametrize(
+    ("toml_text", "message"),
+    [
+        ("[arm]\nl1 = 1e308\n", "expected a rod whose mass and inertia are finite and > 0"),
+        ("[arm]\nrho = 1e-320\n", "m = 0 kg"),
+        ("[arm]\nM = 1e308\n", "invalid parameter M=1e+308: expected a value whose weight"),
+        ("[control]\nomega_n = 1e200\n", "expected gains ω_n² and 2ζω_n that are finite"),
+        ("[plan]\ndt = 1e-9\n", "expected a time step giving at most 1000000 steps"),
+        ("[control]\nperiod = 1e-12\n", "expected a period giving at most 10000000 RK4 steps"),
+        ("[sweep]\ndz_count = 100000000\n", "GiB: expected at most 2 GiB"),
+        ("[plan]\nB = [0.35, 0.0, 0.5]\n", "A and B are the same point"),
+        ("a = " + "[" * 3000 + "]" * 3000 + "\n", "not valid TOML: nested too deeply"),
+    ],
+)
+def test_overflow_and_absurd_sizes_are_refused_before_the_work(
+    capsys, tmp_path, toml_text, message
+):
+    line = refused(
+        capsys, ["run", "--config", toml(tmp_path, toml_text), "--out", str(tmp_path / "o")]
+    )
+    assert message in line
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("path", ["/dev/zero", "/tmp"])
+def test_a_device_or_folder_as_input_is_refused(capsys, path):
+    assert "cannot read it" in refused(capsys, ["config", "--config", path])
+    assert "cannot read the URDF" in refused(capsys, ["check", "--urdf", path])
+
+
+def test_huge_check_samples_are_refused(capsys):
+    line = refused(capsys, ["check", "--samples", "1000000000"])
+    assert "expected at most 1000000 random states" in line
+
+
+def test_a_symlink_loop_as_output_is_refused(capsys, tmp_path):
+    loop = tmp_path / "loop"
+    loop.symlink_to(loop)
+    assert "cannot write" in refused(capsys, ["run", "nominal", "--out", str(loop)])

@@ -129,8 +129,19 @@ def _parse(source: str, build, *args):
         with _quiet_stderr():
             return build(*args)
     except (ValueError, RuntimeError) as exc:
-        reason = str(exc).strip().splitlines()[0] if str(exc).strip() else "rejected by the parser"
-        raise ModelError(source, f"not a valid URDF: {reason}") from None
+        raise ModelError(source, f"not a valid URDF: {_reason(str(exc))}") from None
+
+
+def _reason(message: str) -> str:
+    """The reason in a C++ exception's text, on one line.
+
+    Pinocchio's and coal's messages start with where they were thrown ("From file:",
+    "in function:", "at line:") and give the reason after ``message:``; keep the reason.
+    """
+    lines = [line.strip() for line in message.strip().splitlines() if line.strip()]
+    where = ("From file:", "in function:", "at line:")
+    kept = [line.removeprefix("message:").strip() for line in lines if not line.startswith(where)]
+    return " ".join(kept) or "rejected by the parser"
 
 
 def load_arm(
