@@ -193,7 +193,8 @@ def test_live_viewer_shows_the_arm_at_the_plan_start(tmp_path, free_port, arm, p
         image = screenshot(url, "live-start", 2500, tmp_path)
     finally:
         code, err = stop_view(proc)
-    assert code == 0 and "viewer closed" in err and "Traceback" not in err
+    # Ctrl-C closes the viewer and its server; like every command, it then exits with 130.
+    assert code == 130 and "interrupted by SIGINT" in err and "Traceback" not in err
     plan = StraightLinePlan(params, (0.35, 0.0, 0.5), (0.0, 0.35, 0.7))
     mask = link3_mask(image)
     assert mask.sum() > 60
@@ -206,6 +207,6 @@ def test_live_viewer_plays_a_scenario(tmp_path, free_port):
         image = screenshot(f"http://127.0.0.1:{free_port}/static/", "live-nominal", 3500, tmp_path)
     finally:
         code, _ = stop_view(proc)
-    assert code == 0
+    assert code == 130
     assert any(line.startswith("playing nominal (tracked") for line in lines)
     assert link3_mask(image).sum() > 60

@@ -275,7 +275,9 @@ def test_two_reports_write_the_same_csv_and_json_bytes(report_dir, tmp_path):
     assert len(files) > 20
     for name in files:
         assert (second / name).read_bytes() == (report_dir / name).read_bytes(), name
-    for name in sorted(p.relative_to(report_dir) for p in report_dir.rglob("*.json")):
+    # rrp-arm's own record (.rrp-arm/manifest.json) names inodes and times: not an output.
+    outputs = [p for p in report_dir.rglob("*.json") if ".rrp-arm" not in p.parts]
+    for name in sorted(p.relative_to(report_dir) for p in outputs):
         a, b = (json.loads((d / name).read_text()) for d in (report_dir, second))
         assert _without_timing(a) == _without_timing(b), name
         # Only the timing fields differ, and the rest is byte-for-byte the same layout.
