@@ -29,4 +29,4 @@ def read_input_text(path: str | os.PathLike[str]) -> str:
         data = fh.read(MAX_INPUT_BYTES + 1)
     if len(data) > MAX_INPUT_BYTES:
         raise ValueError(f"larger than {MAX_INPUT_BYTES // 2**20} MiB")
-    return data.decode("utf-8")
+    return data.decode("utf-8-sig")  # a byte-order mark is no part of the text

@@ -151,7 +151,7 @@ class ReachError(RRPArmError, ValueError):
     def __init__(self, point: Any, reason: str) -> None:
         self.point = tuple(float(c) for c in np.asarray(point, dtype=float).ravel())
         self.reason = reason
-        shown = ", ".join(f"{c:.4f}" for c in self.point)
+        shown = ", ".join(f"{c:.4f}" if abs(c) < 1e6 else f"{c:.4g}" for c in self.point)
         super().__init__(f"point ({shown}) m is not reachable: {reason}")
 
 

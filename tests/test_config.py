@@ -57,7 +57,10 @@ def test_scenario_payload_follows_the_nominal_one_unless_given(tmp_path):
             "[planner]\n",
             "unknown table [planner]: expected one of arm, plan, solver, control, sweep, scenarios",
         ),
-        ("[control]\nomega_n = 0\n", "[control] omega_n = 0: expected a finite number > 0 [rad/s]"),
+        (
+            "[control]\nomega_n = 0\n",
+            "[control] omega_n = 0: expected a finite number in (0, 10000] [rad/s]",
+        ),
         ("[control]\ncontinuous = 1\n", "[control] continuous = 1: expected true or false"),
         ("[plan]\nT = 0.0\n", "[plan] T = 0.0: expected a finite number > 0 [s]"),
         ("[plan]\nT = -1\n", "[plan] T = -1: expected a finite number > 0 [s]"),
@@ -68,19 +71,19 @@ def test_scenario_payload_follows_the_nominal_one_unless_given(tmp_path):
             '[plan]\nprofile = "linear"\n',
             "[plan] profile = 'linear': expected one of 'quintic', 'cubic'",
         ),
-        ("[solver]\nrtol = 0.0\n", "[solver] rtol = 0.0: expected a finite number in (0, 1)"),
+        ("[solver]\nrtol = 0.0\n", "[solver] rtol = 0.0: expected a finite number in [1e-13, 1)"),
         ("[solver]\natol = -1e-9\n", "[solver] atol = -1e-09: expected a finite number in (0, 1)"),
-        ("[solver]\nrtol = 2.0\n", "[solver] rtol = 2.0: expected a finite number in (0, 1)"),
+        ("[solver]\nrtol = 2.0\n", "[solver] rtol = 2.0: expected a finite number in [1e-13, 1)"),
         ("[arm]\nl1 = -0.4\n", "[arm] l1 = -0.4: expected a finite number > 0 [m]"),
         ("[arm]\nM = inf\n", "[arm] M = inf: expected a finite number >= 0 [kg]"),
         ("[scenarios.sweep]\n", "scenario name 'sweep' is reserved for an output folder"),
         ('[sweep]\ncontrollers = ["pid"]\n', "[sweep] controllers: unknown controller 'pid'"),
         ("[sweep]\nM_min = 0.9\n", "[sweep] M_min = 0.9 is above M_max = 0.8"),
-        ("[sweep]\ndz_count = 2.5\n", "[sweep] dz_count = 2.5: expected an integer >= 1"),
+        ("[sweep]\ndz_count = 2.5\n", "[sweep] dz_count = 2.5: expected an integer in [1, 100000]"),
         ("[control]\nperiod = 0.0007\n", "[control] invalid parameter period=0.0007: expected"),
         (
             "[scenarios.nominal]\nM = -1\n",
-            "[scenarios.nominal] M = -1: expected a finite number >= 0 [kg]",
+            "[scenarios.nominal] M = -1: expected a finite number in [0, 1e+06] [kg]",
         ),
         ("[scenarios.nominal]\nspeed = 1\n", "unknown key 'speed' in [scenarios.nominal]"),
         ("arm = 3\n", "[arm] must be a table"),
@@ -134,5 +137,7 @@ def test_every_key_is_documented_in_the_schema_and_the_readme():
 def test_with_changes_validates_like_a_file():
     config = RunConfig().with_changes(control={"continuous": True}, plan={"T": 3.0})
     assert config.control.continuous is True and config.plan.T == 3.0
-    with pytest.raises(ConfigError, match=r"\[control\] zeta = -1: expected a finite number > 0"):
+    with pytest.raises(
+        ConfigError, match=r"\[control\] zeta = -1: expected a finite number in \(0, 1000\]"
+    ):
         RunConfig().with_changes(control={"zeta": -1})

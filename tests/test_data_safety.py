@@ -234,3 +234,19 @@ def test_the_record_of_a_run_lists_exactly_its_files(tmp_path):
     manifest = json.loads((out / INTERNAL / "manifest.json").read_text())
     assert sorted(manifest["files"]) == sorted(NEW)
     assert output_folder.INTERNAL == ".rrp-arm"
+
+
+def test_two_processes_racing_for_one_new_folder_do_not_merge(tmp_path):
+    import subprocess
+
+    out = tmp_path / "out"
+    argv = [sys.executable, "-m", "rrp_arm", "run", "nominal", "--out", str(out)]
+    procs = [subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+             for _ in range(2)]  # fmt: skip
+    results = [p.communicate(timeout=300) + (p.returncode,) for p in procs]
+    codes = sorted(r[2] for r in results)
+    assert codes == [0, 2], results
+    refused = next(r for r in results if r[2] == 2)[1]
+    assert ("another rrp-arm run is writing it" in refused) or ("the folder exists" in refused)
+    summary = json.loads((out / "summary.json").read_text())
+    assert list(summary["scenarios"]) == ["nominal"]

@@ -195,7 +195,11 @@ def test_an_interrupted_run_leaves_no_folder(results, tmp_path, monkeypatch):
         (["run", "wobbly"], None, "unknown scenario 'wobbly': expected one of nominal, "),
         (["run"], "[plan]\nT = 0\n", "[plan] T = 0: expected a finite number > 0 [s]"),
         (["run"], "[plan]\nT = -2.0\n", "[plan] T = -2.0: expected"),
-        (["run"], "[solver]\nrtol = 0\n", "[solver] rtol = 0: expected a finite number in (0, 1)"),
+        (
+            ["run"],
+            "[solver]\nrtol = 0\n",
+            "[solver] rtol = 0: expected a finite number in [1e-13, 1)",
+        ),
         (["run"], "[solver]\natol = -1.0\n", "[solver] atol = -1.0: expected"),
         (["run"], "[plan]\nB = [0.9, 0.0, 0.4]\n", "B = (0.9000, 0.0000, 0.4000) m is not"),
         (["run", "--config", "/no/such.toml"], None, "/no/such.toml: cannot read it"),

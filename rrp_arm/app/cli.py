@@ -34,8 +34,11 @@ class _Parser(argparse.ArgumentParser):
     """An argparse parser whose errors are one line (argparse prints the usage too)."""
 
     def error(self, message: str) -> NoReturn:
-        """Print ``rrp-arm: error: ...`` on one line and exit 2."""
-        self.exit(EXIT_USAGE, f"{self.prog}: error: {one_line(message)}\n")
+        """Print ``rrp-arm: error: [SUBCOMMAND: ]...`` on one line and exit 2."""
+        # "rrp-arm: error: ..." like every other error, the subcommand named after it.
+        command = self.prog.removeprefix("rrp-arm").strip()
+        where = f"{command}: " if command else ""
+        self.exit(EXIT_USAGE, f"rrp-arm: error: {where}{one_line(message)}\n")
 
 
 def _int_at_least(minimum: int):

@@ -12,6 +12,8 @@ slider pointing out (``r > 0``). Everything works on arrays of points, shape (..
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import numpy.typing as npt
 
@@ -19,6 +21,7 @@ from rrp_arm.arm.parameters import JOINT_NAMES, Q_LOWER, Q_UPPER, ArmParameters
 from rrp_arm.exceptions import ReachError
 
 UNITS = ("rad", "rad", "m")
+FAR_AWAY = 1e6  # [m]: a point this far from joint 2 is refused before its squares are taken
 
 # Closer than this to a singular set (the base axis, r = 0) a point is refused: J is singular
 # there and q̇ = J⁻¹ṗ is not defined.
@@ -31,7 +34,8 @@ LIMIT_TOL = 1e-12  # [rad] or [m]
 
 def format_point(p: npt.ArrayLike) -> str:
     """Format a point as ``(x, y, z) m`` with 4 decimals."""
-    return "(" + ", ".join(f"{c:.4f}" for c in np.asarray(p, dtype=float).ravel()) + ") m"
+    coordinates = np.asarray(p, dtype=float).ravel()
+    return "(" + ", ".join(f"{c:.4f}" if abs(c) < 1e6 else f"{c:.4g}" for c in coordinates) + ") m"
 
 
 def inverse_kinematics_unchecked(p: ArmParameters, p_world_ee: npt.ArrayLike) -> np.ndarray:
@@ -112,6 +116,9 @@ def singularity(p: ArmParameters, p_world_ee: np.ndarray) -> str | None:
     """
     a = float(np.hypot(p_world_ee[0], p_world_ee[1]))
     h = float(p_world_ee[2] - p.l1)
+    distance = math.hypot(a, h)
+    if distance > FAR_AWAY:  # the squares below would overflow
+        return f"it is {distance:.4g} m from joint 2, far beyond the arm's reach"
     if a < SINGULAR_TOL:
         return "it lies on the base axis, where θ1 is undefined"
     r_squared = a**2 + h**2 - p.l2**2

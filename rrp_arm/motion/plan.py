@@ -31,8 +31,9 @@ from rrp_arm.exceptions import ParameterError, PlanError, UnknownNameError
 
 PROFILES: tuple[str, ...] = ("quintic", "cubic")
 
-MAX_GRID_STEPS = 1_000_000
-"""Most output steps a plan is sampled at (1000 s at 1 ms): its arrays stay under 200 MB."""
+MAX_GRID_STEPS = 100_000
+"""Most output steps a plan is sampled at (100 s at 1 ms): its arrays stay under 20 MB and its
+inverse dynamics take seconds."""
 
 # The path is checked against the joint limits at this many points, finer than any output grid.
 PATH_CHECK_POINTS = 20001
@@ -149,7 +150,7 @@ class StraightLinePlan:
         object.__setattr__(self, "T", as_real("T", self.T, "a duration > 0 [s]", gt=0.0))
         if self.profile not in PROFILES:
             raise UnknownNameError("profile", self.profile, PROFILES)
-        if not np.linalg.norm(B - A) > 1e-9:  # the error ratio divides by the path's length
+        if not math.hypot(*(B - A)) > 1e-9:  # the error ratio divides by the path's length
             raise PlanError(f"A and B are the same point {format_point(A)}: the path has no length")
         for name, point in (("A", A), ("B", B)):
             try:

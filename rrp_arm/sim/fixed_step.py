@@ -27,8 +27,8 @@ from rrp_arm.control.base import Controller
 from rrp_arm.exceptions import ParameterError, ShapeError
 from rrp_arm.sim.result import QD_BLOWUP
 
-MAX_STEPS = 10_000_000
-"""Most RK4 steps of one motion (10⁴ s at 1 ms): a bound on the time a run can take."""
+MAX_STEPS = 1_000_000
+"""Most RK4 steps of one motion (1000 s at 1 ms): a bound on the time a run can take."""
 
 Observer = Callable[[int, np.ndarray, np.ndarray, np.ndarray, np.ndarray], None]
 """Called as ``observe(k, q, q̇, τ, alive)`` at every output sample k, arrays (3, n) and (n,);
@@ -111,6 +111,10 @@ def sampling_steps(dt: float, period: float, duration: float = 0.0) -> tuple[flo
     """
     period = as_real("period", period, "a sample period > 0 [s]", gt=0.0)
     h = min(dt, period)
+    if duration and period > duration:
+        raise ParameterError(
+            "period", period, f"a period no longer than the motion ({duration:g} s)"
+        )
     if duration / h > MAX_STEPS:
         raise ParameterError(
             "period", period, f"a period giving at most {MAX_STEPS} RK4 steps over the motion "

@@ -129,7 +129,7 @@ def simulate(
     def rhs(t: float, x: np.ndarray) -> np.ndarray:
         return _derivative(model, data, t, x, tau(t, x[:3], x[3:]))
 
-    grid, failure = t_grid, None
+    grid, failure, sol = t_grid, None, None
     for _ in range(3):  # after a failure, integrate again up to the last sample before it
         try:
             sol = solve_ivp(
@@ -138,10 +138,9 @@ def simulate(
             )  # fmt: skip
             break
         except _NonFinite as exc:
-            failure = failure or exc
+            failure, sol = failure or exc, None
             grid = t_grid[t_grid < exc.t]
             if len(grid) < 2:
-                sol = None
                 break
     pieces = _Pieces.from_solution(sol, x0, float(t_grid[0]))
     if failure is not None:
@@ -189,11 +188,14 @@ class _Pieces:
     def from_solution(cls, sol, x0: np.ndarray, t0: float) -> _Pieces:
         if sol is None:  # failed at the first step: only the initial state
             return cls(np.array([t0]), x0[None, :], 0, -1, "", t0, None, [np.empty(0)] * 6)
-        blowup = float(sol.t_events[0][0]) if sol.t_events[0].size else None
+        # A solver that failed at its first step returns its events as plain lists, or none.
+        events = [np.asarray(e, dtype=float).ravel() for e in (sol.t_events or [])]
+        events += [np.empty(0)] * (7 - len(events))
+        blowup = float(events[0][0]) if events[0].size else None
         end = float(sol.t[-1]) if sol.t.size else t0
         return cls(
             sol.t, sol.y.T, int(sol.nfev), int(sol.status), str(sol.message),
-            blowup if blowup is not None else end, blowup, list(sol.t_events[1:]),
+            blowup if blowup is not None else end, blowup, events[1:],
         )  # fmt: skip
 
 

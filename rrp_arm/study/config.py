@@ -100,7 +100,7 @@ class RunConfig(BaseModel):
                     f"scenario name {name!r}: expected letters, digits, '.', '_' or '-' "
                     "(at most 100, not starting with '.', '_' or '-')"
                 )
-            if name in RESERVED_NAMES:
+            if name.lower() in RESERVED_NAMES:  # also on case-insensitive file systems
                 raise ValueError(f"scenario name {name!r} is reserved for an output folder")
         # A table for a default scenario changes only the keys it names.
         merged: dict[str, Any] = dict(DEFAULT_SCENARIOS)
@@ -121,6 +121,12 @@ class RunConfig(BaseModel):
             sampling_steps(self.plan.dt, self.control.period, self.plan.T)
         except ParameterError as exc:
             raise PydanticCustomError("explained", f"[control] {exc}") from None
+        for name, scenario in self.scenarios.items():  # its payload's weight must be finite
+            if scenario.M is not None:
+                try:
+                    self.arm.replace(M=scenario.M)
+                except ParameterError as exc:
+                    raise PydanticCustomError("explained", f"[scenarios.{name}] {exc}") from None
         # A sweep keeps the error ratio of every column at every sample: bound that memory.
         s, samples = self.sweep, round(self.plan.T / self.plan.dt) + 1
         columns = max(len(s.controllers) * max(s.dz_count, s.M_count),
@@ -259,13 +265,18 @@ def expected(field: FieldInfo) -> str:
         kind = "an integer"
     else:
         kind = "a finite number"
-    bounds = {b: getattr(m, b) for m in field.metadata for b in ("gt", "ge", "lt") if hasattr(m, b)}
-    if "gt" in bounds and "lt" in bounds:
-        kind += f" in ({bounds['gt']:g}, {bounds['lt']:g})"
-    elif "gt" in bounds:
-        kind += f" > {bounds['gt']:g}"
-    elif "ge" in bounds:
-        kind += f" >= {bounds['ge']:g}"
+    bounds = {b: getattr(m, b) for m in field.metadata for b in ("gt", "ge", "lt", "le")
+              if hasattr(m, b)}  # fmt: skip
+    low = ("(", bounds["gt"]) if "gt" in bounds else ("[", bounds["ge"]) if "ge" in bounds else None
+    high = (
+        (")", bounds["lt"]) if "lt" in bounds else ("]", bounds["le"]) if "le" in bounds else None
+    )
+    if low and high:
+        kind += f" in {low[0]}{low[1]:g}, {high[1]:g}{high[0]}"
+    elif low:
+        kind += f" {'>' if low[0] == '(' else '>='} {low[1]:g}"
+    elif high:
+        kind += f" {'<' if high[0] == ')' else '<='} {high[1]:g}"
     extra = field.json_schema_extra
     if isinstance(extra, dict) and "unit" in extra:
         kind += f" [{extra['unit']}]"

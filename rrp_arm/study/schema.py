@@ -28,8 +28,13 @@ Count = Annotated[int, Strict()]
 Flag = Annotated[bool, Strict()]
 Point = tuple[Number, Number, Number]
 
+MAX_COUNT = 100_000
+"""Most values a sweep's axis takes (its memory is bounded in ``RunConfig`` too)."""
+MAX_M = 1e6
+"""Largest payload a scenario or a sweep takes [kg]: far beyond the arm, short of overflow."""
+
 SCENARIO_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,99}")
-RESERVED_NAMES = ("plan", "sweep")
+RESERVED_NAMES = ("plan", "sweep", "summary.json", "report.md", "check.json")
 """Folder names of a run's output that a scenario cannot take."""
 
 DEFAULT_SCENARIOS: dict[str, dict[str, Any]] = {
@@ -85,12 +90,14 @@ class PlanConfig(Table):
 class SolverConfig(Table):
     """``[solver]``: the continuous integration (open loop, or ``[control] continuous``)."""
 
-    rtol: Number = key(1e-10, "relative tolerance of solve_ivp", gt=0, lt=1)
+    # solve_ivp raises a smaller rtol to 100 ε (with a warning): refuse it instead.
+    rtol: Number = key(1e-10, "relative tolerance of solve_ivp", ge=1e-13, lt=1)
     atol: Number = key(1e-12, "absolute tolerance of solve_ivp", gt=0, lt=1)
     torque_interp: Literal["exact", "linear"] = key(
         "exact",
         'open loop: "exact" (tau from the plan at each solver time, DOP853) or "linear" (the '
-        "report's method: 1 ms samples interpolated, RK45, rtol 1e-8, max step 1e-4 s)",
+        "report's method: efforts sampled on the [plan] dt grid and interpolated, RK45, rtol "
+        "1e-8, max step 1e-4 s)",
     )
 
 
@@ -102,8 +109,10 @@ class ControlConfig(Table):
     phase; ζ = 1 is critically damped.
     """
 
-    omega_n: Number = key(50.0, "natural frequency of the error dynamics", "rad/s", gt=0)
-    zeta: Number = key(1.0, "damping ratio of the error dynamics", "-", gt=0)
+    # Bounded far above any loop the 1 kHz hold keeps stable (ω_n T < 2), so that a continuous
+    # run cannot turn stiff enough to integrate for hours.
+    omega_n: Number = key(50.0, "natural frequency of the error dynamics", "rad/s", gt=0, le=1e4)
+    zeta: Number = key(1.0, "damping ratio of the error dynamics", "-", gt=0, le=1e3)
     period: Number = key(0.001, "sample period of the feedback, efforts held in between (a "
                          "multiple or divisor of [plan] dt)", "s", gt=0)  # fmt: skip
     continuous: Flag = key(False, "evaluate the feedback continuously (DOP853) instead")
@@ -123,6 +132,10 @@ class ControlConfig(Table):
 
 
 def _controllers(names: list[str]) -> list[str]:
+    if not names:
+        raise ValueError("expected at least one controller")
+    if len(set(names)) != len(names):
+        raise ValueError(f"expected each controller once, got {names}")
     for name in names:
         try:
             check_controller(name)
@@ -134,14 +147,15 @@ def _controllers(names: list[str]) -> list[str]:
 class SweepConfig(Table):
     """``[sweep]``: the sensitivity sweeps' grids (δz and M ranges, the map) and controllers."""
 
-    dz_min: Number = key(-0.02, "start offset along z of the dz sweep and the map, lowest", "m")
-    dz_max: Number = key(0.02, "start offset along z, highest", "m")
-    dz_count: Count = key(41, "start offsets in the dz sweep", ge=1)
-    M_min: Number = key(0.3, "payload of the M sweep and the map, lowest", "kg", ge=0)
-    M_max: Number = key(0.8, "payload, highest", "kg", ge=0)
-    M_count: Count = key(51, "payloads in the M sweep", ge=1)
-    map_dz_count: Count = key(21, "start offsets of the (dz, M) map", ge=1)
-    map_M_count: Count = key(21, "payloads of the (dz, M) map", ge=1)
+    dz_min: Number = key(-0.02, "start offset along z of the dz sweep and the map, lowest", "m",
+                         ge=-1, le=1)  # fmt: skip
+    dz_max: Number = key(0.02, "start offset along z, highest", "m", ge=-1, le=1)
+    dz_count: Count = key(41, "start offsets in the dz sweep", ge=1, le=MAX_COUNT)
+    M_min: Number = key(0.3, "payload of the M sweep and the map, lowest", "kg", ge=0, le=MAX_M)
+    M_max: Number = key(0.8, "payload, highest", "kg", ge=0, le=MAX_M)
+    M_count: Count = key(51, "payloads in the M sweep", ge=1, le=MAX_COUNT)
+    map_dz_count: Count = key(21, "start offsets of the (dz, M) map", ge=1, le=MAX_COUNT)
+    map_M_count: Count = key(21, "payloads of the (dz, M) map", ge=1, le=MAX_COUNT)
     controllers: list[str] = key(lambda: list(controller_names()), "controllers of the sweeps")
     map_controllers: list[str] = key(
         lambda: ["open-loop", "computed-torque"], "controllers of the (dz, M) map"
@@ -165,7 +179,7 @@ class ScenarioConfig(Table):
                               "non-zero: start at rest at the inverse kinematics of A + offset",
                               "m")  # fmt: skip
     M: Number | None = key(None, "payload of the simulated arm (default [arm] M; the "
-                           "controllers keep the nominal model)", "kg", ge=0)  # fmt: skip
+                           "controllers keep the nominal model)", "kg", ge=0, le=MAX_M)  # fmt: skip
 
 
 TABLES: dict[str, type[Table]] = {
