@@ -14,14 +14,22 @@ The layers, from the bottom up (each imports only from those below it)::
 What a user touches is re-exported here.
 """
 
-from rrp_arm._version import __version__
-from rrp_arm.arm.dynamics import ArmDynamics, JointWrench
-from rrp_arm.arm.model import ArmModel, load_arm, with_payload
-from rrp_arm.arm.parallel import ParallelDynamics
-from rrp_arm.arm.parameters import JOINT_NAMES, Q_LOWER, Q_UPPER, ArmParameters
-from rrp_arm.arm.urdf import render_urdf
-from rrp_arm.control import Controller, Gains, controller_names, make_controller, register
-from rrp_arm.exceptions import (
+import os
+
+# Pinocchio's parallel algorithms run on OpenMP, whose idle threads spin by default: on a machine
+# whose cores are busy, every small parallel call then waits for a time slice. GNU OpenMP reads
+# this once, when it loads, so it is set before anything imports Pinocchio; a user's own
+# setting wins.
+os.environ.setdefault("OMP_WAIT_POLICY", "passive")
+
+from rrp_arm._version import __version__  # noqa: E402
+from rrp_arm.arm.dynamics import ArmDynamics, JointWrench  # noqa: E402
+from rrp_arm.arm.model import ArmModel, load_arm, with_payload  # noqa: E402
+from rrp_arm.arm.parallel import ParallelDynamics  # noqa: E402
+from rrp_arm.arm.parameters import JOINT_NAMES, Q_LOWER, Q_UPPER, ArmParameters  # noqa: E402
+from rrp_arm.arm.urdf import render_urdf  # noqa: E402
+from rrp_arm.control import Controller, Gains, controller_names, make_controller, register  # noqa: E402
+from rrp_arm.exceptions import (  # noqa: E402
     ConfigError,
     ModelError,
     NonFiniteError,
@@ -34,17 +42,17 @@ from rrp_arm.exceptions import (
     UnknownNameError,
     ViewerError,
 )
-from rrp_arm.motion.plan import PlanSamples, StraightLinePlan
-from rrp_arm.sim.result import SimulationResult
-from rrp_arm.sim.sampled import simulate_sampled
-from rrp_arm.sim.simulate import simulate
-from rrp_arm.study.config import RunConfig, from_dict
-from rrp_arm.study.config_file import dump_toml, load_config
-from rrp_arm.study.run import StudyResults, run_study
-from rrp_arm.study.scenarios import ScenarioResult, Setup, prepare, run_scenario
-from rrp_arm.study.sweep import SweepResults, run_sweeps
-from rrp_arm.verify.checker import CheckReport, CheckResult, run_check
-from rrp_arm.verify.identities import IdentityReport, check_identities
+from rrp_arm.motion.plan import PlanSamples, StraightLinePlan  # noqa: E402
+from rrp_arm.sim.result import SimulationResult  # noqa: E402
+from rrp_arm.sim.sampled import simulate_sampled  # noqa: E402
+from rrp_arm.sim.simulate import simulate  # noqa: E402
+from rrp_arm.study.config import RunConfig, from_dict  # noqa: E402
+from rrp_arm.study.config_file import dump_toml, load_config  # noqa: E402
+from rrp_arm.study.run import StudyResults, run_study  # noqa: E402
+from rrp_arm.study.scenarios import ScenarioResult, Setup, prepare, run_scenario  # noqa: E402
+from rrp_arm.study.sweep import SweepResults, run_sweeps  # noqa: E402
+from rrp_arm.verify.checker import CheckReport, CheckResult, run_check  # noqa: E402
+from rrp_arm.verify.identities import IdentityReport, check_identities  # noqa: E402
 
 __all__ = [
     "JOINT_NAMES",

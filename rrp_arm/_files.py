@@ -11,20 +11,19 @@ MAX_INPUT_BYTES = 16 * 2**20
 
 
 def read_input_text(path: str | os.PathLike[str]) -> str:
-    """Read a regular UTF-8 text file of at most :data:`MAX_INPUT_BYTES`.
+    """Read a UTF-8 text file of at most :data:`MAX_INPUT_BYTES`.
+
+    A device or a FIFO is read like a file (``/dev/null`` is an empty configuration), but never
+    past the limit: ``/dev/zero`` is refused as too large, not read forever.
 
     Raises:
         OSError: It cannot be opened or read (``strerror`` says why).
         UnicodeDecodeError: It is not UTF-8 text.
-        ValueError: It is a folder, not a regular file (a FIFO, a device such as /dev/zero),
-            or too large; the message says which.
+        ValueError: It is a folder, or too large; the message says which.
     """
     path = Path(path)
-    st = path.stat()
-    if stat.S_ISDIR(st.st_mode):
+    if stat.S_ISDIR(path.stat().st_mode):
         raise ValueError("it is a folder")
-    if not stat.S_ISREG(st.st_mode):
-        raise ValueError("not a regular file")
     with path.open("rb") as fh:
         data = fh.read(MAX_INPUT_BYTES + 1)
     if len(data) > MAX_INPUT_BYTES:

@@ -250,3 +250,26 @@ def test_two_processes_racing_for_one_new_folder_do_not_merge(tmp_path):
     assert ("another rrp-arm run is writing it" in refused) or ("the folder exists" in refused)
     summary = json.loads((out / "summary.json").read_text())
     assert list(summary["scenarios"]) == ["nominal"]
+
+
+def test_a_reader_that_goes_away_ends_the_command_quietly():
+    import subprocess
+
+    proc = subprocess.Popen([sys.executable, "-m", "rrp_arm", "urdf"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)  # fmt: skip
+    assert proc.stdout is not None
+    proc.stdout.close()  # like `| head` that has read enough (here: nothing)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 141, err
+    assert "Traceback" not in err
+
+
+def test_a_run_that_blows_up_counts_only_the_steps_it_took():
+    from rrp_arm.study.config import from_dict
+    from rrp_arm.study.scenarios import prepare, run_scenario
+
+    setup = prepare(from_dict({"control": {"omega_n": 3000.0}}))  # ω_n T = 3: unstable hold
+    r = run_scenario(setup, "nominal", "pd")
+    assert r.status.startswith("blow-up at t = ")
+    assert r.simulation.end_time < 0.05
+    assert r.simulation.nfev == 4 * round(r.simulation.end_time / 1e-3)

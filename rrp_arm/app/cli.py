@@ -185,7 +185,11 @@ def _build_parser() -> argparse.ArgumentParser:
         "Writes CSV files, figures and summary.json into DIR.",
     )
     sweep.add_argument(
-        "--out", type=Path, default=Path("out/sweep"), metavar="DIR", help="output folder"
+        "--out",
+        type=Path,
+        default=Path("out/sweep"),
+        metavar="DIR",
+        help="output folder (default: out/sweep)",
     )
     sweep.add_argument("--config", type=Path, metavar="FILE", help="TOML file over the defaults")
     sweep.add_argument("--urdf", type=Path, metavar="FILE", help="URDF to use")
@@ -207,7 +211,11 @@ def _build_parser() -> argparse.ArgumentParser:
 
 def _add_run_options(parser: argparse.ArgumentParser, default_out: str) -> None:
     parser.add_argument(
-        "--out", type=Path, default=Path(default_out), metavar="DIR", help="output folder"
+        "--out",
+        type=Path,
+        default=Path(default_out),
+        metavar="DIR",
+        help=f"output folder (default: {default_out})",
     )
     parser.add_argument("--config", type=Path, metavar="FILE", help="TOML file over the defaults")
     parser.add_argument(
@@ -236,7 +244,7 @@ def main(argv: list[str] | None = None) -> int:
 
     Returns:
         The exit code: 0 success, 1 a check failed, 2 bad input, 3 an internal error, 128 + N
-        for signal N (130 SIGINT, 143 SIGTERM, 129 SIGHUP).
+        for signal N (130 SIGINT, 143 SIGTERM, 129 SIGHUP; 141 when stdout's reader is gone).
     """
     # Library warnings (a skipped animation, ...) as one line each.
     warnings.formatwarning = lambda message, *_, **__: (
@@ -257,6 +265,11 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("rrp-arm: interrupted by SIGINT", file=sys.stderr)
         return 128 + signal.SIGINT
+    except BrokenPipeError:
+        # The reader of stdout went away (``| head``): like any Unix tool, end quietly; point
+        # stdout at /dev/null so that the interpreter's last flush does not fail again.
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 128 + signal.SIGPIPE
     except Exception as exc:
         if debug:
             traceback.print_exc()

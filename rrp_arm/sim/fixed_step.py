@@ -220,6 +220,12 @@ def integrate(
         _first_crossing(violation, limit_index, q_prev, q, t_j, h)
         if progress is not None and (j + 1) % 200 == 0:
             progress(j + 1, steps)
+        if not alive.any():  # every column frozen: the rest of the grid holds their last state
+            if observe is not None:
+                for k in range(j // per_output + 1, len(t)):
+                    observe(k, q, v, held, alive)
+            steps = j + 1
+            break
     wall_s = time.perf_counter() - start
     if progress is not None:
         progress(steps, steps)
