@@ -273,3 +273,55 @@ def test_a_run_that_blows_up_counts_only_the_steps_it_took():
     assert r.status.startswith("blow-up at t = ")
     assert r.simulation.end_time < 0.05
     assert r.simulation.nfev == 4 * round(r.simulation.end_time / 1e-3)
+
+
+def test_force_never_follows_a_users_link_out_of_the_folder(tmp_path):
+    out, elsewhere = tmp_path / "out", tmp_path / "moved"
+    write_run(out, OLD)
+    (out / "nominal").rename(elsewhere)  # the user moves old results away, and links them back
+    (out / "nominal").symlink_to(elsewhere)
+    write_run(out, {"summary.json": "new"})
+    assert (elsewhere / "pd" / "simulation.csv").read_text() == "old pd"
+
+
+@pytest.mark.parametrize(
+    ("record", "text"),
+    [
+        ("manifest.json", '{"files": [], "folders": []}'),
+        ("manifest.json", '{"files": {"../victim.txt": [1, 2, 3]}, "folders": []}'),
+        ("journal.json", '{"old": [], "new": 3}'),
+        ("journal.json", "[1, 2]"),
+    ],
+)
+def test_a_doctored_record_is_refused_before_the_work(tmp_path, capsys, record, text):
+    out = tmp_path / "out"
+    write_run(out, OLD)
+    victim = tmp_path / "victim.txt"
+    victim.write_text("mine")
+    (out / INTERNAL / record).write_text(text)
+    assert main(["run", "nominal", "--out", str(out), "--force"]) == 2
+    assert "record is not as rrp-arm writes it" in capsys.readouterr().err
+    assert victim.read_text() == "mine" and tree(out) == OLD
+
+
+def test_stdout_as_a_file_output_appends_and_pipes(tmp_path):
+    import subprocess
+
+    log = tmp_path / "log.txt"
+    log.write_text("header\n")
+    with log.open("a") as fh:
+        subprocess.run([sys.executable, "-m", "rrp_arm", "urdf", "--out", "/dev/stdout"],
+                       stdout=fh, check=True, capture_output=False)  # fmt: skip
+    text = log.read_text()
+    assert text.startswith("header\n<?xml") and text.rstrip().endswith("</robot>")
+    piped = subprocess.run([sys.executable, "-m", "rrp_arm", "urdf", "--out", "/dev/stdout"],
+                           capture_output=True, text=True)  # fmt: skip
+    assert piped.returncode == 0 and piped.stdout.rstrip().endswith("</robot>")
+
+
+def test_a_replaced_file_keeps_its_permissions(tmp_path):
+    private = tmp_path / "arm.urdf"
+    private.write_text("old")
+    private.chmod(0o600)
+    write_output_file(private, "new")
+    assert stat.S_IMODE(private.stat().st_mode) == 0o600 and private.read_text() == "new"

@@ -61,5 +61,6 @@ class OpenLoop(Controller):
         return tau
 
     def efforts(self, t: float, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
-        """τ_ff(t) for every column, shape (3, n)."""
-        return np.repeat(self._at(float(t)), q.shape[1], axis=1)
+        """τ_ff(t) for every column, shape (3, n) (read-only)."""
+        tau = self._at(float(t))
+        return tau if q.shape[1] == 1 else np.repeat(tau, q.shape[1], axis=1)

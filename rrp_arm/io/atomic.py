@@ -2,13 +2,15 @@
 
 A regular file is replaced atomically (a temporary file beside it, then a rename), so a reader
 never sees it half-written. A symbolic link is written through: its target is replaced, the link
-stays. A FIFO or a device (``/dev/null``, ``/dev/stdout``) is opened and written to, never
-replaced by a regular file. A folder is refused.
+stays. A FIFO or a device (``/dev/null``) is opened and written to, never replaced by a regular
+file; ``/dev/stdout`` and ``/dev/fd/N`` are written through the descriptor already open (so
+``>> log`` appends and a pipe works). A folder is refused.
 """
 
 from __future__ import annotations
 
 import os
+import re
 import stat
 import tempfile
 from pathlib import Path
@@ -21,6 +23,27 @@ def _default_mode(base: int = 0o666) -> int:
     umask = os.umask(0)
     os.umask(umask)
     return base & ~umask
+
+
+_FD_LINK = re.compile(r"/(?:proc/(?:self|thread-self|\d+)|dev)/fd/(\d+)")
+
+
+def _open_descriptor(path: Path) -> int | None:
+    """The descriptor behind ``/dev/stdout``, ``/dev/fd/N`` or ``/proc/self/fd/N``, if any.
+
+    Such a path names a file this process already has open (perhaps in append mode, perhaps a
+    pipe): it is written to through that descriptor, never reopened or replaced.
+    """
+    here = Path(path)
+    for _ in range(40):  # the kernel's own limit on nested links
+        name = here.as_posix()
+        match = _FD_LINK.fullmatch(name)
+        if match and (name.startswith("/dev") or "/self/" in name or f"/{os.getpid()}/" in name):
+            return int(match.group(1))
+        if not here.is_symlink():
+            return None
+        here = here.parent / here.readlink()
+    return None
 
 
 def check_output_file(path: str | os.PathLike[str]) -> Path:
@@ -36,6 +59,8 @@ def check_output_file(path: str | os.PathLike[str]) -> Path:
         OutputError: It is a folder, its folder does not exist, or it cannot be written.
     """
     dest = Path(path)
+    if _open_descriptor(dest) is not None:
+        return dest
     try:
         real = Path(os.path.realpath(dest, strict=False))
         st = real.stat() if real.exists() else None
@@ -68,7 +93,11 @@ def write_output_file(path: str | os.PathLike[str], text: str) -> Path:
         OutputError: It cannot be written.
     """
     real = check_output_file(path)
+    fd = _open_descriptor(real)
     try:
+        if fd is not None:  # /dev/stdout and the like: through the open descriptor
+            os.write(fd, text.encode("utf-8"))
+            return real
         if real.exists() and not real.is_file():  # a FIFO or a device: write into it
             with real.open("w", encoding="utf-8") as fh:
                 fh.write(text)
@@ -77,7 +106,10 @@ def write_output_file(path: str | os.PathLike[str], text: str) -> Path:
         try:
             with os.fdopen(fd, "w", encoding="utf-8") as fh:
                 fh.write(text)
-            Path(tmp).chmod(_default_mode())
+            # The replacement keeps the permissions of the file it replaces (a private file stays
+            # private); a new file gets those a plain open() would give it.
+            mode = stat.S_IMODE(real.stat().st_mode) if real.is_file() else _default_mode()
+            Path(tmp).chmod(mode)
             Path(tmp).replace(real)
         except BaseException:
             Path(tmp).unlink(missing_ok=True)

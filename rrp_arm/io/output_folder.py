@@ -51,13 +51,45 @@ def _write_json(path: Path, document: dict[str, Any]) -> None:
         os.close(fd)
 
 
-def _read_json(path: Path) -> dict[str, Any] | None:
+def _read_json(path: Path, shape: dict[str, type]) -> dict[str, Any] | None:
+    """Read one of rrp-arm's records, refusing one that is not as rrp-arm writes it."""
     try:
-        return json.loads(path.read_text(encoding="utf-8"))
+        document = json.loads(path.read_text(encoding="utf-8"))
     except FileNotFoundError:
         return None
     except (OSError, ValueError) as exc:
         raise OutputError(path, f"rrp-arm's record is unreadable ({exc}); remove it") from None
+    ok = isinstance(document, dict) and all(
+        isinstance(document.get(k), v) for k, v in shape.items()
+    )
+    if ok:
+        names = [*document["new" if "new" in shape else "files"], *document["folders"]]
+        if "old" in shape:
+            names += list(document["old"])
+        ok = all(isinstance(n, str) and _relative(n) for n in names)
+    if not ok:
+        raise OutputError(path, "rrp-arm's record is not as rrp-arm writes it; remove it")
+    return document
+
+
+def _relative(name: str) -> bool:
+    """Whether a recorded name is a plain path below the output folder (no '..', not absolute)."""
+    parts = Path(name).parts
+    return bool(parts) and not Path(name).is_absolute() and ".." not in parts
+
+
+MANIFEST: dict[str, type] = {"files": dict, "folders": list}
+JOURNAL: dict[str, type] = {"old": dict, "new": dict, "folders": list}
+
+
+def _plain_path(root: Path, rel: str) -> bool:
+    """Whether root/rel is reached without passing through a symbolic link to a folder."""
+    here = root
+    for part in Path(rel).parts[:-1]:
+        here = here / part
+        if here.is_symlink():
+            return False
+    return True
 
 
 def _files_under(root: Path) -> tuple[list[str], list[str]]:
@@ -109,7 +141,11 @@ class OutputFolder:
             self.path.mkdir()
             self._created = True
         except FileExistsError:
-            if not self.path.is_dir() or self.path.is_symlink():
+            if self.path.is_symlink():
+                raise OutputError(
+                    self.path, "it is a symbolic link: give the folder it points to"
+                ) from None
+            if not self.path.is_dir():
                 raise OutputError(self.path, "it exists and is not a folder") from None
         except OSError as exc:
             raise OutputError(self.path, exc.strerror or str(exc)) from None
@@ -119,8 +155,11 @@ class OutputFolder:
                 self._created_internal = True
             except FileExistsError:
                 pass
+            if self.internal.is_symlink() or not self.internal.is_dir():
+                raise OutputError(self.internal, "it is not rrp-arm's folder; move it away")
             self._lock()
             recover(self.path)
+            _read_json(self.internal / "manifest.json", MANIFEST)  # refused now, not at the end
             if not self.force and self._holds_anything():
                 raise OutputError(
                     self.path, "the folder exists (use --force to replace what a run writes)"
@@ -150,12 +189,17 @@ class OutputFolder:
         Raises:
             OutputError: A user's file or folder stands where an output must go (nothing moved).
         """
-        manifest = _read_json(self.internal / "manifest.json") or {"files": {}, "folders": []}
-        # Only files still as rrp-arm wrote them are its own; one changed since is the user's.
+        manifest = _read_json(self.internal / "manifest.json", MANIFEST)
+        manifest = manifest or {"files": {}, "folders": []}
+        # Only files still as rrp-arm wrote them, where it wrote them, are its own: one changed
+        # since, or reached now through a link the user made, is the user's.
         old = {
             rel: ident
             for rel, ident in manifest["files"].items()
-            if (self.path / rel).is_file() and _identity(self.path / rel) == ident
+            if _plain_path(self.path, rel)
+            and (self.path / rel).is_file()
+            and not (self.path / rel).is_symlink()
+            and _identity(self.path / rel) == ident
         }
         new_files, new_folders = _files_under(self.stage)
         for rel in new_files:
@@ -227,7 +271,8 @@ def _roll_forward(root: Path, journal: dict[str, Any]) -> None:
     for rel, ident in journal["old"].items():
         source = root / rel
         # Only the old file itself: after a kill, the new one may already stand there.
-        if source.is_file() and not source.is_symlink() and _identity(source) == ident:
+        plain = _plain_path(root, rel) and source.is_file() and not source.is_symlink()
+        if plain and _identity(source) == ident:
             (trash / rel).parent.mkdir(parents=True, exist_ok=True)
             source.replace(trash / rel)
     for rel in journal["new"]:
@@ -237,8 +282,10 @@ def _roll_forward(root: Path, journal: dict[str, Any]) -> None:
             source.replace(root / rel)
     # Folders rrp-arm made and no longer uses go, if nothing of the user's is in them.
     for folder in sorted(journal["folders"], key=lambda f: -f.count("/")):
-        with contextlib.suppress(OSError):
-            (root / folder).rmdir()
+        here = root / folder
+        if _plain_path(root, folder) and not here.is_symlink():
+            with contextlib.suppress(OSError):
+                here.rmdir()
     folders = [f for f in journal["folders"] if (root / f).is_dir()]
     _write_json(internal / "manifest.json", {"files": journal["new"], "folders": folders})
     (internal / "journal.json").unlink(missing_ok=True)
@@ -248,7 +295,7 @@ def _roll_forward(root: Path, journal: dict[str, Any]) -> None:
 def recover(root: Path) -> None:
     """Complete an interrupted commit and remove an interrupted run's leftovers (under lock)."""
     internal = root / INTERNAL
-    journal = _read_json(internal / "journal.json")
+    journal = _read_json(internal / "journal.json", JOURNAL)
     if journal is not None:
         _roll_forward(root, journal)
     for leftover in ("stage", "trash"):
