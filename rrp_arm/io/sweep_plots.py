@@ -20,9 +20,6 @@ from rrp_arm.io.plots import ERROR_FLOOR, legend_below, save
 from rrp_arm.study.scenarios import TRACKING_THRESHOLD
 from rrp_arm.study.sweep import SweepResults
 
-SWEEP_FIGURES: tuple[str, ...] = ("dz", "M", "linearisation")
-"""Base names of the sweeps' figures, besides one ``map_<controller>`` per map controller."""
-
 THRESHOLD_LABEL = f"{TRACKING_THRESHOLD * 100:g} % threshold"
 
 
