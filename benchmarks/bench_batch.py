@@ -1,64 +1,159 @@
-"""The batched integrator against Pinocchio's raw parallel ABA, and the 21 × 21 open-loop map.
+"""The sweeps against Pinocchio's raw parallel ABA, and the sweep and report commands' wall times.
 
-Usage: ``python benchmarks/bench_batch.py [--threads 2]``
+Usage: ``python benchmarks/bench_batch.py [--threads N] [--skip-commands]``
 
-For each batch size n (open loop, start offsets spread over ±2 cm, one payload) it prints the
-integrator's wall time for the 2 s motion, its cost per state evaluation (wall time divided by
-4 RK4 stages × 2000 steps × n), the cost per state of one bare ``abaInParallel`` call on a batch
-of the same size, and their ratio. Then it times the 21 × 21 open-loop map over (δz, M), which
-needs 21 payloads and so 21 ``abaInParallel`` calls per stage.
+1. For each sweep of the default ``[sweep]`` alone, and for the three together (what
+   ``rrp-arm sweep`` integrates, one batch), the integration's cost per state evaluation (wall
+   time over 4 RK4 stages × 2000 steps × columns) against the floor: one bare
+   ``abaInParallel`` call on the nominal arm, N threads, over a batch of the same size (no
+   controller, no integrator, one payload), best of 3. Their ratio is the overhead of
+   everything else: controllers, RK4, payloads, processes.
+2. ``rrp-arm sweep`` and ``rrp-arm report`` as a user runs them (wall time of the command),
+   ``report`` with the time of each stage; then ``rrp-arm sweep`` again beside two CPU-bound
+   processes, against its quiet time.
 """
 
 from __future__ import annotations
 
 import argparse
+import multiprocessing
+import subprocess
+import sys
+import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 
+from rrp_arm.arm.parallel import machine_threads
+from rrp_arm.io.writers import run_jobs, study_jobs, sweep_figure_jobs
 from rrp_arm.study.batch import Spec, run_batch
 from rrp_arm.study.config import RunConfig
+from rrp_arm.study.run import resolve_controllers, run_study
 from rrp_arm.study.scenarios import prepare
+from rrp_arm.study.sweep import grid, run_sweeps
+from rrp_arm.verify.checker import run_check
 
 
-def raw_aba_per_state(model: pin.Model, n: int, threads: int, repeat: int = 400) -> float:
-    """Seconds per state of one abaInParallel call on n random states (best of 3 rounds)."""
+def raw_aba_per_state(model: pin.Model, n: int, threads: int, evaluations: int) -> float:
+    """Seconds per state of abaInParallel on n random states, as many calls as evaluations."""
     rng = np.random.default_rng(0)
     pool = pin.ModelPool(model, threads)
     q, v, tau = (rng.uniform(-1.0, 1.0, (3, n)) for _ in range(3))
-    a = np.empty((3, n))
+    a = np.empty((3, n), order="F")
+    calls = max(evaluations // 20, 20)  # a twentieth of the sweep's calls: the same per state
     best = np.inf
     for _ in range(3):
         start = time.perf_counter()
-        for _ in range(repeat):
+        for _ in range(calls):
             pin.abaInParallel(threads, pool, q, v, tau, a)
-        best = min(best, (time.perf_counter() - start) / repeat)
+        best = min(best, (time.perf_counter() - start) / calls)
     return best / n
+
+
+def sweep_specs(config: RunConfig) -> dict[str, list[Spec]]:
+    """The default sweeps' simulations, as :func:`rrp_arm.study.sweep.run_sweeps` builds them."""
+    c, M0 = config.sweep, config.arm.M
+    dz, M = grid(c.dz_min, c.dz_max, c.dz_count), grid(c.M_min, c.M_max, c.M_count)
+    map_dz, map_M = grid(c.dz_min, c.dz_max, c.map_dz_count), grid(c.M_min, c.M_max, c.map_M_count)
+    parts = {
+        "start offset": [Spec(k, float(v), M0) for k in c.controllers for v in dz],
+        "payload": [Spec(k, 0.0, float(v)) for k in c.controllers for v in M],
+        "map": [Spec(k, float(d), float(m)) for k in c.map_controllers for m in map_M
+                for d in map_dz],
+    }  # fmt: skip
+    parts["all three (rrp-arm sweep)"] = [s for part in list(parts.values()) for s in part]
+    return parts
+
+
+def ratios(threads: int) -> None:
+    setup = prepare(RunConfig())
+    print(f"sweep integration against raw abaInParallel, {threads} threads/processes")
+    print(f"{'sweep':<26} {'sims':>5} {'payloads':>8} {'wall [s]':>9} {'per eval [us]':>14} "
+          f"{'raw ABA [us]':>13} {'ratio':>6}")  # fmt: skip
+    for name, specs in sweep_specs(setup.config).items():
+        result = run_batch(setup, specs, threads=threads)
+        n = len(specs)
+        per_eval = result.wall_s / (result.evaluations * n)
+        raw = raw_aba_per_state(setup.arm.model, n, threads, result.evaluations)
+        payloads = len({s.M for s in specs})
+        print(f"{name:<26} {n:>5} {payloads:>8} {result.wall_s:>9.2f} {per_eval * 1e6:>14.3f} "
+              f"{raw * 1e6:>13.3f} {per_eval / raw:>6.2f}")  # fmt: skip
+
+
+def command(*args: str) -> float:
+    """Wall time of ``rrp-arm ARGS`` [s], output into a fresh temporary folder."""
+    with tempfile.TemporaryDirectory() as tmp:
+        start = time.perf_counter()
+        subprocess.run(
+            [sys.executable, "-m", "rrp_arm", *args, "--out", str(Path(tmp) / "out")],
+            check=True, stdout=subprocess.DEVNULL,
+        )  # fmt: skip
+        return time.perf_counter() - start
+
+
+def report_stages(threads: int) -> None:
+    """The report's stages one after the other (the command overlaps the sweeps with them)."""
+    config = RunConfig()
+    stages = {}
+    start = time.perf_counter()
+    run_check(params=config.arm)
+    stages["checker"] = time.perf_counter() - start
+    start = time.perf_counter()
+    results = run_study(config, None, resolve_controllers("all"))
+    stages["scenarios × controllers (9 simulations)"] = time.perf_counter() - start
+    with tempfile.TemporaryDirectory() as tmp:
+        start = time.perf_counter()
+        run_jobs(study_jobs(results, Path(tmp) / "study"), threads)
+        stages[f"their tables, figures, animations ({threads} processes)"] = (
+            time.perf_counter() - start
+        )
+        start = time.perf_counter()
+        sweeps = run_sweeps(prepare(config), threads=threads)
+        stages[f"sweeps ({threads} processes)"] = time.perf_counter() - start
+        start = time.perf_counter()
+        run_jobs(sweep_figure_jobs(sweeps, Path(tmp) / "sweep"), threads)
+        stages[f"sweep figures ({threads} processes)"] = time.perf_counter() - start
+    for name, seconds in stages.items():
+        print(f"  {name:<52} {seconds:>6.2f} s")
+    print(f"  {'sum (the command overlaps the sweeps with the rest)':<52} "
+          f"{sum(stages.values()):>6.2f} s")  # fmt: skip
+
+
+def _busy() -> None:
+    while True:
+        pass
+
+
+def beside_busy_processes(quiet: float) -> None:
+    context = multiprocessing.get_context("spawn")
+    hogs = [context.Process(target=_busy, daemon=True) for _ in range(2)]
+    for hog in hogs:
+        hog.start()
+    try:
+        busy = command("sweep")
+    finally:
+        for hog in hogs:
+            hog.kill()
+            hog.join()
+    print(f"rrp-arm sweep beside two CPU-bound processes: {busy:.1f} s, {busy / quiet:.2f}x quiet")
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--threads", type=int, default=2)
+    parser.add_argument("--threads", type=int, default=machine_threads())
+    parser.add_argument("--skip-commands", action="store_true", help="only the ratios")
     args = parser.parse_args()
 
-    setup = prepare(RunConfig())
-    print(f"{'n':>5} {'wall [s]':>9} {'per eval [us]':>14} {'raw ABA [us]':>13} {'ratio':>6}")
-    for n in (10, 100, 441, 1000):
-        specs = [Spec("open-loop", dz, 0.5) for dz in np.linspace(-0.02, 0.02, n)]
-        result = run_batch(setup, specs, threads=args.threads)
-        per_eval = result.wall_s / (result.evaluations * n)
-        raw = raw_aba_per_state(setup.arm.model, n, args.threads)
-        print(
-            f"{n:>5} {result.wall_s:>9.3f} {per_eval * 1e6:>14.3f} {raw * 1e6:>13.3f} "
-            f"{per_eval / raw:>6.2f}"
-        )
-    dz, M = np.meshgrid(np.linspace(-0.02, 0.02, 21), np.linspace(0.3, 0.8, 21))
-    specs = [
-        Spec("open-loop", float(a), float(b)) for a, b in zip(dz.ravel(), M.ravel(), strict=True)
-    ]
-    result = run_batch(setup, specs, threads=args.threads)
-    print(f"21 x 21 open-loop map (441 simulations of 2 s, 21 payloads): {result.wall_s:.2f} s")
+    ratios(args.threads)
+    if args.skip_commands:
+        return
+    quiet = command("sweep")
+    print(f"rrp-arm sweep (whole command, {args.threads} processes): {quiet:.1f} s")
+    print(f"rrp-arm report (whole command): {command('report'):.1f} s; its stages:")
+    report_stages(args.threads)
+    beside_busy_processes(quiet)
 
 
 if __name__ == "__main__":

@@ -70,6 +70,13 @@ def example_robot_urdf(filename: str) -> Path:
     return Path(dist.locate_file(matches[0]))
 
 
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    # The full report is made once per worker that asks for it: keep its readers on one.
+    for item in items:
+        if "report_dir" in getattr(item, "fixturenames", ()):
+            item.add_marker(pytest.mark.xdist_group("report"))
+
+
 @pytest.fixture(scope="session")
 def report_dir(tmp_path_factory) -> Path:
     """One full ``rrp-arm report`` (checker, scenarios, controllers, sweeps) for the tests."""

@@ -128,6 +128,18 @@ def test_linear_prediction_holds_early_and_fails_late(setup):
     np.testing.assert_allclose(np.linalg.norm(lin.direction), 1.0, rtol=1e-12)
 
 
+def test_sweeps_are_the_same_on_one_or_several_processes():
+    setup = prepare(from_dict({"sweep": {"dz_count": 4, "M_count": 5, "map_dz_count": 2,
+                                         "map_M_count": 3}}))  # fmt: skip
+    one, three = run_sweeps(setup, threads=1), run_sweeps(setup, threads=3)
+    assert three.threads == 3
+    for key in ("dz", "M", "map"):
+        a, b = getattr(one, key), getattr(three, key)
+        assert a.specs == b.specs
+        np.testing.assert_array_equal(a.ee_error_ratio, b.ee_error_ratio)
+        np.testing.assert_array_equal(a.limit_violation_time, b.limit_violation_time)
+
+
 def test_sweep_grids_come_from_the_configuration():
     config = from_dict({"sweep": SMALL_SWEEP | {"controllers": ["open-loop", "computed-torque"]}})
     sweeps = run_sweeps(prepare(config), threads=1)

@@ -272,17 +272,26 @@ def _without_timing(document):
 
 
 def test_two_reports_write_the_same_csv_and_json_bytes(report_dir, tmp_path):
+    # The second report sweeps a 3 × 3 grid (the sweeps' own reproducibility, whatever the
+    # process count, is test_batch's): everything else must match the full report's bytes.
+    (tmp_path / "small.toml").write_text(
+        "[sweep]\ndz_count = 3\nM_count = 3\nmap_dz_count = 3\nmap_M_count = 3\n"
+    )
     second = tmp_path / "again"
-    result = cli("report", "--out", str(second))
+    result = cli("report", "--out", str(second), "--config", str(tmp_path / "small.toml"))
     assert result.returncode == 0, result.stderr
-    files = sorted(p.relative_to(report_dir) for p in report_dir.rglob("*.csv"))
-    assert len(files) > 20
+    files = sorted(
+        p.relative_to(report_dir) for p in report_dir.rglob("*.csv") if "sweep" not in p.parts
+    )
+    assert len(files) == 19  # the plan, and 9 simulations' states and efforts
     for name in files:
         assert (second / name).read_bytes() == (report_dir / name).read_bytes(), name
     # rrp-arm's own record (.rrp-arm/manifest.json) names inodes and times: not an output.
-    outputs = [p for p in report_dir.rglob("*.json") if ".rrp-arm" not in p.parts]
+    outputs = [p for p in report_dir.rglob("*.json") if not {".rrp-arm", "sweep"} & set(p.parts)]
     for name in sorted(p.relative_to(report_dir) for p in outputs):
         a, b = (json.loads((d / name).read_text()) for d in (report_dir, second))
+        for doc in (a, b):
+            doc.get("config", {}).pop("sweep", None)
         assert _without_timing(a) == _without_timing(b), name
         # Only the timing fields differ, and the rest is byte-for-byte the same layout.
         assert json.dumps(_without_timing(a)) == json.dumps(_without_timing(b))

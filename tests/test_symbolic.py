@@ -15,6 +15,8 @@ sp = pytest.importorskip("sympy")
 
 from rrp_arm.arm import closed_form as cf  # noqa: E402
 
+pytestmark = pytest.mark.slow  # sympy derivations: seconds each
+
 t1, t2, d3 = sp.symbols("theta1 theta2 d3", real=True)
 w1, w2, v3 = sp.symbols("dtheta1 dtheta2 dd3", real=True)
 Q = sp.Matrix([t1, t2, d3])

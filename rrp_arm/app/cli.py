@@ -148,6 +148,13 @@ def _build_parser() -> argparse.ArgumentParser:
         "report.md into DIR.",
     )
     _add_run_options(report, default_out="out")
+    report.add_argument(
+        "--threads",
+        type=_int_at_least(1),
+        metavar="N",
+        help="processes sharing the sweeps (default: [sweep] threads, whose 0 means the cores "
+        "this process may run on)",
+    )
     report.set_defaults(handler=commands.cmd_report, scenarios=[])
 
     view = sub.add_parser(
@@ -195,6 +202,13 @@ def _build_parser() -> argparse.ArgumentParser:
     sweep.add_argument("--urdf", type=Path, metavar="FILE", help="URDF to use")
     sweep.add_argument(
         "--force", action="store_true", help="write into an existing DIR (replaces what it writes)"
+    )
+    sweep.add_argument(
+        "--threads",
+        type=_int_at_least(1),
+        metavar="N",
+        help="processes sharing the sweeps (default: [sweep] threads, whose 0 means the cores "
+        "this process may run on)",
     )
     sweep.set_defaults(handler=commands.cmd_sweep, torque_interp=None)
 

@@ -15,6 +15,7 @@ from pathlib import Path
 
 from rrp_arm.app.background import SweepsInBackground
 from rrp_arm.app.progress import terminal_progress
+from rrp_arm.arm.parallel import resolve_threads
 from rrp_arm.arm.urdf import render_urdf
 from rrp_arm.io.atomic import check_output_file, write_output_file
 from rrp_arm.io.output_folder import OutputFolder
@@ -54,6 +55,11 @@ def _print_results(results: StudyResults, out: Path) -> None:
     print(f"wrote {out}")
 
 
+def _threads(args: argparse.Namespace, config: RunConfig) -> int:
+    """``--threads``, else ``[sweep] threads``, else the cores this process may run on."""
+    return resolve_threads(args.threads, config.sweep.threads)
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     """``rrp-arm run``: simulate the scenarios under the controllers; write DIR."""
     config = _load_run_config(args)
@@ -71,14 +77,15 @@ def cmd_run(args: argparse.Namespace) -> int:
 def cmd_report(args: argparse.Namespace) -> int:
     """``rrp-arm report``: checker, scenarios, controllers and sweeps; write DIR and report.md."""
     config = _load_run_config(args)
+    threads = _threads(args, config)
     with (
         OutputFolder(args.out, force=args.force) as output,
-        SweepsInBackground(config, args.urdf) as sweeps,
+        SweepsInBackground(config, args.urdf, threads) as sweeps,
     ):
         check = run_check(params=config.arm, urdf=args.urdf)
         print(check.format_table())
         results = run_study(config, None, resolve_controllers("all"), urdf=args.urdf)
-        write_report(results, check, output.stage, sweeps.result)
+        write_report(results, check, output.stage, sweeps.result, processes=threads)
         output.commit()
     _print_results(results, args.out)
     print(f"report: {args.out / 'report.md'}")
@@ -139,9 +146,8 @@ def _print_sweep(results: SweepResults, out: Path) -> None:
     lin = s["linearisation"]
     sims = s["simulations"]
     print(
-        f"{sum(sims.values())} simulations: start offset {sims['dz']} "
-        f"({s['wall_s']['dz']:.2f} s), payload {sims['M']} ({s['wall_s']['M']:.2f} s), "
-        f"map {sims['map']} ({s['wall_s']['map']:.2f} s)"
+        f"{sum(sims.values())} simulations in {s['wall_s']:.2f} s ({s['threads']} processes): "
+        f"start offset {sims['dz']}, payload {sims['M']}, map {sims['map']}"
     )
     sigma = lin["sigma_max_position_block"]
     print(
@@ -155,8 +161,10 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     """``rrp-arm sweep``: the sensitivity sweeps and the linearisation; write DIR."""
     config = _load_run_config(args)
     with OutputFolder(args.out, force=args.force) as output:
-        results = run_sweeps(prepare(config, args.urdf), terminal_progress())
-        write_sweeps(results, output.stage)
+        setup = prepare(config, args.urdf)
+        threads = _threads(args, config)
+        results = run_sweeps(setup, terminal_progress(), threads=threads)
+        write_sweeps(results, output.stage, processes=threads)
         output.commit()
     _print_sweep(results, args.out)
     return EXIT_OK

@@ -8,11 +8,32 @@ to wake for three joints); larger ones through ``rneaInParallel`` / ``abaInParal
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import pinocchio as pin
 
 from rrp_arm._validation import as_count
 from rrp_arm.arm.model import ArmModel
+
+
+def machine_threads() -> int:
+    """The cores this process may run on: its CPU affinity, which ``taskset`` may narrow."""
+    try:
+        return max(len(os.sched_getaffinity(0)), 1)
+    except AttributeError:  # platforms without affinity (macOS)
+        return os.cpu_count() or 1
+
+
+def resolve_threads(*choices: int | None) -> int:
+    """The first of ``choices`` that is set and not 0, else :func:`machine_threads`.
+
+    Example: ``resolve_threads(args.threads, config.sweep.threads)``.
+    """
+    for threads in choices:
+        if threads:
+            return as_count("threads", threads, 1)
+    return machine_threads()
 
 
 class ParallelDynamics:

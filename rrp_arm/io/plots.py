@@ -46,6 +46,8 @@ def save(fig: Figure, folder: Path, name: str) -> list[Path]:
     folder.mkdir(parents=True, exist_ok=True)
     paths = [folder / f"{name}.png", folder / f"{name}.svg"]
     fig.savefig(paths[0], dpi=100, metadata=_PNG_METADATA)
+    # The layout is the same for both files: solve it once (it is half the drawing time).
+    fig.set_layout_engine("none")
     fig.savefig(paths[1], metadata=_SVG_METADATA)
     return paths
 

@@ -8,6 +8,8 @@ plan) is marked on the bottom edge with its value in the legend, so as not to sq
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from functools import partial
 from math import ceil
 from pathlib import Path
 
@@ -131,13 +133,24 @@ def _linearisation_figure(results: SweepResults) -> Figure:
     return fig
 
 
+def sweep_figure_jobs(results: SweepResults, folder: Path) -> list[Callable[[], list[Path]]]:
+    """The sweeps' figures as independent jobs (each draws and writes one figure)."""
+    jobs: list[Callable[[], list[Path]]] = [
+        partial(lambda k, u, s: save(_error_figure(results, k, u, s), folder, k), key, unit, scale)
+        for key, unit, scale in (
+            ("dz", "start offset δz [cm]", 100.0),
+            ("M", "payload M [kg]", 1.0),
+        )
+    ]
+    jobs += [
+        partial(lambda c: save(_map_figure(results, c), folder, f"map_{c}"), controller)
+        for controller in results.config.map_controllers
+    ]
+    if "open-loop" in results.config.controllers:
+        jobs.append(lambda: save(_linearisation_figure(results), folder, "linearisation"))
+    return jobs
+
+
 def plot_sweeps(results: SweepResults, folder: Path) -> list[Path]:
     """Write the sweeps' figures: error against δz and M, the two maps, the linearisation."""
-    paths = []
-    for key, unit, scale in (("dz", "start offset δz [cm]", 100.0), ("M", "payload M [kg]", 1.0)):
-        paths += save(_error_figure(results, key, unit, scale), folder, key)
-    for controller in results.config.map_controllers:
-        paths += save(_map_figure(results, controller), folder, f"map_{controller}")
-    if "open-loop" in results.config.controllers:
-        paths += save(_linearisation_figure(results), folder, "linearisation")
-    return paths
+    return [path for job in sweep_figure_jobs(results, folder) for path in job()]

@@ -9,9 +9,11 @@ from __future__ import annotations
 
 import os
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
+from functools import partial
 from pathlib import Path
 
+from rrp_arm._process import fork_map
 from rrp_arm.io.animation import animation_html, meshcat_available
 from rrp_arm.io.layout import (
     ANIMATION_FILE,
@@ -23,9 +25,9 @@ from rrp_arm.io.layout import (
     run_folder,
 )
 from rrp_arm.io.output_folder import OutputFolder
-from rrp_arm.io.plots import plot_plan, plot_simulation
+from rrp_arm.io.plots import plot_ee_error, plot_joints, plot_plan
 from rrp_arm.io.report import report_markdown
-from rrp_arm.io.sweep_plots import plot_sweeps
+from rrp_arm.io.sweep_plots import sweep_figure_jobs
 from rrp_arm.io.tables import (
     EFFORT_COLUMNS,
     PLAN_COLUMNS,
@@ -50,8 +52,32 @@ def write_text(folder: Path, name: str | Path, text: str) -> Path:
     return path
 
 
+Job = Callable[[], object]
+"""A slow, independent piece of output (a figure, an animation page) that writes its files."""
+
+
+def run_jobs(jobs: Sequence[Job], processes: int = 1) -> None:
+    """Run the jobs, shared among ``processes`` forked processes (dealt out in turn).
+
+    The processes die with this one (:func:`rrp_arm._process.fork_map`); a job that fails
+    fails the call, and the caller's staging folder is then discarded.
+    """
+    shares = [jobs[k::processes] for k in range(min(processes, len(jobs)))]
+    fork_map(_run_share, shares)
+
+
+def _run_share(share: Sequence[Job]) -> None:
+    for job in share:
+        job()
+
+
 def write_study(
-    results: StudyResults, folder: Path, *, plots: bool = True, animations: bool = True
+    results: StudyResults,
+    folder: Path,
+    *,
+    plots: bool = True,
+    animations: bool = True,
+    processes: int = 1,
 ) -> None:
     """Write the plan once, every simulation's files, and ``summary.json``.
 
@@ -60,7 +86,15 @@ def write_study(
         folder: Destination (a staging folder).
         plots: Write the figures.
         animations: Write ``animation.html`` (skipped with one warning if meshcat is missing).
+        processes: Processes sharing the figures and animations.
     """
+    run_jobs(study_jobs(results, folder, plots=plots, animations=animations), processes)
+
+
+def study_jobs(
+    results: StudyResults, folder: Path, *, plots: bool = True, animations: bool = True
+) -> list[Job]:
+    """Write the study's tables and ``summary.json`` now; return its figures and animations."""
     if animations and not meshcat_available():
         warnings.warn(
             "meshcat is not installed (the 'viz' extra): animations skipped", stacklevel=2
@@ -68,24 +102,33 @@ def write_study(
         animations = False
     plan = folder / PLAN_FOLDER
     write_text(plan, "plan.csv", csv_text(PLAN_COLUMNS, plan_table(results.setup)))
-    if plots:
-        plot_plan(results.setup, plan)
+    jobs: list[Job] = [partial(plot_plan, results.setup, plan)] if plots else []
     for result in results.results():
-        write_simulation(result, folder / run_folder(result.name, result.controller),
-                         plots=plots, animations=animations)  # fmt: skip
+        jobs += simulation_jobs(result, folder / run_folder(result.name, result.controller),
+                                plots=plots, animations=animations)  # fmt: skip
     write_text(folder, SUMMARY_FILE, json_text(results.to_document()))
+    return jobs
 
 
 def write_simulation(
     result: ScenarioResult, folder: Path, *, plots: bool = True, animations: bool = True
 ) -> None:
     """Write one simulation's tables, figures and animation page into its folder."""
+    run_jobs(simulation_jobs(result, folder, plots=plots, animations=animations))
+
+
+def simulation_jobs(
+    result: ScenarioResult, folder: Path, *, plots: bool = True, animations: bool = True
+) -> list[Job]:
+    """Write one simulation's tables now; return its figures and animation page."""
     write_text(folder, "simulation.csv", csv_text(SIMULATION_COLUMNS, simulation_table(result)))
     write_text(folder, "efforts.csv", csv_text(EFFORT_COLUMNS, efforts_table(result)))
+    jobs: list[Job] = []
     if plots:
-        plot_simulation(result, folder)
+        jobs += [partial(plot_joints, result, folder), partial(plot_ee_error, result, folder)]
     if animations:
-        write_text(folder, ANIMATION_FILE, scenario_animation(result))
+        jobs.append(lambda: write_text(folder, ANIMATION_FILE, scenario_animation(result)))
+    return jobs
 
 
 def scenario_animation(result: ScenarioResult) -> str:
@@ -100,13 +143,15 @@ def scenario_animation(result: ScenarioResult) -> str:
     )
 
 
-def write_sweeps(results: SweepResults, folder: Path, *, plots: bool = True) -> None:
+def write_sweeps(
+    results: SweepResults, folder: Path, *, plots: bool = True, processes: int = 1
+) -> None:
     """Write the sweeps' tables, figures and ``summary.json`` into a (staging) folder."""
     for name, (columns, table) in results.tables().items():
         write_text(folder, name, csv_text(columns, table))
     write_text(folder, SUMMARY_FILE, json_text(results.to_document()))
     if plots:
-        plot_sweeps(results, folder)
+        run_jobs(sweep_figure_jobs(results, folder), processes)
 
 
 def write_report(
@@ -114,6 +159,7 @@ def write_report(
     check: CheckReport,
     folder: Path,
     sweeps: SweepResults | Callable[[], SweepResults] | None = None,
+    processes: int = 1,
 ) -> None:
     """Write the study, ``check.json``, the sweeps (``sweep/``) and ``report.md``.
 
@@ -123,13 +169,14 @@ def write_report(
         folder: Destination (a staging folder).
         sweeps: The sweeps, or a function that waits for them (they may still be running while
             the study's figures are drawn), or None.
+        processes: Processes sharing the figures and animations.
     """
-    write_study(results, folder)
+    write_study(results, folder, processes=processes)
     if callable(sweeps):
         sweeps = sweeps()
     sweep_document = None
     if sweeps is not None:
-        write_sweeps(sweeps, folder / SWEEP_FOLDER)
+        write_sweeps(sweeps, folder / SWEEP_FOLDER, processes=processes)
         sweep_document = sweeps.to_document()
     check_document = check.as_json_dict()
     write_text(folder, CHECK_FILE, json_text(check_document))

@@ -3,8 +3,9 @@
 Every state is a column of one (3, n) array. The step h is the smaller of the output step and the
 feedback period, both whole multiples of it. A feedback controller is sampled at the start of
 every period and its efforts held through the stages (zero-order hold); a controller without
-feedback (the feed-forward) is evaluated at every stage time. One ABA call per payload group and
-stage advances the whole batch (:class:`Plant`).
+feedback (the feed-forward) is evaluated at every stage time. The simulated arms are a
+:class:`~rrp_arm.arm.forest.PayloadForest`: a few ABA calls per stage advance the whole batch,
+however many payloads it holds.
 
 A column whose speed passes :data:`~rrp_arm.sim.result.QD_BLOWUP`, or whose accelerations are
 not finite, is frozen at its last state and its time recorded; the others go on undisturbed.
@@ -19,9 +20,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from rrp_arm._validation import as_real
+from rrp_arm.arm.forest import PayloadForest
 from rrp_arm.arm.kinematics import LIMIT_TOL
-from rrp_arm.arm.model import ArmModel, with_payload
-from rrp_arm.arm.parallel import ParallelDynamics
 from rrp_arm.arm.parameters import Q_LOWER, Q_UPPER
 from rrp_arm.control.base import Controller
 from rrp_arm.exceptions import ParameterError, ShapeError
@@ -33,33 +33,6 @@ MAX_STEPS = 1_000_000
 Observer = Callable[[int, np.ndarray, np.ndarray, np.ndarray, np.ndarray], None]
 """Called as ``observe(k, q, q̇, τ, alive)`` at every output sample k, arrays (3, n) and (n,);
 τ is the effort applied from that sample on. Frozen columns keep their last state."""
-
-
-class Plant:
-    """The simulated arms of a batch: one :class:`ParallelDynamics` per distinct payload.
-
-    Args:
-        arm: The arm; each column carries its own payload.
-        payloads: Payload of each column [kg], shape (n,).
-        threads: Threads of Pinocchio's parallel ABA.
-    """
-
-    def __init__(self, arm: ArmModel, payloads: Sequence[float], threads: int = 1) -> None:
-        masses = np.asarray(payloads, dtype=float)
-        self.n = len(masses)
-        self.groups: list[tuple[ParallelDynamics, np.ndarray]] = []
-        for M in np.unique(masses):
-            variant = arm if M == arm.payload_mass else with_payload(arm, float(M))
-            self.groups.append((ParallelDynamics(variant, threads), np.flatnonzero(masses == M)))
-
-    def aba(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
-        """Accelerations of every column, shape (3, n)."""
-        if len(self.groups) == 1:
-            return self.groups[0][0].aba(q, v, tau)
-        a = np.empty_like(q)
-        for dynamics, cols in self.groups:
-            a[:, cols] = dynamics.aba(q[:, cols], v[:, cols], tau[:, cols])
-        return a
 
 
 @dataclass(frozen=True)
@@ -129,7 +102,7 @@ def sampling_steps(dt: float, period: float, duration: float = 0.0) -> tuple[flo
 
 
 def integrate(
-    plant: Plant,
+    plant: PayloadForest,
     controllers: Sequence[tuple[Controller, np.ndarray]],
     q0: np.ndarray,
     qd0: np.ndarray,
@@ -141,7 +114,7 @@ def integrate(
     """Integrate a batch over the output grid t with fixed-step RK4.
 
     Args:
-        plant: The simulated arms.
+        plant: The simulated arms (one payload per column).
         controllers: Each controller with the columns it drives; every column has exactly one.
         q0: Initial joint positions, shape (3, n).
         qd0: Initial joint velocities, shape (3, n).

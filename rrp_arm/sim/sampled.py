@@ -10,11 +10,12 @@ import numpy as np
 import numpy.typing as npt
 
 from rrp_arm._validation import as_vector
+from rrp_arm.arm.forest import PayloadForest
 from rrp_arm.arm.kinematics import limit_violation
 from rrp_arm.arm.model import ArmModel
 from rrp_arm.control.base import Controller
 from rrp_arm.exceptions import ParameterError
-from rrp_arm.sim.fixed_step import Plant, integrate
+from rrp_arm.sim.fixed_step import integrate
 from rrp_arm.sim.result import (
     STATUS_COMPLETED,
     SimulationResult,
@@ -62,7 +63,7 @@ def simulate_sampled(
         q[k], qd[k], tau[k] = qs[:, 0], vs[:, 0], taus[:, 0]
 
     result = integrate(
-        Plant(arm, [arm.payload_mass]),
+        PayloadForest(arm, [arm.payload_mass]),
         [(controller, np.array([0]))],
         q0.reshape(3, 1),
         qd0.reshape(3, 1),

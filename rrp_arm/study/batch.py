@@ -8,15 +8,19 @@ sample, so a batch of a thousand costs no more memory than its states.
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
+from rrp_arm._process import fork_map
+from rrp_arm._validation import as_count
 from rrp_arm.arm import closed_form as cf
+from rrp_arm.arm.forest import PayloadForest
 from rrp_arm.arm.parallel import ParallelDynamics
 from rrp_arm.control import check_controller, make_controller
-from rrp_arm.sim.fixed_step import Plant, integrate
+from rrp_arm.sim.fixed_step import FixedStepResult, integrate
 from rrp_arm.study.scenarios import Setup, start_state
 
 
@@ -46,7 +50,7 @@ class BatchResult:
             before it is held.
         blowup_time: Time each simulation was frozen [s], NaN if never, shape (n,).
         limit_violation_time: First time each left the joint limits [s], NaN if never, (n,).
-        wall_s: Wall time of the integration [s].
+        wall_s: Wall time of the integration [s] (of the whole batch, for a part of one).
         evaluations: State-derivative evaluations per simulation (4 per step).
     """
 
@@ -57,6 +61,19 @@ class BatchResult:
     limit_violation_time: np.ndarray
     wall_s: float
     evaluations: int
+
+    def take(self, start: int, stop: int) -> BatchResult:
+        """The simulations ``start:stop`` of the batch (wall time and evaluations shared)."""
+        cols = slice(start, stop)
+        return BatchResult(
+            specs=self.specs[cols],
+            t=self.t,
+            ee_error_ratio=self.ee_error_ratio[:, cols],
+            blowup_time=self.blowup_time[cols],
+            limit_violation_time=self.limit_violation_time[cols],
+            wall_s=self.wall_s,
+            evaluations=self.evaluations,
+        )
 
     @property
     def final_error(self) -> np.ndarray:
@@ -88,8 +105,8 @@ def run_batch(
     Args:
         setup: The plan and the nominal arm (the controllers' model).
         specs: The simulations.
-        threads: Threads of Pinocchio's parallel algorithms.
-        progress: Called as ``progress(step, steps)``.
+        threads: Processes sharing the columns (forked; each runs Pinocchio on one thread).
+        progress: Called as ``progress(step, steps)`` (by this process's share).
 
     Returns:
         The batch's results.
@@ -97,21 +114,61 @@ def run_batch(
     Raises:
         UnknownNameError: A controller is not registered.
         PlanError: A start offset is unreachable.
+        ParameterError: ``threads`` is not an integer >= 1.
     """
     specs = tuple(specs)
+    threads = as_count("threads", threads, 1)
     for s in specs:
         check_controller(s.controller)
     starts = [start_state(setup, (0.0, 0.0, s.dz), f"dz = {s.dz:g} m") for s in specs]
     q0 = np.array([q for q, _ in starts]).T.reshape(3, -1)
     qd0 = np.array([qd for _, qd in starts]).T.reshape(3, -1)
-    nominal = ParallelDynamics(setup.arm, threads)
+    # Columns sorted by payload, then cut in one share per process: a payload's columns stay
+    # together, so each process's forests are as full as the whole batch's would be.
+    order = np.argsort([s.M for s in specs], kind="stable")
+    shares = [cols for cols in np.array_split(order, max(1, min(threads, len(specs)))) if len(cols)]
+
+    def run_share(cols: np.ndarray) -> tuple[np.ndarray, FixedStepResult]:
+        share = [specs[i] for i in cols]
+        report = progress if cols is shares[0] else None
+        return _integrate(setup, share, q0[:, cols], qd0[:, cols], report)
+
+    start = time.perf_counter()
+    parts = fork_map(run_share, shares)
+    wall_s = time.perf_counter() - start
+    error = np.empty((len(setup.samples.t), len(specs)))
+    blowup, violation = np.empty(len(specs)), np.empty(len(specs))
+    for cols, (share_error, result) in zip(shares, parts, strict=True):
+        error[:, cols] = share_error
+        blowup[cols] = result.blowup_time
+        violation[cols] = result.limit_violation_time
+    return BatchResult(
+        specs=specs,
+        t=np.array(setup.samples.t),
+        ee_error_ratio=error,
+        blowup_time=blowup,
+        limit_violation_time=violation,
+        wall_s=wall_s,
+        evaluations=max((result.evaluations for _, result in parts), default=0),
+    )
+
+
+def _integrate(
+    setup: Setup,
+    specs: Sequence[Spec],
+    q0: np.ndarray,
+    qd0: np.ndarray,
+    progress: Callable[[int, int], None] | None,
+) -> tuple[np.ndarray, FixedStepResult]:
+    """One process's share of a batch, on single-threaded Pinocchio: the error ratios (T, n)."""
+    nominal = ParallelDynamics(setup.arm, 1)
     names = np.array([s.controller for s in specs])
     controllers = [
         (make_controller(str(c), nominal, setup.plan, setup.config.control.gains), cols)
         for c in dict.fromkeys(names.tolist())
         if (cols := np.flatnonzero(names == c)).size
     ]
-    plant = Plant(setup.arm, [s.M for s in specs], threads)
+    plant = PayloadForest(setup.arm, [s.M for s in specs], 1)
     params, p_plan, length = setup.config.arm, setup.samples.p, setup.plan.length
     error = np.empty((len(setup.samples.t), len(specs)))
 
@@ -125,12 +182,4 @@ def run_batch(
         plant, controllers, q0, qd0, setup.samples.t, setup.config.control.period,
         observe=observe, progress=progress,
     )  # fmt: skip
-    return BatchResult(
-        specs=specs,
-        t=np.array(setup.samples.t),
-        ee_error_ratio=error,
-        blowup_time=result.blowup_time,
-        limit_violation_time=result.limit_violation_time,
-        wall_s=result.wall_s,
-        evaluations=result.evaluations,
-    )
+    return error, result

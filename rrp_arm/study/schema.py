@@ -28,6 +28,9 @@ Count = Annotated[int, Strict()]
 Flag = Annotated[bool, Strict()]
 Point = tuple[Number, Number, Number]
 
+MAX_THREADS = 256
+"""Most threads a sweep may ask for."""
+
 MAX_COUNT = 100_000
 """Most values a sweep's axis takes (its memory is bounded in ``RunConfig`` too)."""
 MAX_M = 1e6
@@ -160,6 +163,10 @@ class SweepConfig(Table):
     map_controllers: list[str] = key(
         lambda: ["open-loop", "computed-torque"], "controllers of the (dz, M) map"
     )
+    threads: Count = key(
+        0, "threads of Pinocchio's parallel algorithms; 0: the cores this process may run on",
+        ge=0, le=MAX_THREADS,
+    )  # fmt: skip
 
     _check_controllers = field_validator("controllers", "map_controllers")(_controllers)
 

@@ -2,8 +2,9 @@
 
 The grids and controllers come from ``[sweep]`` (defaults: δz ∈ [−2, 2] cm in 41 values and
 M ∈ [0.3, 0.8] kg in 51 for every controller; a 21 × 21 map over (δz, M) for the open loop and
-computed torque), plus the open loop's linearisation along the plan. Each sweep is one batch of
-:func:`rrp_arm.study.batch.run_batch`.
+computed torque), plus the open loop's linearisation along the plan. The three sweeps are one
+batch of :func:`rrp_arm.study.batch.run_batch`: the fixed cost of a step is shared by all their
+simulations, and the payloads of all three share the forests' calls.
 """
 
 from __future__ import annotations
@@ -14,12 +15,11 @@ from typing import Any
 
 import numpy as np
 
+from rrp_arm.arm.parallel import resolve_threads
 from rrp_arm.sim.linearise import Linearisation, linearise
 from rrp_arm.study.batch import BatchResult, Spec, run_batch
 from rrp_arm.study.scenarios import Setup
 from rrp_arm.study.schema import SweepConfig
-
-DEFAULT_THREADS = 2  # the project's machines have 2 cores
 
 Progress = Callable[[str, int, int], None]
 """Called as ``progress(label, done, total)`` while a sweep runs."""
@@ -41,6 +41,7 @@ class SweepResults:
         map: The (δz, M) map (columns: controller-major, then M-major, then δz).
         linearisation: Φ(t) along the plan.
         length: Path length ‖B − A‖ [m].
+        threads: Threads the batch ran on.
     """
 
     config: SweepConfig
@@ -49,6 +50,7 @@ class SweepResults:
     map: BatchResult
     linearisation: Linearisation
     length: float
+    threads: int
 
     @property
     def map_dz(self) -> np.ndarray:
@@ -81,7 +83,8 @@ class SweepResults:
                 "M": len(self.M.specs),
                 "map": len(self.map.specs),
             },  # fmt: skip
-            "wall_s": {"dz": self.dz.wall_s, "M": self.M.wall_s, "map": self.map.wall_s},
+            "wall_s": self.dz.wall_s,  # one batch for the three sweeps
+            "threads": self.threads,
             "controllers": worst,
             "linearisation": {
                 "sigma_max_position_block": lin.sigma_max,
@@ -156,32 +159,32 @@ def _rows(result: BatchResult, key: str, controller: str) -> np.ndarray:
 
 
 def run_sweeps(
-    setup: Setup, progress: Progress | None = None, threads: int = DEFAULT_THREADS
+    setup: Setup, progress: Progress | None = None, threads: int | None = None
 ) -> SweepResults:
-    """Run the three sweeps of ``[sweep]`` as three batches, and linearise the open loop.
+    """Run the three sweeps of ``[sweep]`` as one batch, and linearise the open loop.
 
     Args:
         setup: The plan and the nominal arm (the configuration's ``[control]`` gains apply).
         progress: Progress callback.
-        threads: Threads of Pinocchio's parallel algorithms.
+        threads: Threads of Pinocchio's parallel algorithms; None or 0 for ``[sweep] threads``
+            (whose 0 means the cores this process may run on).
 
     Returns:
         The results.
     """
     c = setup.config.sweep
     M0 = setup.config.arm.M
-
-    def batch(label: str, specs: list[Spec]) -> BatchResult:
-        report = None if progress is None else (lambda k, n: progress(label, k, n))
-        return run_batch(setup, specs, threads=threads, progress=report)
-
+    threads = resolve_threads(threads, c.threads)
     dz_values, M_values = grid(c.dz_min, c.dz_max, c.dz_count), grid(c.M_min, c.M_max, c.M_count)
-    dz = batch("start offset", [Spec(k, float(v), M0) for k in c.controllers for v in dz_values])
-    M = batch("payload", [Spec(k, 0.0, float(v)) for k in c.controllers for v in M_values])
     map_dz, map_M = grid(c.dz_min, c.dz_max, c.map_dz_count), grid(c.M_min, c.M_max, c.map_M_count)
-    plane = batch(
-        "map",
+    parts = (
+        [Spec(k, float(v), M0) for k in c.controllers for v in dz_values],
+        [Spec(k, 0.0, float(v)) for k in c.controllers for v in M_values],
         [Spec(k, float(d), float(m)) for k in c.map_controllers for m in map_M for d in map_dz],
     )
+    report = None if progress is None else (lambda k, n: progress("sweeps", k, n))
+    batch = run_batch(setup, [s for part in parts for s in part], threads=threads, progress=report)
+    ends = np.cumsum([0, *(len(part) for part in parts)])
+    dz, M, plane = (batch.take(int(a), int(b)) for a, b in zip(ends[:-1], ends[1:], strict=True))
     lin = linearise(setup.arm, setup.plan, setup.samples)
-    return SweepResults(c, dz, M, plane, lin, setup.plan.length)
+    return SweepResults(c, dz, M, plane, lin, setup.plan.length, threads)

@@ -1,0 +1,189 @@
+"""Forward dynamics of a batch whose columns carry different payloads, in few parallel calls.
+
+Pinocchio's ``abaInParallel`` runs one model over many states; a payload sweep needs many
+models (one per payload), and one call per payload costs its fixed overhead for a handful of
+states. Here copies of the arm, each with its own payload, stand side by side in one
+Pinocchio model (a *forest*: every copy hangs from the world, so ABA treats them as the
+independent arms they are, at the cost of one arm per copy). A batch is packed into a grid:
+a *row* is a copy of the arm with one payload, a *super-column* one state of a whole forest,
+and every ``width`` rows make one forest model. One ``abaInParallel`` call per forest advances
+``width × super-columns`` arms.
+
+The grid's shape is chosen per batch (:func:`layout`): few rows left empty, enough
+super-columns for every thread, few calls. Forests stay narrow because Pinocchio's ``Data``
+grows with the cube of the degrees of freedom (about 0.8 MB for 8 arms, 36 MB for 32).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from rrp_arm._validation import as_count
+from rrp_arm.arm.model import ArmModel, with_payload
+from rrp_arm.exceptions import ParameterError
+
+WIDTH = 8
+"""Arms per forest model: 24 degrees of freedom, ``Data`` of about 0.8 MB per thread."""
+
+DATA_BYTES = 800_000
+"""Memory of one forest's ``Data`` [bytes] (measured for :data:`WIDTH` arms)."""
+
+MAX_POOL_BYTES = 2**30
+"""Most memory the forests' model pools of one batch may take [bytes]."""
+
+CALL_COST = 6.0
+"""Fixed cost of one parallel call in arm-evaluations (about 6 µs against 1 µs per arm)."""
+
+MAX_SUPER_COLUMNS = 4096
+
+
+@dataclass(frozen=True)
+class Layout:
+    """Where each column of a batch sits in the forests' grid.
+
+    Attributes:
+        payloads: Payload of each row [kg], shape (rows,).
+        cell: Column of the batch in each cell, or -1 when empty, shape (rows, super_columns).
+    """
+
+    payloads: np.ndarray
+    cell: np.ndarray
+
+    @property
+    def rows(self) -> int:
+        """Copies of the arm in the grid."""
+        return int(self.cell.shape[0])
+
+    @property
+    def forests(self) -> int:
+        """Forest models (and parallel calls per evaluation)."""
+        return math.ceil(self.rows / WIDTH)
+
+    def pool_bytes(self, threads: int) -> int:
+        """Memory of the forests' model pools [bytes]."""
+        return self.forests * threads * DATA_BYTES
+
+
+def layout(payloads: Sequence[float] | np.ndarray, threads: int) -> Layout:
+    """Pack columns into rows of one payload and super-columns, at the least modelled cost.
+
+    A super-column count m gives payload k ``ceil(count_k / m)`` rows; the wall time is about
+    ``rows × ceil(m / threads)`` arm evaluations plus :data:`CALL_COST` per forest.
+
+    Args:
+        payloads: Payload of each column [kg], shape (n,).
+        threads: Threads sharing the super-columns.
+
+    Returns:
+        The grid.
+    """
+    masses = np.asarray(payloads, dtype=float)
+    values, inverse, counts = np.unique(masses, return_inverse=True, return_counts=True)
+    best_m, best_cost = 1, math.inf
+    for m in range(1, min(int(counts.max()), MAX_SUPER_COLUMNS) + 1):
+        rows = int(np.sum(-(-counts // m)))
+        cost = rows * math.ceil(m / threads) + CALL_COST * math.ceil(rows / WIDTH)
+        if cost < best_cost:
+            best_m, best_cost = m, cost
+    m = best_m
+    row_counts = -(-counts // m)
+    first_row = np.concatenate([[0], np.cumsum(row_counts)[:-1]])
+    cell = np.full((int(row_counts.sum()), m), -1)
+    for k, start in enumerate(first_row):
+        cols = np.flatnonzero(inverse == k)
+        cell.ravel()[start * m : start * m + len(cols)] = cols
+    return Layout(np.repeat(values, row_counts), cell)
+
+
+def forest_model(arm: ArmModel, payloads: Sequence[float] | np.ndarray) -> pin.Model:
+    """One Pinocchio model holding a copy of the arm per payload, each hanging from the world.
+
+    Joint ``j`` of copy ``k`` is named ``<name of joint j>_<k>``; its configuration occupies
+    ``q[3k : 3k + 3]``.
+    """
+    base = arm.model
+    forest = pin.Model()
+    forest.gravity = base.gravity
+    for k, M in enumerate(payloads):
+        inertias = with_payload(arm, float(M)).model.inertias
+        parent = 0
+        for j in range(1, base.njoints):
+            parent = forest.addJoint(
+                parent, base.joints[j], base.jointPlacements[j], f"{base.names[j]}_{k}"
+            )
+            forest.appendBodyToJoint(parent, inertias[j], pin.SE3.Identity())
+    return forest
+
+
+class PayloadForest:
+    """ABA on a (3, n) batch whose columns carry their own payloads.
+
+    Args:
+        arm: The arm (its geometry and rods; the payloads replace its payload).
+        payloads: Payload of each column [kg], shape (n,), each >= 0.
+        threads: Threads of Pinocchio's parallel ABA, >= 1.
+
+    Raises:
+        ParameterError: A payload is negative or not finite, ``threads`` is not a count, or
+            the model pools would take more than :data:`MAX_POOL_BYTES`.
+    """
+
+    def __init__(self, arm: ArmModel, payloads: Sequence[float], threads: int = 1) -> None:
+        self.threads = as_count("threads", threads, 1)
+        masses = np.asarray(payloads, dtype=float)
+        self.n = len(masses)
+        self.layout = layout(masses, self.threads) if self.n else Layout(masses, np.empty((0, 1)))
+        needed = self.layout.pool_bytes(self.threads)
+        if needed > MAX_POOL_BYTES:
+            raise ParameterError(
+                "payloads", f"{len(np.unique(masses))} distinct",
+                f"a batch whose model pools fit in {MAX_POOL_BYTES // 2**30} GiB "
+                f"({needed / 2**30:.3g} GiB needed: fewer distinct payloads, or fewer threads)",
+            )  # fmt: skip
+        self._single = None
+        if self.n == 1:  # one state: the serial algorithm, no pool to wake
+            model = with_payload(arm, float(masses[0])).model
+            self._single = (model, model.createData())
+            return
+        rows, m = self.layout.cell.shape
+        forests = self.layout.forests
+        # The last forest is filled up with copies at rest (payload 0, reading column n: q = 0).
+        cell = np.full((forests * WIDTH, m), -1)
+        cell[:rows] = self.layout.cell
+        slot_payloads = np.zeros(forests * WIDTH)
+        slot_payloads[:rows] = self.layout.payloads
+        self._pools = [
+            pin.ModelPool(
+                forest_model(arm, slot_payloads[f * WIDTH : (f + 1) * WIDTH]), self.threads
+            )
+            for f in range(forests)
+        ]
+        # Packed as (forest, super-column, arm, joint), C order: each forest's block is then a
+        # column-major (3 × WIDTH, m) matrix, which Pinocchio reads and writes in place. Empty
+        # cells read column 0 (any finite state will do; their results are never read).
+        order = cell.reshape(forests, WIDTH, m).transpose(0, 2, 1)
+        self._gather = np.where(order < 0, 0, order)
+        flat = order.ravel()
+        self._scatter = np.empty(self.n, dtype=int)
+        self._scatter[flat[flat >= 0]] = np.flatnonzero(flat >= 0)
+        self._packed = np.empty((4, forests, m, WIDTH, 3))  # q, v, tau in; q̈ out
+        self._calls = [
+            (pool, *(x[f].reshape(m, 3 * WIDTH).T for x in self._packed))
+            for f, pool in enumerate(self._pools)
+        ]
+
+    def aba(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """Accelerations q̈ of every column, shape (3, n)."""
+        if self._single is not None:
+            model, data = self._single
+            return pin.aba(model, data, q[:, 0], v[:, 0], tau[:, 0]).reshape(3, 1)
+        for k, x in enumerate((q, v, tau)):
+            np.take(x.T, self._gather, axis=0, out=self._packed[k])
+        for pool, q_f, v_f, tau_f, a_f in self._calls:
+            pin.abaInParallel(self.threads, pool, q_f, v_f, tau_f, a_f)
+        return self._packed[3].reshape(-1, 3)[self._scatter].T

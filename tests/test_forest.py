@@ -1,0 +1,61 @@
+"""Copies of the arm side by side in one model: the same accelerations as one model per payload."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from rrp_arm.arm.forest import WIDTH, PayloadForest, layout
+from rrp_arm.arm.model import with_payload
+from rrp_arm.exceptions import ParameterError
+
+
+def per_payload_aba(arm, payloads, q, v, tau) -> np.ndarray:
+    columns = []
+    for i, M in enumerate(payloads):
+        model = with_payload(arm, float(M)).model
+        columns.append(pin.aba(model, model.createData(), q[:, i], v[:, i], tau[:, i]))
+    return np.array(columns).T
+
+
+@pytest.mark.parametrize(
+    "payloads",
+    [
+        [0.5],  # one column: the serial algorithm
+        [0.5] * 7,  # one payload
+        [0.3, 0.4, 0.5] * 9,  # a few payloads, many columns each
+        list(np.linspace(0.3, 0.8, 51)) * 3,  # the payload sweep: more rows than one forest
+        [0.0, 1e-9, 2.0, 50.0],  # no payload, a tiny and a heavy one
+    ],
+    ids=["single", "one-payload", "three-payloads", "payload-sweep", "extremes"],
+)
+@pytest.mark.parametrize("threads", [1, 2])
+def test_forest_equals_one_model_per_payload(arm, payloads, threads):
+    rng = np.random.default_rng(7)
+    n = len(payloads)
+    q = rng.uniform([-3, -1.5, 0.0], [3, 1.5, 0.5], (n, 3)).T
+    v, tau = rng.uniform(-2, 2, (3, n)), rng.uniform(-20, 20, (3, n))
+    expected = per_payload_aba(arm, payloads, q, v, tau)
+    got = PayloadForest(arm, payloads, threads).aba(q, v, tau)
+    np.testing.assert_allclose(got, expected, rtol=1e-11, atol=1e-11 * np.abs(expected).max())
+
+
+def test_layout_places_every_column_once_with_its_payload():
+    rng = np.random.default_rng(3)
+    payloads = rng.choice([0.3, 0.5, 0.7, 0.9], 101)
+    grid = layout(payloads, threads=2)
+    cells = grid.cell[grid.cell >= 0]
+    assert sorted(cells.tolist()) == list(range(101))
+    rows = np.nonzero(grid.cell >= 0)[0]
+    np.testing.assert_array_equal(grid.payloads[rows], payloads[grid.cell[grid.cell >= 0]])
+    assert grid.forests == -(-grid.rows // WIDTH)
+    assert (grid.cell < 0).sum() < 0.25 * grid.cell.size  # few empty cells
+
+
+def test_a_batch_whose_pools_would_not_fit_is_refused(arm, monkeypatch):
+    monkeypatch.setattr("rrp_arm.arm.forest.MAX_POOL_BYTES", 10_000_000)
+    with pytest.raises(
+        ParameterError, match=r"payloads='200 distinct': expected a batch whose model pools fit"
+    ):
+        PayloadForest(arm, np.linspace(0.1, 1.0, 200), threads=2)
