@@ -16,14 +16,12 @@ What a user touches is re-exported here.
 
 import os
 
-# Pinocchio's parallel algorithms run on OpenMP. GNU OpenMP's idle threads spin for 300,000
-# rounds by default (about a millisecond): on a machine whose cores are busy, they take time
-# slices from the work. Sleeping at once (OMP_WAIT_POLICY=passive) costs a wake-up of about
-# 20 µs per call instead. A short spin (about 10 µs) keeps the next call of a step fast and then
-# sleeps. GNU OpenMP reads this once, when it loads, so it is set before anything imports
-# Pinocchio; a user's own settings win.
-if "OMP_WAIT_POLICY" not in os.environ:
-    os.environ.setdefault("GOMP_SPINCOUNT", "10000")
+# Pinocchio's parallel algorithms run on OpenMP, whose idle threads spin by default: on a machine
+# whose cores are busy, every small parallel call then waits for a time slice. rrp_arm's own
+# batches run single-threaded Pinocchio in worker processes; for a caller's parallel calls,
+# threads wait passively. GNU OpenMP reads this once, when it loads, so it is set before
+# anything imports Pinocchio; a user's own setting wins.
+os.environ.setdefault("OMP_WAIT_POLICY", "passive")
 
 from rrp_arm._version import __version__  # noqa: E402
 from rrp_arm.arm.dynamics import ArmDynamics, JointWrench  # noqa: E402

@@ -36,8 +36,8 @@ DATA_BYTES = 800_000
 MAX_POOL_BYTES = 2**30
 """Most memory the forests' model pools of one batch may take [bytes]."""
 
-CALL_COST = 6.0
-"""Fixed cost of one parallel call in arm-evaluations (about 6 µs against 1 µs per arm)."""
+CALL_COST = 16.0
+"""Fixed cost of one forest call, Python included, in arm evaluations (tuned with make bench)."""
 
 MAX_SUPER_COLUMNS = 4096
 
@@ -72,8 +72,9 @@ class Layout:
 def layout(payloads: Sequence[float] | np.ndarray, threads: int) -> Layout:
     """Pack columns into rows of one payload and super-columns, at the least modelled cost.
 
-    A super-column count m gives payload k ``ceil(count_k / m)`` rows; the wall time is about
-    ``rows × ceil(m / threads)`` arm evaluations plus :data:`CALL_COST` per forest.
+    A super-column count m gives payload k ``ceil(count_k / m)`` rows, in forests of
+    :data:`WIDTH` rows; the wall time is about ``WIDTH × ceil(m / threads)`` arm evaluations
+    plus :data:`CALL_COST` per forest.
 
     Args:
         payloads: Payload of each column [kg], shape (n,).
@@ -86,8 +87,9 @@ def layout(payloads: Sequence[float] | np.ndarray, threads: int) -> Layout:
     values, inverse, counts = np.unique(masses, return_inverse=True, return_counts=True)
     best_m, best_cost = 1, math.inf
     for m in range(1, min(int(counts.max()), MAX_SUPER_COLUMNS) + 1):
-        rows = int(np.sum(-(-counts // m)))
-        cost = rows * math.ceil(m / threads) + CALL_COST * math.ceil(rows / WIDTH)
+        forests = math.ceil(int(np.sum(-(-counts // m))) / WIDTH)
+        # Every forest computes all its WIDTH arms in every super-column, empty or not.
+        cost = forests * (WIDTH * math.ceil(m / threads) + CALL_COST)
         if cost < best_cost:
             best_m, best_cost = m, cost
     m = best_m
