@@ -154,7 +154,7 @@ class PayloadForest:
             return
         rows, m = self.layout.cell.shape
         forests = self.layout.forests
-        # The last forest is filled up with copies at rest (payload 0, reading column n: q = 0).
+        # The last forest is filled up with payload-free copies, which compute column 0 unread.
         cell = np.full((forests * WIDTH, m), -1)
         cell[:rows] = self.layout.cell
         slot_payloads = np.zeros(forests * WIDTH)
