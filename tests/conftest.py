@@ -70,11 +70,31 @@ def example_robot_urdf(filename: str) -> Path:
     return Path(dist.locate_file(matches[0]))
 
 
+def in_process(capsys, argv: list[str]) -> tuple[int, str, str]:
+    """Run the command line in this process: (exit code, stdout, stderr).
+
+    The same code path as the console script, without a new interpreter's start-up per case;
+    tests that need a process of its own (signals, races) start one.
+    """
+    from rrp_arm.app.cli import main
+
+    try:
+        code = main(argv)
+    except SystemExit as exc:  # argparse's own errors
+        code = exc.code
+    captured = capsys.readouterr()
+    return int(code or 0), captured.out, captured.err
+
+
+# Fixtures made once per worker that asks for them: keep their readers on one worker.
+SHARED_FIXTURES = {"report_dir": "report", "out": "run"}
+
+
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
-    # The full report is made once per worker that asks for it: keep its readers on one.
     for item in items:
-        if "report_dir" in getattr(item, "fixturenames", ()):
-            item.add_marker(pytest.mark.xdist_group("report"))
+        for fixture, group in SHARED_FIXTURES.items():
+            if fixture in getattr(item, "fixturenames", ()):
+                item.add_marker(pytest.mark.xdist_group(group))
 
 
 @pytest.fixture(scope="session")

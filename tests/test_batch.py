@@ -157,7 +157,8 @@ def test_sweep_grids_come_from_the_configuration():
     }  # fmt: skip
 
 
-def test_sweep_command_writes_tables_figures_and_summary(tmp_path):
+def test_sweep_command_writes_tables_and_summary(tmp_path):
+    # Tables only: the report's test reads the sweep figures that its full sweep draws.
     import subprocess
     import sys
 
@@ -167,7 +168,7 @@ def test_sweep_command_writes_tables_figures_and_summary(tmp_path):
     out = tmp_path / "sweep"
     result = subprocess.run(
         [sys.executable, "-m", "rrp_arm", "sweep", "--out", str(out),
-         "--config", str(tmp_path / "small.toml")],
+         "--config", str(tmp_path / "small.toml"), "--tables-only"],
         capture_output=True, text=True, check=False,
     )  # fmt: skip
     assert result.returncode == 0, result.stderr
@@ -177,7 +178,8 @@ def test_sweep_command_writes_tables_figures_and_summary(tmp_path):
     names = {p.name for p in out.iterdir()}
     for controller in ("open-loop", "pd", "computed-torque"):
         assert {f"dz_{controller}.csv", f"M_{controller}.csv"} <= names
-    assert {"map_open-loop.png", "map_computed-torque.png", "linearisation.png"} <= names
+    assert {"map_open-loop.csv", "map_computed-torque.csv", "linearisation.csv"} <= names
+    assert not any(name.endswith((".png", ".svg")) for name in names)
     rows = (out / "dz_computed-torque.csv").read_text().splitlines()
     assert rows[0] == "dz,final_ee_error_ratio,max_ee_error_ratio,limit_violation_time"
     assert len(rows) == 4

@@ -3,7 +3,7 @@ import subprocess
 import sys
 
 import pytest
-from conftest import COMMITTED_URDF
+from conftest import COMMITTED_URDF, in_process
 
 from rrp_arm.app.cli import main
 from rrp_arm.arm.parameters import ArmParameters
@@ -44,22 +44,22 @@ def test_check_table_and_json_out(tmp_path, capsys):
         (["frobnicate"], "invalid choice: 'frobnicate'"),
     ],
 )
-def test_bad_input_is_one_line_and_exit_2(args, message):
-    result = run(*args)
-    assert result.returncode == 2
-    lines = result.stderr.splitlines()
-    assert len(lines) == 1, result.stderr
+def test_bad_input_is_one_line_and_exit_2(capsys, args, message):
+    code, _, err = in_process(capsys, args)
+    assert code == 2
+    lines = err.splitlines()
+    assert len(lines) == 1, err
     assert message in lines[0]
     assert lines[0].startswith("rrp-arm")
-    assert "Traceback" not in result.stderr
+    assert "Traceback" not in err
 
 
-def test_check_against_a_different_urdf_exits_1(tmp_path):
+def test_check_against_a_different_urdf_exits_1(tmp_path, capsys):
     path = tmp_path / "heavier.urdf"
     path.write_text(render_urdf(ArmParameters(M=0.6)))
-    result = run("check", "--samples", "10", "--urdf", str(path), "--json")
-    assert result.returncode == 1
-    assert json.loads(result.stdout)["passed"] is False
+    code, out, _ = in_process(capsys, ["check", "--samples", "10", "--urdf", str(path), "--json"])
+    assert code == 1
+    assert json.loads(out)["passed"] is False
 
 
 def test_urdf_to_stdout_and_file(tmp_path):
@@ -71,10 +71,10 @@ def test_urdf_to_stdout_and_file(tmp_path):
     assert out.read_text() == COMMITTED_URDF.read_text()
 
 
-def test_urdf_out_in_missing_folder_leaves_nothing(tmp_path):
+def test_urdf_out_in_missing_folder_leaves_nothing(tmp_path, capsys):
     target = tmp_path / "missing" / "arm.urdf"
-    result = run("urdf", "--out", str(target))
-    assert result.returncode == 2
+    code, _, _ = in_process(capsys, ["urdf", "--out", str(target)])
+    assert code == 2
     assert not (tmp_path / "missing").exists()
 
 

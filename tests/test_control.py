@@ -149,7 +149,7 @@ def test_a_registered_toy_controller_runs_single_and_batched(setup, toy, tmp_pat
     assert single.ee_error_ratio[-1] > 1e-3  # it is a poor controller, and a real one
     # Through the command line: rrp-arm run, and a sweep whose [sweep] names it.
     out = tmp_path / "run"
-    assert main(["run", "nominal", "--controller", toy, "--out", str(out)]) == 0
+    assert main(["run", "nominal", "--controller", toy, "--tables-only", "--out", str(out)]) == 0
     summary = json.loads((out / "summary.json").read_text())
     record = summary["scenarios"]["nominal"]["controllers"][toy]
     assert record["final_ee_error_ratio"] == pytest.approx(single.ee_error_ratio[-1], rel=1e-12)
@@ -158,7 +158,8 @@ def test_a_registered_toy_controller_runs_single_and_batched(setup, toy, tmp_pat
         "M_count = 2\nmap_dz_count = 2\nmap_M_count = 2\n"
     )
     sweep = tmp_path / "sweep"
-    assert main(["sweep", "--out", str(sweep), "--config", str(tmp_path / "sweep.toml")]) == 0
+    argv = ["sweep", "--out", str(sweep), "--config", str(tmp_path / "sweep.toml"), "--tables-only"]
+    assert main(argv) == 0
     doc = json.loads((sweep / "summary.json").read_text())
     assert doc["simulations"] == {"dz": 3, "M": 2, "map": 4}
     assert list(doc["controllers"]) == [toy]

@@ -178,8 +178,9 @@ def test_failing_late_is_gone_the_output_is_checked_before_the_work(monkeypatch,
     def never(*args, **kwargs):
         raise AssertionError("the work started before the output was checked")
 
-    monkeypatch.setattr(commands, "run_sweeps", never)
-    monkeypatch.setattr(commands, "run_study", never)
+    # The simulating commands import their work when they run: patch where it is defined.
+    monkeypatch.setattr("rrp_arm.study.sweep.run_sweeps", never)
+    monkeypatch.setattr("rrp_arm.study.run.run_study", never)
     monkeypatch.setattr(commands, "run_check", never)
     for argv in (["sweep", "--out", "/nonexistent/x"], ["report", "--out", "/proc/x"],
                  ["run", "--out", "/nonexistent/x"],

@@ -8,6 +8,7 @@ import tomllib
 
 import pinocchio as pin
 import pytest
+from conftest import in_process
 
 import rrp_arm
 from rrp_arm.arm.parameters import ArmParameters
@@ -43,9 +44,9 @@ def results():
 
 @pytest.fixture(scope="module")
 def out(tmp_path_factory):
-    """One full `rrp-arm run` through the command line, figures included."""
+    """One `rrp-arm run` through the command line, tables only (the report has the figures)."""
     folder = tmp_path_factory.mktemp("run") / "out"
-    result = cli("run", "--out", str(folder))
+    result = cli("run", "--tables-only", "--out", str(folder))
     assert result.returncode == 0, result.stderr
     return folder
 
@@ -55,12 +56,11 @@ def test_run_writes_the_documented_files(out):
         [*SCENARIOS, ".rrp-arm", "plan", "summary.json"]
     )
     assert sorted(p.name for p in (out / ".rrp-arm").iterdir()) == ["lock", "manifest.json"]
-    assert {p.name for p in (out / "plan").iterdir()} == {"plan.csv"} | figures(PLAN_FIGURES)
+    assert {p.name for p in (out / "plan").iterdir()} == {"plan.csv"}
     for name in SCENARIOS:
         assert [p.name for p in (out / name).iterdir()] == ["open-loop"]
         files = {p.name for p in (out / name / "open-loop").iterdir()}
-        expected = {"simulation.csv", "efforts.csv", "animation.html"}
-        assert files == expected | figures(SIMULATION_FIGURES)
+        assert files == {"simulation.csv", "efforts.csv"}
 
 
 def test_csv_columns_and_rows(out):
@@ -109,9 +109,13 @@ def test_summary_json(out):
 
 def test_a_controller_writes_the_same_bytes_alone_or_with_the_others(tmp_path):
     alone, together = tmp_path / "alone", tmp_path / "all"
-    assert cli("run", "nominal", "--controller", "pd", "--out", str(alone)).returncode == 0
-    assert cli("run", "nominal", "--controller", "all", "--out", str(together)).returncode == 0
+    for folder, controller in ((alone, "pd"), (together, "all")):
+        result = cli("run", "nominal", "--controller", controller, "--tables-only",
+                     "--out", str(folder))  # fmt: skip
+        assert result.returncode == 0, result.stderr
     assert sorted(p.name for p in (together / "nominal").iterdir()) == sorted(CONTROLLERS)
+    # Tables only: no figure and no animation page.
+    assert {p.suffix for p in together.rglob("*") if p.is_file()} == {".csv", ".json", ""}
     for name in ("simulation.csv", "efforts.csv"):
         a = (alone / "nominal" / "pd" / name).read_bytes()
         assert a == (together / "nominal" / "pd" / name).read_bytes()
@@ -126,7 +130,7 @@ def test_a_scenario_defined_only_in_a_file_runs(tmp_path):
     )
     out = tmp_path / "out"
     result = cli("run", "my-case", "--config", str(tmp_path / "mine.toml"), "--out", str(out),
-                 "--controller", "computed-torque")  # fmt: skip
+                 "--controller", "computed-torque", "--tables-only")  # fmt: skip
     assert result.returncode == 0, result.stderr
     summary = json.loads((out / "summary.json").read_text())
     record = summary["scenarios"]["my-case"]
@@ -150,11 +154,11 @@ def test_outputs_are_byte_identical_between_runs(results, tmp_path):
     assert _without_timing(sa) == _without_timing(sb)
 
 
-def test_existing_folder_is_refused_and_left_alone(out):
+def test_existing_folder_is_refused_and_left_alone(out, capsys):
     before = (out / "summary.json").read_bytes()
-    result = cli("run", "nominal", "--out", str(out))
-    assert result.returncode == 2
-    assert result.stderr.splitlines() == [
+    code, _, err = in_process(capsys, ["run", "nominal", "--out", str(out)])
+    assert code == 2
+    assert err.splitlines() == [
         f"rrp-arm: error: cannot write {out}: the folder exists (use --force to replace what a "
         "run writes)"
     ]
@@ -207,35 +211,36 @@ def test_an_interrupted_run_leaves_no_folder(results, tmp_path, monkeypatch):
         (["config", "--config", "/no/such.toml"], None, "/no/such.toml: cannot read it"),
     ],
 )
-def test_bad_input_exits_2_with_one_line_and_writes_nothing(tmp_path, args, toml, message):
+def test_bad_input_exits_2_with_one_line_and_writes_nothing(tmp_path, capsys, args, toml, message):
     argv = list(args)
     if toml is not None:
         (tmp_path / "bad.toml").write_text(toml)
         argv += ["--config", str(tmp_path / "bad.toml")]
     if argv[0] == "run":
         argv += ["--out", str(tmp_path / "out")]
-    result = cli(*argv)
-    assert result.returncode == 2, result.stdout
-    lines = result.stderr.splitlines()
-    assert len(lines) == 1, result.stderr
+    code, out, err = in_process(capsys, argv)
+    assert code == 2, out
+    lines = err.splitlines()
+    assert len(lines) == 1, err
     assert message in lines[0]
-    assert "Traceback" not in result.stderr
+    assert "Traceback" not in err
     assert not (tmp_path / "out").exists()
 
 
-def test_urdf_of_another_arm_is_refused(tmp_path):
+def test_urdf_of_another_arm_is_refused(tmp_path, capsys):
     other = tmp_path / "long.urdf"
     other.write_text(render_urdf(ArmParameters(l2=0.3)))
-    result = cli("run", "nominal", "--urdf", str(other), "--out", str(tmp_path / "out"))
-    assert result.returncode == 2
-    assert "the [arm] parameters put it at" in result.stderr
+    argv = ["run", "nominal", "--urdf", str(other), "--out", str(tmp_path / "out")]
+    code, _, err = in_process(capsys, argv)
+    assert code == 2
+    assert "the [arm] parameters put it at" in err
     assert not (tmp_path / "out").exists()
 
 
-def test_config_prints_toml_that_reads_back():
-    result = cli("config")
-    assert result.returncode == 0
-    assert tomllib.loads(result.stdout)["solver"]["torque_interp"] == "exact"
+def test_config_prints_toml_that_reads_back(capsys):
+    code, out, _ = in_process(capsys, ["config"])
+    assert code == 0
+    assert tomllib.loads(out)["solver"]["torque_interp"] == "exact"
 
 
 def test_report_writes_check_and_markdown(report_dir):
@@ -254,13 +259,16 @@ def test_report_writes_check_and_markdown(report_dir):
         ct = summary["scenarios"][name]["controllers"]["computed-torque"]
         assert ct["final_ee_error_ratio"] < 1e-3
     assert (folder / "sweep" / "map_computed-torque.csv").exists()
-    for figure in PLAN_FIGURES:
-        assert (folder / "plan" / f"{figure}.png").exists()
+    sweep_figures = ("dz", "M", "map_open-loop", "map_computed-torque", "linearisation")
+    assert figures(sweep_figures) <= {p.name for p in (folder / "sweep").iterdir()}
+    # Every documented file, and nothing else.
+    assert {p.name for p in (folder / "plan").iterdir()} == {"plan.csv"} | figures(PLAN_FIGURES)
     for name in SCENARIOS:
+        assert sorted(p.name for p in (folder / name).iterdir()) == sorted(CONTROLLERS)
         for controller in CONTROLLERS:
-            assert (folder / name / controller / "simulation.csv").exists()
-            for figure in SIMULATION_FIGURES:
-                assert (folder / name / controller / f"{figure}.png").exists()
+            files = {p.name for p in (folder / name / controller).iterdir()}
+            expected = {"simulation.csv", "efforts.csv", "animation.html"}
+            assert files == expected | figures(SIMULATION_FIGURES), (name, controller)
 
 
 def _without_timing(document):
@@ -271,27 +279,25 @@ def _without_timing(document):
     return document
 
 
-def test_two_reports_write_the_same_csv_and_json_bytes(report_dir, tmp_path):
-    # The second report sweeps a 3 × 3 grid (the sweeps' own reproducibility, whatever the
-    # process count, is test_batch's): everything else must match the full report's bytes.
-    (tmp_path / "small.toml").write_text(
-        "[sweep]\ndz_count = 3\nM_count = 3\nmap_dz_count = 3\nmap_M_count = 3\n"
-    )
-    second = tmp_path / "again"
-    result = cli("report", "--out", str(second), "--config", str(tmp_path / "small.toml"))
+def test_run_and_check_write_the_reports_csv_and_json_bytes(report_dir, tmp_path):
+    # The report's study and checker, made again by `run --controller all` and `check`, in other
+    # processes: the same bytes (the sweeps' own reproducibility, whatever the process count, is
+    # test_batch's).
+    again = tmp_path / "again"
+    result = cli("run", "--controller", "all", "--tables-only", "--out", str(again))
     assert result.returncode == 0, result.stderr
     files = sorted(
         p.relative_to(report_dir) for p in report_dir.rglob("*.csv") if "sweep" not in p.parts
     )
     assert len(files) == 19  # the plan, and 9 simulations' states and efforts
+    assert sorted(p.relative_to(again) for p in again.rglob("*.csv")) == files
     for name in files:
-        assert (second / name).read_bytes() == (report_dir / name).read_bytes(), name
-    # rrp-arm's own record (.rrp-arm/manifest.json) names inodes and times: not an output.
-    outputs = [p for p in report_dir.rglob("*.json") if not {".rrp-arm", "sweep"} & set(p.parts)]
-    for name in sorted(p.relative_to(report_dir) for p in outputs):
-        a, b = (json.loads((d / name).read_text()) for d in (report_dir, second))
-        for doc in (a, b):
-            doc.get("config", {}).pop("sweep", None)
+        assert (again / name).read_bytes() == (report_dir / name).read_bytes(), name
+    check = tmp_path / "check.json"
+    assert cli("check", "--json-out", str(check)).returncode == 0
+    for name, b in (("summary.json", again / "summary.json"), ("check.json", check)):
+        a = json.loads((report_dir / name).read_text())
+        b = json.loads(b.read_text())
         assert _without_timing(a) == _without_timing(b), name
         # Only the timing fields differ, and the rest is byte-for-byte the same layout.
         assert json.dumps(_without_timing(a)) == json.dumps(_without_timing(b))

@@ -116,8 +116,8 @@ def test_a_live_viewer_left_open_stops_its_server_at_exit():
 
 def test_a_signal_during_a_run_leaves_the_previous_results_whole(tmp_path):
     out = tmp_path / "out"
-    first = subprocess.run([sys.executable, "-m", "rrp_arm", "run", "nominal", "--out", str(out)],
-                           capture_output=True, text=True)  # fmt: skip
+    argv = [sys.executable, "-m", "rrp_arm", "run", "nominal", "--tables-only", "--out", str(out)]
+    first = subprocess.run(argv, capture_output=True, text=True)
     assert first.returncode == 0, first.stderr
     before = {p: p.read_bytes() for p in out.rglob("*.csv")}
     proc = start("run", "--controller", "all", "--out", str(out), "--force")

@@ -73,8 +73,29 @@ def lagrangian():
     return sp.expand(T), sp.expand(U)
 
 
+C1, S1, C2, S2 = sp.symbols("c1 s1 c2 s2", real=True)
+_CIRCLE = {sp.cos(t1): C1, sp.sin(t1): S1, sp.cos(t2): C2, sp.sin(t2): S2}
+
+
 def _is_zero(expr):
-    return sp.simplify(sp.expand_trig(sp.expand(expr))) == 0
+    """Whether expr is 0 for all angles and parameters: exactly, and without sp.simplify.
+
+    With c = cos θ and s = sin θ, expr is a polynomial; reduced by s² = 1 − c² it has the form
+    a + b s in each angle, which is 0 on the whole circle only if its coefficients are.
+    """
+    poly = sp.Poly(sp.expand(sp.expand_trig(sp.expand(expr)).subs(_CIRCLE)), S1, S2)
+    reduced = sum(
+        (
+            coeff
+            * S1 ** (a % 2)
+            * (1 - C1**2) ** (a // 2)
+            * S2 ** (b % 2)
+            * (1 - C2**2) ** (b // 2)
+            for (a, b), coeff in poly.terms()
+        ),
+        sp.Integer(0),
+    )
+    return sp.expand(reduced) == 0
 
 
 def _symbolic(entries_fn, *args):

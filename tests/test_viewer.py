@@ -8,6 +8,7 @@ import time
 import numpy as np
 import pytest
 import umsgpack
+from conftest import in_process
 
 from rrp_arm.io.animation import ANIMATION_FPS, ArmScene, RecordingWindow, recorded_visualizer
 from rrp_arm.io.writers import scenario_animation
@@ -137,8 +138,8 @@ def test_view_gives_up_on_a_silent_zmq_url():
         (["--controller", "pid"], "argument --controller: invalid choice: 'pid'"),
     ],
 )
-def test_view_bad_arguments(args, message):
-    result = view(*args)
-    assert result.returncode == 2
-    lines = result.stderr.splitlines()
-    assert len(lines) == 1 and message in lines[0], result.stderr
+def test_view_bad_arguments(capsys, args, message):
+    code, _, err = in_process(capsys, ["view", *args, "--no-open"])
+    assert code == 2
+    lines = err.splitlines()
+    assert len(lines) == 1 and message in lines[0], err

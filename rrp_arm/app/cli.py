@@ -139,6 +139,7 @@ def _build_parser() -> argparse.ArgumentParser:
         default="open-loop",
         help="controller of the simulated arm (default open-loop; all: every one)",
     )
+    _add_tables_only(run)
     run.set_defaults(handler=commands.cmd_run)
 
     report = sub.add_parser(
@@ -210,6 +211,7 @@ def _build_parser() -> argparse.ArgumentParser:
         help="processes sharing the sweeps (default: [sweep] threads, whose 0 means the cores "
         "this process may run on)",
     )
+    _add_tables_only(sweep)
     sweep.set_defaults(handler=commands.cmd_sweep, torque_interp=None)
 
     config = sub.add_parser(
@@ -242,6 +244,15 @@ def _add_run_options(parser: argparse.ArgumentParser, default_out: str) -> None:
         "--torque-interp",
         choices=_choices(SolverConfig, "torque_interp"),
         help="override [solver] torque_interp: exact, or linear (the report's method)",
+    )
+
+
+def _add_tables_only(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--tables-only",
+        action="store_true",
+        help="write the CSV tables and summary.json only: no figures, no animation pages "
+        "(for scripts that read the numbers; much faster)",
     )
 
 

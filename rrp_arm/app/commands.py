@@ -12,21 +12,25 @@ import sys
 import time
 import webbrowser
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from rrp_arm.app.background import SweepsInBackground
 from rrp_arm.app.progress import terminal_progress
 from rrp_arm.arm.parallel import resolve_threads
 from rrp_arm.arm.urdf import render_urdf
 from rrp_arm.io.atomic import check_output_file, write_output_file
 from rrp_arm.io.output_folder import OutputFolder
 from rrp_arm.io.tables import json_text
-from rrp_arm.io.writers import write_report, write_study, write_sweeps
 from rrp_arm.study.config import RunConfig
 from rrp_arm.study.config_file import dump_toml, load_config
-from rrp_arm.study.run import StudyResults, resolve_controllers, run_study
-from rrp_arm.study.scenarios import check_scenarios, prepare, run_scenario
-from rrp_arm.study.sweep import SweepResults, run_sweeps
 from rrp_arm.verify.checker import run_check
+
+if TYPE_CHECKING:
+    from rrp_arm.study.run import StudyResults
+    from rrp_arm.study.sweep import SweepResults
+
+# The simulating commands import the simulation, the figures and the sweeps when they run (SciPy's
+# integrators and Matplotlib take a second to load): --help, check, config, urdf and bad input
+# answer without them.
 
 EXIT_OK = 0
 EXIT_FAILED = 1
@@ -62,13 +66,18 @@ def _threads(args: argparse.Namespace, config: RunConfig) -> int:
 
 def cmd_run(args: argparse.Namespace) -> int:
     """``rrp-arm run``: simulate the scenarios under the controllers; write DIR."""
+    from rrp_arm.io.writers import write_study
+    from rrp_arm.study.run import resolve_controllers, run_study
+    from rrp_arm.study.scenarios import check_scenarios
+
     config = _load_run_config(args)
     names = tuple(args.scenarios) or tuple(config.scenarios)
     check_scenarios(config, names)
     controllers = resolve_controllers(args.controller)
     with OutputFolder(args.out, force=args.force) as output:  # before the work: fail fast
         results = run_study(config, names, controllers, urdf=args.urdf)
-        write_study(results, output.stage)
+        tables_only = args.tables_only
+        write_study(results, output.stage, plots=not tables_only, animations=not tables_only)
         output.commit()
     _print_results(results, args.out)
     return EXIT_OK
@@ -76,6 +85,10 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 def cmd_report(args: argparse.Namespace) -> int:
     """``rrp-arm report``: checker, scenarios, controllers and sweeps; write DIR and report.md."""
+    from rrp_arm.app.background import SweepsInBackground
+    from rrp_arm.io.writers import write_report
+    from rrp_arm.study.run import resolve_controllers, run_study
+
     config = _load_run_config(args)
     threads = _threads(args, config)
     with (
@@ -96,6 +109,8 @@ def cmd_view(args: argparse.Namespace) -> int:
     """``rrp-arm view``: the live meshcat viewer, until Ctrl-C."""
     from rrp_arm.app.live import LiveViewer, ViewerError
     from rrp_arm.io.animation import meshcat_available
+    from rrp_arm.study.run import resolve_controllers
+    from rrp_arm.study.scenarios import check_scenarios, prepare, run_scenario
 
     config = _load_run_config(args)
     if args.scenario is not None:
@@ -159,12 +174,16 @@ def _print_sweep(results: SweepResults, out: Path) -> None:
 
 def cmd_sweep(args: argparse.Namespace) -> int:
     """``rrp-arm sweep``: the sensitivity sweeps and the linearisation; write DIR."""
+    from rrp_arm.io.writers import write_sweeps
+    from rrp_arm.study.scenarios import prepare
+    from rrp_arm.study.sweep import run_sweeps
+
     config = _load_run_config(args)
     with OutputFolder(args.out, force=args.force) as output:
         setup = prepare(config, args.urdf)
         threads = _threads(args, config)
         results = run_sweeps(setup, terminal_progress(), threads=threads)
-        write_sweeps(results, output.stage, processes=threads)
+        write_sweeps(results, output.stage, plots=not args.tables_only, processes=threads)
         output.commit()
     _print_sweep(results, args.out)
     return EXIT_OK

@@ -9,11 +9,12 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from rrp_arm.study.scenarios import ScenarioResult, Setup
+if TYPE_CHECKING:  # annotations only: JSON and CSV text need no simulation code
+    from rrp_arm.study.scenarios import ScenarioResult, Setup
 
 PLAN_COLUMNS = (
     "t", "q1", "q2", "q3", "dq1", "dq2", "dq3", "ddq1", "ddq2", "ddq3",
