@@ -18,7 +18,9 @@ from rrp_arm.study.scenarios import prepare, run_scenario, start_state
 from rrp_arm.study.sweep import run_sweeps
 
 CASES = {(0.0, 0.5): "nominal", (0.01, 0.5): "perturbed-start", (0.0, 0.6): "heavy-payload"}
-SMALL_SWEEP = {"dz_count": 3, "M_count": 3, "map_dz_count": 3, "map_M_count": 3}
+SMALL_SWEEP = {
+    "dz_count": 3, "M_count": 3, "map_dz_count": 3, "map_M_count": 3, "gamma_count": 3,
+}  # fmt: skip
 
 
 @pytest.fixture(scope="module")
@@ -144,7 +146,7 @@ def test_sweep_grids_come_from_the_configuration():
     config = from_dict({"sweep": SMALL_SWEEP | {"controllers": ["open-loop", "computed-torque"]}})
     sweeps = run_sweeps(prepare(config), threads=1)
     doc = sweeps.to_document()
-    assert doc["simulations"] == {"dz": 6, "M": 6, "map": 18}
+    assert doc["simulations"] == {"dz": 6, "M": 6, "map": 18, "gamma": 0}  # no adaptive
     assert [s.dz for s in sweeps.dz.specs[:3]] == [-0.02, 0.0, 0.02]
     assert [s.M for s in sweeps.M.specs[:3]] == [0.3, 0.55, 0.8]
     assert list(doc["controllers"]) == ["open-loop", "computed-torque"]
@@ -174,10 +176,11 @@ def test_sweep_command_writes_tables_and_summary(tmp_path):
     assert result.returncode == 0, result.stderr
     assert result.stderr == ""  # no progress bar when stderr is not a terminal
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["simulations"] == {"dz": 9, "M": 9, "map": 18}
+    assert summary["simulations"] == {"dz": 12, "M": 12, "map": 18, "gamma": 3}
     names = {p.name for p in out.iterdir()}
-    for controller in ("open-loop", "pd", "computed-torque"):
+    for controller in ("open-loop", "pd", "computed-torque", "adaptive"):
         assert {f"dz_{controller}.csv", f"M_{controller}.csv"} <= names
+    assert "gamma_adaptive.csv" in names
     assert {"map_open-loop.csv", "map_computed-torque.csv", "linearisation.csv"} <= names
     assert not any(name.endswith((".png", ".svg")) for name in names)
     rows = (out / "dz_computed-torque.csv").read_text().splitlines()

@@ -15,7 +15,7 @@ def test_default_toml_has_every_key_and_reads_back():
     text = dump_toml(RunConfig())
     doc = tomllib.loads(text)
     assert list(doc) == ["arm", "plan", "solver", "control", "sweep", "scenarios"]
-    assert list(doc["control"]) == ["omega_n", "zeta", "period", "continuous"]
+    assert list(doc["control"]) == ["omega_n", "zeta", "period", "continuous", "gamma"]
     assert list(doc["arm"]) == ["l1", "l2", "l", "l4", "d", "rho", "M", "g"]
     assert list(doc["plan"]) == ["A", "B", "T", "profile", "dt"]
     assert list(doc["solver"]) == ["rtol", "atol", "torque_interp"]

@@ -84,9 +84,11 @@ def test_controllers_work_on_batches(setup, nominal):
     qd = rng.normal(0, 0.1, (3, 5))
     for name in controller_names():
         ctl = make_controller(name, nominal, setup.plan)
+        ctl.reset(5)  # a controller with an estimate keeps one per column
         batch = ctl.efforts(0.3, q, qd)
         assert batch.shape == (3, 5)
         for j in range(5):
+            ctl.reset(1)
             single = ctl.efforts(0.3, q[:, j : j + 1], qd[:, j : j + 1])
             np.testing.assert_allclose(batch[:, j : j + 1], single, rtol=1e-13, atol=1e-12)
 
@@ -161,7 +163,7 @@ def test_a_registered_toy_controller_runs_single_and_batched(setup, toy, tmp_pat
     argv = ["sweep", "--out", str(sweep), "--config", str(tmp_path / "sweep.toml"), "--tables-only"]
     assert main(argv) == 0
     doc = json.loads((sweep / "summary.json").read_text())
-    assert doc["simulations"] == {"dz": 3, "M": 2, "map": 4}
+    assert doc["simulations"] == {"dz": 3, "M": 2, "map": 4, "gamma": 0}
     assert list(doc["controllers"]) == [toy]
     assert (sweep / f"dz_{toy}.csv").exists() and (sweep / f"map_{toy}.csv").exists()
     capsys.readouterr()

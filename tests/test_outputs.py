@@ -14,13 +14,13 @@ import rrp_arm
 from rrp_arm.arm.parameters import ArmParameters
 from rrp_arm.arm.urdf import render_urdf
 from rrp_arm.io import writers
-from rrp_arm.io.layout import PLAN_FIGURES, SIMULATION_FIGURES
+from rrp_arm.io.layout import ESTIMATE_FIGURES, PLAN_FIGURES, SIMULATION_FIGURES
 from rrp_arm.io.tables import PLAN_COLUMNS, SIMULATION_COLUMNS
 from rrp_arm.study.config import RunConfig
 from rrp_arm.study.run import TIMING_FIELDS, StudyResults, run_study
 
 SCENARIOS = ("nominal", "perturbed-start", "heavy-payload")
-CONTROLLERS = ("open-loop", "pd", "computed-torque")
+CONTROLLERS = ("open-loop", "pd", "computed-torque", "adaptive")
 
 
 def figures(names):
@@ -259,7 +259,8 @@ def test_report_writes_check_and_markdown(report_dir):
         ct = summary["scenarios"][name]["controllers"]["computed-torque"]
         assert ct["final_ee_error_ratio"] < 1e-3
     assert (folder / "sweep" / "map_computed-torque.csv").exists()
-    sweep_figures = ("dz", "M", "map_open-loop", "map_computed-torque", "linearisation")
+    sweep_figures = ("dz", "M", "map_open-loop", "map_computed-torque", "linearisation",
+                     "gamma_adaptive")  # fmt: skip
     assert figures(sweep_figures) <= {p.name for p in (folder / "sweep").iterdir()}
     # Every documented file, and nothing else.
     assert {p.name for p in (folder / "plan").iterdir()} == {"plan.csv"} | figures(PLAN_FIGURES)
@@ -268,7 +269,10 @@ def test_report_writes_check_and_markdown(report_dir):
         for controller in CONTROLLERS:
             files = {p.name for p in (folder / name / controller).iterdir()}
             expected = {"simulation.csv", "efforts.csv", "animation.html"}
-            assert files == expected | figures(SIMULATION_FIGURES), (name, controller)
+            expected |= figures(SIMULATION_FIGURES)
+            if controller == "adaptive":
+                expected |= figures(ESTIMATE_FIGURES)
+            assert files == expected, (name, controller)
 
 
 def _without_timing(document):
@@ -289,7 +293,7 @@ def test_run_and_check_write_the_reports_csv_and_json_bytes(report_dir, tmp_path
     files = sorted(
         p.relative_to(report_dir) for p in report_dir.rglob("*.csv") if "sweep" not in p.parts
     )
-    assert len(files) == 19  # the plan, and 9 simulations' states and efforts
+    assert len(files) == 25  # the plan, and 12 simulations' states and efforts
     assert sorted(p.relative_to(again) for p in again.rglob("*.csv")) == files
     for name in files:
         assert (again / name).read_bytes() == (report_dir / name).read_bytes(), name

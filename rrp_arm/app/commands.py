@@ -162,7 +162,8 @@ def _print_sweep(results: SweepResults, out: Path) -> None:
     sims = s["simulations"]
     print(
         f"{sum(sims.values())} simulations in {s['wall_s']:.2f} s ({s['threads']} processes): "
-        f"start offset {sims['dz']}, payload {sims['M']}, map {sims['map']}"
+        f"start offset {sims['dz']}, payload {sims['M']}, map {sims['map']}, "
+        f"adaptive gain {sims['gamma']}"
     )
     sigma = lin["sigma_max_position_block"]
     print(

@@ -223,3 +223,34 @@ def with_payload(arm: ArmModel, M: float) -> ArmModel:
         payload_mass=float(M),
         source=f"{arm.source} (payload {float(M)!r} kg)",
     )
+
+
+def unit_payload(arm: ArmModel) -> ArmModel:
+    """The arm's kinematics with every body massless but a 1 kg payload at the tip.
+
+    The dynamics are linear in the payload mass M, so this model's efforts (RNEA, gravity, ...)
+    are the payload's regressor column: the arm with payload M is the payload-free arm plus M
+    times this one. Only inverse dynamics make sense on it (its mass matrix is singular).
+
+    Args:
+        arm: The loaded arm.
+
+    Returns:
+        A new :class:`ArmModel` (``payload_mass`` 1.0); ``arm`` is not modified.
+    """
+    model = arm.model.copy()
+    frame_id = model.getFrameId(PAYLOAD_JOINT)
+    frame = model.frames[frame_id]
+    for joint_id in range(1, model.njoints):
+        model.inertias[joint_id] = pin.Inertia.Zero()
+    unit = pin.Inertia(1.0, frame.inertia.lever.copy(), np.zeros((3, 3)))
+    model.inertias[frame.parentJoint] = frame.placement.act(unit)
+    frame.inertia = unit
+    model.frames[frame_id] = frame
+    return ArmModel(
+        model=model,
+        visual_model=arm.visual_model,
+        ee_frame_id=arm.ee_frame_id,
+        payload_mass=1.0,
+        source=f"{arm.source} (1 kg payload alone)",
+    )

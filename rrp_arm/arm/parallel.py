@@ -73,6 +73,26 @@ class ParallelDynamics:
         out = pin.abaInParallel(self.threads, self._parallel(), q, v, tau)
         return np.reshape(out, (3, -1))
 
+    def passivity_terms(
+        self, q: np.ndarray, v: np.ndarray, v_ref: np.ndarray, a_ref: np.ndarray
+    ) -> np.ndarray:
+        """H(q) a_ref + C(q, v) v_ref + G(q), C with Christoffel symbols, shape (3, n).
+
+        RNEA gives the quadratic form C(q, v) v only; with Christoffel symbols C(q, x) y is
+        symmetric in x and y, so polarisation recovers it from two RNEA calls:
+        C(q, v) v_ref = (RNEA(q, v + v_ref, 0) − RNEA(q, v − v_ref, 0)) / 4 (gravity cancels).
+        This C makes Ḣ − 2C skew-symmetric, which passivity-based control needs.
+
+        Args:
+            q: Joint positions, shape (3, n).
+            v: Joint velocities (those C is taken at), shape (3, n).
+            v_ref: Velocities C multiplies, shape (3, n).
+            a_ref: Accelerations H multiplies, shape (3, n).
+        """
+        zero = np.zeros_like(q)
+        plus, minus = self.rnea(q, v + v_ref, zero), self.rnea(q, v - v_ref, zero)
+        return self.rnea(q, zero, a_ref) + 0.25 * (plus - minus)
+
     def gravity(self, q: np.ndarray) -> np.ndarray:
         """Generalised gravity G(q), shape (3, n)."""
         zero = np.zeros_like(q)

@@ -1,7 +1,7 @@
 """Controllers: one interface on batches of states, one module per control law, one registry.
 
 Importing this package registers the built-in controllers, in this order: ``open-loop``,
-``pd``, ``computed-torque``. A new controller is one module defining a
+``pd``, ``computed-torque``, ``adaptive``. A new controller is one module defining a
 :class:`~rrp_arm.control.base.Controller` subclass decorated with
 :func:`~rrp_arm.control.registry.register`, imported here.
 """
@@ -12,6 +12,7 @@ from rrp_arm.control.base import Controller, Gains
 from rrp_arm.control.open_loop import OpenLoop
 from rrp_arm.control.pd import PD
 from rrp_arm.control.computed_torque import ComputedTorque
+from rrp_arm.control.adaptive import Adaptive
 
 # isort: on
 from rrp_arm.control.registry import (
@@ -24,6 +25,7 @@ from rrp_arm.control.registry import (
 
 __all__ = [
     "PD",
+    "Adaptive",
     "ComputedTorque",
     "Controller",
     "Gains",

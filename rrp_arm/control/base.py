@@ -32,15 +32,18 @@ class Gains:
     Attributes:
         omega_n: Natural frequency [rad/s].
         zeta: Damping ratio [-].
+        gamma: Adaptation gain of the adaptive controller's payload estimate [kg²/J].
     """
 
     omega_n: float = 50.0
     zeta: float = 1.0
+    gamma: float = 10.0
 
     def __post_init__(self) -> None:
-        """Refuse gains that are not finite and positive."""
+        """Refuse gains that are not finite and positive (γ: not negative)."""
         for name in ("omega_n", "zeta"):
             as_real(name, getattr(self, name), "a finite number > 0", gt=0.0)
+        as_real("gamma", self.gamma, "a finite number >= 0 [kg²/J]", ge=0.0)
         # The gains are ω_n² and 2ζω_n: they must be finite too.
         if not (math.isfinite(self.kp) and math.isfinite(self.kd)):
             raise ParameterError(
@@ -71,6 +74,9 @@ class Controller(ABC):
 
     name: ClassVar[str]
     feedback: ClassVar[bool] = True
+    stateful: ClassVar[bool] = False
+    """Whether its efforts depend on its past (an estimate updated at every sample): such a
+    controller runs sampled only, never under [control] continuous."""
 
     def __init__(self, nominal: ParallelDynamics, plan: StraightLinePlan, gains: Gains) -> None:
         self.nominal = nominal
@@ -79,6 +85,10 @@ class Controller(ABC):
 
     def reset(self, n: int) -> None:  # noqa: B027 (an optional hook, not abstract)
         """Prepare for a run of ``n`` simulations (controllers with internal state size it)."""
+
+    def estimates(self) -> dict[str, np.ndarray]:
+        """What the controller has estimated so far, per column, each of shape (n,)."""
+        return {}
 
     @abstractmethod
     def efforts(self, t: float, q: np.ndarray, qd: np.ndarray) -> np.ndarray:

@@ -28,7 +28,9 @@ REPORT_FILE = "report.md"
 CHECK_FILE = "check.json"
 PLAN_FIGURES: tuple[str, ...] = ("torques", "reaction_force")
 SIMULATION_FIGURES: tuple[str, ...] = ("joints", "ee_error")
-"""Base names of the figures (each written as .png and .svg)."""
+ESTIMATE_FIGURES: tuple[str, ...] = ("payload_estimate",)
+"""Base names of the figures (each written as .png and .svg); a controller that estimates
+(adaptive) adds ESTIMATE_FIGURES to its runs."""
 
 
 def run_folder(scenario: str, controller: str) -> Path:

@@ -226,11 +226,40 @@ def plot_ee_error(result: ScenarioResult, folder: Path) -> list[Path]:
     return save(fig, folder, "ee_error")
 
 
+def plot_payload_estimate(result: ScenarioResult, folder: Path) -> list[Path]:
+    """The adaptive controller's payload estimate M̂(t) against the simulated payload."""
+    sim = result.simulation
+    M_hat = sim.estimates["M_hat"]
+    fig = Figure(figsize=(8, 6.5), layout="constrained")
+    ax_M, ax_error = fig.subplots(2, 1, sharex=True)
+    lines = ax_M.plot(sim.t, M_hat, color="C0")
+    lines.append(ax_M.axhline(result.payload, color="0.4", ls="--", lw=1))
+    ax_M.set_ylabel(r"$\hat M$ [kg]")
+    ax_M.grid(True, alpha=0.3)
+    relative = np.maximum(np.abs(M_hat - result.payload) / max(result.payload, 1e-300), ERROR_FLOOR)
+    ax_error.semilogy(sim.t, relative, color="C1")
+    ax_error.set_ylabel(r"$|\hat M - M| \,/\, M$ [-]")
+    ax_error.set_xlabel("t [s]")
+    ax_error.grid(True, which="both", alpha=0.3)
+    labels = [r"estimate $\hat M(t)$", f"simulated payload M = {result.payload:g} kg"]
+    legend_below(fig, lines, labels, ncol=2)
+    fig.suptitle(
+        f"{result.name}, {result.controller}: payload estimate, "
+        f"final {M_hat[-1]:.5g} kg ({(M_hat[-1] - result.payload) / result.payload:+.2e})"
+        if result.payload > 0
+        else f"{result.name}, {result.controller}: payload estimate, final {M_hat[-1]:.5g} kg"
+    )
+    return save(fig, folder, "payload_estimate")
+
+
 def plot_plan(setup: Setup, folder: Path) -> list[Path]:
     """Write the plan's figures (efforts and joint-2 reaction) into ``folder``."""
     return plot_torques(setup, folder) + plot_reaction_force(setup, folder)
 
 
 def plot_simulation(result: ScenarioResult, folder: Path) -> list[Path]:
-    """Write a simulation's figures (joints against the plan, error ratio) into ``folder``."""
-    return plot_joints(result, folder) + plot_ee_error(result, folder)
+    """Write a simulation's figures (joints, error ratio, an estimate) into ``folder``."""
+    paths = plot_joints(result, folder) + plot_ee_error(result, folder)
+    if "M_hat" in result.simulation.estimates:
+        paths += plot_payload_estimate(result, folder)
+    return paths

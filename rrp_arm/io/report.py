@@ -95,10 +95,29 @@ def sweep_markdown(sweep: Document) -> list[str]:
         f"{lin['predicted_final_error_ratio_per_cm']:.4g}; over the last second of the motion "
         f"‖Φ‖ grows {lin['phi_growth_last_second']:.4g} times.",
         "",
-        f"({sims['dz']} + {sims['M']} + {sims['map']} simulations of the whole motion, in three "
-        "batches.)",
+        f"({sims['dz']} + {sims['M']} + {sims['map']} + {sims['gamma']} simulations of the whole "
+        "motion, in one batch.)",
     ]
+    if "gamma" in sweep:
+        m = sweep["gamma"]
+        lines += ["", _gamma_sentence(m, g)]
     return lines
+
+
+def _gamma_sentence(m: Document, g: Document) -> str:
+    """What the adaptive controller's γ sweep found, in one paragraph."""
+    if m["meets_targets_from"] is None:
+        return f"Adaptive control, {g['gamma_M']:g} kg payload: no γ swept meets the targets."
+    after = m["fails_again_at"]
+    return (
+        f"Adaptive control of a {g['gamma_M']:g} kg payload (the model assumes the nominal one): "
+        f"the final error ratio is at most {m['targets']['final_ee_error_ratio']:g} and the "
+        f"estimate within {100 * m['targets']['M_hat_relative_error']:g} % for γ from "
+        f"{m['meets_targets_from']:g} to {m['meets_targets_up_to']:g} kg²/J"
+        + (f"; from γ = {after:g} the 1 ms hold makes the update overshoot and the targets are lost"
+           if after is not None else "")
+        + f". [control] gamma = {m['default']:g} kg²/J."
+    )  # fmt: skip
 
 
 def _sweep_figures(sweep: Document) -> list[str]:
@@ -108,6 +127,8 @@ def _sweep_figures(sweep: Document) -> list[str]:
     figures += [(f"map_{c}", f"{c} over (δz, M)") for c in g["map_controllers"]]
     if "open-loop" in g["controllers"]:
         figures.append(("linearisation", "linearised prediction against simulation"))
+    if "gamma" in sweep:
+        figures.append(("gamma_adaptive", "adaptive control against its gain γ"))
     return [f"![{caption}]({SWEEP_FOLDER}/{name}.png)" for name, caption in figures]
 
 
@@ -127,15 +148,24 @@ def _scenario_section(name: str, record: Document) -> list[str]:
             limits = "stays within the joint limits"
         else:
             limits = f"{c['limit_violation']} at t = {c['limit_violation_time']:.3f} s"
+        estimate = ""
+        if "M_hat_final" in c:
+            error = (c["M_hat_final"] - record["M"]) / record["M"] if record["M"] else None
+            relative = "" if error is None else f" ({error:+.2e} relative)"
+            estimate = f"; payload estimate at the end {c['M_hat_final']:.6g} kg{relative}"
         lines += [
             f"**{controller}**: {c['status']}; final error ratio "
-            f"{c['final_ee_error_ratio']:.3e}; {limits}. Animation, offline in a browser: "
-            f"[{folder}/{ANIMATION_FILE}]({folder}/{ANIMATION_FILE})",
+            f"{c['final_ee_error_ratio']:.3e}{estimate}; {limits}. Animation, offline in a "
+            f"browser: [{folder}/{ANIMATION_FILE}]({folder}/{ANIMATION_FILE})",
             "",
             f"![{name}, {controller}: joints against the plan]({folder}/joints.png)",
             f"![{name}, {controller}: end-effector error ratio]({folder}/ee_error.png)",
-            "",
         ]
+        if "M_hat_final" in c:
+            lines.append(
+                f"![{name}, {controller}: payload estimate]({folder}/payload_estimate.png)"
+            )
+        lines.append("")
     return lines
 
 

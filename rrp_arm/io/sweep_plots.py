@@ -133,6 +133,34 @@ def _linearisation_figure(results: SweepResults) -> Figure:
     return fig
 
 
+def _gamma_figure(results: SweepResults) -> Figure:
+    """Adaptive controller: final error ratio and payload estimate against γ."""
+    table = results.gamma_table()
+    margin = results.gamma_margin()
+    fig = Figure(figsize=(8, 5.6), layout="constrained")
+    ax = fig.subplots()
+    gamma = table[:, 0]
+    handles = ax.loglog(gamma, np.maximum(table[:, 1], ERROR_FLOOR), "o-", ms=3, color="C0")
+    handles += ax.loglog(gamma, np.maximum(table[:, 4], ERROR_FLOOR), "s--", ms=3, color="C1")
+    labels = ["final end-effector error ratio", r"$|\hat M(T) - M| \,/\, M$"]
+    for value, style in ((1e-5, ":"), (1e-2, "-.")):
+        ax.axhline(value, color="0.5", lw=0.8, ls=style)
+    handles.append(ax.axvline(results.gamma_default, color="C2", lw=1.2))
+    labels.append(f"[control] gamma = {results.gamma_default:g} kg²/J")
+    if margin["fails_again_at"] is not None:
+        handles.append(ax.axvline(margin["fails_again_at"], color="C3", lw=1.2, ls="--"))
+        labels.append(f"targets lost from γ = {margin['fails_again_at']:g} (1 ms hold)")
+    ax.set_xlabel("adaptation gain γ [kg²/J]")
+    ax.set_ylabel("[-]")
+    ax.grid(True, which="both", alpha=0.3)
+    legend_below(fig, handles, labels, ncol=2)
+    ax.set_title(
+        f"Adaptive control, {results.config.gamma_M:g} kg payload: the end of the motion "
+        "against γ (targets 1e-5 and 1 %)"
+    )
+    return fig
+
+
 def sweep_figure_jobs(results: SweepResults, folder: Path) -> list[Callable[[], list[Path]]]:
     """The sweeps' figures as independent jobs (each draws and writes one figure)."""
     jobs: list[Callable[[], list[Path]]] = [
@@ -148,6 +176,8 @@ def sweep_figure_jobs(results: SweepResults, folder: Path) -> list[Callable[[], 
     ]
     if "open-loop" in results.config.controllers:
         jobs.append(lambda: save(_linearisation_figure(results), folder, "linearisation"))
+    if results.gamma is not None:
+        jobs.append(lambda: save(_gamma_figure(results), folder, "gamma_adaptive"))
     return jobs
 
 

@@ -61,9 +61,19 @@ def simulation_table(result: ScenarioResult) -> np.ndarray:
     return np.column_stack([sim.t, sim.q, sim.qd, result.p_world_ee, result.ee_error_ratio])
 
 
+def effort_columns(result: ScenarioResult) -> tuple[str, ...]:
+    """The ``efforts.csv`` header: t, the efforts, then the controller's estimates (M_hat)."""
+    return EFFORT_COLUMNS + tuple(result.simulation.estimates)
+
+
 def efforts_table(result: ScenarioResult) -> np.ndarray:
-    """The ``efforts.csv`` table: the efforts applied at each simulated sample."""
-    return np.column_stack([result.simulation.t, result.simulation.tau])
+    """The ``efforts.csv`` table: the efforts applied at each simulated sample.
+
+    Then what the controller estimated from that sample on (the adaptive controller's M_hat
+    [kg]), one column each.
+    """
+    sim = result.simulation
+    return np.column_stack([sim.t, sim.tau, *sim.estimates.values()])
 
 
 def json_text(document: Any, indent: int | None = 2) -> str:

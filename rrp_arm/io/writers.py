@@ -25,14 +25,14 @@ from rrp_arm.io.layout import (
     run_folder,
 )
 from rrp_arm.io.output_folder import OutputFolder
-from rrp_arm.io.plots import plot_ee_error, plot_joints, plot_plan
+from rrp_arm.io.plots import plot_ee_error, plot_joints, plot_payload_estimate, plot_plan
 from rrp_arm.io.report import report_markdown
 from rrp_arm.io.sweep_plots import sweep_figure_jobs
 from rrp_arm.io.tables import (
-    EFFORT_COLUMNS,
     PLAN_COLUMNS,
     SIMULATION_COLUMNS,
     csv_text,
+    effort_columns,
     efforts_table,
     json_text,
     plan_table,
@@ -122,10 +122,12 @@ def simulation_jobs(
 ) -> list[Job]:
     """Write one simulation's tables now; return its figures and animation page."""
     write_text(folder, "simulation.csv", csv_text(SIMULATION_COLUMNS, simulation_table(result)))
-    write_text(folder, "efforts.csv", csv_text(EFFORT_COLUMNS, efforts_table(result)))
+    write_text(folder, "efforts.csv", csv_text(effort_columns(result), efforts_table(result)))
     jobs: list[Job] = []
     if plots:
         jobs += [partial(plot_joints, result, folder), partial(plot_ee_error, result, folder)]
+        if "M_hat" in result.simulation.estimates:
+            jobs.append(partial(plot_payload_estimate, result, folder))
     if animations:
         jobs.append(lambda: write_text(folder, ANIMATION_FILE, scenario_animation(result)))
     return jobs

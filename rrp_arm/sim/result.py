@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import pinocchio as pin
@@ -33,6 +33,8 @@ class SimulationResult:
         limit_violation_time: First time the state left the joint limits [s], or None.
         limit_violation: Which limit, e.g. ``"theta2 went below its lower limit -1.5708 rad"``,
             or None.
+        estimates: What the controller estimated, at each sample from then on, each of shape
+            (n,): ``{"M_hat": ...}`` [kg] for the adaptive controller, else empty.
     """
 
     t: np.ndarray
@@ -45,6 +47,7 @@ class SimulationResult:
     wall_s: float
     limit_violation_time: float | None
     limit_violation: str | None
+    estimates: dict[str, np.ndarray] = field(default_factory=dict)
 
     @property
     def completed(self) -> bool:

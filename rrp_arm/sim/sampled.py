@@ -58,9 +58,12 @@ def simulate_sampled(
         raise ParameterError("t_grid", t.shape, "at least two increasing finite times [s]")
     n = len(t)
     q, qd, tau = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3))
+    estimates: dict[str, np.ndarray] = {}
 
     def record(k: int, qs, vs, taus, alive) -> None:
         q[k], qd[k], tau[k] = qs[:, 0], vs[:, 0], taus[:, 0]
+        for name, value in controller.estimates().items():
+            estimates.setdefault(name, np.full(n, np.nan))[k] = value[0]
 
     result = integrate(
         PayloadForest(arm, [arm.payload_mass]),
@@ -101,4 +104,5 @@ def simulate_sampled(
         wall_s=result.wall_s,
         limit_violation_time=violation_time,
         limit_violation=violation,
+        estimates={name: history[:end] for name, history in estimates.items()},
     )

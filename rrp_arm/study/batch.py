@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -19,7 +19,7 @@ from rrp_arm._validation import as_count
 from rrp_arm.arm import closed_form as cf
 from rrp_arm.arm.forest import PayloadForest
 from rrp_arm.arm.parallel import ParallelDynamics
-from rrp_arm.control import check_controller, make_controller
+from rrp_arm.control import Gains, check_controller, make_controller
 from rrp_arm.sim.fixed_step import FixedStepResult, integrate
 from rrp_arm.study.scenarios import Setup, start_state
 
@@ -32,11 +32,13 @@ class Spec:
         controller: A registered controller.
         dz: Start offset along world z [m]; non-zero starts at rest at IK(A + (0, 0, dz)).
         M: Payload of the simulated arm [kg].
+        gamma: Adaptation gain of an adaptive controller [kg²/J]; None: ``[control] gamma``.
     """
 
     controller: str
     dz: float
     M: float
+    gamma: float | None = None
 
 
 @dataclass(frozen=True)
@@ -52,6 +54,8 @@ class BatchResult:
         limit_violation_time: First time each left the joint limits [s], NaN if never, (n,).
         wall_s: Wall time of the integration [s] (of the whole batch, for a part of one).
         evaluations: State-derivative evaluations per simulation (4 per step).
+        final_estimates: What the controllers estimated by the end, by name (``M_hat`` [kg]),
+            shape (n,), NaN for the columns of controllers that do not estimate it.
     """
 
     specs: tuple[Spec, ...]
@@ -61,6 +65,7 @@ class BatchResult:
     limit_violation_time: np.ndarray
     wall_s: float
     evaluations: int
+    final_estimates: dict[str, np.ndarray] = field(default_factory=dict)
 
     def take(self, start: int, stop: int) -> BatchResult:
         """The simulations ``start:stop`` of the batch (wall time and evaluations shared)."""
@@ -73,6 +78,7 @@ class BatchResult:
             limit_violation_time=self.limit_violation_time[cols],
             wall_s=self.wall_s,
             evaluations=self.evaluations,
+            final_estimates={k: v[cols] for k, v in self.final_estimates.items()},
         )
 
     @property
@@ -128,7 +134,7 @@ def run_batch(
     order = np.argsort([s.M for s in specs], kind="stable")
     shares = [cols for cols in np.array_split(order, max(1, min(threads, len(specs)))) if len(cols)]
 
-    def run_share(cols: np.ndarray) -> tuple[np.ndarray, FixedStepResult]:
+    def run_share(cols: np.ndarray) -> tuple[np.ndarray, FixedStepResult, dict]:
         share = [specs[i] for i in cols]
         report = progress if cols is shares[0] else None
         return _integrate(setup, share, q0[:, cols], qd0[:, cols], report)
@@ -138,10 +144,13 @@ def run_batch(
     wall_s = time.perf_counter() - start
     error = np.empty((len(setup.samples.t), len(specs)))
     blowup, violation = np.empty(len(specs)), np.empty(len(specs))
-    for cols, (share_error, result) in zip(shares, parts, strict=True):
+    estimates: dict[str, np.ndarray] = {}
+    for cols, (share_error, result, share_estimates) in zip(shares, parts, strict=True):
         error[:, cols] = share_error
         blowup[cols] = result.blowup_time
         violation[cols] = result.limit_violation_time
+        for name, values in share_estimates.items():
+            estimates.setdefault(name, np.full(len(specs), np.nan))[cols] = values
     return BatchResult(
         specs=specs,
         t=np.array(setup.samples.t),
@@ -149,8 +158,13 @@ def run_batch(
         blowup_time=blowup,
         limit_violation_time=violation,
         wall_s=wall_s,
-        evaluations=max((result.evaluations for _, result in parts), default=0),
+        evaluations=max((result.evaluations for _, result, _ in parts), default=0),
+        final_estimates=estimates,
     )
+
+
+def _with_gamma(gains: Gains, gamma: float | None) -> Gains:
+    return gains if gamma is None else replace(gains, gamma=gamma)
 
 
 def _integrate(
@@ -159,15 +173,21 @@ def _integrate(
     q0: np.ndarray,
     qd0: np.ndarray,
     progress: Callable[[int, int], None] | None,
-) -> tuple[np.ndarray, FixedStepResult]:
-    """One process's share of a batch, on single-threaded Pinocchio: the error ratios (T, n)."""
+) -> tuple[np.ndarray, FixedStepResult, dict[str, np.ndarray]]:
+    """One process's share of a batch, on single-threaded Pinocchio.
+
+    Returns:
+        The error ratios (T, n), how the columns ended, and the final estimates by name (n,).
+    """
     nominal = ParallelDynamics(setup.arm, 1)
-    names = np.array([s.controller for s in specs])
+    gains = setup.config.control.gains
+    # One controller per (name, γ): the columns of each share its instance.
+    keys = [(s.controller, s.gamma) for s in specs]
     controllers = [
-        (make_controller(str(c), nominal, setup.plan, setup.config.control.gains), cols)
-        for c in dict.fromkeys(names.tolist())
-        if (cols := np.flatnonzero(names == c)).size
-    ]
+        (make_controller(name, nominal, setup.plan, _with_gamma(gains, g)),
+         np.array([i for i, k in enumerate(keys) if k == (name, g)]))
+        for name, g in dict.fromkeys(keys)
+    ]  # fmt: skip
     plant = PayloadForest(setup.arm, [s.M for s in specs], 1)
     params, p_plan, length = setup.config.arm, setup.samples.p, setup.plan.length
     error = np.empty((len(setup.samples.t), len(specs)))
@@ -182,4 +202,8 @@ def _integrate(
         plant, controllers, q0, qd0, setup.samples.t, setup.config.control.period,
         observe=observe, progress=progress,
     )  # fmt: skip
-    return error, result
+    estimates: dict[str, np.ndarray] = {}
+    for controller, cols in controllers:
+        for name, values in controller.estimates().items():
+            estimates.setdefault(name, np.full(len(specs), np.nan))[cols] = values
+    return error, result, estimates

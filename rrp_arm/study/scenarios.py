@@ -22,7 +22,7 @@ from rrp_arm.arm.kinematics import ReachError, format_point, inverse_kinematics
 from rrp_arm.arm.model import ArmModel, load_arm, with_payload
 from rrp_arm.arm.parallel import ParallelDynamics
 from rrp_arm.control import OpenLoop, make_controller
-from rrp_arm.exceptions import ModelError, UnknownNameError
+from rrp_arm.exceptions import ModelError, ParameterError, UnknownNameError
 from rrp_arm.motion.feedforward import PlanDynamics, plan_dynamics
 from rrp_arm.motion.plan import PlanError, PlanSamples, StraightLinePlan
 from rrp_arm.sim.result import STATUS_COMPLETED, SimulationResult
@@ -200,6 +200,7 @@ class ScenarioResult:
             "nfev": sim.nfev,
             "wall_s": sim.wall_s,
             "max_abs_tau": [float(v) for v in np.abs(sim.tau).max(axis=0)],
+            **{f"{name}_final": float(values[-1]) for name, values in sim.estimates.items()},
         }
 
 
@@ -208,6 +209,11 @@ def _simulate(setup: Setup, controller: str, arm: ArmModel, q0, qd0) -> Simulati
     nominal = ParallelDynamics(setup.arm)
     ctl = make_controller(controller, nominal, setup.plan, config.control.gains)
     t, solver = setup.samples.t, config.solver
+    if ctl.stateful and config.control.continuous:
+        raise ParameterError(
+            "[control] continuous", True,
+            f"false for controller {controller!r} (it updates an estimate at every sample)",
+        )  # fmt: skip
     if ctl.feedback and not config.control.continuous:
         return simulate_sampled(arm, ctl, q0, qd0, t, config.control.period)
     if not ctl.feedback and solver.torque_interp == "linear":

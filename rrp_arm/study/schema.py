@@ -119,11 +119,13 @@ class ControlConfig(Table):
     period: Number = key(0.001, "sample period of the feedback, efforts held in between (a "
                          "multiple or divisor of [plan] dt)", "s", gt=0)  # fmt: skip
     continuous: Flag = key(False, "evaluate the feedback continuously (DOP853) instead")
+    gamma: Number = key(10.0, "adaptation gain of the adaptive controller's payload estimate",
+                        "kg^2/J", ge=0, le=1e6)  # fmt: skip
 
     @property
     def gains(self) -> Gains:
         """The error-dynamics design the controllers take."""
-        return Gains(omega_n=self.omega_n, zeta=self.zeta)
+        return Gains(omega_n=self.omega_n, zeta=self.zeta, gamma=self.gamma)
 
     @model_validator(mode="after")
     def _finite_gains(self) -> ControlConfig:
@@ -163,6 +165,13 @@ class SweepConfig(Table):
     map_controllers: list[str] = key(
         lambda: ["open-loop", "computed-torque"], "controllers of the (dz, M) map"
     )
+    gamma_min: Number = key(0.1, "adaptation gain of the adaptive controller's gamma sweep "
+                            "(log-spaced), lowest", "kg^2/J", gt=0, le=1e6)  # fmt: skip
+    gamma_max: Number = key(1e4, "adaptation gain, highest", "kg^2/J", gt=0, le=1e6)
+    gamma_count: Count = key(21, "adaptation gains in the gamma sweep (0: none)", ge=0,
+                             le=MAX_COUNT)  # fmt: skip
+    gamma_M: Number = key(0.6, "simulated payload of the gamma sweep (the controller assumes "
+                          "[arm] M)", "kg", ge=0, le=MAX_M)  # fmt: skip
     threads: Count = key(
         0, "threads of Pinocchio's parallel algorithms; 0: the cores this process may run on",
         ge=0, le=MAX_THREADS,
@@ -172,7 +181,7 @@ class SweepConfig(Table):
 
     @model_validator(mode="after")
     def _ranges(self) -> SweepConfig:
-        for key in ("dz", "M"):
+        for key in ("dz", "M", "gamma"):
             low, high = getattr(self, f"{key}_min"), getattr(self, f"{key}_max")
             if low > high:
                 raise ValueError(f"{key}_min = {low!r} is above {key}_max = {high!r}")

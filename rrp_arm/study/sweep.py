@@ -30,6 +30,12 @@ def grid(low: float, high: float, count: int) -> np.ndarray:
     return np.round(np.linspace(low, high, count), 12)
 
 
+def gamma_grid(config: SweepConfig) -> np.ndarray:
+    """The γ sweep's adaptation gains [kg²/J], log-spaced, 6 significant digits (clean CSVs)."""
+    values = np.geomspace(config.gamma_min, config.gamma_max, config.gamma_count)
+    return np.array([float(f"{v:.6g}") for v in values])
+
+
 @dataclass(frozen=True)
 class SweepResults:
     """The three sweeps and the linearisation.
@@ -42,6 +48,9 @@ class SweepResults:
         linearisation: Φ(t) along the plan.
         length: Path length ‖B − A‖ [m].
         threads: Threads the batch ran on.
+        gamma: The adaptive controller's γ sweep on the ``gamma_M`` payload (columns: γ), or
+            None when the sweeps leave the adaptive controller out.
+        gamma_default: ``[control] gamma`` [kg²/J], which the other sweeps ran with.
     """
 
     config: SweepConfig
@@ -51,6 +60,39 @@ class SweepResults:
     linearisation: Linearisation
     length: float
     threads: int
+    gamma: BatchResult | None = None
+    gamma_default: float = float("nan")
+
+    def gamma_table(self) -> np.ndarray:
+        """γ [kg²/J], final and max error ratio, final M̂ [kg] and its relative error, per γ."""
+        if self.gamma is None:
+            return np.empty((0, 5))
+        g = self.gamma
+        M_hat = g.final_estimates["M_hat"]
+        M = self.config.gamma_M
+        relative = np.abs(M_hat - M) / M if M > 0 else np.abs(M_hat)
+        return np.column_stack([[s.gamma for s in g.specs], g.final_error, g.max_error, M_hat,
+                                relative])  # fmt: skip
+
+    def gamma_margin(self, error: float = 1e-5, estimate: float = 0.01) -> dict[str, Any]:
+        """The γ range that meets the targets, and the first γ past it that does not.
+
+        A γ meets them when the final error ratio is at most ``error`` and M̂(T) is within
+        ``estimate`` (relative) of the simulated payload.
+        """
+        table = self.gamma_table()
+        good = (table[:, 1] <= error) & (table[:, 4] <= estimate)
+        first = int(np.argmax(good)) if good.any() else None
+        last = first
+        while last is not None and last + 1 < len(good) and good[last + 1]:
+            last += 1
+        after = None if last is None or last + 1 >= len(good) else float(table[last + 1, 0])
+        return {
+            "targets": {"final_ee_error_ratio": error, "M_hat_relative_error": estimate},
+            "meets_targets_from": None if first is None else float(table[first, 0]),
+            "meets_targets_up_to": None if last is None else float(table[last, 0]),
+            "fails_again_at": after,
+        }
 
     @property
     def map_dz(self) -> np.ndarray:
@@ -82,10 +124,16 @@ class SweepResults:
                 "dz": len(self.dz.specs),
                 "M": len(self.M.specs),
                 "map": len(self.map.specs),
+                "gamma": 0 if self.gamma is None else len(self.gamma.specs),
             },  # fmt: skip
             "wall_s": self.dz.wall_s,  # one batch for the three sweeps
             "threads": self.threads,
             "controllers": worst,
+            **(
+                {}
+                if self.gamma is None
+                else {"gamma": {"default": self.gamma_default, **self.gamma_margin()}}
+            ),
             "linearisation": {
                 "sigma_max_position_block": lin.sigma_max,
                 "direction_q": [float(v) for v in lin.direction],
@@ -120,6 +168,11 @@ class SweepResults:
             )  # fmt: skip
             tables[f"map_{controller}.csv"] = (
                 ("dz", "M", "final_ee_error_ratio", "max_ee_error_ratio"), rows,
+            )  # fmt: skip
+        if self.gamma is not None:
+            tables["gamma_adaptive.csv"] = (
+                ("gamma", "final_ee_error_ratio", "max_ee_error_ratio", "M_hat_final",
+                 "M_hat_relative_error"), self.gamma_table(),
             )  # fmt: skip
         if "open-loop" in self.config.controllers:
             tables["linearisation.csv"] = (
@@ -161,7 +214,7 @@ def _rows(result: BatchResult, key: str, controller: str) -> np.ndarray:
 def run_sweeps(
     setup: Setup, progress: Progress | None = None, threads: int | None = None
 ) -> SweepResults:
-    """Run the three sweeps of ``[sweep]`` as one batch, and linearise the open loop.
+    """Run the sweeps of ``[sweep]`` (δz, M, the map, γ) as one batch; linearise the open loop.
 
     Args:
         setup: The plan and the nominal arm (the configuration's ``[control]`` gains apply).
@@ -181,10 +234,16 @@ def run_sweeps(
         [Spec(k, float(v), M0) for k in c.controllers for v in dz_values],
         [Spec(k, 0.0, float(v)) for k in c.controllers for v in M_values],
         [Spec(k, float(d), float(m)) for k in c.map_controllers for m in map_M for d in map_dz],
+        [Spec("adaptive", 0.0, c.gamma_M, float(g)) for g in gamma_grid(c)]
+        if "adaptive" in c.controllers
+        else [],
     )
     report = None if progress is None else (lambda k, n: progress("sweeps", k, n))
     batch = run_batch(setup, [s for part in parts for s in part], threads=threads, progress=report)
     ends = np.cumsum([0, *(len(part) for part in parts)])
-    dz, M, plane = (batch.take(int(a), int(b)) for a, b in zip(ends[:-1], ends[1:], strict=True))
+    dz, M, plane, gamma = (
+        batch.take(int(a), int(b)) for a, b in zip(ends[:-1], ends[1:], strict=True)
+    )
     lin = linearise(setup.arm, setup.plan, setup.samples)
-    return SweepResults(c, dz, M, plane, lin, setup.plan.length, threads)
+    return SweepResults(c, dz, M, plane, lin, setup.plan.length, threads,
+                        gamma if parts[3] else None, setup.config.control.gamma)  # fmt: skip

@@ -1,0 +1,96 @@
+r"""Adaptive control (Slotine–Li): the nominal model, but the payload mass is learnt on line.
+
+With :math:`\tilde q = q - q_d`, :math:`\dot q_r = \dot q_d - \Lambda\tilde q` and
+:math:`s = \dot q - \dot q_r`:
+
+.. math::
+    \tau = \hat H \ddot q_r + \hat C(q, \dot q)\dot q_r + \hat G - K_D s
+         = Y_0 + \hat M\, y_M - K_D s,
+    \qquad \dot{\hat M} = -\gamma\, y_M^\top s,
+
+where :math:`Y_0` is the payload-free arm's :math:`H\ddot q_r + C\dot q_r + G` and
+:math:`y_M` the same for a 1 kg payload alone (the dynamics are linear in M): both from
+Pinocchio's RNEA (:meth:`~rrp_arm.arm.parallel.ParallelDynamics.passivity_terms`), C with
+Christoffel symbols. :math:`\Lambda = \omega_n I`; :math:`K_D` is PD's derivative gain,
+:math:`2\zeta\omega_n H_{ii}` at the plan's start, so the s-loop of each joint has about PD's
+bandwidth. With :math:`V = \tfrac12 s^\top H s + \tilde M^2 / (2\gamma)`,
+:math:`\dot V = -s^\top K_D s \le 0` (docs/adaptive.md).
+
+The estimate starts at the nominal payload, is updated at every sample with the integrand held
+over the period (the zero-order hold of the efforts), and is projected onto M̂ ≥ 0.
+"""
+
+from __future__ import annotations
+
+from typing import ClassVar
+
+import numpy as np
+
+from rrp_arm.arm.dynamics import ArmDynamics
+from rrp_arm.arm.model import unit_payload, with_payload
+from rrp_arm.arm.parallel import ParallelDynamics
+from rrp_arm.control.base import Controller, Gains
+from rrp_arm.control.registry import register
+from rrp_arm.exceptions import ParameterError, ShapeError
+from rrp_arm.motion.plan import StraightLinePlan
+
+
+@register
+class Adaptive(Controller):
+    """Slotine–Li adaptive control of the payload mass on the nominal model.
+
+    Args:
+        nominal: The nominal arm (its payload is the initial estimate M̂(0)).
+        plan: The plan.
+        gains: ω_n (Λ), ζ (K_D, like PD's) and γ (the adaptation gain).
+
+    Attributes:
+        M_hat: The payload estimate of each column [kg], shape (n,).
+    """
+
+    name = "adaptive"
+    stateful: ClassVar[bool] = True
+
+    def __init__(self, nominal: ParallelDynamics, plan: StraightLinePlan, gains: Gains) -> None:
+        super().__init__(nominal, plan, gains)
+        arm = nominal.arm
+        self.M_nominal = arm.payload_mass
+        self.free = ParallelDynamics(with_payload(arm, 0.0), nominal.threads)
+        self.unit = ParallelDynamics(unit_payload(arm), nominal.threads)
+        H_diag = np.diag(ArmDynamics(arm).mass_matrix(plan.state(0.0)[0]))
+        self.lam = gains.omega_n
+        self.kd = gains.kd * H_diag
+        self.gamma = gains.gamma
+        self.reset(1)
+
+    def reset(self, n: int) -> None:
+        """Start ``n`` estimates at the nominal payload."""
+        self.M_hat = np.full(n, self.M_nominal)
+        self._t_last: float | None = None
+        self._rate = np.zeros(n)  # y_Mᵀ s of the last sample, held until the next [W/kg]
+
+    def estimates(self) -> dict[str, np.ndarray]:
+        """``{"M_hat": M̂}`` [kg], shape (n,): what the sample just taken used."""
+        return {"M_hat": self.M_hat.copy()}
+
+    def efforts(self, t: float, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        """Y_0 + M̂ y_M − K_D s, shape (3, n); M̂ first advanced over the last period."""
+        if q.shape[1] != self.M_hat.size:
+            raise ShapeError("q (reset(n) sizes the estimates)", (3, self.M_hat.size), q.shape)
+        if self._t_last is not None:
+            elapsed = t - self._t_last
+            if elapsed < 0.0:
+                raise ParameterError(
+                    "t", t, f"sample times that do not go back (last {self._t_last:g} s)"
+                )
+            self.M_hat = np.maximum(self.M_hat - self.gamma * elapsed * self._rate, 0.0)
+        q_d, qd_d, qdd_d = self.reference(t)
+        q_err, qd_err = q - q_d, qd - qd_d
+        qd_ref = qd_d - self.lam * q_err
+        qdd_ref = qdd_d - self.lam * qd_err
+        s = qd - qd_ref
+        y_M = self.unit.passivity_terms(q, qd, qd_ref, qdd_ref)
+        tau = self.free.passivity_terms(q, qd, qd_ref, qdd_ref) + self.M_hat * y_M
+        self._t_last = t
+        self._rate = np.sum(y_M * s, axis=0)
+        return tau - self.kd[:, None] * s
