@@ -128,6 +128,20 @@ class ConfigError(RRPArmError, ValueError):
         super().__init__(f"{source}: {reason}")
 
 
+class DataError(RRPArmError, ValueError):
+    """A recorded data file cannot be used (missing columns, non-numbers, time going back...).
+
+    Attributes:
+        source: The file or folder.
+        reason: What is wrong and what was expected.
+    """
+
+    def __init__(self, source: str, reason: str) -> None:
+        self.source = source
+        self.reason = reason
+        super().__init__(f"{source}: {reason}")
+
+
 class PlanError(RRPArmError, ValueError):
     """A plan cannot be followed: an end is unreachable or the path crosses a joint limit.
 

@@ -114,7 +114,10 @@ def test_the_estimates_are_sized_by_reset(setup):
 
 def test_continuous_feedback_is_refused(setup):
     config = setup.config.with_changes(control={"continuous": True})
-    with pytest.raises(ParameterError, match=r"\[control\] continuous=True: expected false for controller .adaptive."):
+    with pytest.raises(
+        ParameterError,
+        match=r"\[control\] continuous=True: expected false for controller .adaptive.",
+    ):
         run_scenario(prepare(config), "nominal", "adaptive")
 
 

@@ -214,6 +214,22 @@ def _build_parser() -> argparse.ArgumentParser:
     _add_tables_only(sweep)
     sweep.set_defaults(handler=commands.cmd_sweep, torque_interp=None)
 
+    identify = sub.add_parser(
+        "identify",
+        help="identify the payload mass (and the base parameters) from recorded data",
+        description="Least-squares identification from a recording: a CSV with columns t, q1, "
+        "q2, q3, tau1, tau2, tau3 (optionally dq1..3, ddq1..3), or a run folder "
+        "<scenario>/<controller>/. Rates not recorded come from a smoothing differentiator "
+        "([identify] table).",
+    )
+    identify.add_argument("recording", type=Path, metavar="FILE.csv|RUN_FOLDER")
+    identify.add_argument("--json", action="store_true", help="print the results as JSON")
+    identify.add_argument("--config", type=Path, metavar="FILE", help="TOML file over the defaults")
+    identify.add_argument(
+        "--urdf", type=Path, metavar="FILE", help="URDF of the arm whose links are known"
+    )
+    identify.set_defaults(handler=commands.cmd_identify)
+
     config = sub.add_parser(
         "config",
         help="print the complete default configuration as TOML",

@@ -218,3 +218,33 @@ def cmd_urdf(args: argparse.Namespace) -> int:
         write_output_file(args.out, text)
         print(f"wrote {args.out}", file=sys.stderr)
     return EXIT_OK
+
+
+def cmd_identify(args: argparse.Namespace) -> int:
+    """``rrp-arm identify``: the payload mass and base parameters from a recording."""
+    from rrp_arm.arm.model import load_arm
+    from rrp_arm.io.recorded import read_recording
+    from rrp_arm.study.identify import identify, min_samples
+
+    config = load_config(args.config)
+    arm = load_arm(args.urdf, params=config.arm)
+    recording = read_recording(args.recording, min_samples(config.identify))
+    result = identify(arm, recording, config.identify)
+    if args.json:
+        sys.stdout.write(json_text(result.to_document()))
+        return EXIT_OK
+    print(
+        f"payload M = {result.M:.6g} kg, standard error {result.M_stderr:.2g} kg "
+        f"({result.samples} samples; q rates: {result.differentiation})"
+    )
+    rms = result.rms_residual
+    print(f"rms residual: tau1 {rms[0]:.3g} N·m, tau2 {rms[1]:.3g} N·m, f3 {rms[2]:.3g} N")
+    print(
+        f"base parameters: rank {result.rank} of 30, condition number "
+        f"{result.condition_number:.3g} (column-scaled regressor)"
+    )
+    print(f"  {'parameter':<10} {'value':>13} {'stderr':>10}  combination")
+    for name, (value, stderr, combination) in result.base_parameters.items():
+        print(f"  {name:<10} {value:>13.6g} {stderr:>10.2g}  {combination}")
+    print(f"not seen by this motion: {', '.join(result.unidentifiable) or 'none'}")
+    return EXIT_OK

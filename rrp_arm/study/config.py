@@ -7,6 +7,7 @@ Tables (every key optional in a file; what is left out keeps its default)::
     [solver]           the continuous integration (solve_ivp)
     [control]          the feedback design and its sampling
     [sweep]            the sensitivity sweeps' grids and controllers
+    [identify]         how rrp-arm identify differentiates recorded positions
     [scenarios.NAME]   a scenario: a start offset and a payload (any NAME)
 
 The keys are declared once, in :mod:`rrp_arm.study.schema`; a bad value is reported as
@@ -40,6 +41,7 @@ from rrp_arm.study.schema import (
     TABLES,
     ArmTable,
     ControlConfig,
+    IdentifyConfig,
     PlanConfig,
     ScenarioConfig,
     SolverConfig,
@@ -59,6 +61,7 @@ class RunConfig(BaseModel):
         solver: The continuous integration.
         control: The feedback controllers.
         sweep: The sensitivity sweeps.
+        identify: The identification's differentiator.
         scenarios: The scenarios by name, in file order (the three defaults first).
     """
 
@@ -69,6 +72,7 @@ class RunConfig(BaseModel):
     solver: SolverConfig = Field(default_factory=SolverConfig)
     control: ControlConfig = Field(default_factory=ControlConfig)
     sweep: SweepConfig = Field(default_factory=SweepConfig)
+    identify: IdentifyConfig = Field(default_factory=IdentifyConfig)
     scenarios: dict[str, ScenarioConfig] = Field(
         default_factory=lambda: {k: ScenarioConfig(**v) for k, v in DEFAULT_SCENARIOS.items()}
     )
@@ -162,6 +166,7 @@ class RunConfig(BaseModel):
             "solver": self.solver.model_dump(),
             "control": self.control.model_dump(),
             "sweep": self.sweep.model_dump(),
+            "identify": self.identify.model_dump(),
             "scenarios": {
                 name: {"start_offset": list(s.start_offset), "M": self.scenario_payload(name)}
                 for name, s in self.scenarios.items()

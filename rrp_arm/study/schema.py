@@ -188,6 +188,35 @@ class SweepConfig(Table):
         return self
 
 
+class IdentifyConfig(Table):
+    """``[identify]``: how ``rrp-arm identify`` differentiates positions it was not given rates of.
+
+    A Savitzky–Golay filter fits a polynomial over a sliding window: its derivatives are exact
+    for polynomials up to that order, and a wider window averages more noise out (about 1/w^2.5
+    for q̈) at the cost of bias on fast motions. 51 samples and order 4 recover the plan's payload
+    within 1e-5 noise-free, and within 1 % with 1e-5 rad of position noise (docs/adaptive.md).
+    """
+
+    method: Literal["auto", "savgol", "spline"] = key(
+        "auto", 'differentiator of q: "savgol" (uniform samples), "spline" (a smoothing spline, '
+        'any samples), or "auto" (savgol when the samples are uniform, else spline)',
+    )  # fmt: skip
+    window: Count = key(51, "Savitzky-Golay window, an odd number of samples (its half is left "
+                        "out at each end)", ge=5, le=10001)  # fmt: skip
+    polyorder: Count = key(4, "Savitzky-Golay polynomial order (at least 2, below the window)",
+                           ge=2, le=10)  # fmt: skip
+    spline_lam: Number = key(0.0, "smoothing spline's lambda; 0: chosen by generalised "
+                             "cross-validation", ge=0)  # fmt: skip
+
+    @model_validator(mode="after")
+    def _window(self) -> IdentifyConfig:
+        if self.window % 2 == 0:
+            raise ValueError(f"window = {self.window}: expected an odd number of samples")
+        if self.polyorder >= self.window:
+            raise ValueError(f"polyorder = {self.polyorder}: expected below window = {self.window}")
+        return self
+
+
 class ScenarioConfig(Table):
     """``[scenarios.NAME]``: how a scenario departs from the plan."""
 
@@ -204,6 +233,7 @@ TABLES: dict[str, type[Table]] = {
     "solver": SolverConfig,
     "control": ControlConfig,
     "sweep": SweepConfig,
+    "identify": IdentifyConfig,
     "scenarios.NAME": ScenarioConfig,
 }
 """Every table of the schema, in file order."""

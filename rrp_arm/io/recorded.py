@@ -1,0 +1,118 @@
+"""Read a recording for identification: a CSV file, or a run folder ``<scenario>/<controller>/``.
+
+A CSV needs the columns ``t, q1, q2, q3, tau1, tau2, tau3`` (any order, other columns ignored),
+and may give ``dq1..3`` and ``ddq1..3`` (each set whole or not at all). A run folder's
+``simulation.csv`` (t, q, dq) and ``efforts.csv`` (t, tau) are joined on t. Anything unusable is
+refused with a :class:`~rrp_arm.exceptions.DataError` naming the file, the row and the column.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+
+import numpy as np
+
+from rrp_arm.exceptions import DataError
+from rrp_arm.study.identify import Recording
+
+REQUIRED = ("t", "q1", "q2", "q3", "tau1", "tau2", "tau3")
+OPTIONAL = (("dq1", "dq2", "dq3"), ("ddq1", "ddq2", "ddq3"))
+MAX_ROWS = 1_000_000
+"""Most samples a recording may hold (1000 s at 1 kHz): a bound on memory and time."""
+
+
+def _table(path: Path, needed: tuple[str, ...]) -> dict[str, np.ndarray]:
+    """The named columns of a CSV file as float arrays, every value checked."""
+    try:
+        with path.open(newline="", encoding="utf-8") as fh:
+            rows = csv.reader(fh)
+            header = [name.strip() for name in next(rows, [])]
+            missing = [name for name in needed if name not in header]
+            if missing:
+                raise DataError(str(path), f"missing column(s) {', '.join(missing)}: expected "
+                                f"a header with {', '.join(needed)}")  # fmt: skip
+            optional = [name for group in OPTIONAL for name in group if name in header]
+            index = {name: header.index(name) for name in (*needed, *optional)}
+            columns: dict[str, list[float]] = {name: [] for name in index}
+            for line, row in enumerate(rows, start=2):
+                if line - 1 > MAX_ROWS:
+                    raise DataError(str(path), f"more than {MAX_ROWS} samples: expected fewer")
+                if not row:
+                    continue
+                for name in columns:
+                    columns[name].append(_number(path, line, name, row, index[name]))
+    except UnicodeDecodeError:
+        raise DataError(str(path), "not UTF-8 text: expected a CSV file") from None
+    except csv.Error as exc:
+        raise DataError(str(path), f"not a CSV file ({exc})") from None
+    except OSError as exc:
+        raise DataError(str(path), f"cannot read it ({exc.strerror or exc})") from None
+    return {name: np.array(values) for name, values in columns.items()}
+
+
+def _number(path: Path, line: int, name: str, row: list[str], k: int) -> float:
+    if k >= len(row):
+        raise DataError(str(path), f"row {line} has no {name} value: expected {k + 1} columns")
+    try:
+        value = float(row[k])
+    except ValueError:
+        raise DataError(
+            str(path), f"row {line}, column {name}: {row[k]!r} is not a number"
+        ) from None
+    if not math.isfinite(value):
+        raise DataError(str(path), f"row {line}, column {name}: {row[k]}: expected a finite number")
+    return value
+
+
+def _stack(table: dict[str, np.ndarray], names: tuple[str, ...]) -> np.ndarray:
+    return np.column_stack([table[name] for name in names])
+
+
+def _optional(path: Path, table: dict[str, np.ndarray], names: tuple[str, ...]):
+    present = [name for name in names if name in table]
+    if not present:
+        return None
+    if len(present) != len(names):
+        raise DataError(str(path), f"columns {', '.join(present)} without the others: expected "
+                        f"{', '.join(names)} together")  # fmt: skip
+    return _stack(table, names)
+
+
+def read_recording(source: str | Path, min_samples: int) -> Recording:
+    """Read a recording from a CSV file or a run folder.
+
+    Args:
+        source: A CSV file, or a folder holding ``simulation.csv`` and ``efforts.csv``.
+        min_samples: Fewest samples accepted.
+
+    Returns:
+        The recording.
+
+    Raises:
+        DataError: The file or folder cannot be used (the message says why and where).
+    """
+    path = Path(source)
+    if path.is_dir():
+        motion = _table(path / "simulation.csv", ("t", "q1", "q2", "q3", "dq1", "dq2", "dq3"))
+        efforts = _table(path / "efforts.csv", ("t", "tau1", "tau2", "tau3"))
+        if motion["t"].shape != efforts["t"].shape or np.any(motion["t"] != efforts["t"]):
+            raise DataError(str(path), "simulation.csv and efforts.csv have different times: "
+                            "expected the two files of one run")  # fmt: skip
+        table = {**motion, **efforts}
+        qd, qdd = _stack(table, OPTIONAL[0]), None
+    else:
+        table = _table(path, REQUIRED)
+        qd, qdd = (_optional(path, table, names) for names in OPTIONAL)
+    t = table["t"]
+    if len(t) < min_samples:
+        raise DataError(str(path), f"{len(t)} samples: expected at least {min_samples} (the "
+                        "differentiator's window, and its edges left out)")  # fmt: skip
+    steps = np.diff(t)
+    if np.any(steps <= 0):
+        k = int(np.argmax(steps <= 0))
+        raise DataError(str(path), f"t does not increase at row {k + 3} ({t[k + 1]!r} after "
+                        f"{t[k]!r}): expected strictly increasing times")  # fmt: skip
+    return Recording(t=t, q=_stack(table, REQUIRED[1:4]), tau=_stack(table, REQUIRED[4:]),
+                     qd=qd, qdd=qdd)  # fmt: skip

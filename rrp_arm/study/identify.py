@@ -1,0 +1,234 @@
+"""Identification from recorded motion and efforts: the payload mass, and the arm's base parameters.
+
+The dynamics are linear in the inertial parameters: τ = Y(q, q̇, q̈) π, with Y Pinocchio's joint
+torque regressor (10 parameters per body: m, m c, the inertia at the joint frame).
+
+- **Payload.** The arm's links are known (the URDF); the payload is a point mass at the tip, so
+  τ − Y π_free = M y_M with π_free the payload-free arm and y_M = Y π_unit (a 1 kg point mass at
+  the payload frame). M is their weighted least-squares fit; each joint is weighted by the
+  inverse variance of its residual (N·m and N do not mix), and the standard error is
+  Newey–West's: the smoothing differentiator correlates neighbouring samples, over about one
+  window, which a plain least-squares error would ignore.
+- **Base parameters.** The full regressor has 30 columns, of which the motion sees only some
+  combinations: a QR factorisation with column pivoting finds its rank, the identifiable
+  combinations (each named after its leading parameter, with what it absorbs) and the
+  parameters the data cannot see (zero columns).
+
+Velocities and accelerations, when not recorded, come from a Savitzky–Golay filter (uniform
+samples) or a smoothing spline (any samples), both SciPy's; their settings are ``[identify]``'s.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+from scipy.interpolate import make_smoothing_spline
+from scipy.linalg import qr
+from scipy.signal import savgol_filter
+
+from rrp_arm.arm.model import ArmModel, unit_payload, with_payload
+from rrp_arm.arm.parameters import JOINT_NAMES
+from rrp_arm.exceptions import ParameterError
+from rrp_arm.study.schema import IdentifyConfig
+
+PARAMETER_NAMES = ("m", "mx", "my", "mz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
+"""Pinocchio's dynamic parameters of one body, in order (inertia at the joint frame)."""
+
+RANK_TOL = 1e-8
+"""Relative tolerance of the pivoted QR (of the column-scaled regressor) on the rank."""
+
+
+@dataclass(frozen=True)
+class Recording:
+    """Recorded motion and efforts, one row per sample.
+
+    Attributes:
+        t: Times [s], strictly increasing, shape (N,).
+        q: Joint positions [rad, rad, m], shape (N, 3).
+        tau: Efforts [N·m, N·m, N], shape (N, 3).
+        qd: Velocities, shape (N, 3), or None (then differentiated).
+        qdd: Accelerations, shape (N, 3), or None (then differentiated).
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    tau: np.ndarray
+    qd: np.ndarray | None = None
+    qdd: np.ndarray | None = None
+
+
+@dataclass(frozen=True)
+class Identification:
+    """What the data say about the arm.
+
+    Attributes:
+        M: Payload mass [kg].
+        M_stderr: Its standard error [kg].
+        rms_residual: RMS of τ − Y π_free − M y_M per joint [N·m, N·m, N].
+        rank: Rank of the full regressor (identifiable combinations).
+        condition_number: Of the column-scaled base regressor [-].
+        base_parameters: Name → (value, standard error, what it combines).
+        unidentifiable: Parameters the motion does not excite at all.
+        samples: Samples used (the differentiator's edges left out).
+        differentiation: How q̇ and q̈ were obtained.
+    """
+
+    M: float
+    M_stderr: float
+    rms_residual: tuple[float, float, float]
+    rank: int
+    condition_number: float
+    base_parameters: dict[str, tuple[float, float, str]]
+    unidentifiable: tuple[str, ...]
+    samples: int
+    differentiation: str
+
+    def to_document(self) -> dict[str, Any]:
+        """The ``--json`` document."""
+        return {
+            "M": {"value": self.M, "stderr": self.M_stderr},
+            "base_parameters": {
+                name: {"value": v, "stderr": e, "combination": c}
+                for name, (v, e, c) in self.base_parameters.items()
+            },
+            "unidentifiable": list(self.unidentifiable),
+            "rank": self.rank,
+            "condition_number": self.condition_number,
+            "rms_residual": list(self.rms_residual),
+            "samples": self.samples,
+            "differentiation": self.differentiation,
+        }
+
+
+def min_samples(config: IdentifyConfig) -> int:
+    """Fewest samples a recording needs: a differentiator window beyond the edges it drops."""
+    return 2 * (config.window // 2) + config.window
+
+
+def derivatives(rec: Recording, config: IdentifyConfig) -> tuple[np.ndarray, np.ndarray, str]:
+    """(q̇, q̈) of the recording, recorded or differentiated, and how."""
+    if rec.qd is not None and rec.qdd is not None:
+        return rec.qd, rec.qdd, "recorded"
+    dt = np.diff(rec.t)
+    uniform = bool(np.allclose(dt, dt.mean(), rtol=1e-6, atol=0.0))
+    method = config.method if config.method != "auto" else ("savgol" if uniform else "spline")
+    if method == "savgol":
+        if not uniform:
+            raise ParameterError("[identify] method", "savgol", "uniform samples (or 'spline')")
+        w, p, h = config.window, config.polyorder, float(dt.mean())
+        qd = savgol_filter(rec.q, w, p, deriv=1, delta=h, axis=0)
+        qdd = savgol_filter(rec.q, w, p, deriv=2, delta=h, axis=0)
+        how = f"Savitzky-Golay, window {w} samples, polynomial order {p}"
+    else:
+        splines = [
+            make_smoothing_spline(rec.t, rec.q[:, j], lam=config.spline_lam) for j in range(3)
+        ]
+        qd = np.column_stack([s.derivative(1)(rec.t) for s in splines])
+        qdd = np.column_stack([s.derivative(2)(rec.t) for s in splines])
+        lam = "by generalised cross-validation" if config.spline_lam is None else config.spline_lam
+        how = f"smoothing spline, lambda {lam}"
+    return (rec.qd if rec.qd is not None else qd), (rec.qdd if rec.qdd is not None else qdd), how
+
+
+def _regressor(model: pin.Model, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
+    """Pinocchio's joint torque regressor of every sample, stacked: shape (N, 3, 30)."""
+    data = model.createData()
+    return np.stack([
+        pin.computeJointTorqueRegressor(model, data, q[k], qd[k], qdd[k]).copy()
+        for k in range(len(q))
+    ])  # fmt: skip
+
+
+def _newey_west(score: np.ndarray, lags: int) -> float:
+    """Long-run variance of a series of scores (Bartlett weights over ``lags``)."""
+    score = score - score.mean()
+    total = float(score @ score)
+    for lag in range(1, min(lags, len(score) - 1) + 1):
+        total += 2.0 * (1.0 - lag / (lags + 1)) * float(score[lag:] @ score[:-lag])
+    return max(total, 0.0)
+
+
+def identify(arm: ArmModel, rec: Recording, config: IdentifyConfig) -> Identification:
+    """Identify the payload mass and the base parameters from a recording.
+
+    Args:
+        arm: The arm whose links are known (its payload is what is estimated).
+        rec: The recorded motion and efforts.
+        config: The differentiator's settings.
+
+    Returns:
+        The identification.
+    """
+    qd, qdd, how = derivatives(rec, config)
+    edge = 0 if how == "recorded" else config.window // 2  # the filters' edges are least sure
+    keep = slice(edge, len(rec.t) - edge)
+    q, qd, qdd, tau = rec.q[keep], qd[keep], qdd[keep], rec.tau[keep]
+    Y = _regressor(arm.model, q, qd, qdd)
+    pi_free = _parameters(with_payload(arm, 0.0).model)
+    y_M = Y @ _parameters(unit_payload(arm).model)  # (N, 3)
+    r = tau - Y @ pi_free
+    M, stderr, residual = _payload_fit(y_M, r, lags=max(config.window, 1))
+    base = _base_parameters(Y.reshape(-1, Y.shape[2]), tau.reshape(-1))
+    return Identification(
+        M=M,
+        M_stderr=stderr,
+        rms_residual=tuple(float(v) for v in np.sqrt(np.mean(residual**2, axis=0))),  # type: ignore[arg-type]
+        samples=len(q),
+        differentiation=how,
+        **base,
+    )
+
+
+def _parameters(model: pin.Model) -> np.ndarray:
+    return np.concatenate(
+        [model.inertias[j].toDynamicParameters() for j in range(1, model.njoints)]
+    )
+
+
+def _payload_fit(y: np.ndarray, r: np.ndarray, lags: int) -> tuple[float, float, np.ndarray]:
+    """Weighted least squares of r ≈ M y, (N, 3) each: M, its Newey–West error, the residual."""
+    M = float(np.sum(y * r) / np.sum(y * y))
+    sigma = np.sqrt(np.mean((r - M * y) ** 2, axis=0))  # first pass: each joint's noise
+    w = 1.0 / np.maximum(sigma, 1e-12 * np.abs(r).max(initial=1.0)) ** 2
+    information = float(np.sum(w * y * y))
+    M = float(np.sum(w * y * r) / information)
+    residual = r - M * y
+    score = np.sum(w * y * residual, axis=1)  # one per sample
+    return M, float(np.sqrt(_newey_west(score, lags)) / information), residual
+
+
+def _base_parameters(W: np.ndarray, tau: np.ndarray) -> dict[str, Any]:
+    """Rank, base combinations and their least-squares values, unseen parameters."""
+    names = [f"{p}_{joint}" for joint in JOINT_NAMES for p in PARAMETER_NAMES]
+    norms = np.linalg.norm(W, axis=0)
+    seen = norms > RANK_TOL * norms.max()
+    Ws = W[:, seen] / norms[seen]
+    _, R, order = qr(Ws, mode="economic", pivoting=True)
+    diag = np.abs(np.diag(R))
+    rank = int(np.sum(diag > RANK_TOL * diag[0]))
+    cols = np.flatnonzero(seen)
+    independent, dependent = cols[order[:rank]], cols[order[rank:]]
+    # W_dep = W_ind K: each base parameter is π_ind + K π_dep.
+    K = np.linalg.lstsq(W[:, independent], W[:, dependent], rcond=None)[0]
+    W_base = W[:, independent]
+    scaled = W_base / np.linalg.norm(W_base, axis=0)
+    values, *_ = np.linalg.lstsq(W_base, tau, rcond=None)
+    residual = tau - W_base @ values
+    dof = max(len(tau) - rank, 1)
+    covariance = np.linalg.inv(W_base.T @ W_base) * float(residual @ residual) / dof
+    base = {}
+    for i, col in enumerate(independent):
+        terms = [
+            f"{K[i, j]:+.6g} {names[d]}" for j, d in enumerate(dependent) if abs(K[i, j]) > 1e-9
+        ]
+        combination = " ".join([names[col], *terms])
+        base[names[col]] = (float(values[i]), float(np.sqrt(covariance[i, i])), combination)
+    return {
+        "rank": rank,
+        "condition_number": float(np.linalg.cond(scaled)),
+        "base_parameters": base,
+        "unidentifiable": tuple(names[c] for c in np.flatnonzero(~seen)),
+    }

@@ -1,0 +1,127 @@
+"""Identification: the payload from the planned motion, with and without noise; bad files."""
+
+import json
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from conftest import in_process
+
+from rrp_arm.arm.model import with_payload
+from rrp_arm.study.config import RunConfig
+from rrp_arm.study.identify import Recording, identify
+from rrp_arm.study.scenarios import prepare
+from rrp_arm.study.schema import IdentifyConfig
+
+M_TRUE = 0.6
+
+
+@pytest.fixture(scope="module")
+def setup():
+    return prepare(RunConfig())
+
+
+@pytest.fixture(scope="module")
+def plan_efforts(setup):
+    """τ of the planned motion carrying M_TRUE, from Pinocchio's inverse dynamics."""
+    s = setup.samples
+    arm = with_payload(setup.arm, M_TRUE)
+    data = arm.model.createData()
+    return np.array([pin.rnea(arm.model, data, s.q[k], s.qd[k], s.qdd[k]) for k in range(len(s.t))])
+
+
+def test_noise_free_the_payload_is_recovered(setup, plan_efforts):
+    s = setup.samples
+    result = identify(setup.arm, Recording(s.t, s.q, plan_efforts), IdentifyConfig())
+    assert abs(result.M - M_TRUE) <= 1e-6 * M_TRUE  # the issue asks for 0.1 %
+    assert result.rank == 12 and result.condition_number < 1e3
+    assert "m_theta1" in result.unidentifiable  # joint 1's own mass never moves anything
+    exact = identify(setup.arm, Recording(s.t, s.q, plan_efforts, s.qd, s.qdd), IdentifyConfig())
+    assert exact.differentiation == "recorded"
+    assert abs(exact.M - M_TRUE) <= 1e-12
+    assert max(exact.rms_residual) <= 1e-12
+
+
+def test_with_noise_within_2_percent_and_the_error_bar_covers_the_truth(setup, plan_efforts):
+    s, config = setup.samples, IdentifyConfig()
+    errors, covered = [], 0
+    for seed in range(50):
+        rng = np.random.default_rng(seed)
+        q = s.q + rng.normal(0.0, 1e-5, s.q.shape)  # [rad, rad, m]
+        tau = plan_efforts + rng.normal(0.0, 0.01, plan_efforts.shape)  # [N·m, N·m, N]
+        result = identify(setup.arm, Recording(s.t, q, tau), config)
+        errors.append(abs(result.M - M_TRUE) / M_TRUE)
+        covered += abs(result.M - M_TRUE) <= 2.0 * result.M_stderr
+    assert max(errors) <= 0.02
+    assert covered >= 45  # 2σ covers the truth in at least 90 % of the trials
+
+
+def test_uneven_samples_go_through_a_smoothing_spline(setup, plan_efforts):
+    s = setup.samples
+    keep = np.sort(np.random.default_rng(3).choice(len(s.t), 1200, replace=False))
+    rec = Recording(s.t[keep], s.q[keep], plan_efforts[keep])
+    result = identify(setup.arm, rec, IdentifyConfig())
+    assert result.differentiation.startswith("smoothing spline")
+    assert abs(result.M - M_TRUE) <= 1e-3 * M_TRUE
+
+
+def _write_csv(path, columns, table):
+    lines = (",".join(repr(float(x)) for x in row) for row in table)
+    path.write_text(",".join(columns) + "\n" + "\n".join(lines) + "\n")
+
+
+def test_the_command_reads_a_csv_and_a_run_folder(setup, plan_efforts, tmp_path, capsys):
+    s = setup.samples
+    csv_file = tmp_path / "log.csv"
+    table = np.column_stack([s.t, s.q, plan_efforts])
+    _write_csv(csv_file, ["t", "q1", "q2", "q3", "tau1", "tau2", "tau3"], table)
+    code, out, _ = in_process(capsys, ["identify", str(csv_file), "--json"])
+    assert code == 0
+    doc = json.loads(out)
+    assert set(doc) >= {"M", "base_parameters", "rank", "condition_number", "rms_residual"}
+    assert doc["M"]["value"] == pytest.approx(M_TRUE, rel=1e-6) and doc["rank"] == 12
+    assert len(doc["rms_residual"]) == 3
+    run = tmp_path / "run"
+    argv = ["run", "heavy-payload", "--controller", "open-loop", "--tables-only", "--out", str(run)]
+    assert in_process(capsys, argv)[0] == 0
+    code, out, _ = in_process(capsys, ["identify", str(run / "heavy-payload" / "open-loop")])
+    assert code == 0
+    assert out.startswith("payload M = 0.6 kg")  # the simulated payload, not the nominal one
+    assert "rank 12 of 30" in out and "not seen by this motion: m_theta1" in out
+
+
+HEADER = "t,q1,q2,q3,tau1,tau2,tau3"
+
+
+def _rows(n, t=lambda k: 0.001 * k):
+    return "\n".join(f"{t(k)!r},0.1,0.2,0.1,0.0,1.0,5.0" for k in range(n))
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("t,q1,q2,tau1\n0,0,0,0\n", "missing column(s) q3, tau2, tau3: expected a header with t,"),
+        (f"{HEADER}\n{_rows(200)}\n0.2,nan,0.2,0.1,0,1,5\n", "row 202, column q1: nan: expected a"),
+        (f"{HEADER}\n{_rows(3)}\n0.003,x,0.2,0.1,0,1,5\n", "row 5, column q1: 'x' is not a number"),
+        (f"{HEADER}\n{_rows(20)}\n", "20 samples: expected at least 101"),
+        (f"{HEADER}\n{_rows(300, lambda k: 0.001 * (k % 150))}\n", "t does not increase at row"),
+        (f"{HEADER},dq1\n0,0,0,0,0,0,0,0\n", "columns dq1 without the others: expected dq1, dq2"),
+        (f"{HEADER}\n0.0,0.1\n", "row 2 has no q2 value"),
+        ("", "missing column(s) t, q1"),
+    ],
+)
+def test_bad_recordings_exit_2_with_one_line(tmp_path, capsys, text, message):
+    path = tmp_path / "bad.csv"
+    path.write_text(text)
+    code, out, err = in_process(capsys, ["identify", str(path)])
+    assert code == 2 and out == ""
+    assert len(err.splitlines()) == 1 and message in err, err
+
+
+def test_a_folder_without_a_run_and_a_binary_file_are_refused(tmp_path, capsys):
+    code, _, err = in_process(capsys, ["identify", str(tmp_path)])
+    assert code == 2 and "simulation.csv: cannot read it" in err
+    blob = tmp_path / "blob.csv"
+    blob.write_bytes(b"\xff\xfe\x00\x01" * 100)
+    code, _, err = in_process(capsys, ["identify", str(blob)])
+    assert code == 2 and "not UTF-8 text: expected a CSV file" in err
