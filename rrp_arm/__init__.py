@@ -45,6 +45,7 @@ _EXPORTS = {
     "make_controller": "rrp_arm.control",
     "register": "rrp_arm.control",
     "ConfigError": "rrp_arm.exceptions",
+    "DataError": "rrp_arm.exceptions",
     "ModelError": "rrp_arm.exceptions",
     "NonFiniteError": "rrp_arm.exceptions",
     "OutputError": "rrp_arm.exceptions",
@@ -61,6 +62,9 @@ _EXPORTS = {
     "simulate_sampled": "rrp_arm.sim.sampled",
     "simulate": "rrp_arm.sim.simulate",
     "RunConfig": "rrp_arm.study.config",
+    "Identification": "rrp_arm.study.identify",
+    "Recording": "rrp_arm.study.identify",
+    "identify": "rrp_arm.study.identify",
     "from_dict": "rrp_arm.study.config",
     "dump_toml": "rrp_arm.study.config_file",
     "load_config": "rrp_arm.study.config_file",
@@ -89,6 +93,7 @@ if TYPE_CHECKING:  # what the names are, for type checkers and IDEs
     from rrp_arm.control import Controller, Gains, controller_names, make_controller, register
     from rrp_arm.exceptions import (
         ConfigError,
+        DataError,
         ModelError,
         NonFiniteError,
         OutputError,
@@ -106,6 +111,7 @@ if TYPE_CHECKING:  # what the names are, for type checkers and IDEs
     from rrp_arm.sim.simulate import simulate
     from rrp_arm.study.config import RunConfig, from_dict
     from rrp_arm.study.config_file import dump_toml, load_config
+    from rrp_arm.study.identify import Identification, Recording, identify
     from rrp_arm.study.run import StudyResults, run_study
     from rrp_arm.study.scenarios import ScenarioResult, Setup, prepare, run_scenario
     from rrp_arm.study.sweep import SweepResults, run_sweeps
@@ -123,6 +129,7 @@ __all__ = [
     "CheckReport",
     "CheckResult",
     "ConfigError",
+    "DataError",
     "Controller",
     "Gains",
     "IdentityReport",
@@ -136,6 +143,8 @@ __all__ = [
     "PlanSamples",
     "RRPArmError",
     "ReachError",
+    "Identification",
+    "Recording",
     "RunConfig",
     "ScenarioResult",
     "Setup",
@@ -151,6 +160,7 @@ __all__ = [
     "controller_names",
     "dump_toml",
     "from_dict",
+    "identify",
     "load_arm",
     "load_config",
     "make_controller",

@@ -14,7 +14,7 @@ REPO = Path(__file__).resolve().parent.parent
 def test_default_toml_has_every_key_and_reads_back():
     text = dump_toml(RunConfig())
     doc = tomllib.loads(text)
-    assert list(doc) == ["arm", "plan", "solver", "control", "sweep", "scenarios"]
+    assert list(doc) == ["arm", "plan", "solver", "control", "sweep", "identify", "scenarios"]
     assert list(doc["control"]) == ["omega_n", "zeta", "period", "continuous", "gamma"]
     assert list(doc["arm"]) == ["l1", "l2", "l", "l4", "d", "rho", "M", "g"]
     assert list(doc["plan"]) == ["A", "B", "T", "profile", "dt"]
@@ -55,7 +55,8 @@ def test_scenario_payload_follows_the_nominal_one_unless_given(tmp_path):
         ("[arm]\nmass = 1.0\n", "unknown key 'mass' in [arm]: expected one of l1, l2, l, l4, d,"),
         (
             "[planner]\n",
-            "unknown table [planner]: expected one of arm, plan, solver, control, sweep, scenarios",
+            "unknown table [planner]: expected one of arm, plan, solver, control, sweep, identify, "
+            "scenarios",
         ),
         (
             "[control]\nomega_n = 0\n",

@@ -291,7 +291,9 @@ def test_run_and_check_write_the_reports_csv_and_json_bytes(report_dir, tmp_path
     result = cli("run", "--controller", "all", "--tables-only", "--out", str(again))
     assert result.returncode == 0, result.stderr
     files = sorted(
-        p.relative_to(report_dir) for p in report_dir.rglob("*.csv") if "sweep" not in p.parts
+        p.relative_to(report_dir)
+        for p in report_dir.rglob("*.csv")
+        if not {"sweep", "identify"} & set(p.parts)
     )
     assert len(files) == 25  # the plan, and 12 simulations' states and efforts
     assert sorted(p.relative_to(again) for p in again.rglob("*.csv")) == files

@@ -23,6 +23,7 @@ from pathlib import Path
 SUMMARY_FILE = "summary.json"
 PLAN_FOLDER = "plan"
 SWEEP_FOLDER = "sweep"
+IDENTIFY_FOLDER = "identify"
 ANIMATION_FILE = "animation.html"
 REPORT_FILE = "report.md"
 CHECK_FILE = "check.json"

@@ -229,7 +229,8 @@ def report_markdown(summary: Document, check: Document, sweep: Document | None =
         "",
         *controllers_table(summary),
         "",
-        f"Feedback: ω_n = {control['omega_n']:g} rad/s, ζ = {control['zeta']:g}, {sampling}.",
+        f"Feedback: ω_n = {control['omega_n']:g} rad/s, ζ = {control['zeta']:g}, {sampling}; "
+        f"the adaptive controller's gain γ = {control['gamma']:g} kg²/J.",
         "",
     ]
     for name, record in summary["scenarios"].items():
@@ -237,4 +238,14 @@ def report_markdown(summary: Document, check: Document, sweep: Document | None =
     if sweep is not None:
         lines += ["## Sensitivity sweeps", "", *sweep_markdown(sweep), "", *_sweep_figures(sweep)]
         lines.append("")
+    lines += [
+        "## Identification",
+        "",
+        "`rrp-arm identify` on the planned motion carrying 0.6 kg, its efforts from the inverse "
+        "dynamics, with seeded noise on q and τ: the estimate's error and standard error "
+        "([identify/noise.csv](identify/noise.csv)).",
+        "",
+        "![payload identification against noise](identify/noise.png)",
+        "",
+    ]
     return "\n".join(lines)

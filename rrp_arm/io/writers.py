@@ -15,9 +15,11 @@ from pathlib import Path
 
 from rrp_arm._process import fork_map
 from rrp_arm.io.animation import animation_html, meshcat_available
+from rrp_arm.io.identify_plots import write_noise_study
 from rrp_arm.io.layout import (
     ANIMATION_FILE,
     CHECK_FILE,
+    IDENTIFY_FOLDER,
     PLAN_FOLDER,
     REPORT_FILE,
     SUMMARY_FILE,
@@ -173,7 +175,9 @@ def write_report(
             the study's figures are drawn), or None.
         processes: Processes sharing the figures and animations.
     """
-    write_study(results, folder, processes=processes)
+    jobs = study_jobs(results, folder)
+    jobs.append(partial(write_noise_study, results.setup, folder / IDENTIFY_FOLDER))
+    run_jobs(jobs, processes)
     if callable(sweeps):
         sweeps = sweeps()
     sweep_document = None
