@@ -15,7 +15,7 @@ import shutil
 import sys
 from pathlib import Path
 
-from rrp_arm.io.report import controllers_table, results_table, sweep_markdown
+from rrp_arm.io.report import controllers_table, gamma_sentence, results_table, sweep_markdown
 from rrp_arm.study.config_file import config_markdown
 
 DOCS_FIGURES = (
@@ -34,7 +34,26 @@ DOCS_FIGURES = (
     ("sweep", "map_open-loop"),
     ("sweep", "map_computed-torque"),
     ("sweep", "linearisation"),
+    ("sweep", "gamma_adaptive"),
+    ("heavy-payload/adaptive", "payload_estimate"),
+    ("heavy-payload/adaptive", "ee_error"),
+    ("identify", "noise"),
 )
+
+
+def noise_table(path: Path) -> list[str]:
+    """The identification's accuracy against noise, from the report's noise.csv."""
+    lines = [
+        "| σ_q [rad, m] | σ_τ [N·m, N] | mean \\|M̂ − M\\| / M | max \\|M̂ − M\\| / M "
+        "| mean standard error / M | 2σ covers M |",
+        "|---|---|---|---|---|---|",
+    ]
+    rows = path.read_text(encoding="utf-8").splitlines()[1:]
+    for row in rows:
+        sq, st, mean, worst, stderr, cover = (float(v) for v in row.split(","))
+        lines.append(f"| {sq:g} | {st:g} | {mean:.2e} | {worst:.2e} | {stderr:.2e} | "
+                     f"{cover:.0%} |")  # fmt: skip
+    return lines
 
 
 def replace_block(path: Path, name: str, block: str) -> None:
@@ -62,6 +81,9 @@ def main() -> None:
     sweep = json.loads((out / "sweep" / "summary.json").read_text(encoding="utf-8"))
     replace_block(repo / "docs" / "control.md", "sweep", "\n".join(sweep_markdown(sweep)))
     replace_block(repo / "README.md", "config", "\n".join(config_markdown()))
+    adaptive = repo / "docs" / "adaptive.md"
+    replace_block(adaptive, "gamma", gamma_sentence(sweep["gamma"], sweep["grids"]))
+    replace_block(adaptive, "identify", "\n".join(noise_table(out / "identify" / "noise.csv")))
     figures = repo / "docs" / "img" / "scenarios"
     figures.mkdir(parents=True, exist_ok=True)
     for folder, name in DOCS_FIGURES:

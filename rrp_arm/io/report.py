@@ -100,11 +100,11 @@ def sweep_markdown(sweep: Document) -> list[str]:
     ]
     if "gamma" in sweep:
         m = sweep["gamma"]
-        lines += ["", _gamma_sentence(m, g)]
+        lines += ["", gamma_sentence(m, g)]
     return lines
 
 
-def _gamma_sentence(m: Document, g: Document) -> str:
+def gamma_sentence(m: Document, g: Document) -> str:
     """What the adaptive controller's γ sweep found, in one paragraph."""
     if m["meets_targets_from"] is None:
         return f"Adaptive control, {g['gamma_M']:g} kg payload: no γ swept meets the targets."
