@@ -10,8 +10,8 @@ MAX_INPUT_BYTES = 16 * 2**20
 """Largest input file read [bytes]: far above any configuration or URDF of this arm."""
 
 
-def read_input_text(path: str | os.PathLike[str]) -> str:
-    """Read a UTF-8 text file of at most :data:`MAX_INPUT_BYTES`.
+def read_input_text(path: str | os.PathLike[str], limit: int = MAX_INPUT_BYTES) -> str:
+    """Read a UTF-8 text file of at most ``limit`` bytes (default :data:`MAX_INPUT_BYTES`).
 
     A device or a FIFO is read like a file (``/dev/null`` is an empty configuration), but never
     past the limit: ``/dev/zero`` is refused as too large, not read forever.
@@ -25,7 +25,7 @@ def read_input_text(path: str | os.PathLike[str]) -> str:
     if stat.S_ISDIR(path.stat().st_mode):
         raise ValueError("it is a folder")
     with path.open("rb") as fh:
-        data = fh.read(MAX_INPUT_BYTES + 1)
-    if len(data) > MAX_INPUT_BYTES:
-        raise ValueError(f"larger than {MAX_INPUT_BYTES // 2**20} MiB")
+        data = fh.read(limit + 1)
+    if len(data) > limit:
+        raise ValueError(f"larger than {limit // 2**20} MiB")
     return data.decode("utf-8-sig")  # a byte-order mark is no part of the text

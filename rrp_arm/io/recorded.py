@@ -9,11 +9,13 @@ refused with a :class:`~rrp_arm.exceptions.DataError` naming the file, the row a
 from __future__ import annotations
 
 import csv
+import io
 import math
 from pathlib import Path
 
 import numpy as np
 
+from rrp_arm._files import read_input_text
 from rrp_arm.exceptions import DataError
 from rrp_arm.study.identify import Recording
 
@@ -21,34 +23,39 @@ REQUIRED = ("t", "q1", "q2", "q3", "tau1", "tau2", "tau3")
 OPTIONAL = (("dq1", "dq2", "dq3"), ("ddq1", "ddq2", "ddq3"))
 MAX_ROWS = 1_000_000
 """Most samples a recording may hold (1000 s at 1 kHz): a bound on memory and time."""
+MAX_BYTES = 128 * 2**20
+"""Largest recording read [bytes] (a million rows of the seven columns fit)."""
 
 
 def _table(path: Path, needed: tuple[str, ...]) -> dict[str, np.ndarray]:
     """The named columns of a CSV file as float arrays, every value checked."""
     try:
-        with path.open(newline="", encoding="utf-8") as fh:
-            rows = csv.reader(fh)
-            header = [name.strip() for name in next(rows, [])]
-            missing = [name for name in needed if name not in header]
-            if missing:
-                raise DataError(str(path), f"missing column(s) {', '.join(missing)}: expected "
-                                f"a header with {', '.join(needed)}")  # fmt: skip
-            optional = [name for group in OPTIONAL for name in group if name in header]
-            index = {name: header.index(name) for name in (*needed, *optional)}
-            columns: dict[str, list[float]] = {name: [] for name in index}
-            for line, row in enumerate(rows, start=2):
-                if line - 1 > MAX_ROWS:
-                    raise DataError(str(path), f"more than {MAX_ROWS} samples: expected fewer")
-                if not row:
-                    continue
-                for name in columns:
-                    columns[name].append(_number(path, line, name, row, index[name]))
+        text = read_input_text(path, MAX_BYTES)
     except UnicodeDecodeError:
         raise DataError(str(path), "not UTF-8 text: expected a CSV file") from None
-    except csv.Error as exc:
-        raise DataError(str(path), f"not a CSV file ({exc})") from None
+    except ValueError as exc:  # a folder, or too large
+        raise DataError(str(path), f"{exc}: expected a CSV file") from None
     except OSError as exc:
         raise DataError(str(path), f"cannot read it ({exc.strerror or exc})") from None
+    try:
+        rows = csv.reader(io.StringIO(text, newline=""))
+        header = [name.strip() for name in next(rows, [])]
+        missing = [name for name in needed if name not in header]
+        if missing:
+            raise DataError(str(path), f"missing column(s) {', '.join(missing)}: expected "
+                            f"a header with {', '.join(needed)}")  # fmt: skip
+        optional = [name for group in OPTIONAL for name in group if name in header]
+        index = {name: header.index(name) for name in (*needed, *optional)}
+        columns: dict[str, list[float]] = {name: [] for name in index}
+        for line, row in enumerate(rows, start=2):
+            if line - 1 > MAX_ROWS:
+                raise DataError(str(path), f"more than {MAX_ROWS} samples: expected fewer")
+            if not row:
+                continue
+            for name in columns:
+                columns[name].append(_number(path, line, name, row, index[name]))
+    except csv.Error as exc:
+        raise DataError(str(path), f"not a CSV file ({exc})") from None
     return {name: np.array(values) for name, values in columns.items()}
 
 
