@@ -2,7 +2,7 @@
 
 Usage: ``python benchmarks/bench_batch.py [--threads N] [--skip-commands]``
 
-1. For each sweep of the default ``[sweep]`` alone, and for the three together (what
+1. For each sweep of the default ``[sweep]`` alone, and for the four together (what
    ``rrp-arm sweep`` integrates, one batch), the integration's cost per state evaluation (wall
    time over 4 RK4 stages × 2000 steps × columns) against the floor: one bare
    ``abaInParallel`` call on the nominal arm, N threads, over a batch of the same size (no
@@ -27,12 +27,13 @@ import numpy as np
 import pinocchio as pin
 
 from rrp_arm.arm.parallel import machine_threads
+from rrp_arm.io.identify_plots import write_noise_study
 from rrp_arm.io.writers import run_jobs, study_jobs, sweep_figure_jobs
 from rrp_arm.study.batch import Spec, run_batch
 from rrp_arm.study.config import RunConfig
 from rrp_arm.study.run import resolve_controllers, run_study
 from rrp_arm.study.scenarios import prepare
-from rrp_arm.study.sweep import grid, run_sweeps
+from rrp_arm.study.sweep import run_sweeps, sweep_parts
 from rrp_arm.verify.checker import run_check
 
 
@@ -53,17 +54,10 @@ def raw_aba_per_state(model: pin.Model, n: int, threads: int, evaluations: int) 
 
 
 def sweep_specs(config: RunConfig) -> dict[str, list[Spec]]:
-    """The default sweeps' simulations, as :func:`rrp_arm.study.sweep.run_sweeps` builds them."""
-    c, M0 = config.sweep, config.arm.M
-    dz, M = grid(c.dz_min, c.dz_max, c.dz_count), grid(c.M_min, c.M_max, c.M_count)
-    map_dz, map_M = grid(c.dz_min, c.dz_max, c.map_dz_count), grid(c.M_min, c.M_max, c.map_M_count)
-    parts = {
-        "start offset": [Spec(k, float(v), M0) for k in c.controllers for v in dz],
-        "payload": [Spec(k, 0.0, float(v)) for k in c.controllers for v in M],
-        "map": [Spec(k, float(d), float(m)) for k in c.map_controllers for m in map_M
-                for d in map_dz],
-    }  # fmt: skip
-    parts["all three (rrp-arm sweep)"] = [s for part in list(parts.values()) for s in part]
+    """The default sweeps' simulations, each alone and all together (what run_sweeps runs)."""
+    names = ("start offset", "payload", "map", "adaptive gain")
+    parts = dict(zip(names, sweep_parts(config.sweep, config.arm.M), strict=True))
+    parts["all four (rrp-arm sweep)"] = [s for part in list(parts.values()) for s in part]
     return parts
 
 
@@ -102,13 +96,16 @@ def report_stages(threads: int) -> None:
     stages["checker"] = time.perf_counter() - start
     start = time.perf_counter()
     results = run_study(config, None, resolve_controllers("all"))
-    stages["scenarios × controllers (9 simulations)"] = time.perf_counter() - start
+    stages["scenarios × controllers (12 simulations)"] = time.perf_counter() - start
     with tempfile.TemporaryDirectory() as tmp:
         start = time.perf_counter()
         run_jobs(study_jobs(results, Path(tmp) / "study"), threads)
         stages[f"their tables, figures, animations ({threads} processes)"] = (
             time.perf_counter() - start
         )
+        start = time.perf_counter()
+        write_noise_study(results.setup, Path(tmp) / "identify")
+        stages["identification against noise (1 process)"] = time.perf_counter() - start
         start = time.perf_counter()
         sweeps = run_sweeps(prepare(config), threads=threads)
         stages[f"sweeps ({threads} processes)"] = time.perf_counter() - start

@@ -60,8 +60,12 @@ class Adaptive(Controller):
         H_diag = np.diag(ArmDynamics(arm).mass_matrix(plan.state(0.0)[0]))
         self.lam = gains.omega_n
         self.kd = gains.kd * H_diag
-        self.gamma = gains.gamma
+        self.gamma: float | np.ndarray = gains.gamma
         self.reset(1)
+
+    def column_gains(self, gamma: np.ndarray) -> None:
+        """Give each column its own γ [kg²/J], shape (n,); kept across :meth:`reset`."""
+        self.gamma = np.asarray(gamma, dtype=float)
 
     def reset(self, n: int) -> None:
         """Start ``n`` estimates at the nominal payload."""

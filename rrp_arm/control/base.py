@@ -86,6 +86,14 @@ class Controller(ABC):
     def reset(self, n: int) -> None:  # noqa: B027 (an optional hook, not abstract)
         """Prepare for a run of ``n`` simulations (controllers with internal state size it)."""
 
+    def column_gains(self, gamma: np.ndarray) -> None:
+        """Give each column its own adaptation gain [kg²/J], shape (n,) (a γ sweep).
+
+        Raises:
+            ParameterError: The controller does not adapt.
+        """
+        raise ParameterError("gamma", "per column", f"a controller that adapts, not {self.name!r}")
+
     def estimates(self) -> dict[str, np.ndarray]:
         """What the controller has estimated so far, per column, each of shape (n,)."""
         return {}

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -19,7 +19,7 @@ from rrp_arm._validation import as_count
 from rrp_arm.arm import closed_form as cf
 from rrp_arm.arm.forest import PayloadForest
 from rrp_arm.arm.parallel import ParallelDynamics
-from rrp_arm.control import Gains, check_controller, make_controller
+from rrp_arm.control import check_controller, make_controller
 from rrp_arm.sim.fixed_step import FixedStepResult, integrate
 from rrp_arm.study.scenarios import Setup, start_state
 
@@ -163,10 +163,6 @@ def run_batch(
     )
 
 
-def _with_gamma(gains: Gains, gamma: float | None) -> Gains:
-    return gains if gamma is None else replace(gains, gamma=gamma)
-
-
 def _integrate(
     setup: Setup,
     specs: Sequence[Spec],
@@ -181,13 +177,15 @@ def _integrate(
     """
     nominal = ParallelDynamics(setup.arm, 1)
     gains = setup.config.control.gains
-    # One controller per (name, γ): the columns of each share its instance.
-    keys = [(s.controller, s.gamma) for s in specs]
-    controllers = [
-        (make_controller(name, nominal, setup.plan, _with_gamma(gains, g)),
-         np.array([i for i, k in enumerate(keys) if k == (name, g)]))
-        for name, g in dict.fromkeys(keys)
-    ]  # fmt: skip
+    names = np.array([s.controller for s in specs])
+    controllers = []
+    for name in dict.fromkeys(names.tolist()):
+        cols = np.flatnonzero(names == name)
+        controller = make_controller(str(name), nominal, setup.plan, gains)
+        gammas = [specs[int(i)].gamma for i in cols]
+        if any(g is not None for g in gammas):  # a γ sweep: one instance, a γ per column
+            controller.column_gains(np.array([gains.gamma if g is None else g for g in gammas]))
+        controllers.append((controller, cols))
     plant = PayloadForest(setup.arm, [s.M for s in specs], 1)
     params, p_plan, length = setup.config.arm, setup.samples.p, setup.plan.length
     error = np.empty((len(setup.samples.t), len(specs)))

@@ -211,6 +211,25 @@ def _rows(result: BatchResult, key: str, controller: str) -> np.ndarray:
                             result.limit_violation_time[cols]])  # fmt: skip
 
 
+def sweep_parts(c: SweepConfig, M0: float) -> tuple[list[Spec], ...]:
+    """The simulations of each sweep: start offset, payload, map, γ (empty without adaptive).
+
+    Args:
+        c: The sweeps' grids and controllers.
+        M0: The nominal payload [kg] (the start-offset sweep's).
+    """
+    dz_values, M_values = grid(c.dz_min, c.dz_max, c.dz_count), grid(c.M_min, c.M_max, c.M_count)
+    map_dz, map_M = grid(c.dz_min, c.dz_max, c.map_dz_count), grid(c.M_min, c.M_max, c.map_M_count)
+    return (
+        [Spec(k, float(v), M0) for k in c.controllers for v in dz_values],
+        [Spec(k, 0.0, float(v)) for k in c.controllers for v in M_values],
+        [Spec(k, float(d), float(m)) for k in c.map_controllers for m in map_M for d in map_dz],
+        [Spec("adaptive", 0.0, c.gamma_M, float(g)) for g in gamma_grid(c)]
+        if "adaptive" in c.controllers
+        else [],
+    )
+
+
 def run_sweeps(
     setup: Setup, progress: Progress | None = None, threads: int | None = None
 ) -> SweepResults:
@@ -226,18 +245,8 @@ def run_sweeps(
         The results.
     """
     c = setup.config.sweep
-    M0 = setup.config.arm.M
     threads = resolve_threads(threads, c.threads)
-    dz_values, M_values = grid(c.dz_min, c.dz_max, c.dz_count), grid(c.M_min, c.M_max, c.M_count)
-    map_dz, map_M = grid(c.dz_min, c.dz_max, c.map_dz_count), grid(c.M_min, c.M_max, c.map_M_count)
-    parts = (
-        [Spec(k, float(v), M0) for k in c.controllers for v in dz_values],
-        [Spec(k, 0.0, float(v)) for k in c.controllers for v in M_values],
-        [Spec(k, float(d), float(m)) for k in c.map_controllers for m in map_M for d in map_dz],
-        [Spec("adaptive", 0.0, c.gamma_M, float(g)) for g in gamma_grid(c)]
-        if "adaptive" in c.controllers
-        else [],
-    )
+    parts = sweep_parts(setup.config.sweep, setup.config.arm.M)
     report = None if progress is None else (lambda k, n: progress("sweeps", k, n))
     batch = run_batch(setup, [s for part in parts for s in part], threads=threads, progress=report)
     ends = np.cumsum([0, *(len(part) for part in parts)])
