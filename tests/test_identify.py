@@ -8,6 +8,7 @@ import pytest
 from conftest import in_process
 
 from rrp_arm.arm.model import with_payload
+from rrp_arm.exceptions import DataError, NonFiniteError, ShapeError
 from rrp_arm.study.config import RunConfig
 from rrp_arm.study.identify import Recording, identify
 from rrp_arm.study.scenarios import prepare
@@ -125,3 +126,18 @@ def test_a_folder_without_a_run_and_a_binary_file_are_refused(tmp_path, capsys):
     blob.write_bytes(b"\xff\xfe\x00\x01" * 100)
     code, _, err = in_process(capsys, ["identify", str(blob)])
     assert code == 2 and "not UTF-8 text: expected a CSV file" in err
+
+
+def test_the_api_refuses_bad_recordings_with_rrp_arm_errors(setup, plan_efforts):
+    s, config = setup.samples, IdentifyConfig()
+    with pytest.raises(ShapeError, match="tau"):
+        Recording(s.t, s.q, plan_efforts[:, :2])
+    with pytest.raises(NonFiniteError, match="q"):
+        Recording(s.t, np.where(s.q > 0.3, np.nan, s.q), plan_efforts)
+    with pytest.raises(DataError, match="t does not increase"):
+        Recording(s.t[::-1], s.q, plan_efforts)
+    with pytest.raises(DataError, match="20 samples: expected at least 101"):
+        identify(setup.arm, Recording(s.t[:20], s.q[:20], plan_efforts[:20]), config)
+    huge = Recording(s.t, s.q, np.full_like(plan_efforts, 1e308))
+    with pytest.raises(DataError, match="expected physical values"):
+        identify(setup.arm, huge, config)

@@ -11,7 +11,7 @@ from matplotlib.figure import Figure
 from rrp_arm.arm.model import with_payload
 from rrp_arm.io.plots import legend_below, save
 from rrp_arm.io.tables import csv_text
-from rrp_arm.study.identify import noise_study
+from rrp_arm.study.identify_noise import noise_study
 from rrp_arm.study.scenarios import Setup
 
 NOISE_COLUMNS = (

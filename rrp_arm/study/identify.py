@@ -31,7 +31,7 @@ from scipy.signal import savgol_filter
 
 from rrp_arm.arm.model import ArmModel, unit_payload, with_payload
 from rrp_arm.arm.parameters import JOINT_NAMES
-from rrp_arm.exceptions import ParameterError
+from rrp_arm.exceptions import DataError, NonFiniteError, ParameterError, ShapeError
 from rrp_arm.study.schema import IdentifyConfig
 
 PARAMETER_NAMES = ("m", "mx", "my", "mz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
@@ -58,6 +58,33 @@ class Recording:
     tau: np.ndarray
     qd: np.ndarray | None = None
     qdd: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        """Refuse arrays of the wrong shape, non-finite values and times that do not increase.
+
+        Raises:
+            ShapeError: An array is not (N,) or (N, 3).
+            NonFiniteError: An array holds NaN or infinite values.
+            DataError: The times do not increase.
+        """
+        t = np.asarray(self.t, dtype=float)
+        if t.ndim != 1:
+            raise ShapeError("t", (len(t),), t.shape)
+        object.__setattr__(self, "t", t)
+        for name in ("q", "tau", "qd", "qdd"):
+            value = getattr(self, name)
+            if value is None:
+                continue
+            value = np.asarray(value, dtype=float)
+            if value.shape != (len(t), 3):
+                raise ShapeError(name, (len(t), 3), value.shape)
+            object.__setattr__(self, name, value)
+        for name in ("t", "q", "tau", "qd", "qdd"):
+            value = getattr(self, name)
+            if value is not None and not np.all(np.isfinite(value)):
+                raise NonFiniteError(name, "NaN or infinite entries")
+        if np.any(np.diff(t) <= 0.0):
+            raise DataError("recording", "t does not increase: expected strictly increasing times")
 
 
 @dataclass(frozen=True)
@@ -162,6 +189,9 @@ def identify(arm: ArmModel, rec: Recording, config: IdentifyConfig) -> Identific
     Returns:
         The identification.
     """
+    if len(rec.t) < min_samples(config):
+        expected = f"at least {min_samples(config)} (the differentiator's window and its edges)"
+        raise DataError("recording", f"{len(rec.t)} samples: expected {expected}")
     qd, qdd, how = derivatives(rec, config)
     edge = 0 if how == "recorded" else config.window // 2  # the filters' edges are least sure
     keep = slice(edge, len(rec.t) - edge)
@@ -190,14 +220,30 @@ def _parameters(model: pin.Model) -> np.ndarray:
 
 def _payload_fit(y: np.ndarray, r: np.ndarray, lags: int) -> tuple[float, float, np.ndarray]:
     """Weighted least squares of r ≈ M y, (N, 3) each: M, its Newey–West error, the residual."""
-    M = float(np.sum(y * r) / np.sum(y * y))
+    with np.errstate(all="ignore"):
+        return _checked_fit(y, r, lags)
+
+
+def _checked_fit(y: np.ndarray, r: np.ndarray, lags: int) -> tuple[float, float, np.ndarray]:
+    excitation = float(np.sum(y * y))
+    if not np.isfinite(excitation) or not np.all(np.isfinite(r)):
+        raise DataError("recording", "the efforts or the motion overflow the model: expected "
+                        "physical values (SI units)")  # fmt: skip
+    if excitation <= 1e-24 * len(y):
+        raise DataError("recording", "the motion does not move the payload against gravity or "
+                        "accelerate it: expected a motion that excites it")  # fmt: skip
+    M = float(np.sum(y * r) / excitation)
     sigma = np.sqrt(np.mean((r - M * y) ** 2, axis=0))  # first pass: each joint's noise
     w = 1.0 / np.maximum(sigma, 1e-12 * np.abs(r).max(initial=1.0)) ** 2
     information = float(np.sum(w * y * y))
     M = float(np.sum(w * y * r) / information)
     residual = r - M * y
     score = np.sum(w * y * residual, axis=1)  # one per sample
-    return M, float(np.sqrt(_newey_west(score, lags)) / information), residual
+    stderr = float(np.sqrt(_newey_west(score, lags)) / information)
+    if not (np.isfinite(M) and np.isfinite(stderr)):
+        raise DataError("recording", "the least-squares fit is not finite: expected physical "
+                        "values (SI units)")  # fmt: skip
+    return M, stderr, residual
 
 
 def _base_parameters(W: np.ndarray, tau: np.ndarray) -> dict[str, Any]:
@@ -205,6 +251,8 @@ def _base_parameters(W: np.ndarray, tau: np.ndarray) -> dict[str, Any]:
     names = [f"{p}_{joint}" for joint in JOINT_NAMES for p in PARAMETER_NAMES]
     norms = np.linalg.norm(W, axis=0)
     seen = norms > RANK_TOL * norms.max()
+    if not seen.any():  # nothing moves: the payload fit has refused this already
+        raise DataError("recording", "the regressor is zero: expected a motion")
     Ws = W[:, seen] / norms[seen]
     _, R, order = qr(Ws, mode="economic", pivoting=True)
     diag = np.abs(np.diag(R))
@@ -218,7 +266,7 @@ def _base_parameters(W: np.ndarray, tau: np.ndarray) -> dict[str, Any]:
     values, *_ = np.linalg.lstsq(W_base, tau, rcond=None)
     residual = tau - W_base @ values
     dof = max(len(tau) - rank, 1)
-    covariance = np.linalg.inv(W_base.T @ W_base) * float(residual @ residual) / dof
+    covariance = np.linalg.pinv(W_base.T @ W_base) * float(residual @ residual) / dof
     base = {}
     for i, col in enumerate(independent):
         terms = [
@@ -232,47 +280,3 @@ def _base_parameters(W: np.ndarray, tau: np.ndarray) -> dict[str, Any]:
         "base_parameters": base,
         "unidentifiable": tuple(names[c] for c in np.flatnonzero(~seen)),
     }
-
-
-def noise_study(
-    arm: ArmModel,
-    t: np.ndarray,
-    q: np.ndarray,
-    tau: np.ndarray,
-    M: float,
-    sigmas: tuple[float, ...] = (1e-7, 1e-6, 1e-5, 1e-4),
-    trials: int = 10,
-    config: IdentifyConfig | None = None,
-) -> np.ndarray:
-    """How the payload estimate degrades with noise, seeded: one row per noise level.
-
-    Gaussian noise of σ [rad, m] on q and 1000 σ [N·m, N] on τ (σ = 1e-5: the issue's case).
-
-    Args:
-        arm: The arm (links known).
-        t: Times [s], shape (N,).
-        q: Noise-free positions, shape (N, 3).
-        tau: Noise-free efforts carrying payload M, shape (N, 3).
-        M: The payload that produced tau [kg].
-        sigmas: Position noise levels.
-        trials: Seeded trials per level.
-        config: The differentiator (defaults if None).
-
-    Returns:
-        Rows (σ_q, σ_τ, mean |M̂ − M| / M, max |M̂ − M| / M, mean stderr / M, 2σ coverage).
-    """
-    config = config or IdentifyConfig()
-    rows = []
-    for level, sigma in enumerate(sigmas):
-        errors, stderrs, covered = [], [], 0
-        for trial in range(trials):
-            rng = np.random.default_rng([level, trial])
-            rec = Recording(t, q + rng.normal(0.0, sigma, q.shape),
-                            tau + rng.normal(0.0, 1e3 * sigma, tau.shape))  # fmt: skip
-            result = identify(arm, rec, config)
-            errors.append(abs(result.M - M) / M)
-            stderrs.append(result.M_stderr / M)
-            covered += abs(result.M - M) <= 2.0 * result.M_stderr
-        rows.append([sigma, 1e3 * sigma, np.mean(errors), np.max(errors), np.mean(stderrs),
-                     covered / trials])  # fmt: skip
-    return np.array(rows)
