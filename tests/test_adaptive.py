@@ -147,3 +147,18 @@ def test_the_report_finds_the_gain_margin(report_dir):
         rows[0] == "gamma,final_ee_error_ratio,max_ee_error_ratio,M_hat_final,M_hat_relative_error"
     )
     assert len(rows) == 1 + 21
+
+
+def test_all_leaves_adaptive_out_of_a_continuous_run_with_a_warning(tmp_path, capsys):
+    (tmp_path / "c.toml").write_text("[control]\ncontinuous = true\n")
+    out = tmp_path / "out"
+    argv = ["run", "nominal", "--controller", "all", "--config", str(tmp_path / "c.toml"),
+            "--tables-only", "--out", str(out)]  # fmt: skip
+    assert main(argv) == 0
+    err = capsys.readouterr().err.splitlines()
+    assert err == [
+        "rrp-arm: warning: [control] continuous = true: adaptive left out (sampled only)"
+    ]
+    assert sorted(p.name for p in (out / "nominal").iterdir()) == [
+        "computed-torque", "open-loop", "pd",
+    ]  # fmt: skip

@@ -73,7 +73,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     config = _load_run_config(args)
     names = tuple(args.scenarios) or tuple(config.scenarios)
     check_scenarios(config, names)
-    controllers = resolve_controllers(args.controller)
+    controllers = resolve_controllers(args.controller, config.control.continuous)
     with OutputFolder(args.out, force=args.force) as output:  # before the work: fail fast
         results = run_study(config, names, controllers, urdf=args.urdf)
         tables_only = args.tables_only
@@ -97,7 +97,8 @@ def cmd_report(args: argparse.Namespace) -> int:
     ):
         check = run_check(params=config.arm, urdf=args.urdf)
         print(check.format_table())
-        results = run_study(config, None, resolve_controllers("all"), urdf=args.urdf)
+        controllers = resolve_controllers("all", config.control.continuous)
+        results = run_study(config, None, controllers, urdf=args.urdf)
         write_report(results, check, output.stage, sweeps.result, processes=threads)
         output.commit()
     _print_results(results, args.out)

@@ -44,6 +44,11 @@ def controller_names() -> tuple[str, ...]:
     return tuple(_REGISTRY)
 
 
+def sampled_only(name: str) -> bool:
+    """Whether a registered controller runs sampled only (it updates an estimate per sample)."""
+    return _REGISTRY[check_controller(name)].stateful
+
+
 def check_controller(name: str) -> str:
     """Return ``name`` if it is a registered controller.
 

@@ -7,12 +7,14 @@ report and the docs' tables are rendered. Nothing here writes a file.
 from __future__ import annotations
 
 import os
+import warnings
 from dataclasses import dataclass
 from importlib.metadata import version
 from typing import Any
 
 from rrp_arm._version import __version__
 from rrp_arm.control import check_controller, controller_names
+from rrp_arm.control.registry import sampled_only
 from rrp_arm.study.config import RunConfig
 from rrp_arm.study.scenarios import ScenarioResult, Setup, check_scenarios, prepare, run_scenario
 
@@ -63,14 +65,30 @@ class StudyResults:
         }
 
 
-def resolve_controllers(choice: str | tuple[str, ...] | list[str]) -> tuple[str, ...]:
+def resolve_controllers(
+    choice: str | tuple[str, ...] | list[str], continuous: bool = False
+) -> tuple[str, ...]:
     """Controller names from a CLI choice: ``"all"`` (every registered one), a name or names.
+
+    Args:
+        choice: ``"all"``, a name, or names.
+        continuous: ``[control] continuous``: then ``"all"`` leaves out, with a warning, the
+            controllers that run sampled only (adaptive); naming one is an error when it runs.
 
     Raises:
         UnknownNameError: A name is not registered.
     """
     if choice == "all":
-        return controller_names()
+        names = controller_names()
+        if not continuous:
+            return names
+        skipped = [name for name in names if sampled_only(name)]
+        if skipped:
+            warnings.warn(
+                f"[control] continuous = true: {', '.join(skipped)} left out (sampled only)",
+                stacklevel=2,
+            )
+        return tuple(name for name in names if name not in skipped)
     names = (choice,) if isinstance(choice, str) else tuple(choice)
     return tuple(check_controller(name) for name in names)
 
