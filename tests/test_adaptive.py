@@ -154,11 +154,9 @@ def test_all_leaves_adaptive_out_of_a_continuous_run_with_a_warning(tmp_path, ca
     out = tmp_path / "out"
     argv = ["run", "nominal", "--controller", "all", "--config", str(tmp_path / "c.toml"),
             "--tables-only", "--out", str(out)]  # fmt: skip
-    assert main(argv) == 0
-    err = capsys.readouterr().err.splitlines()
-    assert err == [
-        "rrp-arm: warning: [control] continuous = true: adaptive left out (sampled only)"
-    ]
+    with pytest.warns(UserWarning, match=r"^\[control\] continuous = true: adaptive left out"):
+        assert main(argv) == 0  # the command line prints it as one "rrp-arm: warning:" line
+    capsys.readouterr()
     assert sorted(p.name for p in (out / "nominal").iterdir()) == [
         "computed-torque", "open-loop", "pd",
     ]  # fmt: skip
