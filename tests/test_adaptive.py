@@ -116,7 +116,7 @@ def test_continuous_feedback_is_refused(setup):
     config = setup.config.with_changes(control={"continuous": True})
     with pytest.raises(
         ParameterError,
-        match=r"\[control\] continuous=True: expected false for controller .adaptive.",
+        match=r"\[control\] continuous='true': expected false for controller .adaptive.",
     ):
         run_scenario(prepare(config), "nominal", "adaptive")
 

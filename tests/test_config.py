@@ -78,6 +78,7 @@ def test_scenario_payload_follows_the_nominal_one_unless_given(tmp_path):
         ("[arm]\nl1 = -0.4\n", "[arm] l1 = -0.4: expected a finite number > 0 [m]"),
         ("[arm]\nM = inf\n", "[arm] M = inf: expected a finite number >= 0 [kg]"),
         ("[scenarios.sweep]\n", "scenario name 'sweep' is reserved for an output folder"),
+        ("[scenarios.identify]\n", "scenario name 'identify' is reserved for an output folder"),
         ('[sweep]\ncontrollers = ["pid"]\n', "[sweep] controllers: unknown controller 'pid'"),
         ("[sweep]\nM_min = 0.9\n", "[sweep] M_min = 0.9 is above M_max = 0.8"),
         ("[sweep]\ndz_count = 2.5\n", "[sweep] dz_count = 2.5: expected an integer in [1, 100000]"),

@@ -26,7 +26,7 @@ from rrp_arm.app.commands import EXIT_INTERNAL, EXIT_USAGE
 from rrp_arm.app.lifecycle import signals_raise
 from rrp_arm.control import controller_names
 from rrp_arm.exceptions import Interrupted, RRPArmError
-from rrp_arm.study.schema import DEFAULT_SCENARIOS, SolverConfig
+from rrp_arm.study.schema import DEFAULT_SCENARIOS, MAX_THREADS, SolverConfig
 from rrp_arm.verify.checker import DEFAULT_SAMPLES, DEFAULT_SEED
 
 
@@ -41,16 +41,18 @@ class _Parser(argparse.ArgumentParser):
         self.exit(EXIT_USAGE, f"rrp-arm: error: {where}{one_line(message)}\n")
 
 
-def _int_at_least(minimum: int):
+def _int_at_least(minimum: int, maximum: int | None = None):
+    expected = f"an integer >= {minimum}" if maximum is None else (
+        f"an integer in [{minimum}, {maximum}]"
+    )  # fmt: skip
+
     def parse(text: str) -> int:
         try:
             value = int(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(
-                f"expected an integer >= {minimum}, got {text!r}"
-            ) from None
-        if value < minimum:
-            raise argparse.ArgumentTypeError(f"expected an integer >= {minimum}, got {value}")
+            raise argparse.ArgumentTypeError(f"expected {expected}, got {text!r}") from None
+        if value < minimum or (maximum is not None and value > maximum):
+            raise argparse.ArgumentTypeError(f"expected {expected}, got {value}")
         return value
 
     return parse
@@ -139,22 +141,22 @@ def _build_parser() -> argparse.ArgumentParser:
         default="open-loop",
         help="controller of the simulated arm (default open-loop; all: every one)",
     )
-    _add_tables_only(run)
+    _add_tables_only(run, "figures, no animation pages")
     run.set_defaults(handler=commands.cmd_run)
 
     report = sub.add_parser(
         "report",
-        help="the main job: checker, all scenarios, and report.md",
-        description="Run the checker and every scenario; write their outputs, check.json and "
-        "report.md into DIR.",
+        help="the main job: checker, all scenarios and controllers, sweeps, and report.md",
+        description="Run the checker, every scenario under every controller, the sweeps and the "
+        "identification's noise study; write their outputs, check.json and report.md into DIR.",
     )
     _add_run_options(report, default_out="out")
     report.add_argument(
         "--threads",
-        type=_int_at_least(1),
+        type=_int_at_least(0, MAX_THREADS),
         metavar="N",
-        help="processes sharing the sweeps (default: [sweep] threads, whose 0 means the cores "
-        "this process may run on)",
+        help="processes sharing the sweeps and the figures (0: the cores this process may run "
+        "on; default: [sweep] threads)",
     )
     report.set_defaults(handler=commands.cmd_report, scenarios=[])
 
@@ -172,7 +174,10 @@ def _build_parser() -> argparse.ArgumentParser:
         help=f"a scenario of the configuration ({scenarios}, ...)",
     )
     view.add_argument(
-        "--controller", choices=controllers, default="open-loop", help="controller to run"
+        "--controller",
+        choices=controllers,
+        default="open-loop",
+        help="controller to run (default open-loop)",
     )
     view.add_argument("--zmq-url", metavar="URL", help="use the meshcat server at URL")
     view.add_argument("--port", type=_int_at_least(1), help="web port of the server to start")
@@ -189,8 +194,9 @@ def _build_parser() -> argparse.ArgumentParser:
         help="sensitivity sweeps over the start offset and the payload, per controller",
         description="Sweep the start offset and the payload for the [sweep] controllers (by "
         "default every one: δz in 41 values over ±2 cm, M in 51 over 0.3 to 0.8 kg), map (δz, M) "
-        "(21 × 21, open loop and computed torque), and linearise the open loop along the plan. "
-        "Writes CSV files, figures and summary.json into DIR.",
+        "(21 × 21, open loop and computed torque), sweep the adaptive controller's gain γ (21 "
+        "values from 0.1 to 1e4 kg²/J, when [sweep] controllers has adaptive), and linearise the "
+        "open loop along the plan. Writes CSV files, figures and summary.json into DIR.",
     )
     sweep.add_argument(
         "--out",
@@ -206,12 +212,12 @@ def _build_parser() -> argparse.ArgumentParser:
     )
     sweep.add_argument(
         "--threads",
-        type=_int_at_least(1),
+        type=_int_at_least(0, MAX_THREADS),
         metavar="N",
-        help="processes sharing the sweeps (default: [sweep] threads, whose 0 means the cores "
-        "this process may run on)",
+        help="processes sharing the sweeps and the figures (0: the cores this process may run "
+        "on; default: [sweep] threads)",
     )
-    _add_tables_only(sweep)
+    _add_tables_only(sweep, "figures")
     sweep.set_defaults(handler=commands.cmd_sweep, torque_interp=None)
 
     identify = sub.add_parser(
@@ -222,11 +228,20 @@ def _build_parser() -> argparse.ArgumentParser:
         "<scenario>/<controller>/. Rates not recorded come from a smoothing differentiator "
         "([identify] table).",
     )
-    identify.add_argument("recording", type=Path, metavar="FILE.csv|RUN_FOLDER")
+    identify.add_argument(
+        "recording",
+        type=Path,
+        metavar="FILE.csv|RUN_FOLDER",
+        help="a CSV recording, or a run folder <scenario>/<controller>/ of rrp-arm run",
+    )
     identify.add_argument("--json", action="store_true", help="print the results as JSON")
     identify.add_argument("--config", type=Path, metavar="FILE", help="TOML file over the defaults")
     identify.add_argument(
-        "--urdf", type=Path, metavar="FILE", help="URDF of the arm whose links are known"
+        "--urdf",
+        type=Path,
+        metavar="FILE",
+        help="URDF of the arm whose links are known (default: rendered from [arm]; with "
+        "--config, its [arm] must agree with the URDF's kinematics)",
     )
     identify.set_defaults(handler=commands.cmd_identify)
 
@@ -263,12 +278,12 @@ def _add_run_options(parser: argparse.ArgumentParser, default_out: str) -> None:
     )
 
 
-def _add_tables_only(parser: argparse.ArgumentParser) -> None:
+def _add_tables_only(parser: argparse.ArgumentParser, what: str) -> None:
     parser.add_argument(
         "--tables-only",
         action="store_true",
-        help="write the CSV tables and summary.json only: no figures, no animation pages "
-        "(for scripts that read the numbers; much faster)",
+        help=f"write the CSV tables and summary.json only: no {what} (for scripts that read the "
+        "numbers; much faster)",
     )
 
 

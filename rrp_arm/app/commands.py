@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING
 from rrp_arm.app.progress import terminal_progress
 from rrp_arm.arm.parallel import resolve_threads
 from rrp_arm.arm.urdf import render_urdf
+from rrp_arm.exceptions import DataError
 from rrp_arm.io.atomic import check_output_file, write_output_file
 from rrp_arm.io.output_folder import OutputFolder
 from rrp_arm.io.tables import json_text
@@ -162,7 +163,8 @@ def _print_sweep(results: SweepResults, out: Path) -> None:
     lin = s["linearisation"]
     sims = s["simulations"]
     print(
-        f"{sum(sims.values())} simulations in {s['wall_s']:.2f} s ({s['threads']} processes): "
+        f"{sum(sims.values())} simulations in {s['wall_s']:.2f} s ({s['threads']} "
+        f"process{'es' if s['threads'] > 1 else ''}): "
         f"start offset {sims['dz']}, payload {sims['M']}, map {sims['map']}, "
         f"adaptive gain {sims['gamma']}"
     )
@@ -226,11 +228,18 @@ def cmd_identify(args: argparse.Namespace) -> int:
     from rrp_arm.arm.model import load_arm
     from rrp_arm.io.recorded import read_recording
     from rrp_arm.study.identify import identify, min_samples
+    from rrp_arm.study.scenarios import check_consistent
 
     config = load_config(args.config)
     arm = load_arm(args.urdf, params=config.arm)
+    if args.urdf is not None and args.config is not None:
+        # Both describe the links: refuse an [arm] whose kinematics the URDF contradicts.
+        check_consistent(arm, config, payload=False)
     recording = read_recording(args.recording, min_samples(config.identify))
-    result = identify(arm, recording, config.identify)
+    try:
+        result = identify(arm, recording, config.identify)
+    except DataError as exc:  # name the file, not "recording"
+        raise DataError(str(args.recording), exc.reason) from None
     if args.json:
         sys.stdout.write(json_text(result.to_document()))
         return EXIT_OK

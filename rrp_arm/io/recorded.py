@@ -119,7 +119,7 @@ def read_recording(source: str | Path, min_samples: int) -> Recording:
     steps = np.diff(t)
     if np.any(steps <= 0):
         k = int(np.argmax(steps <= 0))
-        raise DataError(str(path), f"t does not increase at row {k + 3} ({t[k + 1]!r} after "
-                        f"{t[k]!r}): expected strictly increasing times")  # fmt: skip
+        raise DataError(str(path), f"t does not increase at row {k + 3} ({float(t[k + 1])!r} "
+                        f"after {float(t[k])!r}): expected strictly increasing times")  # fmt: skip
     return Recording(t=t, q=_stack(table, REQUIRED[1:4]), tau=_stack(table, REQUIRED[4:]),
                      qd=qd, qdd=qdd)  # fmt: skip

@@ -31,7 +31,7 @@ from scipy.signal import savgol_filter
 
 from rrp_arm.arm.model import ArmModel, unit_payload, with_payload
 from rrp_arm.arm.parameters import JOINT_NAMES
-from rrp_arm.exceptions import DataError, NonFiniteError, ParameterError, ShapeError
+from rrp_arm.exceptions import DataError, NonFiniteError, ShapeError
 from rrp_arm.study.schema import IdentifyConfig
 
 PARAMETER_NAMES = ("m", "mx", "my", "mz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
@@ -144,7 +144,8 @@ def derivatives(rec: Recording, config: IdentifyConfig) -> tuple[np.ndarray, np.
     method = config.method if config.method != "auto" else ("savgol" if uniform else "spline")
     if method == "savgol":
         if not uniform:
-            raise ParameterError("[identify] method", "savgol", "uniform samples (or 'spline')")
+            raise DataError("recording", "samples not uniform in time: expected uniform ones for "
+                            "[identify] method = \"savgol\" (or \"spline\", \"auto\")")  # fmt: skip
         w, p, h = config.window, config.polyorder, float(dt.mean())
         qd = savgol_filter(rec.q, w, p, deriv=1, delta=h, axis=0)
         qdd = savgol_filter(rec.q, w, p, deriv=2, delta=h, axis=0)

@@ -71,11 +71,16 @@ class Setup:
         }
 
 
-def check_consistent(arm: ArmModel, config: RunConfig) -> None:
+def check_consistent(arm: ArmModel, config: RunConfig, payload: bool = True) -> None:
     """Refuse a URDF whose kinematics or payload differ from the ``[arm]`` parameters.
 
     The plan's inverse kinematics uses the parameters; a URDF that disagrees with them would
     be driven along another path than the one planned.
+
+    Args:
+        arm: The arm loaded from the URDF.
+        config: The configuration whose ``[arm]`` it must agree with.
+        payload: Compare the payloads too (identification estimates it: it does not).
 
     Raises:
         ModelError: The tip positions or the payload differ.
@@ -90,7 +95,7 @@ def check_consistent(arm: ArmModel, config: RunConfig) -> None:
                 f"its tip at q = {q} is {format_point(got)}, the [arm] parameters put it at "
                 f"{format_point(expected)}",
             )
-    if abs(arm.payload_mass - config.arm.M) > 1e-12:
+    if payload and abs(arm.payload_mass - config.arm.M) > 1e-12:
         raise ModelError(
             arm.source, f"its payload is {arm.payload_mass} kg, [arm] M is {config.arm.M} kg"
         )
@@ -211,7 +216,7 @@ def _simulate(setup: Setup, controller: str, arm: ArmModel, q0, qd0) -> Simulati
     t, solver = setup.samples.t, config.solver
     if ctl.stateful and config.control.continuous:
         raise ParameterError(
-            "[control] continuous", True,
+            "[control] continuous", "true",
             f"false for controller {controller!r} (it updates an estimate at every sample)",
         )  # fmt: skip
     if ctl.feedback and not config.control.continuous:

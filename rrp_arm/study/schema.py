@@ -37,7 +37,7 @@ MAX_M = 1e6
 """Largest payload a scenario or a sweep takes [kg]: far beyond the arm, short of overflow."""
 
 SCENARIO_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,99}")
-RESERVED_NAMES = ("plan", "sweep", "summary.json", "report.md", "check.json")
+RESERVED_NAMES = ("plan", "sweep", "identify", "summary.json", "report.md", "check.json")
 """Folder names of a run's output that a scenario cannot take."""
 
 DEFAULT_SCENARIOS: dict[str, dict[str, Any]] = {
@@ -166,15 +166,16 @@ class SweepConfig(Table):
         lambda: ["open-loop", "computed-torque"], "controllers of the (dz, M) map"
     )
     gamma_min: Number = key(0.1, "adaptation gain of the adaptive controller's gamma sweep "
-                            "(log-spaced), lowest", "kg^2/J", gt=0, le=1e6)  # fmt: skip
+                            "(log-spaced; run when controllers has adaptive), lowest", "kg^2/J",
+                            gt=0, le=1e6)  # fmt: skip
     gamma_max: Number = key(1e4, "adaptation gain, highest", "kg^2/J", gt=0, le=1e6)
     gamma_count: Count = key(21, "adaptation gains in the gamma sweep (0: none)", ge=0,
                              le=MAX_COUNT)  # fmt: skip
     gamma_M: Number = key(0.6, "simulated payload of the gamma sweep (the controller assumes "
                           "[arm] M)", "kg", ge=0, le=MAX_M)  # fmt: skip
     threads: Count = key(
-        0, "threads of Pinocchio's parallel algorithms; 0: the cores this process may run on",
-        ge=0, le=MAX_THREADS,
+        0, "processes sharing the sweeps (and a report's figures); 0: the cores this process "
+        "may run on", ge=0, le=MAX_THREADS,
     )  # fmt: skip
 
     _check_controllers = field_validator("controllers", "map_controllers")(_controllers)
