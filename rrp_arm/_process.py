@@ -23,6 +23,27 @@ from rrp_arm.exceptions import RRPArmError
 HANDLED = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
 
+# Signals received while handled. The handler raises, but Python swallows an exception raised
+# inside a weakref callback or a __del__; recorded here, such a signal still stops the run at
+# its next check (before an output folder commits, and when the command returns).
+_RECEIVED: list[int] = []
+
+
+def note_signal(signum: int) -> None:
+    """Record that a handled signal arrived."""
+    _RECEIVED.append(signum)
+
+
+def pending_signal() -> int | None:
+    """The first handled signal received since :func:`clear_signals`, or None."""
+    return _RECEIVED[0] if _RECEIVED else None
+
+
+def clear_signals() -> None:
+    """Forget the signals received (a new run starts)."""
+    _RECEIVED.clear()
+
+
 T = TypeVar("T")
 R = TypeVar("R")
 

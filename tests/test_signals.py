@@ -129,3 +129,25 @@ def test_a_signal_during_a_run_leaves_the_previous_results_whole(tmp_path):
     assert proc.returncode == 143
     assert {p: p.read_bytes() for p in out.rglob("*.csv")} == before
     assert sorted(p.name for p in (out / ".rrp-arm").iterdir()) == ["lock", "manifest.json"]
+
+
+def test_a_signal_whose_exception_python_swallowed_still_stops_the_run(
+    tmp_path, monkeypatch, capsys
+):
+    # Python ignores an exception raised in a weakref callback or __del__: the handler records
+    # the signal too, and the run stops before its output folder commits.
+    from rrp_arm import _process
+    from rrp_arm.app.cli import main
+    from rrp_arm.io import writers
+
+    real = writers.write_study
+
+    def swallowed(*args, **kwargs):
+        real(*args, **kwargs)
+        _process.note_signal(signal.SIGTERM)  # as the handler does, its exception then lost
+
+    monkeypatch.setattr(writers, "write_study", swallowed)
+    out = tmp_path / "out"
+    assert main(["run", "nominal", "--tables-only", "--out", str(out)]) == 128 + signal.SIGTERM
+    assert capsys.readouterr().err.splitlines() == ["rrp-arm: interrupted by SIGTERM"]
+    assert not out.exists()

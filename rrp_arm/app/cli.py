@@ -20,6 +20,7 @@ from typing import NoReturn
 
 from pydantic import BaseModel
 
+from rrp_arm._process import pending_signal
 from rrp_arm._version import __version__
 from rrp_arm.app import commands
 from rrp_arm.app.commands import EXIT_INTERNAL, EXIT_USAGE
@@ -308,9 +309,17 @@ def main(argv: list[str] | None = None) -> int:
     )
     args = _build_parser().parse_args(argv)
     debug = args.debug or os.environ.get("RRP_ARM_DEBUG", "") not in ("", "0")
+    unraisable = sys.unraisablehook
+    # A signal's exception raised inside a weakref callback or __del__ cannot unwind the run:
+    # Python would print it as "Exception ignored"; it is recorded and acted on instead.
+    sys.unraisablehook = lambda u: None if isinstance(u.exc_value, Interrupted) else unraisable(u)
     try:
         with signals_raise():
-            return args.handler(args)
+            code = args.handler(args)
+            signum = pending_signal()
+            if signum is not None:
+                raise Interrupted(signum)
+            return code
     except RRPArmError as exc:
         print(f"rrp-arm: error: {one_line(str(exc))}", file=sys.stderr)
         return EXIT_USAGE
@@ -336,3 +345,5 @@ def main(argv: list[str] | None = None) -> int:
             file=sys.stderr,
         )
         return EXIT_INTERNAL
+    finally:
+        sys.unraisablehook = unraisable

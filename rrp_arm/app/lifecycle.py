@@ -10,7 +10,7 @@ import contextlib
 import signal
 from collections.abc import Iterator
 
-from rrp_arm._process import HANDLED, die_with_parent
+from rrp_arm._process import HANDLED, clear_signals, die_with_parent, note_signal
 from rrp_arm.exceptions import Interrupted
 
 __all__ = ["HANDLED", "die_with_parent", "signals_raise"]
@@ -25,8 +25,10 @@ def signals_raise() -> Iterator[None]:
     """
 
     def handler(signum: int, frame: object) -> None:
+        note_signal(signum)  # in case the exception is swallowed (a weakref callback, __del__)
         raise Interrupted(signum)
 
+    clear_signals()
     previous = {s: signal.signal(s, handler) for s in HANDLED}
     try:
         yield

@@ -29,7 +29,8 @@ import signal
 from pathlib import Path
 from typing import Any
 
-from rrp_arm.exceptions import OutputError
+from rrp_arm._process import pending_signal
+from rrp_arm.exceptions import Interrupted, OutputError
 
 INTERNAL = ".rrp-arm"
 """rrp-arm's own folder inside an output folder (lock, manifest, journal, staging)."""
@@ -212,6 +213,9 @@ class OutputFolder:
         }
         previous = signal.pthread_sigmask(signal.SIG_BLOCK, _SIGNALS)
         try:
+            signum = pending_signal()
+            if signum is not None:  # a signal whose exception Python swallowed: do not commit
+                raise Interrupted(signum)
             _write_json(self.internal / "journal.json", journal)  # the commit point
             self._committed = True
             _roll_forward(self.path, journal)
