@@ -7,7 +7,7 @@ import pinocchio as pin
 import pytest
 from conftest import in_process
 
-from rrp_arm.arm.model import with_payload
+from rrp_arm.arm.model import load_arm, with_payload
 from rrp_arm.exceptions import DataError, NonFiniteError, ShapeError
 from rrp_arm.study.config import RunConfig
 from rrp_arm.study.identify import Recording, identify
@@ -62,8 +62,12 @@ def test_uneven_samples_go_through_a_smoothing_spline(setup, plan_efforts):
     keep = np.sort(np.random.default_rng(3).choice(len(s.t), 1200, replace=False))
     rec = Recording(s.t[keep], s.q[keep], plan_efforts[keep])
     result = identify(setup.arm, rec, IdentifyConfig())
-    assert result.differentiation.startswith("smoothing spline")
+    assert result.differentiation == "smoothing spline, lambda by generalised cross-validation"
     assert abs(result.M - M_TRUE) <= 1e-3 * M_TRUE
+    rng = np.random.default_rng(4)  # and with noise: the smoothing is chosen, not skipped
+    noisy = Recording(rec.t, rec.q + rng.normal(0.0, 1e-5, rec.q.shape),
+                      rec.tau + rng.normal(0.0, 0.01, rec.tau.shape))  # fmt: skip
+    assert abs(identify(setup.arm, noisy).M - M_TRUE) <= 0.02 * M_TRUE
 
 
 def _write_csv(path, columns, table):
@@ -76,8 +80,8 @@ def test_the_command_reads_a_csv_and_a_run_folder(setup, plan_efforts, tmp_path,
     csv_file = tmp_path / "log.csv"
     table = np.column_stack([s.t, s.q, plan_efforts])
     _write_csv(csv_file, ["t", "q1", "q2", "q3", "tau1", "tau2", "tau3"], table)
-    code, out, _ = in_process(capsys, ["identify", str(csv_file), "--json"])
-    assert code == 0
+    code, out, err = in_process(capsys, ["identify", str(csv_file), "--json"])
+    assert code == 0, err
     doc = json.loads(out)
     assert set(doc) >= {"M", "base_parameters", "rank", "condition_number", "rms_residual"}
     assert doc["M"]["value"] == pytest.approx(M_TRUE, rel=1e-6) and doc["rank"] == 12
@@ -138,6 +142,14 @@ def test_the_api_refuses_bad_recordings_with_rrp_arm_errors(setup, plan_efforts)
         Recording(s.t[::-1], s.q, plan_efforts)
     with pytest.raises(DataError, match="20 samples: expected at least 101"):
         identify(setup.arm, Recording(s.t[:20], s.q[:20], plan_efforts[:20]), config)
-    huge = Recording(s.t, s.q, np.full_like(plan_efforts, 1e308))
-    with pytest.raises(DataError, match="expected physical values"):
-        identify(setup.arm, huge, config)
+    with pytest.raises(DataError, match=r"efforts up to 1e\+308: expected at most 1e\+06"):
+        Recording(s.t, s.q, np.full_like(plan_efforts, 1e308))
+    with pytest.raises(DataError, match="q3 = 1e\\+10: expected at most 1000 rad or m"):
+        Recording(s.t, np.where(np.arange(3) == 2, 1e10, s.q), plan_efforts)
+    with pytest.raises(DataError, match="expected steps of at least 1e-07 s"):
+        Recording(s.t * 1e-300, s.q, plan_efforts)
+    with pytest.raises(DataError, match="q: expected an array of real numbers"):
+        Recording(s.t, s.q + 1j, plan_efforts)
+    motionless = np.tile(s.q[0], (len(s.t), 1))
+    with pytest.raises(DataError, match="does not move the payload"):
+        identify(load_arm(gravity=0.0), Recording(s.t, motionless, np.zeros_like(plan_efforts)))

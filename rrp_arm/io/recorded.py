@@ -38,8 +38,13 @@ def _table(path: Path, needed: tuple[str, ...]) -> dict[str, np.ndarray]:
     except OSError as exc:
         raise DataError(str(path), f"cannot read it ({exc.strerror or exc})") from None
     try:
-        rows = csv.reader(io.StringIO(text, newline=""))
+        # Quotes are data, not syntax: an unclosed one cannot swallow the rest of the file.
+        rows = csv.reader(io.StringIO(text, newline=""), quoting=csv.QUOTE_NONE)
         header = [name.strip() for name in next(rows, [])]
+        twice = sorted({name for name in header if name and header.count(name) > 1})
+        if twice:
+            raise DataError(str(path), f"column(s) {', '.join(twice)} more than once: expected "
+                            "each column once")  # fmt: skip
         missing = [name for name in needed if name not in header]
         if missing:
             raise DataError(str(path), f"missing column(s) {', '.join(missing)}: expected "
@@ -62,14 +67,13 @@ def _table(path: Path, needed: tuple[str, ...]) -> dict[str, np.ndarray]:
 def _number(path: Path, line: int, name: str, row: list[str], k: int) -> float:
     if k >= len(row):
         raise DataError(str(path), f"row {line} has no {name} value: expected {k + 1} columns")
+    cell = row[k] if len(row[k]) <= 40 else row[k][:37] + "..."
     try:
         value = float(row[k])
     except ValueError:
-        raise DataError(
-            str(path), f"row {line}, column {name}: {row[k]!r} is not a number"
-        ) from None
+        raise DataError(str(path), f"row {line}, column {name}: {cell!r} is not a number") from None
     if not math.isfinite(value):
-        raise DataError(str(path), f"row {line}, column {name}: {row[k]}: expected a finite number")
+        raise DataError(str(path), f"row {line}, column {name}: {cell}: expected a finite number")
     return value
 
 

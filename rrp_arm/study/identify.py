@@ -24,6 +24,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 import pinocchio as pin
 from scipy.interpolate import make_smoothing_spline
 from scipy.linalg import qr
@@ -37,6 +38,16 @@ from rrp_arm.study.schema import IdentifyConfig
 PARAMETER_NAMES = ("m", "mx", "my", "mz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
 """Pinocchio's dynamic parameters of one body, in order (inertia at the joint frame)."""
 
+MIN_STEP = 1e-7
+"""Shortest time step of a recording [s] (10 MHz): below it, times are not in seconds."""
+MAX_SPAN = 1e6
+"""Longest recording [s]."""
+MAX_POSITION = 1e3
+"""Largest joint position of a recording [rad, m]: beyond it, not this arm's."""
+MAX_EFFORT = 1e6
+"""Largest effort of a recording [N·m, N]: far beyond any arm of this size."""
+MIN_EXCITATION = 1e-6
+"""Smallest peak of the payload's regressor y_M [N·m/kg, N/kg] that says anything about M."""
 RANK_TOL = 1e-8
 """Relative tolerance of the pivoted QR (of the column-scaled regressor) on the rank."""
 
@@ -67,15 +78,15 @@ class Recording:
             NonFiniteError: An array holds NaN or infinite values.
             DataError: The times do not increase.
         """
-        t = np.asarray(self.t, dtype=float)
+        t = _real("t", self.t)
         if t.ndim != 1:
-            raise ShapeError("t", (len(t),), t.shape)
+            raise ShapeError("t", (-1,), t.shape)
         object.__setattr__(self, "t", t)
         for name in ("q", "tau", "qd", "qdd"):
             value = getattr(self, name)
-            if value is None:
+            if value is None and name in ("qd", "qdd"):
                 continue
-            value = np.asarray(value, dtype=float)
+            value = _real(name, value)
             if value.shape != (len(t), 3):
                 raise ShapeError(name, (len(t), 3), value.shape)
             object.__setattr__(self, name, value)
@@ -85,6 +96,30 @@ class Recording:
                 raise NonFiniteError(name, "NaN or infinite entries")
         if np.any(np.diff(t) <= 0.0):
             raise DataError("recording", "t does not increase: expected strictly increasing times")
+        steps = np.diff(t)
+        if len(steps) and (steps.min() < MIN_STEP or t[-1] - t[0] > MAX_SPAN):
+            raise DataError("recording", f"time steps from {steps.min():.3g} s over "
+                            f"{t[-1] - t[0]:.3g} s: expected steps of at least {MIN_STEP:g} s "
+                            f"over at most {MAX_SPAN:g} s (times in seconds)")  # fmt: skip
+        # Not the joint limits: a simulated arm may run past them (nothing stops it there).
+        outside = np.abs(self.q) > MAX_POSITION
+        if outside.any():
+            k, j = np.argwhere(outside)[0]
+            raise DataError("recording", f"sample {k}: q{j + 1} = {self.q[k, j]:.6g}: expected "
+                            f"at most {MAX_POSITION:g} rad or m")  # fmt: skip
+        if np.abs(self.tau).max(initial=0.0) > MAX_EFFORT:
+            raise DataError("recording", f"efforts up to {np.abs(self.tau).max():.3g}: expected "
+                            f"at most {MAX_EFFORT:g} N·m or N")  # fmt: skip
+
+
+def _real(name: str, value: npt.ArrayLike) -> np.ndarray:
+    try:
+        if np.iscomplexobj(value):
+            raise TypeError("complex")
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise DataError("recording", f"{name}: expected an array of real numbers") from None
+    return array
 
 
 @dataclass(frozen=True)
@@ -151,13 +186,20 @@ def derivatives(rec: Recording, config: IdentifyConfig) -> tuple[np.ndarray, np.
         qdd = savgol_filter(rec.q, w, p, deriv=2, delta=h, axis=0)
         how = f"Savitzky-Golay, window {w} samples, polynomial order {p}"
     else:
-        splines = [
-            make_smoothing_spline(rec.t, rec.q[:, j], lam=config.spline_lam) for j in range(3)
-        ]
+        lam = config.spline_lam or None  # 0: generalised cross-validation
+        try:
+            splines = [make_smoothing_spline(rec.t, rec.q[:, j], lam=lam) for j in range(3)]
+        except (ValueError, np.linalg.LinAlgError) as exc:
+            raise DataError("recording", f"the smoothing spline fails ({exc}): expected another "
+                            "[identify] spline_lam") from None  # fmt: skip
         qd = np.column_stack([s.derivative(1)(rec.t) for s in splines])
         qdd = np.column_stack([s.derivative(2)(rec.t) for s in splines])
-        lam = "by generalised cross-validation" if config.spline_lam is None else config.spline_lam
-        how = f"smoothing spline, lambda {lam}"
+        how = (
+            f"smoothing spline, lambda {'by generalised cross-validation' if lam is None else lam}"
+        )
+    if not (np.all(np.isfinite(qd)) and np.all(np.isfinite(qdd))):
+        raise DataError("recording", "the rates it differentiates are not finite: expected "
+                        "physical values (SI units)")  # fmt: skip
     return (rec.qd if rec.qd is not None else qd), (rec.qdd if rec.qdd is not None else qdd), how
 
 
@@ -179,7 +221,7 @@ def _newey_west(score: np.ndarray, lags: int) -> float:
     return max(total, 0.0)
 
 
-def identify(arm: ArmModel, rec: Recording, config: IdentifyConfig) -> Identification:
+def identify(arm: ArmModel, rec: Recording, config: IdentifyConfig | None = None) -> Identification:
     """Identify the payload mass and the base parameters from a recording.
 
     Args:
@@ -190,6 +232,7 @@ def identify(arm: ArmModel, rec: Recording, config: IdentifyConfig) -> Identific
     Returns:
         The identification.
     """
+    config = config or IdentifyConfig()
     if len(rec.t) < min_samples(config):
         expected = f"at least {min_samples(config)} (the differentiator's window and its edges)"
         raise DataError("recording", f"{len(rec.t)} samples: expected {expected}")
@@ -197,7 +240,10 @@ def identify(arm: ArmModel, rec: Recording, config: IdentifyConfig) -> Identific
     edge = 0 if how == "recorded" else config.window // 2  # the filters' edges are least sure
     keep = slice(edge, len(rec.t) - edge)
     q, qd, qdd, tau = rec.q[keep], qd[keep], qdd[keep], rec.tau[keep]
-    Y = _regressor(arm.model, q, qd, qdd)
+    with np.errstate(all="ignore"):
+        Y = _regressor(arm.model, q, qd, qdd)
+    if not np.all(np.isfinite(Y)):
+        raise DataError("recording", "the regressor overflows: expected physical rates")
     pi_free = _parameters(with_payload(arm, 0.0).model)
     y_M = Y @ _parameters(unit_payload(arm).model)  # (N, 3)
     r = tau - Y @ pi_free
@@ -230,7 +276,7 @@ def _checked_fit(y: np.ndarray, r: np.ndarray, lags: int) -> tuple[float, float,
     if not np.isfinite(excitation) or not np.all(np.isfinite(r)):
         raise DataError("recording", "the efforts or the motion overflow the model: expected "
                         "physical values (SI units)")  # fmt: skip
-    if excitation <= 1e-24 * len(y):
+    if np.abs(y).max(initial=0.0) <= MIN_EXCITATION:
         raise DataError("recording", "the motion does not move the payload against gravity or "
                         "accelerate it: expected a motion that excites it")  # fmt: skip
     M = float(np.sum(y * r) / excitation)
