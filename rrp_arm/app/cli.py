@@ -8,21 +8,18 @@ ends with exit code 1; anything else (a bug) with one line and exit code 3; a si
 from __future__ import annotations
 
 import argparse
-import math
 import os
 import signal
 import sys
 import traceback
-import typing
 import warnings
 from pathlib import Path
 from typing import NoReturn
 
-from pydantic import BaseModel
-
 from rrp_arm._process import pending_signal
 from rrp_arm._version import __version__
 from rrp_arm.app import commands
+from rrp_arm.app.argtypes import choices, int_at_least, positive_float
 from rrp_arm.app.commands import EXIT_INTERNAL, EXIT_USAGE
 from rrp_arm.app.lifecycle import signals_raise
 from rrp_arm.control import controller_names
@@ -40,38 +37,6 @@ class _Parser(argparse.ArgumentParser):
         command = self.prog.removeprefix("rrp-arm").strip()
         where = f"{command}: " if command else ""
         self.exit(EXIT_USAGE, f"rrp-arm: error: {where}{one_line(message)}\n")
-
-
-def _int_at_least(minimum: int, maximum: int | None = None):
-    expected = f"an integer >= {minimum}" if maximum is None else (
-        f"an integer in [{minimum}, {maximum}]"
-    )  # fmt: skip
-
-    def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"expected {expected}, got {text!r}") from None
-        if value < minimum or (maximum is not None and value > maximum):
-            raise argparse.ArgumentTypeError(f"expected {expected}, got {value}")
-        return value
-
-    return parse
-
-
-def _positive_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number > 0, got {text!r}") from None
-    if not (math.isfinite(value) and value > 0):
-        raise argparse.ArgumentTypeError(f"expected a number > 0, got {text}")
-    return value
-
-
-def _choices(table: type[BaseModel], key: str) -> tuple[str, ...]:
-    """The values a ``Literal`` key of the schema takes."""
-    return typing.get_args(table.model_fields[key].annotation)
 
 
 def _build_parser() -> argparse.ArgumentParser:
@@ -92,12 +57,12 @@ def _build_parser() -> argparse.ArgumentParser:
     )
     check.add_argument(
         "--samples",
-        type=_int_at_least(1),
+        type=int_at_least(1),
         default=DEFAULT_SAMPLES,
         help=f"number of random states (default {DEFAULT_SAMPLES})",
     )
     check.add_argument(
-        "--seed", type=_int_at_least(0), default=DEFAULT_SEED, help="random seed (default 0)"
+        "--seed", type=int_at_least(0), default=DEFAULT_SEED, help="random seed (default 0)"
     )
     check.add_argument("--json", action="store_true", help="print the results as JSON")
     check.add_argument(
@@ -154,7 +119,7 @@ def _build_parser() -> argparse.ArgumentParser:
     _add_run_options(report, default_out="out")
     report.add_argument(
         "--threads",
-        type=_int_at_least(0, MAX_THREADS),
+        type=int_at_least(0, MAX_THREADS),
         metavar="N",
         help="processes sharing the sweeps and the figures (0: the cores this process may run "
         "on; default: [sweep] threads)",
@@ -181,10 +146,10 @@ def _build_parser() -> argparse.ArgumentParser:
         help="controller to run (default open-loop)",
     )
     view.add_argument("--zmq-url", metavar="URL", help="use the meshcat server at URL")
-    view.add_argument("--port", type=_int_at_least(1), help="web port of the server to start")
+    view.add_argument("--port", type=int_at_least(1), help="web port of the server to start")
     view.add_argument("--no-open", action="store_true", help="do not open a browser")
     view.add_argument(
-        "--speed", type=_positive_float, default=1.0, help="playback speed (default 1: real time)"
+        "--speed", type=positive_float, default=1.0, help="playback speed (default 1: real time)"
     )
     view.add_argument("--config", type=Path, metavar="FILE", help="TOML file over the defaults")
     view.add_argument("--urdf", type=Path, metavar="FILE", help="URDF to use")
@@ -213,7 +178,7 @@ def _build_parser() -> argparse.ArgumentParser:
     )
     sweep.add_argument(
         "--threads",
-        type=_int_at_least(0, MAX_THREADS),
+        type=int_at_least(0, MAX_THREADS),
         metavar="N",
         help="processes sharing the sweeps and the figures (0: the cores this process may run "
         "on; default: [sweep] threads)",
@@ -274,7 +239,7 @@ def _add_run_options(parser: argparse.ArgumentParser, default_out: str) -> None:
     )
     parser.add_argument(
         "--torque-interp",
-        choices=_choices(SolverConfig, "torque_interp"),
+        choices=choices(SolverConfig, "torque_interp"),
         help="override [solver] torque_interp: exact, or linear (the report's method)",
     )
 

@@ -170,7 +170,7 @@ class SweepConfig(Table):
                             gt=0, le=1e6)  # fmt: skip
     gamma_max: Number = key(1e4, "adaptation gain, highest", "kg^2/J", gt=0, le=1e6)
     gamma_count: Count = key(21, "adaptation gains in the gamma sweep (0: none)", ge=0,
-                             le=MAX_COUNT)  # fmt: skip
+                             le=1000)  # fmt: skip
     gamma_M: Number = key(0.6, "simulated payload of the gamma sweep (the controller assumes "
                           "[arm] M)", "kg", ge=0, le=MAX_M)  # fmt: skip
     threads: Count = key(
