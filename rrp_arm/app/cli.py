@@ -117,13 +117,7 @@ def _build_parser() -> argparse.ArgumentParser:
         "identification's noise study; write their outputs, check.json and report.md into DIR.",
     )
     _add_run_options(report, default_out="out")
-    report.add_argument(
-        "--threads",
-        type=int_at_least(0, MAX_THREADS),
-        metavar="N",
-        help="processes sharing the sweeps and the figures (0: the cores this process may run "
-        "on; default: [sweep] threads)",
-    )
+    _add_threads(report)
     report.set_defaults(handler=commands.cmd_report, scenarios=[])
 
     view = sub.add_parser(
@@ -176,13 +170,7 @@ def _build_parser() -> argparse.ArgumentParser:
     sweep.add_argument(
         "--force", action="store_true", help="write into an existing DIR (replaces what it writes)"
     )
-    sweep.add_argument(
-        "--threads",
-        type=int_at_least(0, MAX_THREADS),
-        metavar="N",
-        help="processes sharing the sweeps and the figures (0: the cores this process may run "
-        "on; default: [sweep] threads)",
-    )
+    _add_threads(sweep)
     _add_tables_only(sweep, "figures")
     sweep.set_defaults(handler=commands.cmd_sweep, torque_interp=None)
 
@@ -241,6 +229,16 @@ def _add_run_options(parser: argparse.ArgumentParser, default_out: str) -> None:
         "--torque-interp",
         choices=choices(SolverConfig, "torque_interp"),
         help="override [solver] torque_interp: exact, or linear (the report's method)",
+    )
+
+
+def _add_threads(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--threads",
+        type=int_at_least(0, MAX_THREADS),
+        metavar="N",
+        help="processes sharing the sweeps and the figures (0: the cores this process may run "
+        "on; default: [sweep] threads)",
     )
 
 
