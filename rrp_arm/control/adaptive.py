@@ -12,8 +12,8 @@ where :math:`Y_0` is the payload-free arm's :math:`H\ddot q_r + C\dot q_r + G` a
 :math:`y_M` the same for a 1 kg payload alone (the dynamics are linear in M): both from
 Pinocchio's RNEA (:meth:`~rrp_arm.arm.parallel.ParallelDynamics.passivity_terms`), C with
 Christoffel symbols. :math:`\Lambda = \omega_n I`; :math:`K_D` is PD's derivative gain,
-:math:`2\zeta\omega_n H_{ii}` at the plan's start, so the s-loop of each joint has about PD's
-bandwidth. With :math:`V = \tfrac12 s^\top H s + \tilde M^2 / (2\gamma)`,
+:math:`2\zeta\omega_n H_{ii}` at the plan's start, so that s decays at about
+:math:`2\zeta\omega_n` on each joint. With :math:`V = \tfrac12 s^\top H s + \tilde M^2 / (2\gamma)`,
 :math:`\dot V = -s^\top K_D s \le 0` (docs/adaptive.md).
 
 The estimate starts at the nominal payload, is updated at every sample with the integrand held
