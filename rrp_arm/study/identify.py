@@ -200,7 +200,9 @@ def derivatives(rec: Recording, config: IdentifyConfig) -> tuple[np.ndarray, np.
     if not (np.all(np.isfinite(qd)) and np.all(np.isfinite(qdd))):
         raise DataError("recording", "the rates it differentiates are not finite: expected "
                         "physical values (SI units)")  # fmt: skip
-    return (rec.qd if rec.qd is not None else qd), (rec.qdd if rec.qdd is not None else qdd), how
+    if rec.qd is not None:  # a run folder records velocities: only accelerations are derived
+        return rec.qd, qdd, f"velocities recorded, accelerations by {how}"
+    return qd, (rec.qdd if rec.qdd is not None else qdd), how
 
 
 def _regressor(model: pin.Model, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
