@@ -267,13 +267,9 @@ def _parameters(model: pin.Model) -> np.ndarray:
     )
 
 
+@np.errstate(all="ignore")  # overflow is checked: a DataError, never a NaN passed on
 def _payload_fit(y: np.ndarray, r: np.ndarray, lags: int) -> tuple[float, float, np.ndarray]:
     """Weighted least squares of r ≈ M y, (N, 3) each: M, its Newey–West error, the residual."""
-    with np.errstate(all="ignore"):
-        return _checked_fit(y, r, lags)
-
-
-def _checked_fit(y: np.ndarray, r: np.ndarray, lags: int) -> tuple[float, float, np.ndarray]:
     excitation = float(np.sum(y * y))
     if not np.isfinite(excitation) or not np.all(np.isfinite(r)):
         raise DataError("recording", "the efforts or the motion overflow the model: expected "
