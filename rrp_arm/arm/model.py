@@ -214,15 +214,7 @@ def with_payload(arm: ArmModel, M: float) -> ArmModel:
     model.inertias[joint_id] = (
         model.inertias[joint_id] - frame.placement.act(old_local) + frame.placement.act(new_local)
     )
-    frame.inertia = new_local
-    model.frames[frame_id] = frame
-    return ArmModel(
-        model=model,
-        visual_model=arm.visual_model,
-        ee_frame_id=arm.ee_frame_id,
-        payload_mass=float(M),
-        source=f"{arm.source} (payload {float(M)!r} kg)",
-    )
+    return _variant(arm, model, frame_id, new_local, f"{arm.source} (payload {float(M)!r} kg)")
 
 
 def unit_payload(arm: ArmModel) -> ArmModel:
@@ -245,12 +237,20 @@ def unit_payload(arm: ArmModel) -> ArmModel:
         model.inertias[joint_id] = pin.Inertia.Zero()
     unit = pin.Inertia(1.0, frame.inertia.lever.copy(), np.zeros((3, 3)))
     model.inertias[frame.parentJoint] = frame.placement.act(unit)
-    frame.inertia = unit
+    return _variant(arm, model, frame_id, unit, f"{arm.source} (1 kg payload alone)")
+
+
+def _variant(
+    arm: ArmModel, model: pin.Model, frame_id: int, payload: pin.Inertia, source: str
+) -> ArmModel:
+    """The arm on an edited model copy, its payload frame carrying ``payload``."""
+    frame = model.frames[frame_id]
+    frame.inertia = payload
     model.frames[frame_id] = frame
     return ArmModel(
         model=model,
         visual_model=arm.visual_model,
         ee_frame_id=arm.ee_frame_id,
-        payload_mass=1.0,
-        source=f"{arm.source} (1 kg payload alone)",
+        payload_mass=float(payload.mass),
+        source=source,
     )
