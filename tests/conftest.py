@@ -97,15 +97,31 @@ def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
                 item.add_marker(pytest.mark.xdist_group(group))
 
 
+# The report the tests read: every stage, the γ sweep whole (its margin is asserted), the other
+# sweeps on small grids (their physics is test_batch's; make report runs the full grids).
+REPORT_CONFIG = {"sweep": {"dz_count": 5, "M_count": 6, "map_dz_count": 3, "map_M_count": 3}}
+
+
 @pytest.fixture(scope="session")
-def report_dir(tmp_path_factory) -> Path:
-    """One full ``rrp-arm report`` (checker, scenarios, controllers, sweeps) for the tests."""
+def report_config(tmp_path_factory) -> Path:
+    """The configuration file of :func:`report_dir` (the commands that remake it read it too)."""
+    path = tmp_path_factory.mktemp("report_config") / "report.toml"
+    lines = [f"[{table}]" + "".join(f"\n{k} = {v!r}" for k, v in keys.items())
+             for table, keys in REPORT_CONFIG.items()]  # fmt: skip
+    path.write_text("\n\n".join(lines) + "\n")
+    return path
+
+
+@pytest.fixture(scope="session")
+def report_dir(tmp_path_factory, report_config) -> Path:
+    """One ``rrp-arm report`` (checker, scenarios, controllers, sweeps) for the tests."""
     import subprocess
     import sys
 
     out = tmp_path_factory.mktemp("report") / "out"
+    argv = ["report", "--config", str(report_config), "--out", str(out)]
     result = subprocess.run(
-        [sys.executable, "-m", "rrp_arm", "report", "--out", str(out)],
+        [sys.executable, "-m", "rrp_arm", *argv],
         capture_output=True,
         text=True,
         check=False,

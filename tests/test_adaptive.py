@@ -150,7 +150,8 @@ def test_the_report_finds_the_gain_margin(report_dir):
 
 
 def test_all_leaves_adaptive_out_of_a_continuous_run_with_a_warning(tmp_path, capsys):
-    (tmp_path / "c.toml").write_text("[control]\ncontinuous = true\n")
+    # A 0.2 s plan: what is asserted is which controllers run, not how they track.
+    (tmp_path / "c.toml").write_text("[control]\ncontinuous = true\n[plan]\nT = 0.2\n")
     out = tmp_path / "out"
     argv = ["run", "nominal", "--controller", "all", "--config", str(tmp_path / "c.toml"),
             "--tables-only", "--out", str(out)]  # fmt: skip

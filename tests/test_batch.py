@@ -132,10 +132,13 @@ def test_linear_prediction_holds_early_and_fails_late(setup):
 
 def test_sweeps_are_the_same_on_one_or_several_processes():
     setup = prepare(from_dict({"sweep": {"dz_count": 4, "M_count": 5, "map_dz_count": 2,
-                                         "map_M_count": 3}}))  # fmt: skip
+                                         "map_M_count": 3, "gamma_count": 3}}))  # fmt: skip
     one, three = run_sweeps(setup, threads=1), run_sweeps(setup, threads=3)
     assert three.threads == 3
-    for key in ("dz", "M", "map"):
+    assert one.gamma is not None and three.gamma is not None
+    np.testing.assert_array_equal(one.gamma.final_estimates["M_hat"],
+                                  three.gamma.final_estimates["M_hat"])  # fmt: skip
+    for key in ("dz", "M", "map", "gamma"):
         a, b = getattr(one, key), getattr(three, key)
         assert a.specs == b.specs
         np.testing.assert_array_equal(a.ee_error_ratio, b.ee_error_ratio)

@@ -241,7 +241,7 @@ def test_two_processes_racing_for_one_new_folder_do_not_merge(tmp_path):
     import subprocess
 
     out = tmp_path / "out"
-    argv = [sys.executable, "-m", "rrp_arm", "run", "nominal", "--out", str(out)]
+    argv = [sys.executable, "-m", "rrp_arm", "run", "nominal", "--tables-only", "--out", str(out)]
     procs = [subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
              for _ in range(2)]  # fmt: skip
     results = [p.communicate(timeout=300) + (p.returncode,) for p in procs]

@@ -59,7 +59,8 @@ def test_with_noise_within_2_percent_and_the_error_bar_covers_the_truth(setup, p
 
 def test_uneven_samples_go_through_a_smoothing_spline(setup, plan_efforts):
     s = setup.samples
-    keep = np.sort(np.random.default_rng(3).choice(len(s.t), 1200, replace=False))
+    # 500 of the 2001 samples: SciPy's cross-validation of the spline loops in Python.
+    keep = np.sort(np.random.default_rng(3).choice(len(s.t), 500, replace=False))
     rec = Recording(s.t[keep], s.q[keep], plan_efforts[keep])
     result = identify(setup.arm, rec, IdentifyConfig())
     assert result.differentiation == "smoothing spline, lambda by generalised cross-validation"

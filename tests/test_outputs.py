@@ -283,12 +283,13 @@ def _without_timing(document):
     return document
 
 
-def test_run_and_check_write_the_reports_csv_and_json_bytes(report_dir, tmp_path):
+def test_run_and_check_write_the_reports_csv_and_json_bytes(report_dir, report_config, tmp_path):
     # The report's study and checker, made again by `run --controller all` and `check`, in other
     # processes: the same bytes (the sweeps' own reproducibility, whatever the process count, is
     # test_batch's).
     again = tmp_path / "again"
-    result = cli("run", "--controller", "all", "--tables-only", "--out", str(again))
+    result = cli("run", "--controller", "all", "--tables-only", "--config", str(report_config),
+                 "--out", str(again))  # fmt: skip
     assert result.returncode == 0, result.stderr
     files = sorted(
         p.relative_to(report_dir)
