@@ -44,8 +44,9 @@ def test_batch_matches_the_single_runs(setup, batch, k):
         # loop, reaches ~1e-7 by t = 2 s.
         assert de < 2e-7
     else:
-        # Sampled feedback: the same engine at n = 1 (serial ABA there, parallel here).
-        assert de < 1e-12
+        # Sampled feedback: the same engine at n = 1 and the same motion to the bit
+        # (test_forest); the tip is the closed form's here, Pinocchio's kinematics there.
+        assert de < 1e-15
 
 
 def zoh_reference(setup, controller, q0, qd0, t, period):

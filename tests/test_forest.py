@@ -59,3 +59,20 @@ def test_a_batch_whose_pools_would_not_fit_is_refused(arm, monkeypatch):
         ParameterError, match=r"payloads='200 distinct': expected a batch whose model pools fit"
     ):
         PayloadForest(arm, np.linspace(0.1, 1.0, 200), threads=2)
+
+
+def test_a_column_gets_the_same_bits_alone_or_in_any_batch(arm):
+    # What lets a scenario run alone, with other controllers, or as a sweep column give the
+    # same motion to the bit: every batch shape computes each arm by the same operations.
+    rng = np.random.default_rng(11)
+    payloads = rng.choice([0.3, 0.5, 0.6], 40)
+    q = rng.uniform([-3, -1.5, 0.0], [3, 1.5, 0.5], (40, 3)).T
+    v, tau = rng.uniform(-2, 2, (3, 40)), rng.uniform(-20, 20, (3, 40))
+    alone = np.column_stack([
+        PayloadForest(arm, [M]).aba(q[:, [k]], v[:, [k]], tau[:, [k]])[:, 0]
+        for k, M in enumerate(payloads)
+    ])  # fmt: skip
+    np.testing.assert_array_equal(PayloadForest(arm, payloads, 2).aba(q, v, tau), alone)
+    same = payloads == 0.5  # one payload: the batch skips the forest's packing
+    got = PayloadForest(arm, payloads[same], 2).aba(q[:, same], v[:, same], tau[:, same])
+    np.testing.assert_array_equal(got, alone[:, same])

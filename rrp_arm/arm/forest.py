@@ -125,6 +125,12 @@ def forest_model(arm: ArmModel, payloads: Sequence[float] | np.ndarray) -> pin.M
 class PayloadForest:
     """ABA on a (3, n) batch whose columns carry their own payloads.
 
+    Every column gets the same bits whatever batch it is in (alone, beside other payloads, in
+    any layout): a batch of one payload runs on a forest of one arm, one distinct payload
+    among many on forests of :data:`WIDTH`, and each arm of a forest is computed by the same
+    operations as that one-arm forest; a single state goes through the serial ABA in the
+    world convention, which is what ``abaInParallel`` runs.
+
     Args:
         arm: The arm (its geometry and rods; the payloads replace its payload).
         payloads: Payload of each column [kg], shape (n,), each >= 0.
@@ -147,10 +153,14 @@ class PayloadForest:
                 f"a batch whose model pools fit in {MAX_POOL_BYTES // 2**30} GiB "
                 f"({needed / 2**30:.3g} GiB needed: fewer distinct payloads, or fewer threads)",
             )  # fmt: skip
-        self._single = None
-        if self.n == 1:  # one state: the serial algorithm, no pool to wake
-            model = with_payload(arm, float(masses[0])).model
-            self._single = (model, model.createData())
+        self._single: tuple[pin.Model, pin.Data] | None = None
+        self._uniform: pin.ModelPool | None = None
+        if self.n and np.all(masses == masses[0]):  # one payload: no packing, one small model
+            model = forest_model(arm, masses[:1])
+            if self.n == 1:  # one state: the serial algorithm, no pool to wake
+                self._single = (model, model.createData())
+            else:
+                self._uniform = pin.ModelPool(model, self.threads)
             return
         rows, m = self.layout.cell.shape
         forests = self.layout.forests
@@ -183,7 +193,10 @@ class PayloadForest:
         """Accelerations q̈ of every column, shape (3, n)."""
         if self._single is not None:
             model, data = self._single
-            return pin.aba(model, data, q[:, 0], v[:, 0], tau[:, 0]).reshape(3, 1)
+            a = pin.aba(model, data, q[:, 0], v[:, 0], tau[:, 0], pin.Convention.WORLD)
+            return a.reshape(3, 1)
+        if self._uniform is not None:
+            return pin.abaInParallel(self.threads, self._uniform, q, v, tau)
         for k, x in enumerate((q, v, tau)):
             np.take(x.T, self._gather, axis=0, out=self._packed[k])
         for pool, q_f, v_f, tau_f, a_f in self._calls:

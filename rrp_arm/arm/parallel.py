@@ -68,8 +68,9 @@ class ParallelDynamics:
 
     def aba(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """Forward dynamics q̈ = H(q)⁻¹ (τ − C(q, v) v − G(q)), shape (3, n)."""
-        if q.shape[1] == 1:
-            return pin.aba(self._model, self._data, q[:, 0], v[:, 0], tau[:, 0]).reshape(3, 1)
+        if q.shape[1] == 1:  # the world convention: what abaInParallel runs, to the bit
+            a = pin.aba(self._model, self._data, q[:, 0], v[:, 0], tau[:, 0], pin.Convention.WORLD)
+            return a.reshape(3, 1)
         out = pin.abaInParallel(self.threads, self._parallel(), q, v, tau)
         return np.reshape(out, (3, -1))
 
