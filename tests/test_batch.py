@@ -194,3 +194,37 @@ def test_sweep_command_writes_tables_and_summary(tmp_path):
     assert final.max() < 1e-3  # computed torque recovers from every start offset
     open_loop = np.loadtxt(out / "map_open-loop.csv", delimiter=",", skiprows=1)
     assert open_loop.shape == (9, 4) and open_loop[:, 2].max() > 1.0
+
+
+def _same_run(together, alone) -> None:
+    a, b = together.simulation, alone.simulation
+    for name in ("t", "q", "qd", "tau"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+    assert a.estimates.keys() == b.estimates.keys()
+    for name, history in a.estimates.items():
+        np.testing.assert_array_equal(history, b.estimates[name])
+    assert (a.status, a.nfev, a.limit_violation_time, a.limit_violation) == (
+        b.status, b.nfev, b.limit_violation_time, b.limit_violation
+    )  # fmt: skip
+    assert together.status == alone.status
+
+
+@pytest.mark.parametrize(
+    "changes",
+    [{"plan": {"T": 0.5}}, {"plan": {"T": 0.5}, "control": {"omega_n": 3000.0}}],
+    ids=["tracking", "blowing-up"],
+)
+def test_scenarios_run_together_move_as_each_alone(changes):
+    # run_study integrates its sampled runs in one batch: each must be the run alone, to the
+    # bit, including where and after how many evaluations it stopped (ω_n T = 3 blows up).
+    from rrp_arm.study.scenarios import run_scenarios
+
+    setup = prepare(from_dict(changes))
+    pairs = [(name, c) for name in ("perturbed-start", "heavy-payload")
+             for c in ("pd", "open-loop", "computed-torque", "adaptive")]  # fmt: skip
+    together = run_scenarios(setup, pairs)
+    assert [(r.name, r.controller) for r in together] == pairs
+    for (name, controller), result in zip(pairs, together, strict=True):
+        _same_run(result, run_scenario(setup, name, controller))
+    if "control" in changes:
+        assert all(r.status.startswith("blow-up") for r in together if r.controller == "pd")

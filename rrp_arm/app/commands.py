@@ -225,16 +225,16 @@ def cmd_urdf(args: argparse.Namespace) -> int:
 
 def cmd_identify(args: argparse.Namespace) -> int:
     """``rrp-arm identify``: the payload mass and base parameters from a recording."""
+    from rrp_arm.arm.dynamics import check_consistent
     from rrp_arm.arm.model import load_arm
     from rrp_arm.io.recorded import read_recording
     from rrp_arm.study.identify import identify, min_samples
-    from rrp_arm.study.scenarios import check_consistent
 
     config = load_config(args.config)
     arm = load_arm(args.urdf, params=config.arm)
     if args.urdf is not None and args.config is not None:
         # Both describe the links: refuse an [arm] whose kinematics the URDF contradicts.
-        check_consistent(arm, config, payload=False)
+        check_consistent(arm, config.arm, payload=False)
     recording = read_recording(args.recording, min_samples(config.identify))
     try:
         result = identify(arm, recording, config.identify)

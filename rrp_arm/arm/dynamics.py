@@ -15,7 +15,11 @@ import numpy.typing as npt
 import pinocchio as pin
 
 from rrp_arm._validation import as_vector
+from rrp_arm.arm import closed_form as cf
+from rrp_arm.arm.kinematics import format_point
 from rrp_arm.arm.model import ArmModel
+from rrp_arm.arm.parameters import ArmParameters
+from rrp_arm.exceptions import ModelError
 
 NV = 3
 
@@ -248,3 +252,33 @@ class ArmDynamics:
             )
             for i in range(1, self.model.njoints)
         }
+
+
+def check_consistent(arm: ArmModel, params: ArmParameters, payload: bool = True) -> None:
+    """Refuse a URDF whose kinematics or payload differ from the ``[arm]`` parameters.
+
+    The plan's inverse kinematics uses the parameters; a URDF that disagrees with them would
+    be driven along another path than the one planned.
+
+    Args:
+        arm: The arm loaded from the URDF.
+        params: The ``[arm]`` parameters it must agree with.
+        payload: Compare the payloads too (identification estimates it: it does not).
+
+    Raises:
+        ModelError: The tip positions or the payload differ.
+    """
+    dyn = ArmDynamics(arm)
+    for q in ([0.0, 0.0, 0.0], [0.7, -0.4, 0.3], [-2.0, 1.2, 0.45]):
+        expected = cf.ee_position(params, q)
+        got = dyn.ee_position(q)
+        if not np.allclose(got, expected, rtol=0, atol=1e-9):
+            raise ModelError(
+                arm.source,
+                f"its tip at q = {q} is {format_point(got)}, the [arm] parameters put it at "
+                f"{format_point(expected)}",
+            )
+    if payload and abs(arm.payload_mass - params.M) > 1e-12:
+        raise ModelError(
+            arm.source, f"its payload is {arm.payload_mass} kg, [arm] M is {params.M} kg"
+        )

@@ -16,7 +16,7 @@ from rrp_arm._version import __version__
 from rrp_arm.control import check_controller, controller_names
 from rrp_arm.control.registry import sampled_only
 from rrp_arm.study.config import RunConfig
-from rrp_arm.study.scenarios import ScenarioResult, Setup, check_scenarios, prepare, run_scenario
+from rrp_arm.study.scenarios import ScenarioResult, Setup, check_scenarios, prepare, run_scenarios
 
 TIMING_FIELDS = ("wall_s",)
 """Keys, at any depth of ``summary.json`` and ``sweep/summary.json``, whose values are wall
@@ -101,6 +101,8 @@ def run_study(
 ) -> StudyResults:
     """Prepare the plan and efforts once, then simulate each scenario under each controller.
 
+    The sampled feedback runs are integrated together (:func:`.scenarios.run_scenarios`).
+
     Args:
         config: The configuration.
         names: Scenarios to run (default: every scenario of the configuration).
@@ -119,7 +121,10 @@ def run_study(
     check_scenarios(config, names)
     controllers = resolve_controllers(tuple(controllers))
     setup = prepare(config, urdf)
-    runs = {name: {c: run_scenario(setup, name, c) for c in controllers} for name in names}
+    pairs = [(name, c) for name in names for c in controllers]
+    runs: dict[str, dict[str, ScenarioResult]] = {name: {} for name in names}
+    for (name, c), result in zip(pairs, run_scenarios(setup, pairs), strict=True):
+        runs[name][c] = result
     return StudyResults(setup, runs)
 
 

@@ -9,6 +9,7 @@ defaults: ``nominal`` (on the plan), ``perturbed-start`` (at rest 1 cm above A) 
 from __future__ import annotations
 
 import os
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -16,17 +17,16 @@ import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
-from rrp_arm.arm import closed_form as cf
-from rrp_arm.arm.dynamics import ArmDynamics
-from rrp_arm.arm.kinematics import ReachError, format_point, inverse_kinematics
+from rrp_arm.arm.dynamics import check_consistent
+from rrp_arm.arm.kinematics import ReachError, inverse_kinematics
 from rrp_arm.arm.model import ArmModel, load_arm, with_payload
 from rrp_arm.arm.parallel import ParallelDynamics
 from rrp_arm.control import OpenLoop, make_controller
-from rrp_arm.exceptions import ModelError, ParameterError, UnknownNameError
+from rrp_arm.exceptions import ParameterError, UnknownNameError
 from rrp_arm.motion.feedforward import PlanDynamics, plan_dynamics
 from rrp_arm.motion.plan import PlanError, PlanSamples, StraightLinePlan
 from rrp_arm.sim.result import STATUS_COMPLETED, SimulationResult
-from rrp_arm.sim.sampled import simulate_sampled
+from rrp_arm.sim.sampled import simulate_sampled_batch
 from rrp_arm.sim.simulate import REPORT_METHOD, efforts_of, simulate
 from rrp_arm.study.config import RunConfig
 
@@ -71,36 +71,6 @@ class Setup:
         }
 
 
-def check_consistent(arm: ArmModel, config: RunConfig, payload: bool = True) -> None:
-    """Refuse a URDF whose kinematics or payload differ from the ``[arm]`` parameters.
-
-    The plan's inverse kinematics uses the parameters; a URDF that disagrees with them would
-    be driven along another path than the one planned.
-
-    Args:
-        arm: The arm loaded from the URDF.
-        config: The configuration whose ``[arm]`` it must agree with.
-        payload: Compare the payloads too (identification estimates it: it does not).
-
-    Raises:
-        ModelError: The tip positions or the payload differ.
-    """
-    dyn = ArmDynamics(arm)
-    for q in ([0.0, 0.0, 0.0], [0.7, -0.4, 0.3], [-2.0, 1.2, 0.45]):
-        expected = cf.ee_position(config.arm, q)
-        got = dyn.ee_position(q)
-        if not np.allclose(got, expected, rtol=0, atol=1e-9):
-            raise ModelError(
-                arm.source,
-                f"its tip at q = {q} is {format_point(got)}, the [arm] parameters put it at "
-                f"{format_point(expected)}",
-            )
-    if payload and abs(arm.payload_mass - config.arm.M) > 1e-12:
-        raise ModelError(
-            arm.source, f"its payload is {arm.payload_mass} kg, [arm] M is {config.arm.M} kg"
-        )
-
-
 def prepare(config: RunConfig, urdf: str | os.PathLike[str] | None = None) -> Setup:
     """Load the arm, build and sample the plan, and compute the efforts along it.
 
@@ -117,7 +87,7 @@ def prepare(config: RunConfig, urdf: str | os.PathLike[str] | None = None) -> Se
     """
     arm = load_arm(urdf, params=config.arm)
     if urdf is not None:
-        check_consistent(arm, config)
+        check_consistent(arm, config.arm)
     p = config.plan
     plan = StraightLinePlan(config.arm, p.A, p.B, p.T, p.profile)
     samples = plan.sample(p.dt)
@@ -209,7 +179,8 @@ class ScenarioResult:
         }
 
 
-def _simulate(setup: Setup, controller: str, arm: ArmModel, q0, qd0) -> SimulationResult:
+def _simulate_alone(setup: Setup, controller: str, arm: ArmModel, q0, qd0) -> SimulationResult:
+    """A run that is not sampled feedback: the open loop, or continuous feedback (solve_ivp)."""
     config = setup.config
     nominal = ParallelDynamics(setup.arm)
     ctl = make_controller(controller, nominal, setup.plan, config.control.gains)
@@ -219,8 +190,6 @@ def _simulate(setup: Setup, controller: str, arm: ArmModel, q0, qd0) -> Simulati
             "[control] continuous", "true",
             f"false for controller {controller!r} (it updates an estimate at every sample)",
         )  # fmt: skip
-    if ctl.feedback and not config.control.continuous:
-        return simulate_sampled(arm, ctl, q0, qd0, t, config.control.period)
     if not ctl.feedback and solver.torque_interp == "linear":
         ctl = OpenLoop.interpolated(nominal, setup.plan, t, setup.dynamics.tau)
         return simulate(arm, efforts_of(ctl), q0, qd0, t, atol=solver.atol, **REPORT_METHOD)
@@ -246,12 +215,59 @@ def run_scenario(setup: Setup, name: str, controller: str = "open-loop") -> Scen
         UnknownNameError: The scenario or the controller is not known.
         PlanError: The scenario's start point is unreachable.
     """
+    (result,) = run_scenarios(setup, [(name, controller)])
+    return result
+
+
+def run_scenarios(setup: Setup, runs: Sequence[tuple[str, str]]) -> list[ScenarioResult]:
+    """Simulate each (scenario, controller) as :func:`run_scenario` does, the same bits.
+
+    The sampled feedback runs are integrated together, one column each, on the fixed-step
+    engine (each column moves as it would alone); the others one by one.
+
+    Args:
+        setup: From :func:`prepare`.
+        runs: (scenario, controller) pairs.
+
+    Returns:
+        The results, in the order of ``runs``.
+
+    Raises:
+        UnknownNameError: A scenario or a controller is not known.
+        PlanError: A scenario's start point is unreachable.
+    """
     config = setup.config
-    check_scenarios(config, [name])
-    payload = config.scenario_payload(name)
-    arm = setup.arm if payload == setup.arm.payload_mass else with_payload(setup.arm, payload)
-    q0, qd0 = start_state(setup, config.scenarios[name].start_offset, repr(name))
-    sim = _simulate(setup, controller, arm, q0, qd0)
+    check_scenarios(config, [name for name, _ in runs])
+    nominal = ParallelDynamics(setup.arm)
+    gains = config.control.gains
+    instances = {c: make_controller(c, nominal, setup.plan, gains)
+                 for c in dict.fromkeys(c for _, c in runs)}  # fmt: skip
+    starts = [start_state(setup, config.scenarios[name].start_offset, repr(name))
+              for name, _ in runs]  # fmt: skip
+    payloads = [config.scenario_payload(name) for name, _ in runs]
+    batched = [k for k, (_, c) in enumerate(runs)
+               if instances[c].feedback and not config.control.continuous]  # fmt: skip
+    sims: dict[int, SimulationResult] = {}
+    if batched:
+        names = [runs[k][1] for k in batched]
+        controllers = [(instances[c], np.flatnonzero(np.array(names) == c))
+                       for c in dict.fromkeys(names)]  # fmt: skip
+        q0, qd0 = (np.array([starts[k][i] for k in batched]).T for i in (0, 1))
+        sims = dict(zip(batched, simulate_sampled_batch(
+            setup.arm, [payloads[k] for k in batched], controllers, q0, qd0, setup.samples.t,
+            config.control.period), strict=True))  # fmt: skip
+    out = []
+    for k, (name, controller) in enumerate(runs):
+        M = payloads[k]
+        arm = setup.arm if M == setup.arm.payload_mass else with_payload(setup.arm, M)
+        sim = sims[k] if k in sims else _simulate_alone(setup, controller, arm, *starts[k])
+        out.append(_scenario_result(setup, name, controller, arm, M, sim))
+    return out
+
+
+def _scenario_result(
+    setup: Setup, name: str, controller: str, arm: ArmModel, payload: float, sim: SimulationResult
+) -> ScenarioResult:
     p_world_ee = _tip_positions(arm, sim.q)
     error = np.linalg.norm(p_world_ee - setup.samples.p[: len(sim.t)], axis=1) / setup.plan.length
     return ScenarioResult(
