@@ -6,6 +6,7 @@ exerts on link 2 at joint 2), both from one RNEA pass per sample.
 
 from __future__ import annotations
 
+import bisect
 from typing import NamedTuple
 
 import numpy as np
@@ -114,7 +115,16 @@ class InterpolatedFeedForward:
     def __init__(self, t: np.ndarray, tau: np.ndarray) -> None:
         self.t = np.asarray(t, dtype=float)
         self.tau = np.asarray(tau, dtype=float)
+        # np.interp's own formula, slope (τ[j+1] − τ[j]) / (t[j+1] − t[j]), per joint at once: an
+        # integrator calls this 10⁵ times, and three np.interp calls cost eight times as much.
+        self._times = self.t.tolist()
+        self._slopes = np.diff(self.tau, axis=0) / np.diff(self.t)[:, None]
 
     def __call__(self, t: float, *_state: np.ndarray) -> np.ndarray:
         """Interpolated efforts at time t, shape (3,) (held at the ends outside the samples)."""
-        return np.array([np.interp(t, self.t, self.tau[:, k]) for k in range(3)])
+        if t <= self._times[0]:
+            return self.tau[0].copy()
+        if t >= self._times[-1]:
+            return self.tau[-1].copy()
+        j = bisect.bisect_right(self._times, t) - 1
+        return self._slopes[j] * (t - self._times[j]) + self.tau[j]

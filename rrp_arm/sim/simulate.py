@@ -165,7 +165,7 @@ class _NonFinite(Exception):
 
 def _derivative(model, data, t: float, x: np.ndarray, effort: np.ndarray) -> np.ndarray:
     qdd = pin.aba(model, data, x[:3], x[3:], effort)
-    if not np.all(np.isfinite(qdd)):
+    if not np.isfinite(qdd).all():
         raise _NonFinite(t, x)
     return np.concatenate((x[3:], qdd))
 
