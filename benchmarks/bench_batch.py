@@ -28,7 +28,8 @@ import pinocchio as pin
 
 from rrp_arm.arm.parallel import machine_threads
 from rrp_arm.io.identify_plots import write_noise_study
-from rrp_arm.io.writers import run_jobs, study_jobs, sweep_figure_jobs
+from rrp_arm.io.sweep_plots import sweep_figure_jobs
+from rrp_arm.io.writers import run_jobs, study_jobs
 from rrp_arm.study.batch import Spec, run_batch
 from rrp_arm.study.config import RunConfig
 from rrp_arm.study.run import resolve_controllers, run_study

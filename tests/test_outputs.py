@@ -187,7 +187,7 @@ def test_an_interrupted_run_leaves_no_folder(results, tmp_path, monkeypatch):
     def fail(*args, **kwargs):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(writers, "plot_plan", fail)
+    monkeypatch.setattr("rrp_arm.io.plots.plot_plan", fail)
     with pytest.raises(KeyboardInterrupt):
         writers.write_output(tmp_path / "out", lambda stage: writers.write_study(results, stage))
     assert list(tmp_path.iterdir()) == []

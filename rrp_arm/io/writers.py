@@ -15,7 +15,6 @@ from pathlib import Path
 
 from rrp_arm._process import fork_map
 from rrp_arm.io.animation import animation_html, meshcat_available
-from rrp_arm.io.identify_plots import write_noise_study
 from rrp_arm.io.layout import (
     ANIMATION_FILE,
     CHECK_FILE,
@@ -27,9 +26,7 @@ from rrp_arm.io.layout import (
     run_folder,
 )
 from rrp_arm.io.output_folder import OutputFolder
-from rrp_arm.io.plots import plot_ee_error, plot_joints, plot_payload_estimate, plot_plan
 from rrp_arm.io.report import report_markdown
-from rrp_arm.io.sweep_plots import sweep_figure_jobs
 from rrp_arm.io.tables import (
     PLAN_COLUMNS,
     SIMULATION_COLUMNS,
@@ -55,7 +52,10 @@ def write_text(folder: Path, name: str | Path, text: str) -> Path:
 
 
 Job = Callable[[], object]
-"""A slow, independent piece of output (a figure, an animation page) that writes its files."""
+"""A slow, independent piece of output (a figure, an animation page) that writes its files.
+
+Matplotlib and the figure modules are imported by the functions that draw, so that a command
+writing tables only does not pay their import (about a second)."""
 
 
 def run_jobs(jobs: Sequence[Job], processes: int = 1) -> None:
@@ -104,7 +104,11 @@ def study_jobs(
         animations = False
     plan = folder / PLAN_FOLDER
     write_text(plan, "plan.csv", csv_text(PLAN_COLUMNS, plan_table(results.setup)))
-    jobs: list[Job] = [partial(plot_plan, results.setup, plan)] if plots else []
+    jobs: list[Job] = []
+    if plots:
+        from rrp_arm.io.plots import plot_plan
+
+        jobs.append(partial(plot_plan, results.setup, plan))
     for result in results.results():
         jobs += simulation_jobs(result, folder / run_folder(result.name, result.controller),
                                 plots=plots, animations=animations)  # fmt: skip
@@ -127,6 +131,8 @@ def simulation_jobs(
     write_text(folder, "efforts.csv", csv_text(effort_columns(result), efforts_table(result)))
     jobs: list[Job] = []
     if plots:
+        from rrp_arm.io.plots import plot_ee_error, plot_joints, plot_payload_estimate
+
         jobs += [partial(plot_joints, result, folder), partial(plot_ee_error, result, folder)]
         if "M_hat" in result.simulation.estimates:
             jobs.append(partial(plot_payload_estimate, result, folder))
@@ -155,6 +161,8 @@ def write_sweeps(
         write_text(folder, name, csv_text(columns, table))
     write_text(folder, SUMMARY_FILE, json_text(results.to_document()))
     if plots:
+        from rrp_arm.io.sweep_plots import sweep_figure_jobs
+
         run_jobs(sweep_figure_jobs(results, folder), processes)
 
 
@@ -175,6 +183,8 @@ def write_report(
             the study's figures are drawn), or None.
         processes: Processes sharing the figures and animations.
     """
+    from rrp_arm.io.identify_plots import write_noise_study
+
     jobs = study_jobs(results, folder)
     jobs.append(partial(write_noise_study, results.setup, folder / IDENTIFY_FOLDER))
     run_jobs(jobs, processes)
