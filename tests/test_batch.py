@@ -4,6 +4,7 @@ import json
 
 import numpy as np
 import pytest
+from conftest import in_process
 from scipy.integrate import solve_ivp
 
 from rrp_arm.arm.parallel import ParallelDynamics
@@ -163,22 +164,16 @@ def test_sweep_grids_come_from_the_configuration():
     }  # fmt: skip
 
 
-def test_sweep_command_writes_tables_and_summary(tmp_path):
-    # Tables only: the report's test reads the sweep figures that its full sweep draws.
-    import subprocess
-    import sys
-
+def test_sweep_command_writes_tables_and_summary(tmp_path, capsys):
+    # Tables only: the report's test reads the sweep figures that its sweeps draw.
     (tmp_path / "small.toml").write_text(
         "[sweep]\n" + "".join(f"{k} = {v}\n" for k, v in SMALL_SWEEP.items())
     )
     out = tmp_path / "sweep"
-    result = subprocess.run(
-        [sys.executable, "-m", "rrp_arm", "sweep", "--out", str(out),
-         "--config", str(tmp_path / "small.toml"), "--tables-only"],
-        capture_output=True, text=True, check=False,
-    )  # fmt: skip
-    assert result.returncode == 0, result.stderr
-    assert result.stderr == ""  # no progress bar when stderr is not a terminal
+    argv = ["sweep", "--out", str(out), "--config", str(tmp_path / "small.toml"), "--tables-only"]
+    code, _, err = in_process(capsys, argv)
+    assert code == 0, err
+    assert err == ""  # no progress bar when stderr is not a terminal
     summary = json.loads((out / "summary.json").read_text())
     assert summary["simulations"] == {"dz": 12, "M": 12, "map": 18, "gamma": 3}
     names = {p.name for p in out.iterdir()}

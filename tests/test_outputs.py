@@ -107,12 +107,12 @@ def test_summary_json(out):
     assert summary["config"]["solver"] == {"rtol": 1e-10, "atol": 1e-12, "torque_interp": "exact"}
 
 
-def test_a_controller_writes_the_same_bytes_alone_or_with_the_others(tmp_path):
+def test_a_controller_writes_the_same_bytes_alone_or_with_the_others(tmp_path, capsys):
     alone, together = tmp_path / "alone", tmp_path / "all"
     for folder, controller in ((alone, "pd"), (together, "all")):
-        result = cli("run", "nominal", "--controller", controller, "--tables-only",
-                     "--out", str(folder))  # fmt: skip
-        assert result.returncode == 0, result.stderr
+        argv = ["run", "nominal", "--controller", controller, "--tables-only", "--out", str(folder)]
+        code, _, err = in_process(capsys, argv)
+        assert code == 0, err
     assert sorted(p.name for p in (together / "nominal").iterdir()) == sorted(CONTROLLERS)
     # Tables only: no figure and no animation page.
     assert {p.suffix for p in together.rglob("*") if p.is_file()} == {".csv", ".json", ""}
@@ -124,21 +124,22 @@ def test_a_controller_writes_the_same_bytes_alone_or_with_the_others(tmp_path):
     ).read_bytes()
 
 
-def test_a_scenario_defined_only_in_a_file_runs(tmp_path):
+def test_a_scenario_defined_only_in_a_file_runs(tmp_path, capsys):
     (tmp_path / "mine.toml").write_text(
         "[scenarios.my-case]\nstart_offset = [0.0, 0.008, 0.0]\nM = 0.55\n"
     )
     out = tmp_path / "out"
-    result = cli("run", "my-case", "--config", str(tmp_path / "mine.toml"), "--out", str(out),
-                 "--controller", "computed-torque", "--tables-only")  # fmt: skip
-    assert result.returncode == 0, result.stderr
+    argv = ["run", "my-case", "--config", str(tmp_path / "mine.toml"), "--out", str(out),
+            "--controller", "computed-torque", "--tables-only"]  # fmt: skip
+    code, stdout, err = in_process(capsys, argv)
+    assert code == 0, err
     summary = json.loads((out / "summary.json").read_text())
     record = summary["scenarios"]["my-case"]
     assert record["start_offset"] == [0.0, 0.008, 0.0] and record["M"] == 0.55
     ct = record["controllers"]["computed-torque"]
     assert ct["status"] == "converged" and ct["final_ee_error_ratio"] < 1e-3
     assert (out / "my-case" / "computed-torque" / "simulation.csv").exists()
-    assert "my-case" in result.stdout
+    assert "my-case" in stdout
 
 
 def test_outputs_are_byte_identical_between_runs(results, tmp_path):
