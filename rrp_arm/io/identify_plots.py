@@ -9,6 +9,7 @@ import pinocchio as pin
 from matplotlib.figure import Figure
 
 from rrp_arm.arm.model import with_payload
+from rrp_arm.io.figure_layout import grid
 from rrp_arm.io.plots import legend_below, save
 from rrp_arm.io.tables import csv_text
 from rrp_arm.study.identify_noise import noise_study
@@ -35,8 +36,8 @@ def write_noise_study(setup: Setup, folder: Path) -> list[Path]:
     folder.mkdir(parents=True, exist_ok=True)
     path = folder / "noise.csv"
     path.write_text(csv_text(NOISE_COLUMNS, table), encoding="utf-8")
-    fig = Figure(figsize=(8, 5.4), layout="constrained")
-    ax = fig.subplots()
+    fig = Figure(figsize=(8, 5.4))
+    ax = fig.subplots(gridspec_kw=grid(fig, top=0.45, bottom=0.95))
     sigma = table[:, 0]
     handles = ax.loglog(sigma, table[:, 2], "o-", color="C0")
     handles += ax.loglog(sigma, table[:, 3], "v--", color="C0", lw=1)

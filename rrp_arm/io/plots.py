@@ -3,7 +3,8 @@
 Each figure is written as PNG and SVG with a title, axis units and a legend, the legend outside
 the plotting area so that it never hides a curve. Figures are built on
 ``matplotlib.figure.Figure`` (no pyplot state), so plotting is safe in any thread and needs no
-display.
+display. Their axes are placed by fixed margins, checked once drawn
+(:mod:`rrp_arm.io.figure_layout`).
 """
 
 from __future__ import annotations
@@ -14,11 +15,13 @@ from typing import Any
 import matplotlib
 import numpy as np
 from matplotlib.axes import Axes
+from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.legend_handler import HandlerTuple
 from matplotlib.patches import Patch
 
 from rrp_arm.arm.parameters import Q_LOWER, Q_UPPER
+from rrp_arm.io.figure_layout import fits, grid
 from rrp_arm.study.scenarios import TRACKING_THRESHOLD, ScenarioResult, Setup
 
 # SVG ids and metadata fixed, so that a figure's file does not change from run to run.
@@ -42,18 +45,30 @@ THRESHOLD_LABEL = (
 
 
 def save(fig: Figure, folder: Path, name: str) -> list[Path]:
-    """Write a figure as ``name.png`` and ``name.svg`` into ``folder``; return both paths."""
+    """Write a figure as ``name.png`` and ``name.svg`` into ``folder``; return both paths.
+
+    A figure placed by fixed margins whose drawing does not fit them (:func:`fits`) is laid
+    out again by constrained layout and drawn again.
+    """
     folder.mkdir(parents=True, exist_ok=True)
     paths = [folder / f"{name}.png", folder / f"{name}.svg"]
+    FigureCanvasAgg(fig)  # the PNG's canvas, whose renderer fits() then reads
     fig.savefig(paths[0], dpi=100, metadata=_PNG_METADATA)
+    if fig.get_layout_engine() is None and not fits(fig):
+        fig.set_layout_engine("constrained")
+        fig.savefig(paths[0], dpi=100, metadata=_PNG_METADATA)
     # The layout is the same for both files: solve it once (it is half the drawing time).
     fig.set_layout_engine("none")
     fig.savefig(paths[1], metadata=_SVG_METADATA)
     return paths
 
 
+LEGEND_ROW = 0.2
+"""Height of a legend row at fontsize 8 [in], for the bottom margins."""
+
+
 def legend_below(fig: Figure, handles: list, labels: list[str], ncol: int) -> None:
-    """One legend for the whole figure, below the axes (constrained layout makes room)."""
+    """One legend for the whole figure, at its bottom edge (the bottom margin leaves room)."""
     fig.legend(handles, labels, loc="outside lower center", ncol=ncol, fontsize=8,
                frameon=False, handler_map={tuple: HandlerTuple(ndivide=None)})  # fmt: skip
 
@@ -70,8 +85,8 @@ def _mark_violation(axes, result: ScenarioResult) -> tuple[list, list[str]]:
 def plot_torques(setup: Setup, folder: Path) -> list[Path]:
     """Feed-forward efforts along the plan (section 2)."""
     t, tau = setup.samples.t, setup.dynamics.tau
-    fig = Figure(figsize=(8, 7.3), layout="constrained")
-    axes = fig.subplots(3, 1, sharex=True)
+    fig = Figure(figsize=(8, 7.3))
+    axes = fig.subplots(3, 1, sharex=True, gridspec_kw=grid(fig, 3, 1, bottom=0.95, hspace=0.2))
     lines = []
     for k, ax in enumerate(axes):
         lines += ax.plot(t, tau[:, k], color=f"C{k}")
@@ -89,8 +104,8 @@ def plot_torques(setup: Setup, folder: Path) -> list[Path]:
 def plot_reaction_force(setup: Setup, folder: Path) -> list[Path]:
     """Force along joint 2's axis that link 1 exerts on link 2 (section 3)."""
     t, f2 = setup.samples.t, setup.dynamics.f2_axis
-    fig = Figure(figsize=(8, 4.4), layout="constrained")
-    ax = fig.subplots()
+    fig = Figure(figsize=(8, 4.4))
+    ax = fig.subplots(gridspec_kw=grid(fig, top=0.45, bottom=0.95))
     lines = ax.plot(t, f2, color="C3") + ax.plot(t, -f2, color="C7", ls="--", lw=1)
     ax.set_xlabel("t [s]")
     ax.set_ylabel("force [N]")
@@ -169,7 +184,7 @@ def plot_joints(result: ScenarioResult, folder: Path) -> list[Path]:
     """
     s, sim = result.samples, result.simulation
     dots = slice(None, None, PLAN_DOT_EVERY)
-    fig = Figure(figsize=(11, 7), layout="constrained")
+    fig = Figure(figsize=(11, 7))
     axes = fig.subplots(2, 3, sharex=True)
     position_lines, shaded = [], False
     for k in range(3):
@@ -200,6 +215,11 @@ def plot_joints(result: ScenarioResult, folder: Path) -> list[Path]:
         labels.append("outside the joint limits")
     violation = _mark_violation(axes.ravel(), result)
     legend_below(fig, handles + violation[0], labels + violation[1], ncol=4)
+    # Room above a row for the two-line notes of curves that leave an axis.
+    top, middle = (0.35 * any(ax.get_title() for ax in row) for row in axes)
+    margins = grid(fig, 2, 3, left=0.85, wspace=0.95, bottom=0.95, top=0.55 + top,
+                   hspace=0.2 + middle)  # fmt: skip
+    fig.subplots_adjust(**margins)
     fig.suptitle(
         f"{result.name}, {result.controller}: joint positions (top) and velocities (bottom), "
         f"simulated payload {result.payload:g} kg"
@@ -210,7 +230,7 @@ def plot_joints(result: ScenarioResult, folder: Path) -> list[Path]:
 def plot_ee_error(result: ScenarioResult, folder: Path) -> list[Path]:
     """End-effector error ratio ‖p − p_d‖ / ‖B − A‖ on a log axis, against the 1 % threshold."""
     sim = result.simulation
-    fig = Figure(figsize=(8, 5), layout="constrained")
+    fig = Figure(figsize=(8, 5))
     ax = fig.subplots()
     lines = ax.semilogy(sim.t, np.maximum(result.ee_error_ratio, ERROR_FLOOR), color="C0")
     lines.append(ax.axhline(TRACKING_THRESHOLD, color="0.4", ls="--", lw=1))
@@ -218,7 +238,10 @@ def plot_ee_error(result: ScenarioResult, folder: Path) -> list[Path]:
     ax.set_xlabel("t [s]")
     ax.set_ylabel(r"$e = \Vert p - p_d \Vert \,/\, \Vert B - A \Vert$ [-]")
     ax.grid(True, which="both", alpha=0.3)
-    legend_below(fig, lines + violation[0], ["e(t)", THRESHOLD_LABEL] + violation[1], ncol=2)
+    labels = ["e(t)", THRESHOLD_LABEL] + violation[1]
+    legend_below(fig, lines + violation[0], labels, ncol=2)
+    rows = -(-len(labels) // 2)
+    fig.subplots_adjust(**grid(fig, top=0.45, bottom=0.6 + LEGEND_ROW * rows))
     ax.set_title(
         f"{result.name}, {result.controller}: end-effector error ratio, "
         f"max {result.ee_error_ratio.max():.3g} ({result.status})"
@@ -230,8 +253,9 @@ def plot_payload_estimate(result: ScenarioResult, folder: Path) -> list[Path]:
     """The adaptive controller's payload estimate M̂(t) against the simulated payload."""
     sim = result.simulation
     M_hat = sim.estimates["M_hat"]
-    fig = Figure(figsize=(8, 6.5), layout="constrained")
-    ax_M, ax_error = fig.subplots(2, 1, sharex=True)
+    fig = Figure(figsize=(8, 6.5))
+    margins = grid(fig, 2, 1, left=1.05, bottom=0.95, hspace=0.2)  # M̂ ticks: 0.50005
+    ax_M, ax_error = fig.subplots(2, 1, sharex=True, gridspec_kw=margins)
     lines = ax_M.plot(sim.t, M_hat, color="C0")
     lines.append(ax_M.axhline(result.payload, color="0.4", ls="--", lw=1))
     ax_M.set_ylabel(r"$\hat M$ [kg]")

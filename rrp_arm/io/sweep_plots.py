@@ -18,7 +18,8 @@ from matplotlib.axes import Axes
 from matplotlib.colors import LogNorm
 from matplotlib.figure import Figure
 
-from rrp_arm.io.plots import ERROR_FLOOR, legend_below, save
+from rrp_arm.io.figure_layout import grid
+from rrp_arm.io.plots import ERROR_FLOOR, LEGEND_ROW, legend_below, save
 from rrp_arm.study.scenarios import TRACKING_THRESHOLD
 from rrp_arm.study.sweep import SweepResults
 
@@ -35,7 +36,7 @@ def _branches(ax: Axes, dz: np.ndarray, values: np.ndarray, *args, **kwargs) -> 
 
 
 def _legend_under(ax: Axes, handles: list, labels: list[str], ncol: int) -> None:
-    """A legend under one of two side-by-side axes, below its x label (the layout makes room)."""
+    """A legend under one of two side-by-side axes, below its x label (the margin leaves room)."""
     ax.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=ncol,
               fontsize=8, frameon=False)  # fmt: skip
 
@@ -43,7 +44,7 @@ def _legend_under(ax: Axes, handles: list, labels: list[str], ncol: int) -> None
 def _error_figure(results: SweepResults, key: str, unit: str, scale: float) -> Figure:
     """Final and max error ratio of each controller against δz or M."""
     result = results.dz if key == "dz" else results.M
-    fig = Figure(figsize=(8, 5.6), layout="constrained")
+    fig = Figure(figsize=(9.6, 5.6))  # wide enough for a legend of five columns
     ax = fig.subplots()
     handles, labels = [], []
     for k, controller in enumerate(results.config.controllers):
@@ -65,6 +66,7 @@ def _error_figure(results: SweepResults, key: str, unit: str, scale: float) -> F
     ax.grid(True, which="both", alpha=0.3)
     # Two entries a column: a controller's final and max, then the linearisation and threshold.
     legend_below(fig, handles, labels, ncol=ceil(len(handles) / 2))
+    fig.subplots_adjust(**grid(fig, top=0.45, bottom=0.65 + 2 * LEGEND_ROW))
     ax.set_title(f"Error ratio against the {unit.split(' [')[0]} (2 s motion)")
     return fig
 
@@ -90,8 +92,9 @@ def _map_figure(results: SweepResults, controller: str) -> Figure:
 def _linearisation_figure(results: SweepResults) -> Figure:
     """Open loop: e(t) simulated and linearised at a few δz, and e(T) against δz."""
     histories = results.open_loop_histories((0.001, 0.005, 0.01, 0.02))
-    fig = Figure(figsize=(12, 5.6), layout="constrained")
-    ax_t, ax_dz = fig.subplots(1, 2)
+    fig = Figure(figsize=(12, 5.6))
+    # Below each axes: its x label, then its legend (up to four rows).
+    ax_t, ax_dz = fig.subplots(1, 2, gridspec_kw=grid(fig, 1, 2, top=0.45, bottom=1.75))
     t = results.dz.t
     handles, labels = [], []
     for k, (dz, (simulated, predicted)) in enumerate(histories.items()):
@@ -137,7 +140,7 @@ def _gamma_figure(results: SweepResults) -> Figure:
     """Adaptive controller: final error ratio and payload estimate against γ."""
     table = results.gamma_table()
     margin = results.gamma_margin()
-    fig = Figure(figsize=(8, 5.6), layout="constrained")
+    fig = Figure(figsize=(8, 5.6))
     ax = fig.subplots()
     gamma = table[:, 0]
     handles = ax.loglog(gamma, np.maximum(table[:, 1], ERROR_FLOOR), "o-", ms=3, color="C0")
@@ -154,9 +157,11 @@ def _gamma_figure(results: SweepResults) -> Figure:
     ax.set_ylabel("[-]")
     ax.grid(True, which="both", alpha=0.3)
     legend_below(fig, handles, labels, ncol=2)
+    rows = -(-len(labels) // 2)
+    fig.subplots_adjust(**grid(fig, top=0.7, bottom=0.65 + LEGEND_ROW * rows))
     ax.set_title(
-        f"Adaptive control, {results.config.gamma_M:g} kg payload: the end of the motion "
-        "against γ (targets 1e-5 and 1 %)"
+        f"Adaptive control, {results.config.gamma_M:g} kg payload: the end of the motion against γ"
+        "\n(targets: final error ratio 1e-5, estimate within 1 %)"
     )
     return fig
 

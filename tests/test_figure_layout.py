@@ -1,0 +1,58 @@
+"""Fixed figure margins: what fits() catches, and save() laying a figure out when they fail."""
+
+from __future__ import annotations
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from rrp_arm.io.figure_layout import fits, grid
+from rrp_arm.io.plots import legend_below, save
+
+
+def _figure(ylabel: str = "y [m]", left: float = 0.9) -> Figure:
+    fig = Figure(figsize=(6, 4))
+    ax = fig.subplots(gridspec_kw=grid(fig, left=left, bottom=0.8))
+    (line,) = ax.plot(np.linspace(0, 2, 50), np.linspace(-0.5, 1.5, 50) ** 2)
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel(ylabel)
+    ax.set_title("a title")
+    legend_below(fig, [line], ["a curve"], ncol=1)
+    return fig
+
+
+def _drawn(fig: Figure) -> Figure:
+    FigureCanvasAgg(fig)
+    fig.canvas.draw()
+    return fig
+
+
+def test_generous_margins_fit():
+    assert fits(_drawn(_figure()))
+
+
+def test_a_label_cut_at_the_edge_does_not_fit():
+    assert not fits(_drawn(_figure(left=0.1)))
+
+
+def test_a_title_over_another_does_not_fit():
+    fig = Figure(figsize=(6, 4))
+    ax = fig.subplots(gridspec_kw=grid(fig, top=0.2))  # no room for two titles above it
+    ax.set_title("the axes' title")
+    fig.suptitle("the figure's title")
+    assert not fits(_drawn(fig))
+
+
+def test_a_label_over_a_plotting_area_does_not_fit():
+    fig = Figure(figsize=(6, 4))
+    left, right = fig.subplots(1, 2, gridspec_kw=grid(fig, 1, 2, wspace=0.05))
+    right.set_ylabel("right's label, in left's plot")
+    assert not fits(_drawn(fig))
+
+
+def test_save_lays_out_a_figure_its_margins_do_not_fit(tmp_path):
+    fig = _figure(left=0.1)
+    paths = save(fig, tmp_path, "cramped")
+    assert [p.name for p in paths] == ["cramped.png", "cramped.svg"]
+    assert fits(fig)  # its PNG as drawn the second time, by constrained layout
+    assert fig.axes[0].get_position().x0 > 0.1 / 6 + 0.05
