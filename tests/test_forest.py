@@ -27,8 +27,9 @@ def per_payload_aba(arm, payloads, q, v, tau) -> np.ndarray:
         [0.3, 0.4, 0.5] * 9,  # a few payloads, many columns each
         list(np.linspace(0.3, 0.8, 51)) * 3,  # the payload sweep: more rows than one forest
         [0.0, 1e-9, 2.0, 50.0],  # no payload, a tiny and a heavy one
+        [0.5] * 20 + [0.3, 0.6] * 3 + [0.7] * 16,  # two payloads with models of their own
     ],
-    ids=["single", "one-payload", "three-payloads", "payload-sweep", "extremes"],
+    ids=["single", "one-payload", "three-payloads", "payload-sweep", "extremes", "own-models"],
 )
 @pytest.mark.parametrize("threads", [1, 2])
 def test_forest_equals_one_model_per_payload(arm, payloads, threads):
@@ -65,7 +66,7 @@ def test_a_column_gets_the_same_bits_alone_or_in_any_batch(arm):
     # What lets a scenario run alone, with other controllers, or as a sweep column give the
     # same motion to the bit: every batch shape computes each arm by the same operations.
     rng = np.random.default_rng(11)
-    payloads = rng.choice([0.3, 0.5, 0.6], 40)
+    payloads = rng.permutation(np.r_[rng.choice([0.3, 0.6], 20), [0.5] * 20])  # 0.5: own model
     q = rng.uniform([-3, -1.5, 0.0], [3, 1.5, 0.5], (40, 3)).T
     v, tau = rng.uniform(-2, 2, (3, 40)), rng.uniform(-20, 20, (3, 40))
     alone = np.column_stack([

@@ -39,6 +39,10 @@ MAX_POOL_BYTES = 2**30
 CALL_COST = 16.0
 """Fixed cost of one forest call, Python included, in arm evaluations (tuned with make bench)."""
 
+OWN_MODEL_COLUMNS = 16
+"""Columns from which a payload gets a one-arm model of its own rather than forest rows: an arm
+of a forest costs about 20 % more than one of a one-arm model (make bench)."""
+
 MAX_SUPER_COLUMNS = 4096
 
 
@@ -125,11 +129,12 @@ def forest_model(arm: ArmModel, payloads: Sequence[float] | np.ndarray) -> pin.M
 class PayloadForest:
     """ABA on a (3, n) batch whose columns carry their own payloads.
 
+    A payload with at least :data:`OWN_MODEL_COLUMNS` columns gets a one-arm model of its own
+    (one ``abaInParallel`` call over its columns); the others share forests (:func:`layout`).
     Every column gets the same bits whatever batch it is in (alone, beside other payloads, in
-    any layout): a batch of one payload runs on a forest of one arm, one distinct payload
-    among many on forests of :data:`WIDTH`, and each arm of a forest is computed by the same
-    operations as that one-arm forest; a single state goes through the serial ABA in the
-    world convention, which is what ``abaInParallel`` runs.
+    any layout): each arm of a forest is computed by the same operations as that one-arm
+    model, and a single state goes through the serial ABA in the world convention, which is
+    what ``abaInParallel`` runs.
 
     Args:
         arm: The arm (its geometry and rods; the payloads replace its payload).
@@ -145,49 +150,60 @@ class PayloadForest:
         self.threads = as_count("threads", threads, 1)
         masses = np.asarray(payloads, dtype=float)
         self.n = len(masses)
-        self.layout = layout(masses, self.threads) if self.n else Layout(masses, np.empty((0, 1)))
-        needed = self.layout.pool_bytes(self.threads)
+        values, inverse, counts = np.unique(masses, return_inverse=True, return_counts=True)
+        own = [np.flatnonzero(inverse == k) for k in np.flatnonzero(counts >= OWN_MODEL_COLUMNS)]
+        shared = np.flatnonzero(counts[inverse] < OWN_MODEL_COLUMNS)
+        self.layout = layout(masses[shared], self.threads) if shared.size else None
+        needed = self.layout.pool_bytes(self.threads) if self.layout else 0
         if needed > MAX_POOL_BYTES:
             raise ParameterError(
-                "payloads", f"{len(np.unique(masses))} distinct",
+                "payloads", f"{len(values)} distinct",
                 f"a batch whose model pools fit in {MAX_POOL_BYTES // 2**30} GiB "
                 f"({needed / 2**30:.3g} GiB needed: fewer distinct payloads, or fewer threads)",
             )  # fmt: skip
         self._single: tuple[pin.Model, pin.Data] | None = None
         self._uniform: pin.ModelPool | None = None
-        if self.n and np.all(masses == masses[0]):  # one payload: no packing, one small model
-            model = forest_model(arm, masses[:1])
+        self._calls: list[tuple] = []
+        if self.n == 0:
+            self._gather, self._scatter = np.empty(0, int), np.empty(0, int)
+            self._packed = np.empty((4, 0, 3))
+            return
+        if len(values) == 1:  # one payload: no packing, one small model
+            model = forest_model(arm, values)
             if self.n == 1:  # one state: the serial algorithm, no pool to wake
                 self._single = (model, model.createData())
             else:
                 self._uniform = pin.ModelPool(model, self.threads)
             return
-        rows, m = self.layout.cell.shape
-        forests = self.layout.forests
-        # The last forest is filled up with payload-free copies, which compute column 0 unread.
-        cell = np.full((forests * WIDTH, m), -1)
-        cell[:rows] = self.layout.cell
-        slot_payloads = np.zeros(forests * WIDTH)
-        slot_payloads[:rows] = self.layout.payloads
-        self._pools = [
-            pin.ModelPool(
-                forest_model(arm, slot_payloads[f * WIDTH : (f + 1) * WIDTH]), self.threads
-            )
-            for f in range(forests)
-        ]
-        # Packed as (forest, super-column, arm, joint), C order: each forest's block is then a
-        # column-major (3 × WIDTH, m) matrix, which Pinocchio reads and writes in place. Empty
-        # cells read column 0 (any finite state will do; their results are never read).
-        order = cell.reshape(forests, WIDTH, m).transpose(0, 2, 1)
+        # Packed as rows of (q, v or τ) per arm, C order: first the columns of the payloads
+        # with a model of their own, one block each, then the forests' cells (forest,
+        # super-column, arm). Each block is then a column-major (3 × arms, states) matrix,
+        # which Pinocchio reads and writes in place. Empty cells read column 0 (any finite
+        # state will do; their results are never read).
+        gather = [np.concatenate(own)] if own else []
+        blocks = [(forest_model(arm, masses[cols[:1]]), len(cols), 1) for cols in own]
+        if self.layout is not None:
+            rows, m = self.layout.cell.shape
+            forests = self.layout.forests
+            # The last forest is filled up with payload-free copies, which compute unread.
+            cell = np.full((forests * WIDTH, m), -1)
+            cell[:rows] = np.where(self.layout.cell < 0, -1, shared[self.layout.cell])
+            slot_payloads = np.zeros(forests * WIDTH)
+            slot_payloads[:rows] = self.layout.payloads
+            gather.append(cell.reshape(forests, WIDTH, m).transpose(0, 2, 1).ravel())
+            blocks += [(forest_model(arm, slot_payloads[f * WIDTH : (f + 1) * WIDTH]), m, WIDTH)
+                       for f in range(forests)]  # fmt: skip
+        order = np.concatenate(gather)
         self._gather = np.where(order < 0, 0, order)
-        flat = order.ravel()
         self._scatter = np.empty(self.n, dtype=int)
-        self._scatter[flat[flat >= 0]] = np.flatnonzero(flat >= 0)
-        self._packed = np.empty((4, forests, m, WIDTH, 3))  # q, v, tau in; q̈ out
-        self._calls = [
-            (pool, *(x[f].reshape(m, 3 * WIDTH).T for x in self._packed))
-            for f, pool in enumerate(self._pools)
-        ]
+        self._scatter[order[order >= 0]] = np.flatnonzero(order >= 0)
+        self._packed = np.empty((4, len(order), 3))  # q, v, τ in; q̈ out
+        start = 0
+        for model, states, arms in blocks:
+            stop = start + states * arms
+            views = (x[start:stop].reshape(states, 3 * arms).T for x in self._packed)
+            self._calls.append((pin.ModelPool(model, self.threads), *views))
+            start = stop
 
     def aba(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """Accelerations q̈ of every column, shape (3, n)."""
@@ -199,6 +215,6 @@ class PayloadForest:
             return pin.abaInParallel(self.threads, self._uniform, q, v, tau)
         for k, x in enumerate((q, v, tau)):
             np.take(x.T, self._gather, axis=0, out=self._packed[k])
-        for pool, q_f, v_f, tau_f, a_f in self._calls:
-            pin.abaInParallel(self.threads, pool, q_f, v_f, tau_f, a_f)
-        return self._packed[3].reshape(-1, 3)[self._scatter].T
+        for pool, q_b, v_b, tau_b, a_b in self._calls:
+            pin.abaInParallel(self.threads, pool, q_b, v_b, tau_b, a_b)
+        return self._packed[3][self._scatter].T
