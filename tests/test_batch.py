@@ -133,8 +133,9 @@ def test_linear_prediction_holds_early_and_fails_late(setup):
 
 
 def test_sweeps_are_the_same_on_one_or_several_processes():
-    setup = prepare(from_dict({"sweep": {"dz_count": 4, "M_count": 5, "map_dz_count": 2,
-                                         "map_M_count": 3, "gamma_count": 3}}))  # fmt: skip
+    # A 0.5 s plan: the bits must agree whatever the motion's length.
+    grids = {"dz_count": 4, "M_count": 5, "map_dz_count": 2, "map_M_count": 3, "gamma_count": 3}
+    setup = prepare(from_dict({"plan": {"T": 0.5}, "sweep": grids}))
     one, three = run_sweeps(setup, threads=1), run_sweeps(setup, threads=3)
     assert three.threads == 3
     assert one.gamma is not None and three.gamma is not None
