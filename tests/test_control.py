@@ -13,7 +13,7 @@ from rrp_arm.control.registry import unregister
 from rrp_arm.exceptions import ParameterError, UnknownNameError
 from rrp_arm.study.batch import Spec, run_batch
 from rrp_arm.study.config import RunConfig, from_dict
-from rrp_arm.study.scenarios import prepare, run_scenario
+from rrp_arm.study.scenarios import prepare, run_scenario, run_scenarios
 
 
 @pytest.fixture(scope="module")
@@ -28,11 +28,9 @@ def nominal(setup):
 
 @pytest.fixture(scope="module")
 def runs(setup):
-    return {
-        (name, c): run_scenario(setup, name, c)
-        for name in ("perturbed-start", "heavy-payload")
-        for c in ("pd", "computed-torque")
-    }
+    pairs = [(name, c) for name in ("perturbed-start", "heavy-payload")
+             for c in ("pd", "computed-torque")]  # fmt: skip
+    return dict(zip(pairs, run_scenarios(setup, pairs), strict=True))  # together, as run does
 
 
 def test_builtin_controllers_in_registration_order():
