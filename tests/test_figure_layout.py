@@ -54,5 +54,25 @@ def test_save_lays_out_a_figure_its_margins_do_not_fit(tmp_path):
     fig = _figure(left=0.1)
     paths = save(fig, tmp_path, "cramped")
     assert [p.name for p in paths] == ["cramped.png", "cramped.svg"]
-    assert fits(fig)  # its PNG as drawn the second time, by constrained layout
+    assert fits(_drawn(fig))  # drawn where constrained layout put the axes
     assert fig.axes[0].get_position().x0 > 0.1 / 6 + 0.05
+
+
+def test_long_names_and_statuses_are_wrapped_inside_the_figure(tmp_path, monkeypatch):
+    # Scenario names may be 100 characters long, statuses name a blow-up: no layout can shrink
+    # a title wider than the figure, so it is broken into lines first.
+    from rrp_arm.io import plots
+    from rrp_arm.study.config import from_dict
+    from rrp_arm.study.scenarios import prepare, run_scenario
+
+    name = "a-scenario-whose-name-is-long-" * 3
+    config = from_dict({"plan": {"T": 0.2}, "control": {"omega_n": 3000.0},
+                        "scenarios": {name: {"M": 0.6}}})  # fmt: skip
+    result = run_scenario(prepare(config), name, "adaptive")
+    assert result.status.startswith("blow-up")
+    drawn = []
+    monkeypatch.setattr(plots, "save", lambda fig, folder, base: drawn.append(fig) or [])
+    for plot in (plots.plot_joints, plots.plot_ee_error, plots.plot_payload_estimate):
+        plot(result, tmp_path)
+    for fig in drawn:  # with their own margins, without constrained layout
+        assert fits(_drawn(fig)), fig.get_suptitle() or fig.axes[0].get_title()

@@ -5,11 +5,13 @@ as slow as drawing the figure once more (40 % of a report's figure time). Our fi
 are known, so their axes are placed by margins in inches (:func:`grid`); after the PNG is drawn,
 :func:`fits` checks what was drawn (every label inside the figure, none over another or over a
 plotting area), and :func:`rrp_arm.io.plots.save` falls back to constrained layout when it
-does not fit, so that a long label never ends up cut or overlapping.
+does not fit. No layout can shrink a line wider than the figure: titles, which carry scenario
+names and statuses, are broken into lines first (:func:`wrap`).
 """
 
 from __future__ import annotations
 
+import textwrap
 from typing import Any
 
 import numpy as np
@@ -19,6 +21,23 @@ from matplotlib.text import Text
 
 TOLERANCE_PX = 2.0
 """How far [px] a label may stray past the figure's edge or touch another before it counts."""
+
+CHARACTER_EM = 0.62
+"""Width of an average character of a title [em] (DejaVu Sans: digits 0.64, letters ~0.55)."""
+
+LINE = 0.2
+"""Height of a line of a 12-point title [in], for the top margins."""
+
+
+def wrap(text: str, fig: Figure, fontsize: float = 12.0) -> tuple[str, int]:
+    """A title broken at spaces into lines as wide as the figure, and how many lines.
+
+    Titles hold scenario names and statuses, which may be long: no layout can shrink a line
+    wider than the figure, so it is broken before drawing.
+    """
+    characters = max(int(fig.get_figwidth() * 72.0 / (CHARACTER_EM * fontsize)), 20)
+    lines = [line for part in text.split("\n") for line in textwrap.wrap(part, characters) or [""]]
+    return "\n".join(lines), len(lines)
 
 
 def grid(

@@ -21,7 +21,7 @@ from matplotlib.legend_handler import HandlerTuple
 from matplotlib.patches import Patch
 
 from rrp_arm.arm.parameters import Q_LOWER, Q_UPPER
-from rrp_arm.io.figure_layout import fits, grid
+from rrp_arm.io.figure_layout import LINE, fits, grid, wrap
 from rrp_arm.study.scenarios import TRACKING_THRESHOLD, ScenarioResult, Setup
 
 # SVG ids and metadata fixed, so that a figure's file does not change from run to run.
@@ -169,7 +169,7 @@ def _note_off_axis(ax: Axes, t: np.ndarray, y: np.ndarray, view: tuple[float, fl
     # The note is the axes' title: inside the plotting area it would cover some curve.
     ax.set_title(
         f"simulated leaves the axis at t = {t[first]:.2f} s,\n"
-        f"reaches {farthest:#.3g} {unit}".replace("-", "\N{MINUS SIGN}"),
+        f"reaches {f'{farthest:#.3g}'.rstrip('.')} {unit}".replace("-", "\N{MINUS SIGN}"),
         fontsize=8,
         color="0.25",
     )
@@ -215,15 +215,16 @@ def plot_joints(result: ScenarioResult, folder: Path) -> list[Path]:
         labels.append("outside the joint limits")
     violation = _mark_violation(axes.ravel(), result)
     legend_below(fig, handles + violation[0], labels + violation[1], ncol=4)
+    title, title_lines = wrap(
+        f"{result.name}, {result.controller}: joint positions (top) and velocities (bottom), "
+        f"simulated payload {result.payload:g} kg", fig,
+    )  # fmt: skip
+    fig.suptitle(title)
     # Room above a row for the two-line notes of curves that leave an axis.
     top, middle = (0.35 * any(ax.get_title() for ax in row) for row in axes)
-    margins = grid(fig, 2, 3, left=0.85, wspace=0.95, bottom=0.95, top=0.55 + top,
-                   hspace=0.2 + middle)  # fmt: skip
+    margins = grid(fig, 2, 3, left=0.85, wspace=0.95, bottom=0.95,
+                   top=0.35 + LINE * title_lines + top, hspace=0.2 + middle)  # fmt: skip
     fig.subplots_adjust(**margins)
-    fig.suptitle(
-        f"{result.name}, {result.controller}: joint positions (top) and velocities (bottom), "
-        f"simulated payload {result.payload:g} kg"
-    )
     return save(fig, folder, "joints")
 
 
@@ -240,12 +241,13 @@ def plot_ee_error(result: ScenarioResult, folder: Path) -> list[Path]:
     ax.grid(True, which="both", alpha=0.3)
     labels = ["e(t)", THRESHOLD_LABEL] + violation[1]
     legend_below(fig, lines + violation[0], labels, ncol=2)
-    rows = -(-len(labels) // 2)
-    fig.subplots_adjust(**grid(fig, top=0.45, bottom=0.6 + LEGEND_ROW * rows))
-    ax.set_title(
+    title, title_lines = wrap(
         f"{result.name}, {result.controller}: end-effector error ratio, "
-        f"max {result.ee_error_ratio.max():.3g} ({result.status})"
-    )
+        f"max {result.ee_error_ratio.max():.3g} ({result.status})", fig,
+    )  # fmt: skip
+    ax.set_title(title)
+    rows = -(-len(labels) // 2)
+    fig.subplots_adjust(**grid(fig, top=0.25 + LINE * title_lines, bottom=0.6 + LEGEND_ROW * rows))
     return save(fig, folder, "ee_error")
 
 
@@ -254,7 +256,13 @@ def plot_payload_estimate(result: ScenarioResult, folder: Path) -> list[Path]:
     sim = result.simulation
     M_hat = sim.estimates["M_hat"]
     fig = Figure(figsize=(8, 6.5))
-    margins = grid(fig, 2, 1, left=1.05, bottom=0.95, hspace=0.2)  # M̂ ticks: 0.50005
+    head = f"{result.name}, {result.controller}: payload estimate, final {M_hat[-1]:.5g} kg"
+    if result.payload > 0:
+        head += f" ({(M_hat[-1] - result.payload) / result.payload:+.2e})"
+    title, title_lines = wrap(head, fig)
+    fig.suptitle(title)
+    # Left 1.05 in: the M̂ axis has tick labels like 0.50005.
+    margins = grid(fig, 2, 1, left=1.05, bottom=0.95, hspace=0.2, top=0.35 + LINE * title_lines)
     ax_M, ax_error = fig.subplots(2, 1, sharex=True, gridspec_kw=margins)
     lines = ax_M.plot(sim.t, M_hat, color="C0")
     lines.append(ax_M.axhline(result.payload, color="0.4", ls="--", lw=1))
@@ -267,12 +275,6 @@ def plot_payload_estimate(result: ScenarioResult, folder: Path) -> list[Path]:
     ax_error.grid(True, which="both", alpha=0.3)
     labels = [r"estimate $\hat M(t)$", f"simulated payload M = {result.payload:g} kg"]
     legend_below(fig, lines, labels, ncol=2)
-    fig.suptitle(
-        f"{result.name}, {result.controller}: payload estimate, "
-        f"final {M_hat[-1]:.5g} kg ({(M_hat[-1] - result.payload) / result.payload:+.2e})"
-        if result.payload > 0
-        else f"{result.name}, {result.controller}: payload estimate, final {M_hat[-1]:.5g} kg"
-    )
     return save(fig, folder, "payload_estimate")
 
 

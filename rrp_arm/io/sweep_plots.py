@@ -31,7 +31,9 @@ def _branches(ax: Axes, dz: np.ndarray, values: np.ndarray, *args, **kwargs) -> 
     lines = []
     for side in (dz < 0.0, dz > 0.0):
         if np.any(side):
-            lines += ax.semilogy(dz[side], values[side], *args, **kwargs)
+            # A branch of one point (a coarse grid) is no line: mark it.
+            marker = {"marker": "o", "ms": 3} if np.sum(side) == 1 else {}
+            lines += ax.semilogy(dz[side], values[side], *args, **kwargs, **marker)
     return lines[:1]  # one legend entry for both
 
 
