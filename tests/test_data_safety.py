@@ -72,6 +72,33 @@ def test_force_refuses_a_users_entry_where_an_output_goes(tmp_path, entry, make)
     assert sorted(p.relative_to(out).as_posix() for p in out.rglob("*")) == before
 
 
+def test_finishing_a_killed_commit_keeps_what_the_user_did_meanwhile(tmp_path, monkeypatch):
+    # Killed after the commit point: the journal stays for the next command to finish. Before
+    # it does, the user edits an old output and puts a file where a new one goes: both stay.
+    from rrp_arm.io import output_folder
+
+    out = tmp_path / "out"
+    write_run(out, OLD)
+    real = output_folder._roll_forward
+
+    def killed(root, journal):
+        raise RuntimeError("killed")  # as SIGKILL: no move made, the journal left behind
+
+    monkeypatch.setattr(output_folder, "_roll_forward", killed)
+    with pytest.raises(RuntimeError, match="killed"):
+        write_run(out, NEW)
+    assert (out / INTERNAL / "journal.json").exists()
+    (out / "summary.json").write_text("edited by hand")
+    (out / "nominal" / "open-loop").mkdir(parents=True)
+    (out / "nominal" / "open-loop" / "simulation.csv").write_text("mine")
+    monkeypatch.setattr(output_folder, "_roll_forward", real)
+    recover(out)  # what the next rrp-arm command on the folder does first
+    assert tree(out) == {"summary.json": "edited by hand", "plan/plan.csv": "new",
+                         "nominal/open-loop/simulation.csv": "mine"}  # fmt: skip
+    manifest = json.loads((out / INTERNAL / "manifest.json").read_text())
+    assert set(manifest["files"]) == {"plan/plan.csv"}  # the user's are not rrp-arm's
+
+
 def test_force_refuses_an_output_the_user_changed(tmp_path):
     out = tmp_path / "out"
     write_run(out, OLD)

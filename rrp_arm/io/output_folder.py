@@ -280,10 +280,15 @@ def _roll_forward(root: Path, journal: dict[str, Any]) -> None:
             (trash / rel).parent.mkdir(parents=True, exist_ok=True)
             source.replace(trash / rel)
     for rel in journal["new"]:
-        source = stage / rel
-        if source.exists():
-            (root / rel).parent.mkdir(parents=True, exist_ok=True)
-            source.replace(root / rel)
+        source, target = stage / rel, root / rel
+        # At the commit point every target was free or an old output (now in the trash): an
+        # entry there now was made or edited by the user after a kill, and stays theirs.
+        if source.exists() and _plain_path(root, rel) and not os.path.lexists(target):
+            with contextlib.suppress(FileExistsError, NotADirectoryError):  # a file of theirs
+                target.parent.mkdir(parents=True, exist_ok=True)
+                source.replace(target)
+    new = {rel: ident for rel, ident in journal["new"].items()
+           if (root / rel).is_file() and _identity(root / rel) == ident}  # fmt: skip
     # Folders rrp-arm made and no longer uses go, if nothing of the user's is in them.
     for folder in sorted(journal["folders"], key=lambda f: -f.count("/")):
         here = root / folder
@@ -291,7 +296,7 @@ def _roll_forward(root: Path, journal: dict[str, Any]) -> None:
             with contextlib.suppress(OSError):
                 here.rmdir()
     folders = [f for f in journal["folders"] if (root / f).is_dir()]
-    _write_json(internal / "manifest.json", {"files": journal["new"], "folders": folders})
+    _write_json(internal / "manifest.json", {"files": new, "folders": folders})
     (internal / "journal.json").unlink(missing_ok=True)
     shutil.rmtree(trash, ignore_errors=True)
 
