@@ -15,7 +15,7 @@ from rrp_arm.control import Gains, make_controller
 from rrp_arm.exceptions import ParameterError, ShapeError
 from rrp_arm.sim.sampled import simulate_sampled
 from rrp_arm.study.batch import Spec, run_batch
-from rrp_arm.study.config import RunConfig
+from rrp_arm.study.config import RunConfig, from_dict
 from rrp_arm.study.scenarios import prepare, run_scenario
 from rrp_arm.study.sweep import grid
 
@@ -161,3 +161,15 @@ def test_all_leaves_adaptive_out_of_a_continuous_run_with_a_warning(tmp_path, ca
     assert sorted(p.name for p in (out / "nominal").iterdir()) == [
         "computed-torque", "open-loop", "pd",
     ]  # fmt: skip
+
+
+def test_a_sweep_column_that_blows_up_keeps_the_estimate_it_stopped_with():
+    # A frozen column's controller goes on updating from the frozen state: the sweep reports
+    # the estimate of the last sample before the freeze, as the run alone ends its history.
+    setup = prepare(from_dict({"plan": {"T": 0.2}, "control": {"gamma": 1e6}}))
+    alone = run_scenario(setup, "heavy-payload", "adaptive")
+    assert alone.status.startswith("blow-up")
+    batch = run_batch(setup, [Spec("adaptive", 0.0, 0.6), Spec("pd", 0.0, 0.6)])
+    assert np.isfinite(batch.blowup_time[0])
+    assert batch.final_estimates["M_hat"][0] == alone.simulation.estimates["M_hat"][-1]
+    assert np.isnan(batch.final_estimates["M_hat"][1])  # PD estimates nothing

@@ -159,7 +159,8 @@ class PayloadForest:
             raise ParameterError(
                 "payloads", f"{len(values)} distinct",
                 f"a batch whose model pools fit in {MAX_POOL_BYTES // 2**30} GiB "
-                f"({needed / 2**30:.3g} GiB needed: fewer distinct payloads, or fewer threads)",
+                f"({needed / 2**30:.3g} GiB needed: fewer distinct payloads in one process, e.g. "
+                "smaller [sweep] M_count and map_M_count, or more processes)",
             )  # fmt: skip
         self._single: tuple[pin.Model, pin.Data] | None = None
         self._uniform: pin.ModelPool | None = None

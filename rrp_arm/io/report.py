@@ -114,7 +114,8 @@ def gamma_sentence(m: Document, g: Document) -> str:
         f"the final error ratio is at most {m['targets']['final_ee_error_ratio']:g} and the "
         f"estimate within {100 * m['targets']['M_hat_relative_error']:g} % for γ from "
         f"{m['meets_targets_from']:g} to {m['meets_targets_up_to']:g} kg²/J"
-        + (f"; from γ = {after:g} the 1 ms hold makes the update overshoot and the targets are lost"
+        + (f"; from γ = {after:g} the update, held over each sample period, overshoots and the "
+           "targets are lost"
            if after is not None else "")
         + f". [control] gamma = {m['default']:g} kg²/J."
     )  # fmt: skip

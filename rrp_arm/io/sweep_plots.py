@@ -59,8 +59,11 @@ def _error_figure(results: SweepResults, key: str, unit: str, scale: float) -> F
         labels += [f"{controller}, final", f"{controller}, max"]
     if key == "dz" and "open-loop" in results.config.controllers:
         table = results.linear_comparison()
-        handles += _branches(ax, table[:, 0] * scale, table[:, 1], ":", color="k")
-        labels.append("open-loop, final, linearised (0 at δz = 0)")
+        branch = _branches(ax, table[:, 0] * scale, table[:, 1], ":", color="k")
+        handles += branch
+        labels += ["open-loop, final, linearised (0 at δz = 0)"] * len(
+            branch
+        )  # none at δz = 0 only
     handles.append(ax.axhline(TRACKING_THRESHOLD, color="0.5", lw=0.8, ls="-."))
     labels.append(THRESHOLD_LABEL)
     ax.set_xlabel(unit)
@@ -69,7 +72,8 @@ def _error_figure(results: SweepResults, key: str, unit: str, scale: float) -> F
     # Two entries a column: a controller's final and max, then the linearisation and threshold.
     legend_below(fig, handles, labels, ncol=ceil(len(handles) / 2))
     fig.subplots_adjust(**grid(fig, top=0.45, bottom=0.65 + 2 * LEGEND_ROW))
-    ax.set_title(f"Error ratio against the {unit.split(' [')[0]} (2 s motion)")
+    duration = float(result.t[-1] - result.t[0])
+    ax.set_title(f"Error ratio against the {unit.split(' [')[0]} ({duration:g} s motion)")
     return fig
 
 
@@ -116,7 +120,7 @@ def _linearisation_figure(results: SweepResults) -> Figure:
     table = results.linear_comparison()
     x, predicted, simulated = table[:, 0] * 100, table[:, 1], table[:, 2]
     handles = _branches(ax_dz, x, predicted, "-", color="k")
-    labels = ["linearised (Φ from ABA derivatives), ∝ |δz|"]
+    labels = ["linearised (Φ from ABA derivatives), ∝ |δz|"] * len(handles)  # none at δz = 0 only
     off = x != 0.0
     handles += ax_dz.semilogy(x[off], np.maximum(simulated[off], ERROR_FLOOR), "o", ms=4,
                               color="C3")  # fmt: skip
@@ -154,7 +158,7 @@ def _gamma_figure(results: SweepResults) -> Figure:
     labels.append(f"[control] gamma = {results.gamma_default:g} kg²/J")
     if margin["fails_again_at"] is not None:
         handles.append(ax.axvline(margin["fails_again_at"], color="C3", lw=1.2, ls="--"))
-        labels.append(f"targets lost from γ = {margin['fails_again_at']:g} (1 ms hold)")
+        labels.append(f"targets lost from γ = {margin['fails_again_at']:g} (the held update)")
     ax.set_xlabel("adaptation gain γ [kg²/J]")
     ax.set_ylabel("[-]")
     ax.grid(True, which="both", alpha=0.3)

@@ -189,19 +189,23 @@ def _integrate(
     plant = PayloadForest(setup.arm, [s.M for s in specs], 1)
     params, p_plan, length = setup.config.arm, setup.samples.p, setup.plan.length
     error = np.empty((len(setup.samples.t), len(specs)))
+    estimates: dict[str, np.ndarray] = {}
 
     def observe(k: int, q: np.ndarray, v, tau, alive: np.ndarray) -> None:
         c1, s1, c2, s2 = np.cos(q[0]), np.sin(q[0]), np.cos(q[1]), np.sin(q[1])
         tip = np.array(cf.ee_position_entries(params, c1, s1, c2, s2, q[2]))  # (3, n)
         e = np.sqrt(np.sum((tip - p_plan[k][:, None]) ** 2, axis=0)) / length
         error[k] = e if k == 0 else np.where(alive, e, error[k - 1])
+        # An estimate as of the last sample before a column froze, as a single run ends it: a
+        # frozen column's controller goes on updating from its frozen state.
+        for controller, cols in controllers:
+            for name, values in controller.estimates().items():
+                held = estimates.setdefault(name, np.full(len(specs), np.nan))
+                live = alive[cols]
+                held[cols[live]] = values[live]
 
     result = integrate(
         plant, controllers, q0, qd0, setup.samples.t, setup.config.control.period,
         observe=observe, progress=progress,
     )  # fmt: skip
-    estimates: dict[str, np.ndarray] = {}
-    for controller, cols in controllers:
-        for name, values in controller.estimates().items():
-            estimates.setdefault(name, np.full(len(specs), np.nan))[cols] = values
     return error, result, estimates
