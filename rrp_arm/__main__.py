@@ -2,6 +2,6 @@
 
 import sys
 
-from rrp_arm.app.cli import main
+from rrp_arm.app.entry import main
 
 sys.exit(main())

@@ -151,3 +151,16 @@ def test_a_signal_whose_exception_python_swallowed_still_stops_the_run(
     assert main(["run", "nominal", "--tables-only", "--out", str(out)]) == 128 + signal.SIGTERM
     assert capsys.readouterr().err.splitlines() == ["rrp-arm: interrupted by SIGTERM"]
     assert not out.exists()
+
+
+def test_ctrl_c_while_the_libraries_load_is_one_line(tmp_path):
+    # Half a second of imports comes before the command line's signal handlers: a Ctrl-C then
+    # is caught by the entry point, not printed as Python's traceback.
+    proc = start("run", "nominal", "--tables-only", "--out", str(tmp_path / "out"))
+    time.sleep(0.15)
+    proc.send_signal(signal.SIGINT)
+    _, stderr = proc.communicate(timeout=30)
+    assert proc.returncode in (130, -signal.SIGINT), stderr  # -2: before Python ran anything
+    assert "Traceback" not in stderr
+    assert len(stderr.splitlines()) <= 1, stderr
+    assert not (tmp_path / "out").exists()
