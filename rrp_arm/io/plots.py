@@ -22,6 +22,7 @@ from matplotlib.patches import Patch
 
 from rrp_arm.arm.parameters import Q_LOWER, Q_UPPER
 from rrp_arm.io.figure_layout import LINE, fits, grid, wrap
+from rrp_arm.io.tick_labels import plain_log_labels
 from rrp_arm.study.scenarios import TRACKING_THRESHOLD, ScenarioResult, Setup
 
 # SVG ids and metadata fixed, so that a figure's file does not change from run to run.
@@ -52,6 +53,7 @@ def save(fig: Figure, folder: Path, name: str) -> list[Path]:
     """
     folder.mkdir(parents=True, exist_ok=True)
     paths = [folder / f"{name}.png", folder / f"{name}.svg"]
+    plain_log_labels(fig)
     FigureCanvasAgg(fig)  # the PNG's canvas, whose renderer fits() then reads
     fig.savefig(paths[0], dpi=100, metadata=_PNG_METADATA)
     if fig.get_layout_engine() is None and not fits(fig):
