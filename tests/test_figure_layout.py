@@ -76,3 +76,22 @@ def test_long_names_and_statuses_are_wrapped_inside_the_figure(tmp_path, monkeyp
         plot(result, tmp_path)
     for fig in drawn:  # with their own margins, without constrained layout
         assert fits(_drawn(fig)), fig.get_suptitle() or fig.axes[0].get_title()
+
+
+def test_sweep_figures_fit_their_own_margins(tmp_path, monkeypatch):
+    # The maps included: their colour bar is an axes of the grid, placed by margins too.
+    from rrp_arm.io import sweep_plots
+    from rrp_arm.study.config import from_dict
+    from rrp_arm.study.scenarios import prepare
+    from rrp_arm.study.sweep import run_sweeps
+
+    grids = {"dz_count": 3, "M_count": 3, "map_dz_count": 2, "map_M_count": 2, "gamma_count": 2}
+    sweeps = run_sweeps(prepare(from_dict({"plan": {"T": 0.5}, "sweep": grids})), threads=1)
+    drawn = []
+    monkeypatch.setattr(sweep_plots, "save", lambda fig, folder, base: drawn.append(fig) or [])
+    for job in sweep_plots.sweep_figure_jobs(sweeps, tmp_path):
+        job()
+    assert len(drawn) == 6  # δz, M, two maps, linearisation, γ
+    for fig in drawn:
+        assert fig.get_layout_engine() is None
+        assert fits(_drawn(fig)), fig.axes[0].get_title()

@@ -82,13 +82,20 @@ def _map_figure(results: SweepResults, controller: str) -> Figure:
     map_dz, map_M = results.map_dz, results.map_M
     cols = results.map.columns(controller)
     final = results.map.final_error[cols].reshape(len(map_M), len(map_dz))
-    fig = Figure(figsize=(7, 5.5), layout="constrained")
-    ax = fig.subplots()
+    fig = Figure(figsize=(7, 5.5))
+    # The colour bar is an axes of the grid, not space taken from the map's: fixed margins
+    # place both, and constrained layout, when they do not fit, rearranges both.
+    width, height = fig.get_size_inches()
+    left, gap, bar, right = 0.9, 0.2, 0.2, 1.05  # [in]; right: the bar's tick labels and label
+    map_width = width - left - gap - bar - right
+    margins = grid(fig, left=left, right=right, top=0.45, bottom=0.6)
+    margins |= {"width_ratios": [map_width, bar], "wspace": gap / ((map_width + bar) / 2)}
+    ax, cax = fig.subplots(1, 2, gridspec_kw=margins)
     mesh = ax.pcolormesh(
         map_dz * 100.0, map_M, np.maximum(final, ERROR_FLOOR), shading="nearest",
         norm=LogNorm(vmin=max(final.min(), ERROR_FLOOR), vmax=final.max()), cmap="viridis",
     )  # fmt: skip
-    fig.colorbar(mesh, ax=ax, label="final end-effector error ratio [-]")
+    fig.colorbar(mesh, cax=cax, label="final end-effector error ratio [-]")
     ax.set_xlabel("start offset δz [cm]")
     ax.set_ylabel("payload M [kg]")
     ax.set_title(f"{controller}: final error ratio over (δz, M)")
