@@ -2,9 +2,12 @@
 
 import csv
 import json
+import os
 import subprocess
 import sys
+import time
 import tomllib
+from functools import partial
 
 import pinocchio as pin
 import pytest
@@ -309,3 +312,36 @@ def test_run_and_check_write_the_reports_csv_and_json_bytes(report_dir, report_c
         assert _without_timing(a) == _without_timing(b), name
         # Only the timing fields differ, and the rest is byte-for-byte the same layout.
         assert json.dumps(_without_timing(a)) == json.dumps(_without_timing(b))
+
+
+def _mark(folder, name: str) -> None:
+    (folder / name).write_text(str(os.getpid()))
+
+
+def _wait_for(path, seconds: float = 30.0) -> None:
+    deadline = time.monotonic() + seconds
+    while not path.exists():
+        if time.monotonic() > deadline:
+            raise AssertionError(f"{path.name} never appeared")
+        time.sleep(0.01)
+
+
+def test_jobs_go_to_whichever_process_is_free(tmp_path):
+    # The first job ends only once the last has run: dealt out in turn, its own process would
+    # hold later jobs and never get there. Every job runs once.
+    n = 9
+    jobs = [lambda: (_wait_for(tmp_path / "job8"), _mark(tmp_path, "job0"))]
+    jobs += [partial(_mark, tmp_path, f"job{k}") for k in range(1, n)]
+    writers.run_jobs(jobs, processes=2)
+    pids = {k: (tmp_path / f"job{k}").read_text() for k in range(n)}
+    assert len(pids) == n
+    assert all(pids[k] != pids[0] for k in range(1, n))  # all taken by the other process
+
+
+def test_a_failing_job_fails_the_call(tmp_path):
+    def fail() -> None:
+        raise ValueError("job failed")
+
+    # Raised here if this process took it, or reported from the child that did.
+    with pytest.raises((ValueError, RuntimeError), match="job failed"):
+        writers.run_jobs([partial(_mark, tmp_path, "a"), fail, partial(_mark, tmp_path, "b")], 2)

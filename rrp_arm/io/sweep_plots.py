@@ -88,7 +88,7 @@ def _map_figure(results: SweepResults, controller: str) -> Figure:
     width, height = fig.get_size_inches()
     left, gap, bar, right = 0.9, 0.2, 0.2, 1.05  # [in]; right: the bar's tick labels and label
     map_width = width - left - gap - bar - right
-    margins = grid(fig, left=left, right=right, top=0.45, bottom=0.6)
+    margins: dict[str, object] = {**grid(fig, left=left, right=right, top=0.45, bottom=0.6)}
     margins |= {"width_ratios": [map_width, bar], "wspace": gap / ((map_width + bar) / 2)}
     ax, cax = fig.subplots(1, 2, gridspec_kw=margins)
     mesh = ax.pcolormesh(
@@ -180,22 +180,26 @@ def _gamma_figure(results: SweepResults) -> Figure:
 
 
 def sweep_figure_jobs(results: SweepResults, folder: Path) -> list[Callable[[], list[Path]]]:
-    """The sweeps' figures as independent jobs (each draws and writes one figure)."""
-    jobs: list[Callable[[], list[Path]]] = [
+    """The sweeps' figures as independent jobs (each draws and writes one figure).
+
+    The longest first (the linearisation, then γ), for :func:`rrp_arm.io.writers.run_jobs`.
+    """
+    jobs: list[Callable[[], list[Path]]] = []
+    if "open-loop" in results.config.controllers:
+        jobs.append(lambda: save(_linearisation_figure(results), folder, "linearisation"))
+    if results.gamma is not None:
+        jobs.append(lambda: save(_gamma_figure(results), folder, "gamma_adaptive"))
+    jobs += [
+        partial(lambda c: save(_map_figure(results, c), folder, f"map_{c}"), controller)
+        for controller in results.config.map_controllers
+    ]
+    jobs += [
         partial(lambda k, u, s: save(_error_figure(results, k, u, s), folder, k), key, unit, scale)
         for key, unit, scale in (
             ("dz", "start offset δz [cm]", 100.0),
             ("M", "payload M [kg]", 1.0),
         )
     ]
-    jobs += [
-        partial(lambda c: save(_map_figure(results, c), folder, f"map_{c}"), controller)
-        for controller in results.config.map_controllers
-    ]
-    if "open-loop" in results.config.controllers:
-        jobs.append(lambda: save(_linearisation_figure(results), folder, "linearisation"))
-    if results.gamma is not None:
-        jobs.append(lambda: save(_gamma_figure(results), folder, "gamma_adaptive"))
     return jobs
 
 

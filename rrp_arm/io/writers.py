@@ -7,6 +7,7 @@ folder and moves it into place only when everything is written.
 
 from __future__ import annotations
 
+import multiprocessing
 import os
 import warnings
 from collections.abc import Callable, Sequence
@@ -59,18 +60,31 @@ writing tables only does not pay their import (about a second)."""
 
 
 def run_jobs(jobs: Sequence[Job], processes: int = 1) -> None:
-    """Run the jobs, shared among ``processes`` forked processes (dealt out in turn).
+    """Run the jobs on ``processes`` forked processes, each taking the next job when it is free.
 
-    The processes die with this one (:func:`rrp_arm._process.fork_map`); a job that fails
-    fails the call, and the caller's staging folder is then discarded.
+    Jobs take from 0.1 s (an animation page) to 2 s (the noise study): dealt out in turn, one
+    process could be left with the long ones; taken as they come, the processes end together
+    (callers put the longest first). The processes die with this one
+    (:func:`rrp_arm._process.fork_map`); a job that fails fails the call, and the caller's
+    staging folder is then discarded.
     """
-    shares = [jobs[k::processes] for k in range(min(processes, len(jobs)))]
-    fork_map(_run_share, shares)
+    workers = min(processes, len(jobs))
+    if workers <= 1:
+        for job in jobs:
+            job()
+        return
+    taken = multiprocessing.get_context("fork").Value("i", 0)  # shared by the forks
 
+    def work(_worker: int) -> None:
+        while True:
+            with taken.get_lock():
+                k = taken.value
+                taken.value = k + 1
+            if k >= len(jobs):
+                return
+            jobs[k]()
 
-def _run_share(share: Sequence[Job]) -> None:
-    for job in share:
-        job()
+    fork_map(work, range(workers))
 
 
 def write_study(
@@ -185,9 +199,9 @@ def write_report(
     """
     from rrp_arm.io.identify_plots import write_noise_study
 
-    jobs = study_jobs(results, folder)
-    jobs.append(partial(write_noise_study, results.setup, folder / IDENTIFY_FOLDER))
-    run_jobs(jobs, processes)
+    # The noise study first: the longest job (see run_jobs).
+    jobs = [partial(write_noise_study, results.setup, folder / IDENTIFY_FOLDER)]
+    run_jobs(jobs + study_jobs(results, folder), processes)
     if callable(sweeps):
         sweeps = sweeps()
     sweep_document = None
