@@ -139,13 +139,18 @@ def integrate(
         raise ShapeError("controller columns", (n,), owner.shape)
     h, per_output, per_sample = step_counts(t, period)
     t0 = float(t[0])
-    sampled = [(c, cols) for c, cols in controllers if c.feedback]
-    continuous = [(c, cols) for c, cols in controllers if not c.feedback]
+    # Contiguous columns as slices: a controller then reads views of the state, not copies.
+    sampled = [(c, _as_slice(cols)) for c, cols in controllers if c.feedback]
+    continuous = [(c, _as_slice(cols)) for c, cols in controllers if not c.feedback]
     for c, cols in controllers:
         c.reset(len(cols))
 
-    q, v = q0.astype(float, copy=True), qd0.astype(float, copy=True)
+    # The state as one (6, n) array, q over q̇: RK4 then takes half as many numpy calls, and
+    # each element goes through the same operations (the same bits) as with q and q̇ apart.
+    x = np.concatenate([q0, qd0]).astype(float)
+    q, v = x[:3], x[3:]
     alive = np.ones(n, dtype=bool)
+    everyone_alive = True
     blowup = np.full(n, np.nan)
     nonfinite = np.zeros(n, dtype=bool)
     violation = np.full(n, np.nan)
@@ -155,41 +160,47 @@ def integrate(
     steps = (len(t) - 1) * per_output
 
     def efforts(time_s: float, qs: np.ndarray, vs: np.ndarray) -> np.ndarray:
+        if not continuous:
+            return held  # read before the next sample changes it
         tau = held.copy()
-        for c, cols in continuous:
-            tau[:, cols] = c.efforts(time_s, qs[:, cols], vs[:, cols])
+        for c, part in continuous:
+            tau[:, part] = c.efforts(time_s, qs[:, part], vs[:, part])
         return tau
+
+    def derivative(state: np.ndarray, time_s: float) -> np.ndarray:
+        qs, vs = state[:3], state[3:]
+        return np.concatenate([vs, plant.aba(qs, vs, efforts(time_s, qs, vs))])
 
     start = time.perf_counter()
     for j in range(steps + 1):
         t_j = t0 + j * h
         if j % per_sample == 0:
-            for c, cols in sampled:
-                held[:, cols] = c.efforts(t_j, q[:, cols], v[:, cols])
+            for c, part in sampled:
+                held[:, part] = c.efforts(t_j, q[:, part], v[:, part])
         tau1 = efforts(t_j, q, v)
         if observe is not None and j % per_output == 0:
             observe(j // per_output, q, v, tau1, alive)
         if j == steps:
             break
         with np.errstate(invalid="ignore", over="ignore"):
-            a1 = plant.aba(q, v, tau1)
-            q2, v2 = q + 0.5 * h * v, v + 0.5 * h * a1
-            a2 = plant.aba(q2, v2, efforts(t_j + 0.5 * h, q2, v2))
-            q3, v3 = q + 0.5 * h * v2, v + 0.5 * h * a2
-            a3 = plant.aba(q3, v3, efforts(t_j + 0.5 * h, q3, v3))
-            q4, v4 = q + h * v3, v + h * a3
-            a4 = plant.aba(q4, v4, efforts(t_j + h, q4, v4))
-            q_new = q + (h / 6.0) * (v + 2.0 * v2 + 2.0 * v3 + v4)
-            v_new = v + (h / 6.0) * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
-            speed = np.sqrt(np.sum(v_new**2, axis=0))
-        finite = np.all(np.isfinite(q_new), axis=0) & np.isfinite(speed)
+            k1 = np.concatenate([v, plant.aba(q, v, tau1)])
+            k2 = derivative(x + 0.5 * h * k1, t_j + 0.5 * h)
+            k3 = derivative(x + 0.5 * h * k2, t_j + 0.5 * h)
+            k4 = derivative(x + h * k3, t_j + h)
+            x_new = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+            speed = np.sqrt(np.sum(x_new[3:] ** 2, axis=0))
+        finite = np.all(np.isfinite(x_new[:3]), axis=0) & np.isfinite(speed)
         bad = alive & ~(finite & (speed <= QD_BLOWUP))
-        blowup[bad] = t_j + h
-        nonfinite |= bad & ~finite
-        alive &= ~bad
+        if everyone_alive and not bad.any():
+            x = x_new
+        else:
+            blowup[bad] = t_j + h
+            nonfinite |= bad & ~finite
+            alive &= ~bad
+            everyone_alive = False
+            x = np.where(alive, x_new, x)
         q_prev = q
-        q = np.where(alive, q_new, q)
-        v = np.where(alive, v_new, v)
+        q, v = x[:3], x[3:]
         _first_crossing(violation, limit_index, q_prev, q, t_j, h)
         if progress is not None and (j + 1) % 200 == 0:
             progress(j + 1, steps)
@@ -205,6 +216,16 @@ def integrate(
     return FixedStepResult(blowup, nonfinite, violation, limit_index, 4 * steps, wall_s)
 
 
+_LOWER, _UPPER = Q_LOWER[:, None] - LIMIT_TOL, Q_UPPER[:, None] + LIMIT_TOL
+
+
+def _as_slice(cols: np.ndarray) -> slice | np.ndarray:
+    """The columns as a slice when they are contiguous and increasing, else as they are."""
+    if len(cols) and np.array_equal(cols, np.arange(cols[0], cols[0] + len(cols))):
+        return slice(int(cols[0]), int(cols[0]) + len(cols))
+    return cols
+
+
 def _first_crossing(
     first: np.ndarray,
     index: np.ndarray,
@@ -214,8 +235,11 @@ def _first_crossing(
     h: float,
 ) -> None:
     """Record, for columns not yet out, the first crossing of a joint limit in this step."""
+    lower, upper = _LOWER, _UPPER
+    # Most steps cross nothing: find that out in few calls (q < lower is margin < 0 below).
+    if not np.any(((q < lower) | (q > upper)).any(axis=0) & np.isnan(first)):
+        return
     # Margins per bound, rows 2i (lower) and 2i + 1 (upper); negative is outside.
-    lower, upper = Q_LOWER[:, None] - LIMIT_TOL, Q_UPPER[:, None] + LIMIT_TOL
     margin = np.stack([q - lower, upper - q], axis=1).reshape(6, -1)
     outside = (margin < 0) & np.isnan(first)[None, :]
     if not outside.any():

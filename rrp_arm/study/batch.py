@@ -132,7 +132,10 @@ def run_batch(
     # Columns sorted by payload, then cut in one share per process: a payload's columns stay
     # together, so each process's forests are as full as the whole batch's would be.
     order = np.argsort([s.M for s in specs], kind="stable")
-    shares = [cols for cols in np.array_split(order, max(1, min(threads, len(specs)))) if len(cols)]
+    split = np.array_split(order, max(1, min(threads, len(specs))))
+    # Within a share, each controller's columns side by side: it then reads views of the state.
+    controller_of = np.array([s.controller for s in specs])
+    shares = [cols[np.argsort(controller_of[cols], kind="stable")] for cols in split if len(cols)]
 
     def run_share(cols: np.ndarray) -> tuple[np.ndarray, FixedStepResult, dict]:
         share = [specs[i] for i in cols]
