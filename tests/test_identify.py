@@ -10,7 +10,7 @@ from conftest import in_process
 from rrp_arm.arm.model import load_arm, with_payload
 from rrp_arm.exceptions import DataError, NonFiniteError, ShapeError
 from rrp_arm.study.config import RunConfig
-from rrp_arm.study.identify import Recording, identify
+from rrp_arm.study.identify import Recording, identify, identify_payload
 from rrp_arm.study.scenarios import prepare
 from rrp_arm.study.schema import IdentifyConfig
 
@@ -50,9 +50,12 @@ def test_with_noise_within_2_percent_and_the_error_bar_covers_the_truth(setup, p
         rng = np.random.default_rng(seed)
         q = s.q + rng.normal(0.0, 1e-5, s.q.shape)  # [rad, rad, m]
         tau = plan_efforts + rng.normal(0.0, 0.01, plan_efforts.shape)  # [N·m, N·m, N]
-        result = identify(setup.arm, Recording(s.t, q, tau), config)
-        errors.append(abs(result.M - M_TRUE) / M_TRUE)
-        covered += abs(result.M - M_TRUE) <= 2.0 * result.M_stderr
+        M, stderr = identify_payload(setup.arm, Recording(s.t, q, tau), config)
+        errors.append(abs(M - M_TRUE) / M_TRUE)
+        covered += abs(M - M_TRUE) <= 2.0 * stderr
+        if seed == 0:  # the payload alone is identify's, to the bit
+            result = identify(setup.arm, Recording(s.t, q, tau), config)
+            assert (result.M, result.M_stderr) == (M, stderr)
     assert max(errors) <= 0.02
     assert covered >= 45  # 2σ covers the truth in at least 90 % of the trials
 

@@ -12,7 +12,7 @@ torque regressor (10 parameters per body: m, m c, the inertia at the joint frame
 - **Base parameters.** The full regressor has 30 columns, of which the motion sees only some
   combinations: a QR factorisation with column pivoting finds its rank, the identifiable
   combinations (each named after its leading parameter, with what it absorbs) and the
-  parameters the data cannot see (zero columns).
+  parameters the data cannot see (zero columns): :mod:`rrp_arm.study.base_parameters`.
 
 Velocities and accelerations, when not recorded, come from a Savitzky–Golay filter (uniform
 samples) or a smoothing spline (any samples), both SciPy's; their settings are ``[identify]``'s.
@@ -27,16 +27,12 @@ import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 from scipy.interpolate import make_smoothing_spline
-from scipy.linalg import qr
 from scipy.signal import savgol_filter
 
 from rrp_arm.arm.model import ArmModel, unit_payload, with_payload
-from rrp_arm.arm.parameters import JOINT_NAMES
 from rrp_arm.exceptions import DataError, NonFiniteError, ShapeError
+from rrp_arm.study.base_parameters import base_parameters
 from rrp_arm.study.schema import IdentifyConfig
-
-PARAMETER_NAMES = ("m", "mx", "my", "mz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
-"""Pinocchio's dynamic parameters of one body, in order (inertia at the joint frame)."""
 
 MIN_STEP = 1e-7
 """Shortest time step of a recording [s] (10 MHz): below it, times are not in seconds."""
@@ -48,8 +44,6 @@ MAX_EFFORT = 1e6
 """Largest effort of a recording [N·m, N]: far beyond any arm of this size."""
 MIN_EXCITATION = 1e-6
 """Smallest peak of the payload's regressor y_M [N·m/kg, N/kg] that says anything about M."""
-RANK_TOL = 1e-8
-"""Relative tolerance of the pivoted QR (of the column-scaled regressor) on the rank."""
 
 
 @dataclass(frozen=True)
@@ -235,6 +229,36 @@ def identify(arm: ArmModel, rec: Recording, config: IdentifyConfig | None = None
         The identification.
     """
     config = config or IdentifyConfig()
+    Y, tau, how = _regression(arm, rec, config)
+    M, stderr, residual = _fit_payload(arm, Y, tau, config)
+    base = base_parameters(Y.reshape(-1, Y.shape[2]), tau.reshape(-1))
+    return Identification(
+        M=M,
+        M_stderr=stderr,
+        rms_residual=tuple(float(v) for v in np.sqrt(np.mean(residual**2, axis=0))),  # type: ignore[arg-type]
+        samples=len(tau),
+        differentiation=how,
+        **base,
+    )
+
+
+def identify_payload(
+    arm: ArmModel, rec: Recording, config: IdentifyConfig | None = None
+) -> tuple[float, float]:
+    """The payload mass alone, as :func:`identify` finds it: (M [kg], its standard error [kg]).
+
+    Without the base parameters' decomposition, which costs twice the payload's fit (the noise
+    study needs the payload only).
+    """
+    config = config or IdentifyConfig()
+    M, stderr, _ = _fit_payload(arm, *_regression(arm, rec, config)[:2], config)
+    return M, stderr
+
+
+def _regression(
+    arm: ArmModel, rec: Recording, config: IdentifyConfig
+) -> tuple[np.ndarray, np.ndarray, str]:
+    """The regressor (N, 3, 30) and efforts (N, 3) of the samples kept, and how q was derived."""
     if len(rec.t) < min_samples(config):
         expected = f"at least {min_samples(config)} (the differentiator's window and its edges)"
         raise DataError("recording", f"{len(rec.t)} samples: expected {expected}")
@@ -246,19 +270,16 @@ def identify(arm: ArmModel, rec: Recording, config: IdentifyConfig | None = None
         Y = _regressor(arm.model, q, qd, qdd)
     if not np.all(np.isfinite(Y)):
         raise DataError("recording", "the regressor overflows: expected physical rates")
+    return Y, tau, how
+
+
+def _fit_payload(
+    arm: ArmModel, Y: np.ndarray, tau: np.ndarray, config: IdentifyConfig
+) -> tuple[float, float, np.ndarray]:
+    """The payload fit on the links' known parameters: M, its error, the residual (N, 3)."""
     pi_free = _parameters(with_payload(arm, 0.0).model)
     y_M = Y @ _parameters(unit_payload(arm).model)  # (N, 3)
-    r = tau - Y @ pi_free
-    M, stderr, residual = _payload_fit(y_M, r, lags=max(config.window, 1))
-    base = _base_parameters(Y.reshape(-1, Y.shape[2]), tau.reshape(-1))
-    return Identification(
-        M=M,
-        M_stderr=stderr,
-        rms_residual=tuple(float(v) for v in np.sqrt(np.mean(residual**2, axis=0))),  # type: ignore[arg-type]
-        samples=len(q),
-        differentiation=how,
-        **base,
-    )
+    return _payload_fit(y_M, tau - Y @ pi_free, lags=max(config.window, 1))
 
 
 def _parameters(model: pin.Model) -> np.ndarray:
@@ -289,39 +310,3 @@ def _payload_fit(y: np.ndarray, r: np.ndarray, lags: int) -> tuple[float, float,
         raise DataError("recording", "the least-squares fit is not finite: expected physical "
                         "values (SI units)")  # fmt: skip
     return M, stderr, residual
-
-
-def _base_parameters(W: np.ndarray, tau: np.ndarray) -> dict[str, Any]:
-    """Rank, base combinations and their least-squares values, unseen parameters."""
-    names = [f"{p}_{joint}" for joint in JOINT_NAMES for p in PARAMETER_NAMES]
-    norms = np.linalg.norm(W, axis=0)
-    seen = norms > RANK_TOL * norms.max()
-    if not seen.any():  # nothing moves: the payload fit has refused this already
-        raise DataError("recording", "the regressor is zero: expected a motion")
-    Ws = W[:, seen] / norms[seen]
-    _, R, order = qr(Ws, mode="economic", pivoting=True)
-    diag = np.abs(np.diag(R))
-    rank = int(np.sum(diag > RANK_TOL * diag[0]))
-    cols = np.flatnonzero(seen)
-    independent, dependent = cols[order[:rank]], cols[order[rank:]]
-    # W_dep = W_ind K: each base parameter is π_ind + K π_dep.
-    K = np.linalg.lstsq(W[:, independent], W[:, dependent], rcond=None)[0]
-    W_base = W[:, independent]
-    scaled = W_base / np.linalg.norm(W_base, axis=0)
-    values, *_ = np.linalg.lstsq(W_base, tau, rcond=None)
-    residual = tau - W_base @ values
-    dof = max(len(tau) - rank, 1)
-    covariance = np.linalg.pinv(W_base.T @ W_base) * float(residual @ residual) / dof
-    base = {}
-    for i, col in enumerate(independent):
-        terms = [
-            f"{K[i, j]:+.6g} {names[d]}" for j, d in enumerate(dependent) if abs(K[i, j]) > 1e-9
-        ]
-        combination = " ".join([names[col], *terms])
-        base[names[col]] = (float(values[i]), float(np.sqrt(covariance[i, i])), combination)
-    return {
-        "rank": rank,
-        "condition_number": float(np.linalg.cond(scaled)),
-        "base_parameters": base,
-        "unidentifiable": tuple(names[c] for c in np.flatnonzero(~seen)),
-    }

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from rrp_arm.arm.model import ArmModel
-from rrp_arm.study.identify import Recording, identify
+from rrp_arm.study.identify import Recording, identify_payload
 from rrp_arm.study.schema import IdentifyConfig
 
 
@@ -44,10 +44,10 @@ def noise_study(
             rng = np.random.default_rng([level, trial])
             rec = Recording(t, q + rng.normal(0.0, sigma, q.shape),
                             tau + rng.normal(0.0, 1e3 * sigma, tau.shape))  # fmt: skip
-            result = identify(arm, rec, config)
-            errors.append(abs(result.M - M) / M)
-            stderrs.append(result.M_stderr / M)
-            covered += abs(result.M - M) <= 2.0 * result.M_stderr
+            M_hat, stderr = identify_payload(arm, rec, config)
+            errors.append(abs(M_hat - M) / M)
+            stderrs.append(stderr / M)
+            covered += abs(M_hat - M) <= 2.0 * stderr
         rows.append([sigma, 1e3 * sigma, np.mean(errors), np.max(errors), np.mean(stderrs),
                      covered / trials])  # fmt: skip
     return np.array(rows)
