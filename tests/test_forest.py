@@ -54,6 +54,16 @@ def test_layout_places_every_column_once_with_its_payload():
     assert (grid.cell < 0).sum() < 0.25 * grid.cell.size  # few empty cells
 
 
+@pytest.mark.parametrize("payloads", [1, 7, 8, 9, 26, 64])
+def test_forests_share_the_rows_evenly_and_compute_no_spare_arm(payloads):
+    grid = layout(np.repeat(np.linspace(0.1, 1.0, payloads), 3), threads=1)
+    rows = grid.rows
+    widths = [len(r) for r in grid.forest_rows()]
+    assert sum(widths) == rows and len(widths) == grid.forests
+    assert max(widths) <= WIDTH and max(widths) - min(widths) <= 1
+    assert np.array_equal(np.concatenate(grid.forest_rows()), np.arange(rows))
+
+
 def test_a_batch_whose_pools_would_not_fit_is_refused(arm, monkeypatch):
     monkeypatch.setattr("rrp_arm.arm.forest.MAX_POOL_BYTES", 10_000_000)
     with pytest.raises(

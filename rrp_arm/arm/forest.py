@@ -9,9 +9,11 @@ a *row* is a copy of the arm with one payload, a *super-column* one state of a w
 and every ``width`` rows make one forest model. One ``abaInParallel`` call per forest advances
 ``width × super-columns`` arms.
 
-The grid's shape is chosen per batch (:func:`layout`): few rows left empty, enough
-super-columns for every thread, few calls. Forests stay narrow because Pinocchio's ``Data``
-grows with the cube of the degrees of freedom (about 0.8 MB for 8 arms, 36 MB for 32).
+The grid's shape is chosen per batch (:func:`layout`): few cells left empty, enough
+super-columns for every thread, few calls. The rows are dealt into forests of at most
+:data:`WIDTH` arms, as even as they come (26 rows: 7, 7, 6, 6), so that no forest computes copies
+nobody reads. Forests stay narrow because Pinocchio's ``Data`` grows with the cube of the degrees
+of freedom (about 0.8 MB for 8 arms, 36 MB for 32).
 """
 
 from __future__ import annotations
@@ -28,7 +30,7 @@ from rrp_arm.arm.model import ArmModel, with_payload
 from rrp_arm.exceptions import ParameterError
 
 WIDTH = 8
-"""Arms per forest model: 24 degrees of freedom, ``Data`` of about 0.8 MB per thread."""
+"""Most arms per forest model: 24 degrees of freedom, ``Data`` of about 0.8 MB per thread."""
 
 DATA_BYTES = 800_000
 """Memory of one forest's ``Data`` [bytes] (measured for :data:`WIDTH` arms)."""
@@ -40,8 +42,10 @@ CALL_COST = 16.0
 """Fixed cost of one forest call, Python included, in arm evaluations (tuned with make bench)."""
 
 OWN_MODEL_COLUMNS = 16
-"""Columns from which a payload gets a one-arm model of its own rather than forest rows: an arm
-of a forest costs about 20 % more than one of a one-arm model (make bench)."""
+"""Columns from which a payload gets a one-arm model of its own rather than forest rows: one
+super-column count serves the whole grid, so a payload with many columns beside payloads with
+few would leave cells empty or make many calls (the four sweeps' batch takes 5 to 10 % longer
+with every payload in forests)."""
 
 MAX_SUPER_COLUMNS = 4096
 
@@ -68,6 +72,10 @@ class Layout:
         """Forest models (and parallel calls per evaluation)."""
         return math.ceil(self.rows / WIDTH)
 
+    def forest_rows(self) -> list[np.ndarray]:
+        """The rows of each forest: consecutive, as even as they come, at most :data:`WIDTH`."""
+        return np.array_split(np.arange(self.rows), self.forests)
+
     def pool_bytes(self, threads: int) -> int:
         """Memory of the forests' model pools [bytes]."""
         return self.forests * threads * DATA_BYTES
@@ -76,8 +84,8 @@ class Layout:
 def layout(payloads: Sequence[float] | np.ndarray, threads: int) -> Layout:
     """Pack columns into rows of one payload and super-columns, at the least modelled cost.
 
-    A super-column count m gives payload k ``ceil(count_k / m)`` rows, in forests of
-    :data:`WIDTH` rows; the wall time is about ``WIDTH × ceil(m / threads)`` arm evaluations
+    A super-column count m gives payload k ``ceil(count_k / m)`` rows, in forests of at most
+    :data:`WIDTH` rows; the wall time is about ``rows × ceil(m / threads)`` arm evaluations
     plus :data:`CALL_COST` per forest.
 
     Args:
@@ -91,9 +99,9 @@ def layout(payloads: Sequence[float] | np.ndarray, threads: int) -> Layout:
     values, inverse, counts = np.unique(masses, return_inverse=True, return_counts=True)
     best_m, best_cost = 1, math.inf
     for m in range(1, min(int(counts.max()), MAX_SUPER_COLUMNS) + 1):
-        forests = math.ceil(int(np.sum(-(-counts // m))) / WIDTH)
-        # Every forest computes all its WIDTH arms in every super-column, empty or not.
-        cost = forests * (WIDTH * math.ceil(m / threads) + CALL_COST)
+        rows = int(np.sum(-(-counts // m)))
+        # Every row is computed in every super-column, empty cell or not.
+        cost = rows * math.ceil(m / threads) + math.ceil(rows / WIDTH) * CALL_COST
         if cost < best_cost:
             best_m, best_cost = m, cost
     m = best_m
@@ -184,16 +192,11 @@ class PayloadForest:
         gather = [np.concatenate(own)] if own else []
         blocks = [(forest_model(arm, masses[cols[:1]]), len(cols), 1) for cols in own]
         if self.layout is not None:
-            rows, m = self.layout.cell.shape
-            forests = self.layout.forests
-            # The last forest is filled up with payload-free copies, which compute unread.
-            cell = np.full((forests * WIDTH, m), -1)
-            cell[:rows] = np.where(self.layout.cell < 0, -1, shared[self.layout.cell])
-            slot_payloads = np.zeros(forests * WIDTH)
-            slot_payloads[:rows] = self.layout.payloads
-            gather.append(cell.reshape(forests, WIDTH, m).transpose(0, 2, 1).ravel())
-            blocks += [(forest_model(arm, slot_payloads[f * WIDTH : (f + 1) * WIDTH]), m, WIDTH)
-                       for f in range(forests)]  # fmt: skip
+            m = self.layout.cell.shape[1]
+            cell = np.where(self.layout.cell < 0, -1, shared[self.layout.cell])
+            for rows in self.layout.forest_rows():
+                gather.append(cell[rows].T.ravel())  # (super-column, arm)
+                blocks.append((forest_model(arm, self.layout.payloads[rows]), m, len(rows)))
         order = np.concatenate(gather)
         self._gather = np.where(order < 0, 0, order)
         self._scatter = np.empty(self.n, dtype=int)
