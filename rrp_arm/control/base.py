@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import ClassVar
 
 import numpy as np
@@ -107,10 +108,14 @@ class Controller(ABC):
         """
 
     def reference(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(q_d, q̇_d, q̈_d) at time t, each of shape (3, 1) (broadcasts over a batch)."""
-        q, qd, qdd = self.plan.state(t)
-        return (
-            np.array(q).reshape(3, 1),
-            np.array(qd).reshape(3, 1),
-            np.array(qdd).reshape(3, 1),
-        )
+        """(q_d, q̇_d, q̈_d) at time t, each of shape (3, 1) (broadcasts over a batch), read-only."""
+        return _reference(self.plan, float(t))
+
+
+@lru_cache(maxsize=8)
+def _reference(plan: StraightLinePlan, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    # Shared: the controllers of a batch are sampled at the same times on the same plan.
+    arrays = tuple(np.array(x).reshape(3, 1) for x in plan.state(t))
+    for a in arrays:
+        a.setflags(write=False)
+    return arrays  # type: ignore[return-value]  # three, as plan.state gives
