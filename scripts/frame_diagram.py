@@ -57,7 +57,8 @@ def main() -> None:
             ax.plot(*zip(M.translation, tip, strict=True), color=color, lw=1)
         ax.text(*(M.translation + [0.015, -0.05, 0.0]), f"{name} ({AXIS_LABELS[name]})", fontsize=9)
     ax.scatter(0, 0, 0, color="k", s=20)
-    ax.text(0.02, 0.02, -0.04, "world", fontsize=9)
+    # Left of the base: joint 1's label is right of it, at the same point.
+    ax.text(-0.03, 0.0, 0.0, "world", fontsize=9, ha="right")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.set_zlabel("z [m]")
@@ -67,10 +68,13 @@ def main() -> None:
     )
     ax.set_xlim(-0.3, 0.3)
     ax.set_ylim(-0.3, 0.3)
+    # Few ticks on the floor's axes: their labels meet at its near corner.
+    ax.set_xticks([-0.2, 0.0, 0.2])
+    ax.set_yticks([-0.2, 0.0, 0.2])
     ax.set_zlim(0.0, 0.8)
     ax.set_box_aspect((0.6, 0.6, 0.8))
     ax.view_init(elev=15, azim=-100)
-    ax.legend(loc="upper left")
+    fig.legend(loc="lower center", ncol=4, frameon=False)  # outside the box: it hid a tick
     args.out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(args.out, dpi=100, bbox_inches="tight")
     print(f"wrote {args.out}")

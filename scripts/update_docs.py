@@ -10,9 +10,9 @@ schema, by the same functions that write ``report.md``.
 
 from __future__ import annotations
 
+import argparse
 import json
 import shutil
-import sys
 from pathlib import Path
 
 from rrp_arm.io.report import controllers_table, gamma_sentence, results_table, sweep_markdown
@@ -69,7 +69,12 @@ def replace_block(path: Path, name: str, block: str) -> None:
 
 def main() -> None:
     """Update the docs from a run folder."""
-    out = Path(sys.argv[1] if len(sys.argv) > 1 else "out")
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("out", nargs="?", type=Path, default=Path("out"),
+                        help="the folder rrp-arm report wrote (default: out)")  # fmt: skip
+    out = parser.parse_args().out
+    if not (out / "summary.json").is_file():
+        parser.error(f"{out}: no summary.json in it: expected the folder rrp-arm report wrote")
     repo = Path(__file__).resolve().parent.parent
     summary = json.loads((out / "summary.json").read_text(encoding="utf-8"))
     table = "\n".join(results_table(summary))

@@ -88,3 +88,8 @@ def test_bad_arguments(kwargs, message):
     with pytest.raises(ParameterError) as info:
         run_check(**kwargs)
     assert str(info.value) == message
+
+
+def test_an_arm_model_in_place_of_its_parameters_is_refused(arm):
+    with pytest.raises(ParameterError, match=r"params='ArmModel': expected ArmParameters"):
+        run_check(arm)

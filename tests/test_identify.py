@@ -129,7 +129,11 @@ def test_bad_recordings_exit_2_with_one_line(tmp_path, capsys, text, message):
 
 def test_a_folder_without_a_run_and_a_binary_file_are_refused(tmp_path, capsys):
     code, _, err = in_process(capsys, ["identify", str(tmp_path)])
-    assert code == 2 and "simulation.csv: cannot read it" in err
+    assert code == 2 and err.count("\n") == 1
+    assert "no simulation.csv or efforts.csv in it: expected a run folder" in err
+    (tmp_path / "simulation.csv").write_text("t,q1\n")
+    code, _, err = in_process(capsys, ["identify", str(tmp_path)])
+    assert code == 2 and "no efforts.csv in it" in err
     blob = tmp_path / "blob.csv"
     blob.write_bytes(b"\xff\xfe\x00\x01" * 100)
     code, _, err = in_process(capsys, ["identify", str(blob)])

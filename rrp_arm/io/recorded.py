@@ -91,6 +91,10 @@ def _optional(path: Path, table: dict[str, np.ndarray], names: tuple[str, ...]):
     return _stack(table, names)
 
 
+RUN_FILES = ("simulation.csv", "efforts.csv")
+"""What a run folder holds that a recording is read from."""
+
+
 def read_recording(source: str | Path, min_samples: int) -> Recording:
     """Read a recording from a CSV file or a run folder.
 
@@ -106,6 +110,10 @@ def read_recording(source: str | Path, min_samples: int) -> Recording:
     """
     path = Path(source)
     if path.is_dir():
+        missing = [name for name in RUN_FILES if not (path / name).is_file()]
+        if missing:
+            raise DataError(str(path), f"no {' or '.join(missing)} in it: expected a run folder "
+                            "(<scenario>/<controller>/ of rrp-arm run or report)")  # fmt: skip
         motion = _table(path / "simulation.csv", ("t", "q1", "q2", "q3", "dq1", "dq2", "dq3"))
         efforts = _table(path / "efforts.csv", ("t", "tau1", "tau2", "tau3"))
         if motion["t"].shape != efforts["t"].shape or np.any(motion["t"] != efforts["t"]):

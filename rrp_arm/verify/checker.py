@@ -262,9 +262,14 @@ def run_check(
         The report.
 
     Raises:
-        ParameterError: ``samples``, ``seed`` or ``rtol`` is out of range.
+        ParameterError: ``params`` is not an :class:`ArmParameters`, or ``samples``, ``seed``
+            or ``rtol`` is out of range.
         ModelError: The URDF cannot be loaded as the arm.
     """
+    if params is not None and not isinstance(params, ArmParameters):
+        raise ParameterError(
+            "params", type(params).__name__, "ArmParameters (e.g. load_config(None).arm)"
+        )
     if as_count("samples", samples, 1) > MAX_SAMPLES:
         raise ParameterError("samples", samples, f"at most {MAX_SAMPLES} random states")
     as_count("seed", seed, 0)
