@@ -48,6 +48,8 @@ def noise_study(
             errors.append(abs(M_hat - M) / M)
             stderrs.append(stderr / M)
             covered += abs(M_hat - M) <= 2.0 * stderr
-        rows.append([sigma, 1e3 * sigma, np.mean(errors), np.max(errors), np.mean(stderrs),
+        # Rounded for the table only (0.0001, not 9.999999999999999e-05).
+        sigma_tau = float(f"{1e3 * sigma:.12g}")
+        rows.append([sigma, sigma_tau, np.mean(errors), np.max(errors), np.mean(stderrs),
                      covered / trials])  # fmt: skip
     return np.array(rows)
