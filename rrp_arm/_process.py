@@ -48,6 +48,10 @@ T = TypeVar("T")
 R = TypeVar("R")
 
 
+WORKER_NOTE = "in the worker process:\n"
+"""How the note that carries a child's traceback starts (see :func:`fork_map`)."""
+
+
 def die_with_parent(parent_pid: int) -> None:
     """In a child process: ask the kernel for SIGKILL when the parent dies (Linux).
 
@@ -73,7 +77,8 @@ def fork_map(function: Callable[[T], R], items: Sequence[T]) -> list[R]:
 
     Raises:
         RRPArmError: A child failed for a reason of the input (its message), or died.
-        RuntimeError: A child failed otherwise (an internal error).
+        RuntimeError: A child failed otherwise (an internal error): its message is the child's
+            error line (``ValueError: ...``), and a note holds its traceback.
     """
     if len(items) <= 1:
         return [function(item) for item in items]
@@ -108,7 +113,7 @@ class Child:
 
         Raises:
             RRPArmError: The child failed for a reason of the input (its message), or died.
-            RuntimeError: It failed otherwise (an internal error).
+            RuntimeError: It failed otherwise (an internal error), as :func:`fork_map` says.
         """
         return _receive(self._process, self._receive)
 
@@ -128,7 +133,10 @@ def _receive(child: Any, receive: Any) -> Any:
     if kind == "error":
         raise RRPArmError(payload)
     if kind == "crash":
-        raise RuntimeError(payload)
+        line, text = payload
+        error = RuntimeError(line)
+        error.add_note(WORKER_NOTE + text)
+        raise error
     return payload
 
 
@@ -141,6 +149,7 @@ def _child(send: Any, parent: int, function: Callable[[Any], Any], item: Any) ->
     except RRPArmError as exc:
         outcome = ("error", str(exc))
     except Exception:  # an internal error: the parent reports it (exit code 3)
-        outcome = ("crash", traceback.format_exc(limit=-3).strip().splitlines()[-1])
+        text = traceback.format_exc()
+        outcome = ("crash", (text.strip().splitlines()[-1], text))
     send.send(outcome)
     send.close()

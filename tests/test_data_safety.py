@@ -233,6 +233,26 @@ def test_an_internal_error_exits_3_in_one_line(monkeypatch, capsys):
     assert "Traceback (most recent call last)" in capsys.readouterr().err
 
 
+def test_an_internal_error_in_a_worker_reads_as_in_this_process(monkeypatch, capsys):
+    # Figure jobs go to whichever process is free: the same bug must read the same either way.
+    from rrp_arm._process import fork_map
+    from rrp_arm.app import commands
+
+    def broken(k: int) -> None:
+        if k == 1:  # in the forked child
+            raise ZeroDivisionError("a bug")
+
+    monkeypatch.setattr(commands, "run_check", lambda *a, **k: fork_map(broken, [0, 1]))
+    assert main(["check"]) == 3
+    assert capsys.readouterr().err.splitlines() == [
+        "rrp-arm: internal error: ZeroDivisionError: a bug (please report it; --debug or "
+        "RRP_ARM_DEBUG=1 shows the traceback)"
+    ]
+    assert main(["--debug", "check"]) == 3
+    err = capsys.readouterr().err
+    assert "in the worker process:" in err and 'raise ZeroDivisionError("a bug")' in err
+
+
 def test_names_and_paths_with_a_newline_stay_on_one_line(tmp_path, capsys):
     bad = tmp_path / "two\nlines.toml"
     bad.write_text('[scenarios."a\\nb"]\n')

@@ -345,3 +345,20 @@ def test_a_failing_job_fails_the_call(tmp_path):
     # Raised here if this process took it, or reported from the child that did.
     with pytest.raises((ValueError, RuntimeError), match="job failed"):
         writers.run_jobs([partial(_mark, tmp_path, "a"), fail, partial(_mark, tmp_path, "b")], 2)
+
+
+def test_after_a_failed_job_no_new_job_starts(tmp_path):
+    def fail() -> None:
+        _mark(tmp_path, "failed")
+        raise ValueError("job failed")
+
+    # The failing job ends the call: the jobs queued after it never start. The other process
+    # is busy until then (and a moment more, for the failing one to close the queue).
+    def first() -> None:
+        _wait_for(tmp_path / "failed")
+        time.sleep(0.5)
+
+    later = [partial(_mark, tmp_path, f"later{k}") for k in range(6)]
+    with pytest.raises((ValueError, RuntimeError), match="job failed"):
+        writers.run_jobs([fail, first, *later], processes=2)
+    assert not list(tmp_path.glob("later*"))

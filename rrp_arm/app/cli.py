@@ -16,7 +16,7 @@ import warnings
 from pathlib import Path
 from typing import NoReturn
 
-from rrp_arm._process import pending_signal
+from rrp_arm._process import WORKER_NOTE, pending_signal
 from rrp_arm._version import __version__
 from rrp_arm.app import commands
 from rrp_arm.app.argtypes import choices, int_at_least, positive_float
@@ -300,8 +300,10 @@ def main(argv: list[str] | None = None) -> int:
         return 128 + signal.SIGPIPE
     except Exception as exc:
         if debug:
-            traceback.print_exc()
-        reason = one_line(f"{type(exc).__name__}: {exc}")
+            traceback.print_exc()  # a worker's error: its own traceback is the note
+        # A worker's error reads as it would have here (its message names its own type).
+        worker = any(note.startswith(WORKER_NOTE) for note in getattr(exc, "__notes__", ()))
+        reason = one_line(str(exc) if worker else f"{type(exc).__name__}: {exc}")
         print(
             f"rrp-arm: internal error: {reason} (please report it; --debug or RRP_ARM_DEBUG=1 "
             "shows the traceback)",

@@ -82,7 +82,12 @@ def run_jobs(jobs: Sequence[Job], processes: int = 1) -> None:
                 taken.value = k + 1
             if k >= len(jobs):
                 return
-            jobs[k]()
+            try:
+                jobs[k]()
+            except BaseException:
+                with taken.get_lock():  # the others take no new job: the call fails anyway
+                    taken.value = len(jobs)
+                raise
 
     fork_map(work, range(workers))
 
