@@ -95,3 +95,26 @@ def test_sweep_figures_fit_their_own_margins(tmp_path, monkeypatch):
     for fig in drawn:
         assert fig.get_layout_engine() is None
         assert fits(_drawn(fig)), fig.axes[0].get_title()
+
+
+def test_a_map_of_one_cell_or_one_value_is_drawn(tmp_path, monkeypatch):
+    # A colour scale of no width draws no cell, and one grid value has no neighbour to halve to.
+    from rrp_arm.io import sweep_plots
+    from rrp_arm.study.config import from_dict
+    from rrp_arm.study.scenarios import prepare
+    from rrp_arm.study.sweep import run_sweeps
+
+    for values in ([2.0, 2.0], [0.0, 0.0], [np.nan, 1e-3], [np.nan, np.nan]):
+        norm = sweep_plots._log_norm(np.array(values))  # noqa: SLF001
+        assert 0.0 < norm.vmin < norm.vmax and np.isfinite(norm.vmax), values
+    np.testing.assert_allclose(sweep_plots._cell_edges(np.array([-2.0]), 0.5), [-2.5, -1.5])  # noqa: SLF001
+    np.testing.assert_allclose(sweep_plots._cell_edges(np.array([0.0, 1.0, 3.0]), 0.5),  # noqa: SLF001
+                               [-0.5, 0.5, 2.0, 4.0])  # fmt: skip
+
+    grids = {"dz_count": 3, "M_count": 3, "map_dz_count": 1, "map_M_count": 1, "gamma_count": 2}
+    sweeps = run_sweeps(prepare(from_dict({"plan": {"T": 0.5}, "sweep": grids})), threads=1)
+    fig = sweep_plots._map_figure(sweeps, "open-loop")  # noqa: SLF001
+    mesh = fig.axes[0].collections[0]
+    assert mesh.norm.vmin < mesh.norm.vmax
+    assert fig.axes[0].get_xlim() == (-2.5, -1.5)  # one cell around δz = −2 cm
+    assert fits(_drawn(fig))

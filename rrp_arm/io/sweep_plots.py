@@ -77,6 +77,23 @@ def _error_figure(results: SweepResults, key: str, unit: str, scale: float) -> F
     return fig
 
 
+def _cell_edges(centres: np.ndarray, half: float) -> np.ndarray:
+    """Edges of the cells around grid values, halfway between them; ``± half`` for one value."""
+    if len(centres) == 1:
+        return np.array([centres[0] - half, centres[0] + half])
+    middle = 0.5 * (centres[1:] + centres[:-1])
+    return np.concatenate([[2 * centres[0] - middle[0]], middle, [2 * centres[-1] - middle[-1]]])
+
+
+def _log_norm(values: np.ndarray) -> LogNorm:
+    """A colour scale over the finite values, floored; a decade around them if they are equal."""
+    shown = np.maximum(values[np.isfinite(values)], ERROR_FLOOR)
+    low, high = (float(shown.min()), float(shown.max())) if shown.size else (ERROR_FLOOR, 1.0)
+    if high <= low * (1.0 + 1e-9):  # a colour bar of no width draws no cell
+        low, high = low / np.sqrt(10.0), high * np.sqrt(10.0)
+    return LogNorm(vmin=low, vmax=high)
+
+
 def _map_figure(results: SweepResults, controller: str) -> Figure:
     """Final error ratio of one controller over the (δz, M) grid."""
     map_dz, map_M = results.map_dz, results.map_M
@@ -92,8 +109,8 @@ def _map_figure(results: SweepResults, controller: str) -> Figure:
     margins |= {"width_ratios": [map_width, bar], "wspace": gap / ((map_width + bar) / 2)}
     ax, cax = fig.subplots(1, 2, gridspec_kw=margins)
     mesh = ax.pcolormesh(
-        map_dz * 100.0, map_M, np.maximum(final, ERROR_FLOOR), shading="nearest",
-        norm=LogNorm(vmin=max(final.min(), ERROR_FLOOR), vmax=final.max()), cmap="viridis",
+        _cell_edges(map_dz * 100.0, 0.5), _cell_edges(map_M, 0.1), np.maximum(final, ERROR_FLOOR),
+        shading="flat", norm=_log_norm(final), cmap="viridis",
     )  # fmt: skip
     fig.colorbar(mesh, cax=cax, label="final end-effector error ratio [-]")
     ax.set_xlabel("start offset δz [cm]")
