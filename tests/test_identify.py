@@ -161,3 +161,14 @@ def test_the_api_refuses_bad_recordings_with_rrp_arm_errors(setup, plan_efforts)
     motionless = np.tile(s.q[0], (len(s.t), 1))
     with pytest.raises(DataError, match="does not move the payload"):
         identify(load_arm(gravity=0.0), Recording(s.t, motionless, np.zeros_like(plan_efforts)))
+
+
+def test_a_negative_payload_is_flagged(setup, plan_efforts, recwarn):
+    # Efforts of zero: the links' own weight unexplained, the fit goes negative.
+    s = setup.samples
+    with pytest.warns(UserWarning, match=r"payload estimate M = -[0-9.]+ kg is negative"):
+        result = identify(setup.arm, Recording(s.t, s.q, np.zeros_like(plan_efforts)))
+    assert result.M < 0
+    recwarn.clear()
+    identify(setup.arm, Recording(s.t, s.q, plan_efforts))
+    assert not [w for w in recwarn if "negative" in str(w.message)]

@@ -20,6 +20,7 @@ samples) or a smoothing spline (any samples), both SciPy's; their settings are `
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 from typing import Any
 
@@ -181,13 +182,16 @@ def derivatives(rec: Recording, config: IdentifyConfig) -> tuple[np.ndarray, np.
         how = f"Savitzky-Golay, window {w} samples, polynomial order {p}"
     else:
         lam = config.spline_lam or None  # 0: generalised cross-validation
-        try:
-            splines = [make_smoothing_spline(rec.t, rec.q[:, j], lam=lam) for j in range(3)]
-        except (ValueError, np.linalg.LinAlgError) as exc:
-            raise DataError("recording", f"the smoothing spline fails ({exc}): expected another "
-                            "[identify] spline_lam") from None  # fmt: skip
-        qd = np.column_stack([s.derivative(1)(rec.t) for s in splines])
-        qdd = np.column_stack([s.derivative(2)(rec.t) for s in splines])
+        # An overflow (a huge lambda) is a failure, refused below: no warning on the way.
+        with np.errstate(all="ignore"):
+            try:
+                splines = [make_smoothing_spline(rec.t, rec.q[:, j], lam=lam) for j in range(3)]
+            except (ValueError, np.linalg.LinAlgError) as exc:
+                raise DataError("recording", f"the smoothing spline fails ({exc}): expected "
+                                "another [identify] spline_lam (a smaller one, or 0 to choose "
+                                "it by generalised cross-validation)") from None  # fmt: skip
+            qd = np.column_stack([s.derivative(1)(rec.t) for s in splines])
+            qdd = np.column_stack([s.derivative(2)(rec.t) for s in splines])
         how = (
             f"smoothing spline, lambda {'by generalised cross-validation' if lam is None else lam}"
         )
@@ -231,6 +235,12 @@ def identify(arm: ArmModel, rec: Recording, config: IdentifyConfig | None = None
     config = config or IdentifyConfig()
     Y, tau, how = _regression(arm, rec, config)
     M, stderr, residual = _fit_payload(arm, Y, tau, config)
+    if M < -2.0 * stderr:  # negative beyond its error bar: no payload explains these efforts
+        warnings.warn(
+            f"the payload estimate M = {M:.6g} kg is negative: the efforts are not those of this "
+            "arm carrying a payload (check their units and signs, and the URDF or [arm])",
+            stacklevel=2,
+        )
     base = base_parameters(Y.reshape(-1, Y.shape[2]), tau.reshape(-1))
     return Identification(
         M=M,
