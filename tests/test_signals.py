@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import signal
 import socket
 import subprocess
@@ -156,7 +157,15 @@ def test_a_signal_whose_exception_python_swallowed_still_stops_the_run(
 def test_ctrl_c_while_the_libraries_load_is_one_line(tmp_path):
     # Half a second of imports comes before the command line's signal handlers: a Ctrl-C then
     # is caught by the entry point, not printed as Python's traceback.
-    proc = start("run", "nominal", "--tables-only", "--out", str(tmp_path / "out"))
+    # Unmeasured under make coverage: coverage's start-up hook (its .pth file) imports coverage
+    # under a bare except, which swallows a Ctrl-C that lands there.
+    env = {k: v for k, v in os.environ.items() if not k.startswith("COVERAGE_")}
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "rrp_arm", "run", "nominal", "--tables-only", "--out",
+         str(tmp_path / "out")],
+        stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        env=env,
+    )  # fmt: skip
     time.sleep(0.15)
     proc.send_signal(signal.SIGINT)
     _, stderr = proc.communicate(timeout=30)
