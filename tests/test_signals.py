@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 import signal
 import socket
 import subprocess
@@ -157,16 +156,17 @@ def test_a_signal_whose_exception_python_swallowed_still_stops_the_run(
 def test_ctrl_c_while_the_libraries_load_is_one_line(tmp_path):
     # Half a second of imports comes before the command line's signal handlers: a Ctrl-C then
     # is caught by the entry point, not printed as Python's traceback.
-    # Unmeasured under make coverage: coverage's start-up hook (its .pth file) imports coverage
-    # under a bare except, which swallows a Ctrl-C that lands there.
-    env = {k: v for k, v in os.environ.items() if not k.startswith("COVERAGE_")}
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "rrp_arm", "run", "nominal", "--tables-only", "--out",
-         str(tmp_path / "out")],
-        stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-        env=env,
-    )  # fmt: skip
-    time.sleep(0.15)
+    proc = start("run", "nominal", "--tables-only", "--out", str(tmp_path / "out"))
+
+    def loading() -> bool:  # numpy's extension mapped: the imports are under way
+        try:
+            return "numpy" in Path(f"/proc/{proc.pid}/maps").read_text()
+        except OSError:
+            return False
+
+    # Not a fixed delay: on a loaded machine it may pass the run's end, or Python's start-up.
+    assert wait_until(lambda: loading() or proc.poll() is not None, 30)
+    assert proc.poll() is None, "the run ended before it could be interrupted"
     proc.send_signal(signal.SIGINT)
     _, stderr = proc.communicate(timeout=30)
     assert proc.returncode in (130, -signal.SIGINT), stderr  # -2: before Python ran anything
