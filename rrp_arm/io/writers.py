@@ -62,7 +62,7 @@ writing tables only does not pay their import (about a second)."""
 def run_jobs(jobs: Sequence[Job], processes: int = 1) -> None:
     """Run the jobs on ``processes`` forked processes, each taking the next job when it is free.
 
-    Jobs take from 0.1 s (an animation page) to 2 s (the noise study): dealt out in turn, one
+    Jobs take from 0.1 s (an animation page) to 1 s (the noise study): dealt out in turn, one
     process could be left with the long ones; taken as they come, the processes end together
     (callers put the longest first). The processes die with this one
     (:func:`rrp_arm._process.fork_map`); a job that fails fails the call, and the caller's
