@@ -115,7 +115,7 @@ class Controller(ABC):
 @lru_cache(maxsize=8)
 def _reference(plan: StraightLinePlan, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     # Shared: the controllers of a batch are sampled at the same times on the same plan.
-    arrays = tuple(np.array(x).reshape(3, 1) for x in plan.state(t))
-    for a in arrays:
-        a.setflags(write=False)
-    return arrays  # type: ignore[return-value]  # three, as plan.state gives
+    # One array, three read-only views: a third of the numpy calls of three arrays.
+    states = np.array(plan.state(t))[:, :, None]
+    states.setflags(write=False)
+    return states[0], states[1], states[2]

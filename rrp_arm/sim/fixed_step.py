@@ -13,6 +13,7 @@ not finite, is frozen at its last state and its time recorded; the others go on 
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -188,12 +189,13 @@ def integrate(
             k3 = derivative(x + 0.5 * h * k2, t_j + 0.5 * h)
             k4 = derivative(x + h * k3, t_j + h)
             x_new = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-            speed = np.sqrt(np.sum(x_new[3:] ** 2, axis=0))
-        finite = np.all(np.isfinite(x_new[:3]), axis=0) & np.isfinite(speed)
-        bad = alive & ~(finite & (speed <= QD_BLOWUP))
-        if everyone_alive and not bad.any():
+        if everyone_alive and _all_within(x_new):
             x = x_new
         else:
+            with np.errstate(invalid="ignore", over="ignore"):
+                speed = np.sqrt(np.sum(x_new[3:] ** 2, axis=0))
+            finite = np.all(np.isfinite(x_new[:3]), axis=0) & np.isfinite(speed)
+            bad = alive & ~(finite & (speed <= QD_BLOWUP))
             blowup[bad] = t_j + h
             nonfinite |= bad & ~finite
             alive &= ~bad
@@ -217,6 +219,26 @@ def integrate(
 
 
 _LOWER, _UPPER = Q_LOWER[:, None] - LIMIT_TOL, Q_UPPER[:, None] + LIMIT_TOL
+# Inside these, a column is surely within its limits (a margin of 1e-9 of the range against
+# rounding): the common case, checked in three numpy calls.
+_CENTRE = 0.5 * (_LOWER + _UPPER)
+_HALF_RANGE = 0.5 * (_UPPER - _LOWER) * (1.0 - 1e-9)
+# A speed below this on every joint is below QD_BLOWUP in norm (√3 joints), with a margin.
+_SAFE_JOINT_SPEED = QD_BLOWUP / math.sqrt(3.0) * (1.0 - 1e-9)
+
+
+def _all_within(x: np.ndarray) -> bool:
+    """Whether every column of a (6, n) state is surely finite and slower than QD_BLOWUP.
+
+    The common case in few numpy calls (this runs at every step); False sends the step to the
+    exact test, which then finds which columns, if any, to freeze. NaN fails both comparisons.
+    A non-finite q comes with a non-finite q̇ (RK4 gives q from stage velocities, which come
+    from accelerations that would make q̇ non-finite too), but it is checked anyway: the sum
+    of q is not finite when any q is not.
+    """
+    if x.shape[1] == 0:
+        return True
+    return bool(np.abs(x[3:]).max() <= _SAFE_JOINT_SPEED) and math.isfinite(x[:3].sum())
 
 
 def _as_slice(cols: np.ndarray) -> slice | np.ndarray:
@@ -237,6 +259,8 @@ def _first_crossing(
     """Record, for columns not yet out, the first crossing of a joint limit in this step."""
     lower, upper = _LOWER, _UPPER
     # Most steps cross nothing: find that out in few calls (q < lower is margin < 0 below).
+    if bool((np.abs(q - _CENTRE) <= _HALF_RANGE).all()):
+        return
     if not np.any(((q < lower) | (q > upper)).any(axis=0) & np.isnan(first)):
         return
     # Margins per bound, rows 2i (lower) and 2i + 1 (upper); negative is outside.

@@ -193,22 +193,40 @@ def _integrate(
     params, p_plan, length = setup.config.arm, setup.samples.p, setup.plan.length
     error = np.empty((len(setup.samples.t), len(specs)))
     estimates: dict[str, np.ndarray] = {}
+    estimating = [(c, cols) for c, cols in controllers if c.estimates()]
+    # While every column is alive, the estimates of the last sample are all that is kept.
+    latest: list[tuple[np.ndarray, dict[str, np.ndarray]]] | None = []
+
+    def hold(cols: np.ndarray, values: dict[str, np.ndarray], live: np.ndarray | None) -> None:
+        for name, v in values.items():
+            held = estimates.setdefault(name, np.full(len(specs), np.nan))
+            if live is None:
+                held[cols] = v
+            else:
+                held[cols[live]] = v[live]
 
     def observe(k: int, q: np.ndarray, v, tau, alive: np.ndarray) -> None:
+        nonlocal latest
         c1, s1, c2, s2 = np.cos(q[0]), np.sin(q[0]), np.cos(q[1]), np.sin(q[1])
         tip = np.array(cf.ee_position_entries(params, c1, s1, c2, s2, q[2]))  # (3, n)
-        e = np.sqrt(np.sum((tip - p_plan[k][:, None]) ** 2, axis=0)) / length
-        error[k] = e if k == 0 else np.where(alive, e, error[k - 1])
+        e = np.sqrt(((tip - p_plan[k][:, None]) ** 2).sum(axis=0)) / length
+        everyone = bool(alive.all())
+        error[k] = e if k == 0 or everyone else np.where(alive, e, error[k - 1])
         # An estimate as of the last sample before a column froze, as a single run ends it: a
         # frozen column's controller goes on updating from its frozen state.
-        for controller, cols in controllers:
-            for name, values in controller.estimates().items():
-                held = estimates.setdefault(name, np.full(len(specs), np.nan))
-                live = alive[cols]
-                held[cols[live]] = values[live]
+        if everyone and latest is not None:
+            latest = [(cols, c.estimates()) for c, cols in estimating]
+            return
+        for cols, values in latest or []:  # the last sample at which every column was alive
+            hold(cols, values, None)
+        latest = None
+        for c, cols in estimating:
+            hold(cols, c.estimates(), alive[cols])
 
     result = integrate(
         plant, controllers, q0, qd0, setup.samples.t, setup.config.control.period,
         observe=observe, progress=progress,
     )  # fmt: skip
+    for cols, values in latest or []:
+        hold(cols, values, None)
     return error, result, estimates
