@@ -36,6 +36,36 @@ def resolve_threads(*choices: int | None) -> int:
     return machine_threads()
 
 
+class _Batched:
+    """One Pinocchio model on batches of states.
+
+    It keeps a ``Data`` for the serial algorithms, and a ``ModelPool`` built on first use
+    (a single run never needs one).
+    """
+
+    def __init__(self, model: pin.Model, threads: int) -> None:
+        self.model, self.data, self.threads = model, model.createData(), threads
+        self._pool: pin.ModelPool | None = None
+
+    def pool(self) -> pin.ModelPool:
+        if self._pool is None:
+            self._pool = pin.ModelPool(self.model, self.threads)
+        return self._pool
+
+    def rnea(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
+        if q.shape[1] == 1:
+            return pin.rnea(self.model, self.data, q[:, 0], v[:, 0], a[:, 0]).reshape(3, 1)
+        out = pin.rneaInParallel(self.threads, self.pool(), q, v, a)
+        return np.reshape(out, (3, -1))  # Pinocchio returns a one-column batch as a vector
+
+    def aba(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        if q.shape[1] == 1:  # the world convention: what abaInParallel runs, to the bit
+            a = pin.aba(self.model, self.data, q[:, 0], v[:, 0], tau[:, 0], pin.Convention.WORLD)
+            return a.reshape(3, 1)
+        out = pin.abaInParallel(self.threads, self.pool(), q, v, tau)
+        return np.reshape(out, (3, -1))
+
+
 class ParallelDynamics:
     """RNEA, ABA and gravity of one arm on batches of states.
 
@@ -50,38 +80,28 @@ class ParallelDynamics:
     def __init__(self, arm: ArmModel, threads: int = 1) -> None:
         self.arm = arm
         self.threads = as_count("threads", threads, 1)
-        self._model = arm.model
-        self._data = arm.model.createData()
-        self._pool: pin.ModelPool | None = None
-
-    def _parallel(self) -> pin.ModelPool:
-        if self._pool is None:  # built on first use: a single run never needs one
-            self._pool = pin.ModelPool(self._model, self.threads)
-        return self._pool
+        self._arm = _Batched(arm.model, self.threads)
+        self._twice_gravity: _Batched | None = None  # for passivity_terms, built on first use
 
     def rnea(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
         """Inverse dynamics τ = H(q) a + C(q, v) v + G(q) [N·m, N·m, N], shape (3, n)."""
-        if q.shape[1] == 1:
-            return pin.rnea(self._model, self._data, q[:, 0], v[:, 0], a[:, 0]).reshape(3, 1)
-        out = pin.rneaInParallel(self.threads, self._parallel(), q, v, a)
-        return np.reshape(out, (3, -1))  # Pinocchio returns a one-column batch as a vector
+        return self._arm.rnea(q, v, a)
 
     def aba(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """Forward dynamics q̈ = H(q)⁻¹ (τ − C(q, v) v − G(q)), shape (3, n)."""
-        if q.shape[1] == 1:  # the world convention: what abaInParallel runs, to the bit
-            a = pin.aba(self._model, self._data, q[:, 0], v[:, 0], tau[:, 0], pin.Convention.WORLD)
-            return a.reshape(3, 1)
-        out = pin.abaInParallel(self.threads, self._parallel(), q, v, tau)
-        return np.reshape(out, (3, -1))
+        return self._arm.aba(q, v, tau)
 
     def passivity_terms(
         self, q: np.ndarray, v: np.ndarray, v_ref: np.ndarray, a_ref: np.ndarray
     ) -> np.ndarray:
         """H(q) a_ref + C(q, v) v_ref + G(q), C with Christoffel symbols, shape (3, n).
 
-        RNEA gives the quadratic form C(q, v) v only; with Christoffel symbols C(q, x) y is
-        symmetric in x and y, so polarisation recovers it from two RNEA calls:
-        C(q, v) v_ref = (RNEA(q, v + v_ref, 0) − RNEA(q, v − v_ref, 0)) / 4 (gravity cancels).
+        RNEA gives the quadratic form Q(x) = C(q, x) x only; with Christoffel symbols C(q, x) y
+        is symmetric in x and y, so polarisation recovers the product:
+        C(q, v) v_ref = Q((v + v_ref) / 2) − Q((v − v_ref) / 2). Two RNEA calls give the whole
+        sum, the first on the arm under twice the gravity, so that one G remains:
+        RNEA_2g(q, (v + v_ref) / 2, a_ref) − RNEA(q, (v − v_ref) / 2, 0). (With H a_ref + G
+        apart it takes three; the adaptive controller makes two such sums per sample.)
         This C makes Ḣ − 2C skew-symmetric, which passivity-based control needs.
 
         Args:
@@ -90,9 +110,12 @@ class ParallelDynamics:
             v_ref: Velocities C multiplies, shape (3, n).
             a_ref: Accelerations H multiplies, shape (3, n).
         """
-        zero = np.zeros_like(q)
-        plus, minus = self.rnea(q, v + v_ref, zero), self.rnea(q, v - v_ref, zero)
-        return self.rnea(q, zero, a_ref) + 0.25 * (plus - minus)
+        if self._twice_gravity is None:
+            model = pin.Model(self.arm.model)
+            model.gravity = pin.Motion(2.0 * model.gravity.vector)
+            self._twice_gravity = _Batched(model, self.threads)
+        plus = self._twice_gravity.rnea(q, 0.5 * (v + v_ref), a_ref)
+        return plus - self._arm.rnea(q, 0.5 * (v - v_ref), np.zeros_like(q))
 
     def gravity(self, q: np.ndarray) -> np.ndarray:
         """Generalised gravity G(q), shape (3, n)."""
