@@ -8,6 +8,11 @@ Usage: ``python benchmarks/bench_batch.py [--threads N] [--skip-commands]``
    ``abaInParallel`` call on the nominal arm, N threads, over a batch of the same size (no
    controller, no integrator, one payload), best of 3. Their ratio is the overhead of
    everything else: controllers, RK4, payloads, processes.
+   Then where the slowest process's share of each goes (each share run alone, here, on one
+   thread, as a forked process runs it): its wall time split into the time inside
+   Pinocchio's ABA (the simulated arms), inside the controllers' own Pinocchio calls (RNEA:
+   gravity, computed torque, the adaptive law, the feed-forward), and the rest (numpy and
+   Python: RK4, the controllers' arithmetic, the checks, the tip error), per RK4 step.
 2. ``rrp-arm sweep`` and ``rrp-arm report`` as a user runs them (wall time of the command),
    ``report`` with the time of each stage; then ``rrp-arm sweep`` again beside two CPU-bound
    processes, against its quiet time.
@@ -30,7 +35,7 @@ from rrp_arm.arm.parallel import machine_threads
 from rrp_arm.io.identify_plots import write_noise_study
 from rrp_arm.io.sweep_plots import sweep_figure_jobs
 from rrp_arm.io.writers import run_jobs, study_jobs
-from rrp_arm.study.batch import Spec, run_batch
+from rrp_arm.study.batch import Spec, process_shares, run_batch
 from rrp_arm.study.config import RunConfig
 from rrp_arm.study.run import resolve_controllers, run_study
 from rrp_arm.study.scenarios import prepare
@@ -75,6 +80,50 @@ def ratios(threads: int) -> None:
         payloads = len({s.M for s in specs})
         print(f"{name:<26} {n:>5} {payloads:>8} {result.wall_s:>9.2f} {per_eval * 1e6:>14.3f} "
               f"{raw * 1e6:>13.3f} {per_eval / raw:>6.2f}")  # fmt: skip
+
+
+class _Timed:
+    """A Pinocchio function that adds the time spent in it to a shared tally."""
+
+    def __init__(self, function, tally: dict[str, float], key: str) -> None:
+        self.function, self.tally, self.key = function, tally, key
+
+    def __call__(self, *args, **kwargs):
+        start = time.perf_counter()
+        try:
+            return self.function(*args, **kwargs)
+        finally:
+            self.tally[self.key] += time.perf_counter() - start
+
+
+def _share_times(setup, specs: list[Spec]) -> tuple[int, float, float, float, int]:
+    """Columns, wall time, time in ABA and in RNEA [s], and steps of a share run here."""
+    names = {"abaInParallel": "aba", "aba": "aba", "rneaInParallel": "rnea", "rnea": "rnea"}
+    tally = dict.fromkeys(("aba", "rnea"), 0.0)
+    originals = {f: getattr(pin, f) for f in names}
+    for f, key in names.items():
+        setattr(pin, f, _Timed(originals[f], tally, key))
+    try:
+        result = run_batch(setup, specs, threads=1)
+    finally:
+        for f, function in originals.items():
+            setattr(pin, f, function)
+    return len(specs), result.wall_s, tally["aba"], tally["rnea"], result.evaluations // 4
+
+
+def where_time_goes(threads: int) -> None:
+    """Each sweep's slowest process share, run alone in this process, split by where it runs."""
+    setup = prepare(RunConfig())
+    print(f"the slowest process's share ({threads} processes): where its wall time goes [s]")
+    print(f"{'sweep':<26} {'columns':>7} {'wall':>6} {'ABA':>6} {'ctrl RNEA':>9} "
+          f"{'numpy+Py':>9} {'numpy+Py per step [us]':>23}")  # fmt: skip
+    for name, specs in sweep_specs(setup.config).items():
+        shares = [_share_times(setup, [specs[i] for i in cols])
+                  for cols in process_shares(specs, threads)]  # fmt: skip
+        n, wall, aba, rnea, steps = max(shares, key=lambda share: share[1])
+        rest = wall - aba - rnea
+        print(f"{name:<26} {n:>7} {wall:>6.2f} {aba:>6.2f} {rnea:>9.2f} {rest:>9.2f} "
+              f"{rest / steps * 1e6:>23.0f}")  # fmt: skip
 
 
 def command(*args: str) -> float:
@@ -145,6 +194,7 @@ def main() -> None:
     args = parser.parse_args()
 
     ratios(args.threads)
+    where_time_goes(args.threads)
     if args.skip_commands:
         return
     quiet = command("sweep")

@@ -129,13 +129,7 @@ def run_batch(
     starts = [start_state(setup, (0.0, 0.0, s.dz), f"dz = {s.dz:g} m") for s in specs]
     q0 = np.array([q for q, _ in starts]).T.reshape(3, -1)
     qd0 = np.array([qd for _, qd in starts]).T.reshape(3, -1)
-    # Columns sorted by payload, then cut in one share per process: a payload's columns stay
-    # together, so each process's forests are as full as the whole batch's would be.
-    order = np.argsort([s.M for s in specs], kind="stable")
-    split = np.array_split(order, max(1, min(threads, len(specs))))
-    # Within a share, each controller's columns side by side: it then reads views of the state.
-    controller_of = np.array([s.controller for s in specs])
-    shares = [cols[np.argsort(controller_of[cols], kind="stable")] for cols in split if len(cols)]
+    shares = process_shares(specs, threads)
 
     def run_share(cols: np.ndarray) -> tuple[np.ndarray, FixedStepResult, dict]:
         share = [specs[i] for i in cols]
@@ -164,6 +158,21 @@ def run_batch(
         evaluations=max((result.evaluations for _, result, _ in parts), default=0),
         final_estimates=estimates,
     )
+
+
+def process_shares(specs: Sequence[Spec], processes: int) -> list[np.ndarray]:
+    """The columns each process integrates, as index arrays into ``specs``.
+
+    Columns are sorted by payload, then cut in one share per process: a payload's columns stay
+    together, so each process's forests are as full as the whole batch's would be. (Dealing
+    each payload's controllers out evenly instead gives each process every controller's fixed
+    cost per step: measured slower.) Within a share, each controller's columns stand side by
+    side, so that it reads views of the state, not copies.
+    """
+    order = np.argsort([s.M for s in specs], kind="stable")
+    split = np.array_split(order, max(1, min(processes, len(specs))))
+    controller_of = np.array([s.controller for s in specs])
+    return [cols[np.argsort(controller_of[cols], kind="stable")] for cols in split if len(cols)]
 
 
 def _integrate(
