@@ -13,7 +13,7 @@ from rrp_arm.exceptions import ParameterError, PlanError, UnknownNameError
 from rrp_arm.motion.feedforward import FeedForward
 from rrp_arm.sim.linearise import linearise
 from rrp_arm.sim.simulate import simulate
-from rrp_arm.study.batch import Spec, run_batch
+from rrp_arm.study.batch import TIP_CHUNK, Spec, run_batch
 from rrp_arm.study.config import RunConfig, from_dict
 from rrp_arm.study.scenarios import prepare, run_scenario, start_state
 from rrp_arm.study.sweep import run_sweeps
@@ -91,6 +91,15 @@ def test_blow_up_is_frozen_and_reported():
     assert np.isnan(result.blowup_time[1])
     assert np.all(np.isfinite(result.ee_error_ratio))
     assert result.final_error[1] < 1e-6
+    # From the freeze on, the column holds the error of its last sample (errors are computed
+    # in chunks of samples; the freeze falls inside the first one).
+    last = int(np.searchsorted(result.t, result.blowup_time[0])) - 1
+    assert 0 < last < TIP_CHUNK
+    held = result.ee_error_ratio[last:, 0]
+    assert np.all(held == held[0]) and held[0] != result.ee_error_ratio[last - 1, 0]
+    # The column beside it gets the same bits as alone.
+    alone = run_batch(setup, [Spec("open-loop", 0.0, 0.5)])
+    assert np.array_equal(alone.ee_error_ratio[:, 0], result.ee_error_ratio[:, 1])
 
 
 def test_bad_specs(setup):

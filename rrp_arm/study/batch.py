@@ -3,7 +3,8 @@
 The columns share the fixed-step engine (:mod:`rrp_arm.sim.fixed_step`) that single sampled runs
 use, the controllers from the registry (one instance per controller, on its columns), and the
 start states of :func:`rrp_arm.study.scenarios.start_state`. Only the tip error is kept per
-sample, so a batch of a thousand costs no more memory than its states.
+sample (computed every :data:`TIP_CHUNK` samples from the states held since), so a batch of a
+thousand costs little more memory than its states.
 """
 
 from __future__ import annotations
@@ -22,6 +23,9 @@ from rrp_arm.arm.parallel import ParallelDynamics
 from rrp_arm.control import check_controller, make_controller
 from rrp_arm.sim.fixed_step import FixedStepResult, integrate
 from rrp_arm.study.scenarios import Setup, start_state
+
+TIP_CHUNK = 50
+"""Output samples whose tip errors are computed together (a (50, 3, n) buffer of states)."""
 
 
 @dataclass(frozen=True)
@@ -214,13 +218,35 @@ def _integrate(
             else:
                 held[cols[live]] = v[live]
 
+    # The tip errors of TIP_CHUNK samples at a time, in one pass of numpy calls: per sample, they
+    # cost as much as an RK4 step's bookkeeping. A frozen column holds its last error.
+    q_buffer = np.empty((TIP_CHUNK, 3, len(specs)))
+    buffered: list[int] = []
+    alive_after_freeze: dict[int, np.ndarray] = {}
+
+    def tip_errors() -> None:
+        if not buffered:
+            return
+        first, qs = buffered[0], q_buffer[: len(buffered)]
+        c1, s1, c2, s2 = np.cos(qs[:, 0]), np.sin(qs[:, 0]), np.cos(qs[:, 1]), np.sin(qs[:, 1])
+        tip = np.array(cf.ee_position_entries(params, c1, s1, c2, s2, qs[:, 2]))  # (3, m, n)
+        planned = p_plan[first : first + len(buffered)].T[:, :, None]
+        error[first : first + len(buffered)] = np.sqrt(((tip - planned) ** 2).sum(axis=0)) / length
+        for k in buffered:
+            alive = alive_after_freeze.pop(k, None)
+            if alive is not None and k > 0:
+                error[k] = np.where(alive, error[k], error[k - 1])
+        buffered.clear()
+
     def observe(k: int, q: np.ndarray, v, tau, alive: np.ndarray) -> None:
         nonlocal latest
-        c1, s1, c2, s2 = np.cos(q[0]), np.sin(q[0]), np.cos(q[1]), np.sin(q[1])
-        tip = np.array(cf.ee_position_entries(params, c1, s1, c2, s2, q[2]))  # (3, n)
-        e = np.sqrt(((tip - p_plan[k][:, None]) ** 2).sum(axis=0)) / length
+        q_buffer[len(buffered)] = q
+        buffered.append(k)
         everyone = bool(alive.all())
-        error[k] = e if k == 0 or everyone else np.where(alive, e, error[k - 1])
+        if not everyone:
+            alive_after_freeze[k] = alive.copy()
+        if len(buffered) == TIP_CHUNK:
+            tip_errors()
         # An estimate as of the last sample before a column froze, as a single run ends it: a
         # frozen column's controller goes on updating from its frozen state.
         if everyone and latest is not None:
@@ -236,6 +262,7 @@ def _integrate(
         plant, controllers, q0, qd0, setup.samples.t, setup.config.control.period,
         observe=observe, progress=progress,
     )  # fmt: skip
+    tip_errors()
     for cols, values in latest or []:
         hold(cols, values, None)
     return error, result, estimates
