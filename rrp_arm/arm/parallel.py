@@ -55,15 +55,13 @@ class _Batched:
     def rnea(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
         if q.shape[1] == 1:
             return pin.rnea(self.model, self.data, q[:, 0], v[:, 0], a[:, 0]).reshape(3, 1)
-        out = pin.rneaInParallel(self.threads, self.pool(), q, v, a)
-        return np.reshape(out, (3, -1))  # Pinocchio returns a one-column batch as a vector
+        return pin.rneaInParallel(self.threads, self.pool(), q, v, a)  # (3, n), n >= 2
 
     def aba(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
         if q.shape[1] == 1:  # the world convention: what abaInParallel runs, to the bit
             a = pin.aba(self.model, self.data, q[:, 0], v[:, 0], tau[:, 0], pin.Convention.WORLD)
             return a.reshape(3, 1)
-        out = pin.abaInParallel(self.threads, self.pool(), q, v, tau)
-        return np.reshape(out, (3, -1))
+        return pin.abaInParallel(self.threads, self.pool(), q, v, tau)  # (3, n), n >= 2
 
 
 class ParallelDynamics:
@@ -92,7 +90,12 @@ class ParallelDynamics:
         return self._arm.aba(q, v, tau)
 
     def passivity_terms(
-        self, q: np.ndarray, v: np.ndarray, v_ref: np.ndarray, a_ref: np.ndarray
+        self,
+        q: np.ndarray,
+        v: np.ndarray,
+        v_ref: np.ndarray,
+        a_ref: np.ndarray,
+        halves: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> np.ndarray:
         """H(q) a_ref + C(q, v) v_ref + G(q), C with Christoffel symbols, shape (3, n).
 
@@ -109,15 +112,18 @@ class ParallelDynamics:
             v: Joint velocities (those C is taken at), shape (3, n).
             v_ref: Velocities C multiplies, shape (3, n).
             a_ref: Accelerations H multiplies, shape (3, n).
+            halves: ((v + v_ref) / 2, (v − v_ref) / 2) when the caller has them (the adaptive
+                controller takes these terms for two models at the same velocities).
         """
         if self._twice_gravity is None:
             model = pin.Model(self.arm.model)
             model.gravity = pin.Motion(2.0 * model.gravity.vector)
             self._twice_gravity = _Batched(model, self.threads)
-        plus = self._twice_gravity.rnea(q, 0.5 * (v + v_ref), a_ref)
-        return plus - self._arm.rnea(q, 0.5 * (v - v_ref), np.zeros_like(q))
+        half_sum, half_difference = halves or (0.5 * (v + v_ref), 0.5 * (v - v_ref))
+        plus = self._twice_gravity.rnea(q, half_sum, a_ref)
+        return plus - self._arm.rnea(q, half_difference, np.zeros(q.shape))
 
     def gravity(self, q: np.ndarray) -> np.ndarray:
         """Generalised gravity G(q), shape (3, n)."""
-        zero = np.zeros_like(q)
+        zero = np.zeros(q.shape)
         return self.rnea(q, zero, zero)

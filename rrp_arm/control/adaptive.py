@@ -60,6 +60,7 @@ class Adaptive(Controller):
         H_diag = np.diag(ArmDynamics(arm).mass_matrix(plan.state(0.0)[0]))
         self.lam = gains.omega_n
         self.kd = gains.kd * H_diag
+        self._kd_column = self.kd[:, None]
         self.gamma: float | np.ndarray = gains.gamma
         self.reset(1)
 
@@ -93,8 +94,9 @@ class Adaptive(Controller):
         qd_ref = qd_d - self.lam * q_err
         qdd_ref = qdd_d - self.lam * qd_err
         s = qd - qd_ref
-        y_M = self.unit.passivity_terms(q, qd, qd_ref, qdd_ref)
-        tau = self.free.passivity_terms(q, qd, qd_ref, qdd_ref) + self.M_hat * y_M
+        halves = (0.5 * (qd + qd_ref), 0.5 * (qd - qd_ref))  # the same for both models
+        y_M = self.unit.passivity_terms(q, qd, qd_ref, qdd_ref, halves)
+        tau = self.free.passivity_terms(q, qd, qd_ref, qdd_ref, halves) + self.M_hat * y_M
         self._t_last = t
-        self._rate = np.sum(y_M * s, axis=0)
-        return tau - self.kd[:, None] * s
+        self._rate = (y_M * s).sum(axis=0)
+        return tau - self._kd_column * s
