@@ -218,7 +218,7 @@ class PayloadForest:
         if self._uniform is not None:
             return pin.abaInParallel(self.threads, self._uniform, q, v, tau)
         for k, x in enumerate((q, v, tau)):
-            np.take(x.T, self._gather, axis=0, out=self._packed[k])
+            x.T.take(self._gather, axis=0, out=self._packed[k])  # the method: no wrapper
         for pool, q_b, v_b, tau_b, a_b in self._calls:
             pin.abaInParallel(self.threads, pool, q_b, v_b, tau_b, a_b)
         return self._packed[3][self._scatter].T

@@ -161,12 +161,11 @@ def integrate(
     steps = (len(t) - 1) * per_output
 
     def efforts(time_s: float, qs: np.ndarray, vs: np.ndarray) -> np.ndarray:
-        if not continuous:
-            return held  # read before the next sample changes it
-        tau = held.copy()
+        # The continuous controllers' columns of `held` take this stage's efforts (no sampled
+        # controller owns them): read before the next call changes it.
         for c, part in continuous:
-            tau[:, part] = c.efforts(time_s, qs[:, part], vs[:, part])
-        return tau
+            held[:, part] = c.efforts(time_s, qs[:, part], vs[:, part])
+        return held
 
     def derivative(state: np.ndarray, time_s: float) -> np.ndarray:
         qs, vs = state[:3], state[3:]
