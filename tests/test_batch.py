@@ -1,6 +1,7 @@
 """The fixed-step engine on batches: against single runs and solve_ivp, blow-ups, the sweeps."""
 
 import json
+import warnings
 
 import numpy as np
 import pytest
@@ -12,6 +13,7 @@ from rrp_arm.control import make_controller
 from rrp_arm.exceptions import ParameterError, PlanError, UnknownNameError
 from rrp_arm.motion.feedforward import FeedForward
 from rrp_arm.sim.linearise import linearise
+from rrp_arm.sim.sampled import simulate_sampled
 from rrp_arm.sim.simulate import simulate
 from rrp_arm.study.batch import TIP_CHUNK, Spec, run_batch
 from rrp_arm.study.config import RunConfig, from_dict
@@ -75,8 +77,6 @@ def test_sampled_runs_match_the_previous_integrator(setup, name):
     q0, qd0 = start_state(setup, (0.0, 0.0, 0.01), "a test")
     ctl = make_controller(name, ParallelDynamics(setup.arm), setup.plan)
     reference = zoh_reference(setup, ctl, q0, qd0, t, 1e-3)
-    from rrp_arm.sim.sampled import simulate_sampled
-
     sim = simulate_sampled(setup.arm, ctl, q0, qd0, t, 1e-3)
     np.testing.assert_allclose(sim.q, reference[:, :3], rtol=0, atol=1e-11)
     np.testing.assert_allclose(sim.qd, reference[:, 3:], rtol=0, atol=1e-9)
@@ -100,6 +100,19 @@ def test_blow_up_is_frozen_and_reported():
     # The column beside it gets the same bits as alone.
     alone = run_batch(setup, [Spec("open-loop", 0.0, 0.5)])
     assert np.array_equal(alone.ee_error_ratio[:, 0], result.ee_error_ratio[:, 1])
+
+
+def test_huge_finite_positions_run_without_a_warning(setup):
+    # q of 1e308 is finite: the step's cheap check (a sum of q, which overflows here) must fall
+    # through to the exact test quietly, and the run go on from where it is.
+    ctl = make_controller("open-loop", ParallelDynamics(setup.arm), setup.plan,
+                          setup.config.control.gains)  # fmt: skip
+    q0 = setup.samples.q[0] + np.array([1e308, 1e308, 0.0])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        sim = simulate_sampled(setup.arm, ctl, q0, np.zeros(3), setup.samples.t[:11], 1e-3)
+    assert sim.status == "completed"
+    assert sim.q[-1][0] == 1e308 and sim.q[-1][1] == 1e308
 
 
 def test_bad_specs(setup):

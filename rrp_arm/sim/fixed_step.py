@@ -188,7 +188,8 @@ def integrate(
             k3 = derivative(x + 0.5 * h * k2, t_j + 0.5 * h)
             k4 = derivative(x + h * k3, t_j + h)
             x_new = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-        if everyone_alive and _all_within(x_new):
+            fine = everyone_alive and _all_within(x_new)  # its sum may overflow: no warning
+        if fine:
             x = x_new
         else:
             with np.errstate(invalid="ignore", over="ignore"):
