@@ -189,8 +189,14 @@ def beside_busy_processes(quiet: float) -> None:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--threads", type=int, default=machine_threads())
-    parser.add_argument("--skip-commands", action="store_true", help="only the ratios")
+    parser.add_argument(
+        "--threads", type=int, default=machine_threads(), metavar="N",
+        help="threads/processes (default: the cores this process may run on)",
+    )  # fmt: skip
+    parser.add_argument(
+        "--skip-commands", action="store_true",
+        help="only the ratios and where the time goes, not the commands",
+    )  # fmt: skip
     args = parser.parse_args()
 
     ratios(args.threads)
