@@ -220,7 +220,7 @@ def integrate(
 
 _LOWER, _UPPER = Q_LOWER[:, None] - LIMIT_TOL, Q_UPPER[:, None] + LIMIT_TOL
 # Inside these, a column is surely within its limits (a margin of 1e-9 of the range against
-# rounding): the common case, checked in three numpy calls.
+# rounding): the common case, checked in four numpy calls.
 _CENTRE = 0.5 * (_LOWER + _UPPER)
 _HALF_RANGE = 0.5 * (_UPPER - _LOWER) * (1.0 - 1e-9)
 # A speed below this on every joint is below QD_BLOWUP in norm (√3 joints), with a margin.
