@@ -115,6 +115,16 @@ def test_huge_finite_positions_run_without_a_warning(setup):
     assert sim.q[-1][0] == 1e308 and sim.q[-1][1] == 1e308
 
 
+def test_each_column_leaves_its_limits_when_it_would_alone(setup):
+    # Open loops leave the joint limits at times that depend on the payload; once one is out,
+    # the others must still be watched.
+    specs = [Spec("open-loop", 0.0, M) for M in (0.3, 0.45, 0.8)] + [Spec("pd", 0.0, 0.5)]
+    together = run_batch(setup, specs, threads=1)
+    alone = [run_batch(setup, [s], threads=1).limit_violation_time[0] for s in specs]
+    assert np.all(np.isfinite(alone[:3])) and len(set(alone[:3])) == 3 and np.isnan(alone[3])
+    np.testing.assert_array_equal(together.limit_violation_time, alone)
+
+
 def test_bad_specs(setup):
     with pytest.raises(UnknownNameError, match="unknown controller 'pid'"):
         run_batch(setup, [Spec("pid", 0.0, 0.5)])

@@ -156,7 +156,7 @@ def integrate(
     nonfinite = np.zeros(n, dtype=bool)
     violation = np.full(n, np.nan)
     limit_index = np.full(n, -1)
-    _first_crossing(violation, limit_index, None, q, t0, 0.0)
+    pending = _first_crossing(violation, limit_index, None, q, t0, 0.0, None)
     held = np.zeros((3, n))
     steps = (len(t) - 1) * per_output
 
@@ -203,7 +203,7 @@ def integrate(
             x = np.where(alive, x_new, x)
         q_prev = q
         q, v = x[:3], x[3:]
-        _first_crossing(violation, limit_index, q_prev, q, t_j, h)
+        pending = _first_crossing(violation, limit_index, q_prev, q, t_j, h, pending)
         if progress is not None and (j + 1) % 200 == 0:
             progress(j + 1, steps)
         if not alive.any():  # every column frozen: the rest of the grid holds their last state
@@ -255,19 +255,24 @@ def _first_crossing(
     q: np.ndarray,
     t_prev: float,
     h: float,
-) -> None:
-    """Record, for columns not yet out, the first crossing of a joint limit in this step."""
+    pending: np.ndarray | None,
+) -> np.ndarray | None:
+    """Record, for columns not yet out, the first crossing of a joint limit in this step.
+
+    ``pending`` holds the columns not yet out (None: every column); the new one is returned.
+    Once a column is out it stays outside the quick check, which would otherwise fail at every
+    step after the first crossing (an open loop leaves its limits early and stays out).
+    """
     lower, upper = _LOWER, _UPPER
     # Most steps cross nothing: find that out in few calls (q < lower is margin < 0 below).
-    if bool((np.abs(q - _CENTRE) <= _HALF_RANGE).all()):
-        return
+    watched = q if pending is None else q[:, pending]
+    if watched.shape[1] == 0 or bool((np.abs(watched - _CENTRE) <= _HALF_RANGE).all()):
+        return pending
     if not np.any(((q < lower) | (q > upper)).any(axis=0) & np.isnan(first)):
-        return
+        return pending
     # Margins per bound, rows 2i (lower) and 2i + 1 (upper); negative is outside.
     margin = np.stack([q - lower, upper - q], axis=1).reshape(6, -1)
     outside = (margin < 0) & np.isnan(first)[None, :]
-    if not outside.any():
-        return
     if q_prev is None:
         frac = np.where(outside, 0.0, np.inf)
     else:
@@ -279,3 +284,4 @@ def _first_crossing(
     k = np.argmin(frac[:, cols], axis=0)
     first[cols] = t_prev + h * frac[k, cols]
     index[cols] = k
+    return np.flatnonzero(np.isnan(first))
