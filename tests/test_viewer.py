@@ -68,6 +68,24 @@ def test_animation_page_is_self_contained(nominal):
     assert 0.5e6 < len(html.encode()) < 3e6
 
 
+def test_animation_page_is_the_same_from_run_to_run(arm, nominal):
+    assert scenario_animation(nominal) == scenario_animation(nominal)
+    # Ids are numbered; an object still names its own geometry and material.
+    vis = recorded_visualizer()
+    ArmScene(arm, vis).draw_paths(nominal.samples.p, nominal.p_world_ee)
+    tree = vis.window.tree["meshcat"]
+    lowered = [umsgpack.unpackb(tree["arm"]["visuals"][name].object)["object"]
+               for name in ("link1_0", "payload_0")] + [
+               umsgpack.unpackb(tree["paths"]["plan"].object)["object"]]  # fmt: skip
+    ids = []
+    for obj in lowered:
+        assert obj["object"]["geometry"] == obj["geometries"][0]["uuid"]
+        assert obj["object"]["material"] == obj["materials"][0]["uuid"]
+        ids += [obj["object"]["uuid"], obj["object"]["geometry"], obj["object"]["material"]]
+    assert all(i.startswith("00000000-0000-0000-0000-") for i in ids)
+    assert len(set(ids)) == len(ids)
+
+
 def test_recording_window_refuses_images():
     with pytest.raises(NotImplementedError):
         RecordingWindow().get_image()

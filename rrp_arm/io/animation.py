@@ -7,13 +7,18 @@ The planned and simulated tip paths are drawn as lines.
 An animation page is a meshcat scene recorded without any server: :class:`RecordingWindow`
 stands where meshcat's ZeroMQ connection would, keeps the scene tree exactly as meshcat's own
 server does, and writes it out as the same static HTML (the viewer's JavaScript inlined).
+Its ids are numbered in the order the scene made them, so that the same motion gives the same
+page, byte for byte (meshcat makes its ids from the clock).
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+import re
+import uuid
+from collections.abc import Iterable, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -45,13 +50,15 @@ class RecordingWindow:
     """A stand-in for meshcat's ``ViewerWindow`` that records the scene instead of sending it.
 
     It keeps the last object, transform, properties and animation of every path, as meshcat's
-    server does, and renders them as the server's static HTML.
+    server does, and renders them as the server's static HTML. The ids of the objects'
+    geometries and materials are replaced by numbered ones (:func:`_numbered_ids`).
     """
 
     def __init__(self) -> None:
         from meshcat.servers.tree import SceneTree
 
         self.tree = SceneTree()
+        self._ids: dict[str, str] = {}
 
     def send(self, command) -> None:
         """Record one meshcat command (set_object, set_transform, ...)."""
@@ -59,9 +66,11 @@ class RecordingWindow:
         from meshcat.servers.tree import SceneTree, find_node
 
         data = command.lower()
+        kind = data["type"]
+        if kind == "set_object":
+            _numbered_ids(data["object"], self._ids)
         packed = umsgpack.packb(data)
         path = [p for p in data["path"].split("/") if p]
-        kind = data["type"]
         if kind == "set_object":
             node = find_node(self.tree, path)
             node.object = packed
@@ -99,6 +108,28 @@ class RecordingWindow:
                 commands.append(create_command(node.animation))
         viewer_js = (Path(VIEWER_ROOT) / "main.min.js").read_text(encoding="utf-8")
         return _HTML.format(viewer_js=viewer_js, commands="".join(commands))
+
+
+_UUID = re.compile(r"[0-9a-f]{8}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{12}")
+
+
+def _numbered_ids(tree: Any, ids: dict[str, str]) -> None:
+    """Replace, in place, every UUID string of a lowered meshcat object by a numbered one.
+
+    The same UUID always gets the same number (an object names its geometry and material by
+    their ids, and objects may share a material), and no two get the same one.
+    """
+    if isinstance(tree, dict):
+        items: Iterable[tuple[Any, object]] = list(tree.items())
+    elif isinstance(tree, list):
+        items = enumerate(tree)
+    else:
+        return
+    for key, value in items:
+        if isinstance(value, str) and _UUID.fullmatch(value):
+            tree[key] = ids.setdefault(value, str(uuid.UUID(int=len(ids) + 1)))
+        else:
+            _numbered_ids(value, ids)
 
 
 _HTML = """<!DOCTYPE html>
