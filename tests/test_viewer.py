@@ -86,6 +86,21 @@ def test_animation_page_is_the_same_from_run_to_run(arm, nominal):
     assert len(set(ids)) == len(ids)
 
 
+def test_numbered_ids_leave_the_callers_objects_alone():
+    import meshcat.geometry as mg
+
+    vis = recorded_visualizer()
+    box = mg.Box([1.0, 1.0, 1.0])
+    twin = {"twin": box.uuid}  # a material option that names an id: the caller's own dict
+    material = mg.MeshPhongMaterial(userData=twin)
+    vis["a"].set_object(box, material)
+    vis["b"].set_object(box, material)
+    assert twin == {"twin": box.uuid}
+    a, b = (umsgpack.unpackb(vis.window.tree["meshcat"][k].object)["object"] for k in "ab")
+    assert a["materials"][0]["userData"]["twin"] == b["materials"][0]["userData"]["twin"]
+    assert a["materials"][0]["userData"]["twin"] == a["object"]["geometry"]
+
+
 def test_recording_window_refuses_images():
     with pytest.raises(NotImplementedError):
         RecordingWindow().get_image()

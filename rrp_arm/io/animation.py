@@ -16,7 +16,7 @@ from __future__ import annotations
 import math
 import re
 import uuid
-from collections.abc import Iterable, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -68,7 +68,7 @@ class RecordingWindow:
         data = command.lower()
         kind = data["type"]
         if kind == "set_object":
-            _numbered_ids(data["object"], self._ids)
+            data["object"] = _numbered_ids(data["object"], self._ids)
         packed = umsgpack.packb(data)
         path = [p for p in data["path"].split("/") if p]
         if kind == "set_object":
@@ -113,23 +113,20 @@ class RecordingWindow:
 _UUID = re.compile(r"[0-9a-f]{8}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{12}")
 
 
-def _numbered_ids(tree: Any, ids: dict[str, str]) -> None:
-    """Replace, in place, every UUID string of a lowered meshcat object by a numbered one.
+def _numbered_ids(tree: Any, ids: dict[str, str]) -> Any:
+    """A lowered meshcat object with every UUID string replaced by a numbered one.
 
     The same UUID always gets the same number (an object names its geometry and material by
-    their ids, and objects may share a material), and no two get the same one.
+    their ids, and objects may share a material), and no two get the same one. Dicts and lists
+    are copied, not changed: some of them are the caller's own (a material's options).
     """
     if isinstance(tree, dict):
-        items: Iterable[tuple[Any, object]] = list(tree.items())
-    elif isinstance(tree, list):
-        items = enumerate(tree)
-    else:
-        return
-    for key, value in items:
-        if isinstance(value, str) and _UUID.fullmatch(value):
-            tree[key] = ids.setdefault(value, str(uuid.UUID(int=len(ids) + 1)))
-        else:
-            _numbered_ids(value, ids)
+        return {key: _numbered_ids(value, ids) for key, value in tree.items()}
+    if isinstance(tree, list):
+        return [_numbered_ids(value, ids) for value in tree]
+    if isinstance(tree, str) and _UUID.fullmatch(tree):
+        return ids.setdefault(tree, str(uuid.UUID(int=len(ids) + 1)))
+    return tree
 
 
 _HTML = """<!DOCTYPE html>
