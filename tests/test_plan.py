@@ -8,6 +8,7 @@ from rrp_arm.arm import closed_form as cf
 from rrp_arm.arm.kinematics import inverse_kinematics_unchecked
 from rrp_arm.exceptions import ParameterError, UnknownNameError
 from rrp_arm.motion.plan import PlanError, StraightLinePlan, time_scaling
+from rrp_arm.motion.time_scaling import PROFILES, time_scalings
 
 A = (0.35, 0.0, 0.50)
 B = (0.0, 0.35, 0.70)
@@ -111,6 +112,28 @@ def test_samples_are_read_only(samples):
 )
 def test_time_scaling_values(profile, tau, expected):
     np.testing.assert_allclose(time_scaling(profile, tau), expected, rtol=1e-15, atol=1e-15)
+
+
+@pytest.mark.parametrize("profile", PROFILES)
+def test_time_scalings_are_time_scaling_at_each_time(profile):
+    # Before, at, inside and after both ends: the cubic's acceleration is −6 at τ = 1, 0 past it.
+    tau = np.array([-1.0, -1e-12, 0.0, 0.25, 0.5, 0.999, 1.0, 1.0 + 1e-12, 3.0])
+    expected = np.array([time_scaling(profile, x) for x in tau])
+    vectorised = np.array(time_scalings(profile, tau)).T
+    np.testing.assert_allclose(vectorised, expected, rtol=0, atol=1e-15)
+
+
+@pytest.mark.parametrize("profile", PROFILES)
+def test_vectorised_joint_states_are_the_scalar_ones(params, profile):
+    # One formula for floats (math) and arrays (numpy): their sin, cos and atan2 may differ by
+    # an ulp or two, nothing more (q̈ reaches about 3).
+    plan = StraightLinePlan(params, A, B, T=2.0, profile=profile)
+    t = np.concatenate([np.random.default_rng(3).uniform(-0.5, 2.5, 500), [0.0, 2.0]])
+    scalar = np.array([plan.state(x) for x in t])
+    for kind, vectorised in enumerate(plan.joint(t)):
+        assert vectorised.shape == (len(t), 3)
+        np.testing.assert_allclose(vectorised, scalar[:, kind], rtol=0, atol=1e-14)
+    assert np.abs(scalar[:, 2]).max() > 1.0
 
 
 def test_cubic_profile_rests_at_the_ends_but_jumps_in_acceleration(params):

@@ -10,8 +10,9 @@ follow from the closed-form inverse kinematics; the joint rates are exact, not f
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import Any, NamedTuple, TypeVar
 
 import numpy as np
 import numpy.typing as npt
@@ -28,8 +29,7 @@ from rrp_arm.arm.kinematics import (
 )
 from rrp_arm.arm.parameters import Q_LOWER, Q_UPPER, ArmParameters
 from rrp_arm.exceptions import ParameterError, PlanError, UnknownNameError
-
-PROFILES: tuple[str, ...] = ("quintic", "cubic")
+from rrp_arm.motion.time_scaling import PROFILES, time_scaling, time_scalings
 
 MAX_GRID_STEPS = 100_000
 """Most output steps a plan is sampled at (100 s at 1 ms): its arrays stay under 20 MB and its
@@ -38,34 +38,19 @@ inverse dynamics take seconds."""
 # The path is checked against the joint limits at this many points, finer than any output grid.
 PATH_CHECK_POINTS = 20001
 
+X = TypeVar("X", float, np.ndarray)
 
-def time_scaling(profile: str, tau: float) -> tuple[float, float, float]:
-    """Path parameter and its derivatives with respect to normalised time.
 
-    Args:
-        profile: ``"quintic"`` or ``"cubic"``.
-        tau: Normalised time t/T. On [0, 1] (ends included, so that the cubic's acceleration at
-            the ends is its one-sided value) the polynomial; outside, the plan holds still.
+class _Functions(NamedTuple):
+    hypot: Callable[..., Any]
+    sqrt: Callable[..., Any]
+    atan2: Callable[..., Any]
+    cos: Callable[..., Any]
+    sin: Callable[..., Any]
 
-    Returns:
-        (s, ds/dτ, d²s/dτ²).
 
-    Raises:
-        UnknownNameError: The profile is not one of :data:`PROFILES`.
-    """
-    if profile not in PROFILES:
-        raise UnknownNameError("profile", profile, PROFILES)
-    if tau < 0.0:
-        return 0.0, 0.0, 0.0
-    if tau > 1.0:
-        return 1.0, 0.0, 0.0
-    if profile == "quintic":
-        return (
-            tau**3 * (10.0 - 15.0 * tau + 6.0 * tau**2),
-            30.0 * tau**2 * (1.0 - tau) ** 2,
-            60.0 * tau * (1.0 - tau) * (1.0 - 2.0 * tau),
-        )
-    return tau**2 * (3.0 - 2.0 * tau), 6.0 * tau * (1.0 - tau), 6.0 - 12.0 * tau
+_SCALAR = _Functions(math.hypot, math.sqrt, math.atan2, math.cos, math.sin)
+_ARRAYS = _Functions(np.hypot, np.sqrt, np.arctan2, np.cos, np.sin)
 
 
 class PlanSamples(NamedTuple):
@@ -223,10 +208,8 @@ class StraightLinePlan:
     def state(self, t: float) -> tuple[tuple[float, ...], tuple[float, ...], tuple[float, ...]]:
         """Joint positions, velocities and accelerations at one time, in plain floats.
 
-        This is the simulator's hot path (once per right-hand-side evaluation), hence scalar
-        ``math`` rather than numpy on tiny arrays, and J_L solved in closed form: J_L = Rz(θ1) K
-        with ``K = [[0, −b, −s2], [a, 0, 0], [0, a, c2]]``, det K = a r, where a is the tip's
-        reach, ``b = z − l1`` its height above joint 2 and ``r = d3 + l4``.
+        This is the continuous integrators' hot path (once per right-hand-side evaluation),
+        hence scalar ``math`` rather than numpy on tiny arrays.
 
         Args:
             t: Time [s]; the plan holds still outside [0, T].
@@ -234,23 +217,48 @@ class StraightLinePlan:
         Returns:
             (q, q̇, q̈), each a 3-tuple [rad, rad, m] (and per s, per s²).
         """
+        s, ds, dds = time_scaling(self.profile, t / self.T)
+        return self._joint_state(s, ds, dds, _SCALAR)
+
+    def joint(self, t: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Joint positions, velocities and accelerations at times t, in numpy at once.
+
+        The operations of :meth:`state` on arrays: the same values, to numpy's rounding of
+        sin, cos and atan2 (within an ulp or two of ``math``'s).
+
+        Args:
+            t: Times [s], any shape.
+
+        Returns:
+            (q, q̇, q̈), each of shape ``t.shape + (3,)``.
+        """
+        t = np.asarray(t, dtype=float)
+        s, ds, dds = time_scalings(self.profile, t / self.T)
+        q, qd, qdd = self._joint_state(s, ds, dds, _ARRAYS)
+        return np.stack(q, axis=-1), np.stack(qd, axis=-1), np.stack(qdd, axis=-1)
+
+    def _joint_state(
+        self, s: X, ds: X, dds: X, f: _Functions
+    ) -> tuple[tuple[X, X, X], tuple[X, X, X], tuple[X, X, X]]:
+        # The closed-form inverse kinematics and its rates, written once for floats and arrays:
+        # J_L = Rz(θ1) K with K = [[0, −b, −s2], [a, 0, 0], [0, a, c2]], det K = a r, where a is
+        # the tip's reach, b = z − l1 its height above joint 2 and r = d3 + l4.
         p = self.params
         T = self.T
-        s, ds, dds = time_scaling(self.profile, t / T)
         ax, ay, az = self.A
         dx, dy, dz = self.B[0] - ax, self.B[1] - ay, self.B[2] - az
         x, y, z = ax + s * dx, ay + s * dy, az + s * dz
         k1, k2 = ds / T, dds / T**2
         # Inverse kinematics (the report's branch: reach a > 0, r > 0).
-        a = math.hypot(x, y)
+        a = f.hypot(x, y)
         b = z - p.l1
-        r = math.sqrt(a * a + b * b - p.l2 * p.l2)
-        theta1 = math.atan2(ay, ax) + math.atan2(ax * y - ay * x, ax * x + ay * y)
-        theta2 = math.atan2(b, a) - math.atan2(r, p.l2)
+        r = f.sqrt(a * a + b * b - p.l2 * p.l2)
+        theta1 = math.atan2(ay, ax) + f.atan2(ax * y - ay * x, ax * x + ay * y)
+        theta2 = f.atan2(b, a) - f.atan2(r, p.l2)
         c1, s1 = x / a, y / a
-        c2, s2 = math.cos(theta2), math.sin(theta2)
+        c2, s2 = f.cos(theta2), f.sin(theta2)
 
-        def solve(v1: float, v2: float, v3: float) -> tuple[float, float, float]:
+        def solve(v1: X, v2: X, v3: X) -> tuple[X, X, X]:
             u1 = c1 * v1 + s1 * v2  # R_z(θ1)ᵀ v
             u2 = -s1 * v1 + c1 * v2
             return u2 / a, -(c2 * u1 + s2 * v3) / r, (a * u1 + b * v3) / r
@@ -270,19 +278,6 @@ class StraightLinePlan:
         )
         qdd = solve(k2 * dx - jdot_qd[0], k2 * dy - jdot_qd[1], k2 * dz - jdot_qd[2])
         return (theta1, theta2, r - p.l4), (w1, w2, v3), qdd
-
-    def joint(self, t: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Joint positions, velocities and accelerations at times t (see :meth:`state`).
-
-        Args:
-            t: Times [s], any shape.
-
-        Returns:
-            (q, q̇, q̈), each of shape ``t.shape + (3,)``.
-        """
-        t = np.asarray(t, dtype=float)
-        states = np.array([self.state(float(ti)) for ti in t.ravel()]).reshape(*t.shape, 3, 3)
-        return states[..., 0, :], states[..., 1, :], states[..., 2, :]
 
     def time_grid(self, dt: float) -> np.ndarray:
         """Times 0, dt, 2 dt, ..., T (both ends included).
