@@ -8,10 +8,12 @@ import pytest
 from conftest import in_process
 from scipy.integrate import solve_ivp
 
+from rrp_arm.arm.forest import PayloadForest
 from rrp_arm.arm.parallel import ParallelDynamics
-from rrp_arm.control import make_controller
+from rrp_arm.control import Controller, make_controller
 from rrp_arm.exceptions import ParameterError, PlanError, UnknownNameError
 from rrp_arm.motion.feedforward import FeedForward
+from rrp_arm.sim.fixed_step import TABLE_STEPS, integrate
 from rrp_arm.sim.linearise import linearise
 from rrp_arm.sim.sampled import simulate_sampled
 from rrp_arm.sim.simulate import simulate
@@ -123,6 +125,43 @@ def test_each_column_leaves_its_limits_when_it_would_alone(setup):
     alone = [run_batch(setup, [s], threads=1).limit_violation_time[0] for s in specs]
     assert np.all(np.isfinite(alone[:3])) and len(set(alone[:3])) == 3 and np.isnan(alone[3])
     np.testing.assert_array_equal(together.limit_violation_time, alone)
+
+
+class _Recorder(Controller):
+    """Zero efforts, a function of time only; records the times it is asked and announced."""
+
+    name = "toy-recorder"
+    feedback = False
+
+    def __init__(self, *args):
+        super().__init__(*args)
+        self.asked, self.announced = [], set()
+
+    def tabulate(self, times):
+        super().tabulate(times)
+        self.announced.update(times.tolist())
+
+    def efforts(self, t, q, qd):
+        self.asked.append(t)
+        return np.zeros_like(q)
+
+
+def test_time_only_efforts_are_asked_once_per_stage_time_and_announced(setup):
+    # RK4 evaluates at t_j, t_j + h/2 (twice) and t_j + h, which is t_(j+1) to the bit: a
+    # controller without feedback is asked each distinct time once, and every time was
+    # announced first (through chunks of TABLE_STEPS steps), so tables are never missed.
+    recorder = _Recorder(ParallelDynamics(setup.arm), setup.plan, setup.config.control.gains)
+    t = setup.samples.t[: TABLE_STEPS + 301]  # two chunks
+    plant = PayloadForest(setup.arm, [0.5])
+    q0, qd0 = setup.samples.q[0][:, None], np.zeros((3, 1))
+    integrate(plant, [(recorder, np.array([0]))], q0, qd0, t, 1e-3)
+    steps = len(t) - 1
+    expected = [0.0]
+    for j in range(steps):
+        expected += [j * 1e-3 + 0.5e-3, (j + 1) * 1e-3]
+    assert recorder.asked == expected
+    assert set(recorder.asked) <= recorder.announced
+    assert len(recorder.announced) == 2 * steps + 1
 
 
 def test_bad_specs(setup):

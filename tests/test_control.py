@@ -9,6 +9,7 @@ import pytest
 from rrp_arm.app.cli import main
 from rrp_arm.arm.parallel import ParallelDynamics
 from rrp_arm.control import Controller, Gains, controller_names, make_controller, register
+from rrp_arm.control.base import plan_table
 from rrp_arm.control.registry import unregister
 from rrp_arm.exceptions import ParameterError, UnknownNameError
 from rrp_arm.study.batch import Spec, run_batch
@@ -89,6 +90,32 @@ def test_controllers_work_on_batches(setup, nominal):
             ctl.reset(1)
             single = ctl.efforts(0.3, q[:, j : j + 1], qd[:, j : j + 1])
             np.testing.assert_allclose(batch[:, j : j + 1], single, rtol=1e-13, atol=1e-12)
+
+
+def test_tabulated_references_and_feed_forward_are_the_computed_ones(setup, nominal):
+    # What the fixed-step integrator announces comes from one numpy pass and one batched RNEA;
+    # it must be what each call would compute (to numpy's rounding), other times unchanged.
+    times = np.linspace(0.0, 2.0, 801)
+    table = plan_table(setup.plan, times)
+    q, qd = np.zeros((3, 1)), np.zeros((3, 1))
+    for name in ("open-loop", "computed-torque"):
+        tabulated, fresh = (make_controller(name, nominal, setup.plan) for _ in range(2))
+        tabulated.tabulate(times)
+        for t in times[::40]:
+            for a, b in zip(tabulated.reference(t), fresh.reference(t), strict=True):
+                assert np.shares_memory(a, table.states)  # from the table, not recomputed
+                assert not a.flags.writeable
+                np.testing.assert_allclose(a, b, rtol=0, atol=1e-14)
+            np.testing.assert_allclose(
+                tabulated.efforts(t, q, qd), fresh.efforts(t, q, qd), rtol=1e-13, atol=1e-12
+            )
+        off_grid = 0.3712
+        for a, b in zip(tabulated.reference(off_grid), fresh.reference(off_grid), strict=True):
+            assert not np.shares_memory(a, table.states)
+            np.testing.assert_array_equal(a, b)
+        np.testing.assert_array_equal(
+            tabulated.efforts(off_grid, q, qd), fresh.efforts(off_grid, q, qd)
+        )
 
 
 def test_pd_gains_follow_the_inertia_at_the_start(setup, nominal):

@@ -5,9 +5,9 @@ A controller maps time and a batch of measured states, each of shape (3, n), to 
 one call the same object, so a control law is written once.
 
 ``feedback = False`` marks a controller whose efforts do not depend on the state (the
-feed-forward): integrators evaluate it at every stage time. A feedback controller is sampled
-every ``[control] period`` and held in between (zero-order hold), unless ``[control]
-continuous``.
+feed-forward), a function of time only: integrators evaluate it at every stage time (the
+fixed-step one once per distinct time). A feedback controller is sampled every ``[control]
+period`` and held in between (zero-order hold), unless ``[control] continuous``.
 """
 
 from __future__ import annotations
@@ -83,6 +83,16 @@ class Controller(ABC):
         self.nominal = nominal
         self.plan = plan
         self.gains = gains
+        self._table: PlanTable | None = None
+
+    def tabulate(self, times: np.ndarray) -> None:
+        """Precompute what the efforts need at the times an integrator will ask for [s], (m,).
+
+        The fixed-step integrator announces its stage times a chunk at a time; the plan's
+        states there then come from one numpy pass (shared by the controllers of a batch)
+        instead of one evaluation per call. At other times they are computed when asked.
+        """
+        self._table = plan_table(self.plan, times)
 
     def reset(self, n: int) -> None:  # noqa: B027 (an optional hook, not abstract)
         """Prepare for a run of ``n`` simulations (controllers with internal state size it)."""
@@ -109,7 +119,47 @@ class Controller(ABC):
 
     def reference(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(q_d, q̇_d, q̈_d) at time t, each of shape (3, 1) (broadcasts over a batch), read-only."""
+        table = self._table
+        if table is not None:
+            k = table.index.get(t)
+            if k is not None:
+                return table.q_d[k], table.qd_d[k], table.qdd_d[k]
         return _reference(self.plan, float(t))
+
+
+@dataclass(frozen=True)
+class PlanTable:
+    """The plan's states at given times, each read-only of shape (3, 1).
+
+    Attributes:
+        index: Row of each time [s].
+        states: (q_d, q̇_d, q̈_d) per row, shape (m, 3, 3).
+        q_d: Joint positions per row [rad, rad, m].
+        qd_d: Joint velocities per row.
+        qdd_d: Joint accelerations per row.
+    """
+
+    index: dict[float, int]
+    states: np.ndarray
+    q_d: list[np.ndarray]
+    qd_d: list[np.ndarray]
+    qdd_d: list[np.ndarray]
+
+
+def plan_table(plan: StraightLinePlan, times: np.ndarray) -> PlanTable:
+    """The plan's states at ``times`` [s], shape (m,), in one numpy pass: a :class:`PlanTable`."""
+    return _plan_table(plan, np.asarray(times, dtype=float).tobytes())
+
+
+@lru_cache(maxsize=2)
+def _plan_table(plan: StraightLinePlan, key: bytes) -> PlanTable:
+    # Keyed by the times' bytes: the controllers of a batch ask for the same chunk in turn.
+    times = np.frombuffer(key)
+    states = np.stack(plan.joint(times), axis=1)  # (m, q/q̇/q̈, joint)
+    states.setflags(write=False)
+    columns = states[:, :, :, None]
+    return PlanTable(dict(zip(times.tolist(), range(len(times)), strict=True)), states,
+                     *(list(columns[:, kind]) for kind in range(3)))  # fmt: skip
 
 
 @lru_cache(maxsize=8)

@@ -38,6 +38,22 @@ class OpenLoop(Controller):
         # A fixed-step integrator asks for t + h/2 twice per step, and a batch of any size asks
         # for one time: one RNEA per distinct time.
         self._at = lru_cache(maxsize=8)(self._tau)
+        self._table_index: dict[float, int] = {}  # τ_ff's rows (empty: none tabulated)
+        self._table_tau: list[np.ndarray] = []
+
+    def tabulate(self, times: np.ndarray) -> None:
+        """Tabulate the plan at these times [s] and, for the exact feed-forward, τ_ff there.
+
+        τ_ff of the whole chunk is one batched RNEA of the nominal arm (the interpolated
+        feed-forward is computed when asked).
+        """
+        super().tabulate(times)
+        self._table_index, self._table_tau = {}, []
+        if self._table is not None and isinstance(self._source, FeedForward):
+            q, qd, qdd = (np.ascontiguousarray(x.T) for x in self._table.states.transpose(1, 0, 2))
+            tau = np.ascontiguousarray(self.nominal.rnea(q, qd, qdd).T)[:, :, None]
+            tau.setflags(write=False)
+            self._table_index, self._table_tau = self._table.index, list(tau)
 
     @classmethod
     def interpolated(
@@ -62,5 +78,6 @@ class OpenLoop(Controller):
 
     def efforts(self, t: float, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         """τ_ff(t) for every column, shape (3, n) (read-only)."""
-        tau = self._at(float(t))
+        k = self._table_index.get(t)
+        tau = self._at(float(t)) if k is None else self._table_tau[k]
         return tau if q.shape[1] == 1 else np.repeat(tau, q.shape[1], axis=1)

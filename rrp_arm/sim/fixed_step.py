@@ -31,6 +31,9 @@ from rrp_arm.sim.result import QD_BLOWUP
 MAX_STEPS = 1_000_000
 """Most RK4 steps of one motion (1000 s at 1 ms): a bound on the time a run can take."""
 
+TABLE_STEPS = 1000
+"""Steps whose stage times the controllers tabulate at once (bounded memory on long motions)."""
+
 Observer = Callable[[int, np.ndarray, np.ndarray, np.ndarray, np.ndarray], None]
 """Called as ``observe(k, q, q̇, τ, alive)`` at every output sample k, arrays (3, n) and (n,);
 τ is the effort applied from that sample on. Frozen columns keep their last state."""
@@ -160,11 +163,18 @@ def integrate(
     held = np.zeros((3, n))
     steps = (len(t) - 1) * per_output
 
+    held_time = math.nan  # the stage time the continuous columns of `held` are for
+
     def efforts(time_s: float, qs: np.ndarray, vs: np.ndarray) -> np.ndarray:
         # The continuous controllers' columns of `held` take this stage's efforts (no sampled
-        # controller owns them): read before the next call changes it.
-        for c, part in continuous:
-            held[:, part] = c.efforts(time_s, qs[:, part], vs[:, part])
+        # controller owns them): read before the next call changes it. Their efforts depend
+        # on time only, and the two middle stages, and a step's end and the next step's start,
+        # share a time: half of the calls would give what `held` has.
+        nonlocal held_time
+        if time_s != held_time:
+            for c, part in continuous:
+                held[:, part] = c.efforts(time_s, qs[:, part], vs[:, part])
+            held_time = time_s
         return held
 
     def derivative(state: np.ndarray, time_s: float) -> np.ndarray:
@@ -174,6 +184,10 @@ def integrate(
     start = time.perf_counter()
     for j in range(steps + 1):
         t_j = t0 + j * h
+        if j % TABLE_STEPS == 0:
+            stage_times = _stage_times(t0, h, j, min(j + TABLE_STEPS, steps))
+            for c, _ in controllers:
+                c.tabulate(stage_times)
         if j % per_sample == 0:
             for c, part in sampled:
                 held[:, part] = c.efforts(t_j, q[:, part], v[:, part])
@@ -186,7 +200,7 @@ def integrate(
             k1 = np.concatenate([v, plant.aba(q, v, tau1)])
             k2 = derivative(x + 0.5 * h * k1, t_j + 0.5 * h)
             k3 = derivative(x + 0.5 * h * k2, t_j + 0.5 * h)
-            k4 = derivative(x + h * k3, t_j + h)
+            k4 = derivative(x + h * k3, t0 + (j + 1) * h)  # the next step's t_j, to the bit
             x_new = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
             fine = everyone_alive and _all_within(x_new)  # its sum may overflow: no warning
         if fine:
@@ -239,6 +253,12 @@ def _all_within(x: np.ndarray) -> bool:
     if x.shape[1] == 0:
         return True
     return bool(np.abs(x[3:]).max() <= _SAFE_JOINT_SPEED) and math.isfinite(x[:3].sum())
+
+
+def _stage_times(t0: float, h: float, first: int, last: int) -> np.ndarray:
+    """The times [s] :func:`integrate` evaluates efforts at in steps first to last, as it does."""
+    starts = [t0 + j * h for j in range(first, last + 1)]
+    return np.array(starts + [t_j + 0.5 * h for t_j in starts[:-1]])
 
 
 def _as_slice(cols: np.ndarray) -> slice | np.ndarray:
