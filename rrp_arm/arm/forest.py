@@ -217,8 +217,10 @@ class PayloadForest:
             return a.reshape(3, 1)
         if self._uniform is not None:
             return pin.abaInParallel(self.threads, self._uniform, q, v, tau)
+        # take, the method (no wrapper), with mode="clip": the indices are in range by
+        # construction, and the default mode buffers its output.
         for k, x in enumerate((q, v, tau)):
-            x.T.take(self._gather, axis=0, out=self._packed[k])  # the method: no wrapper
+            x.T.take(self._gather, axis=0, out=self._packed[k], mode="clip")
         for pool, q_b, v_b, tau_b, a_b in self._calls:
             pin.abaInParallel(self.threads, pool, q_b, v_b, tau_b, a_b)
-        return self._packed[3][self._scatter].T
+        return self._packed[3].take(self._scatter, axis=0, mode="clip").T

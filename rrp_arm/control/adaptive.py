@@ -94,7 +94,7 @@ class Adaptive(Controller):
         qd_ref = qd_d - self.lam * q_err
         qdd_ref = qdd_d - self.lam * qd_err
         s = qd - qd_ref
-        halves = (0.5 * (qd + qd_ref), 0.5 * (qd - qd_ref))  # the same for both models
+        halves = (0.5 * (qd + qd_ref), 0.5 * s)  # the same for both models
         y_M = self.unit.passivity_terms(q, qd, qd_ref, qdd_ref, halves)
         tau = self.free.passivity_terms(q, qd, qd_ref, qdd_ref, halves) + self.M_hat * y_M
         self._t_last = t
