@@ -1,5 +1,6 @@
 """Controllers: their laws, the registry, and one interface for single and batched runs."""
 
+import itertools
 import json
 
 import numpy as np
@@ -97,8 +98,10 @@ def test_tabulated_references_and_feed_forward_are_the_computed_ones(setup, nomi
     # it must be what each call would compute (to numpy's rounding), other times unchanged.
     times = np.linspace(0.0, 2.0, 801)
     table = plan_table(setup.plan, times)
-    q, qd = np.zeros((3, 1)), np.zeros((3, 1))
-    for name in ("open-loop", "computed-torque"):
+    for (q, qd), name in itertools.product(
+        [(np.zeros((3, 1)), np.zeros((3, 1))), (np.full((3, 4), 0.2), np.full((3, 4), -0.1))],
+        ("open-loop", "computed-torque"),
+    ):
         tabulated, fresh = (make_controller(name, nominal, setup.plan) for _ in range(2))
         tabulated.tabulate(times)
         for t in times[::40]:
@@ -106,9 +109,9 @@ def test_tabulated_references_and_feed_forward_are_the_computed_ones(setup, nomi
                 assert np.shares_memory(a, table.states)  # from the table, not recomputed
                 assert not a.flags.writeable
                 np.testing.assert_allclose(a, b, rtol=0, atol=1e-14)
-            np.testing.assert_allclose(
-                tabulated.efforts(t, q, qd), fresh.efforts(t, q, qd), rtol=1e-13, atol=1e-12
-            )
+            efforts = tabulated.efforts(t, q, qd)
+            assert efforts.shape == q.shape
+            np.testing.assert_allclose(efforts, fresh.efforts(t, q, qd), rtol=1e-13, atol=1e-12)
         off_grid = 0.3712
         for a, b in zip(tabulated.reference(off_grid), fresh.reference(off_grid), strict=True):
             assert not np.shares_memory(a, table.states)

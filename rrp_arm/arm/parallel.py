@@ -80,6 +80,7 @@ class ParallelDynamics:
         self.threads = as_count("threads", threads, 1)
         self._arm = _Batched(arm.model, self.threads)
         self._twice_gravity: _Batched | None = None  # for passivity_terms, built on first use
+        self._zeros: dict[tuple[int, ...], np.ndarray] = {}
 
     def rnea(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
         """Inverse dynamics τ = H(q) a + C(q, v) v + G(q) [N·m, N·m, N], shape (3, n)."""
@@ -121,9 +122,19 @@ class ParallelDynamics:
             self._twice_gravity = _Batched(model, self.threads)
         half_sum, half_difference = halves or (0.5 * (v + v_ref), 0.5 * (v - v_ref))
         plus = self._twice_gravity.rnea(q, half_sum, a_ref)
-        return plus - self._arm.rnea(q, half_difference, np.zeros(q.shape))
+        return plus - self._arm.rnea(q, half_difference, self._zero(q.shape))
 
     def gravity(self, q: np.ndarray) -> np.ndarray:
         """Generalised gravity G(q), shape (3, n)."""
-        zero = np.zeros(q.shape)
+        zero = self._zero(q.shape)
         return self.rnea(q, zero, zero)
+
+    def _zero(self, shape: tuple[int, ...]) -> np.ndarray:
+        # A read-only zero velocity or acceleration per batch shape: controllers ask every step.
+        zero = self._zeros.get(shape)
+        if zero is None:
+            if len(self._zeros) >= 8:  # a few batch sizes at a time, not one per size ever seen
+                self._zeros.clear()
+            zero = self._zeros[shape] = np.zeros(shape)
+            zero.setflags(write=False)
+        return zero

@@ -39,7 +39,8 @@ class OpenLoop(Controller):
         # for one time: one RNEA per distinct time.
         self._at = lru_cache(maxsize=8)(self._tau)
         self._table_index: dict[float, int] = {}  # τ_ff's rows (empty: none tabulated)
-        self._table_tau: list[np.ndarray] = []
+        self._table_tau = np.empty((0, 3, 1))
+        self._table_columns: dict[int, np.ndarray] = {}  # (m, 3, n) views, per batch size n
 
     def tabulate(self, times: np.ndarray) -> None:
         """Tabulate the plan at these times [s] and, for the exact feed-forward, τ_ff there.
@@ -48,12 +49,12 @@ class OpenLoop(Controller):
         feed-forward is computed when asked).
         """
         super().tabulate(times)
-        self._table_index, self._table_tau = {}, []
+        self._table_index, self._table_columns = {}, {}
         if self._table is not None and isinstance(self._source, FeedForward):
             q, qd, qdd = (np.ascontiguousarray(x.T) for x in self._table.states.transpose(1, 0, 2))
-            tau = np.ascontiguousarray(self.nominal.rnea(q, qd, qdd).T)[:, :, None]
-            tau.setflags(write=False)
-            self._table_index, self._table_tau = self._table.index, list(tau)
+            self._table_tau = np.ascontiguousarray(self.nominal.rnea(q, qd, qdd).T)[:, :, None]
+            self._table_tau.setflags(write=False)
+            self._table_index = self._table.index
 
     @classmethod
     def interpolated(
@@ -78,6 +79,13 @@ class OpenLoop(Controller):
 
     def efforts(self, t: float, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         """τ_ff(t) for every column, shape (3, n) (read-only)."""
+        n = q.shape[1]
         k = self._table_index.get(t)
-        tau = self._at(float(t)) if k is None else self._table_tau[k]
-        return tau if q.shape[1] == 1 else np.repeat(tau, q.shape[1], axis=1)
+        if k is None:
+            tau = self._at(float(t))
+            return tau if n == 1 else np.repeat(tau, n, axis=1)
+        columns = self._table_columns.get(n)
+        if columns is None:  # the table seen n times over, without a copy
+            columns = np.broadcast_to(self._table_tau, (len(self._table_tau), 3, n))
+            self._table_columns[n] = columns
+        return columns[k]
