@@ -117,10 +117,10 @@ def test_time_scaling_values(profile, tau, expected):
 @pytest.mark.parametrize("profile", PROFILES)
 def test_time_scalings_are_time_scaling_at_each_time(profile):
     # Before, at, inside and after both ends: the cubic's acceleration is −6 at τ = 1, 0 past it.
-    tau = np.array([-1.0, -1e-12, 0.0, 0.25, 0.5, 0.999, 1.0, 1.0 + 1e-12, 3.0])
+    tau = np.array([-1.0, -1e-12, 0.0, 0.25, 0.5, 0.999, 1.0, 1.0 + 1e-12, 3.0, np.nan])
     expected = np.array([time_scaling(profile, x) for x in tau])
     vectorised = np.array(time_scalings(profile, tau)).T
-    np.testing.assert_allclose(vectorised, expected, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(vectorised, expected, rtol=0, atol=1e-15)  # NaN where NaN
 
 
 @pytest.mark.parametrize("profile", PROFILES)

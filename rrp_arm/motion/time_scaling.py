@@ -63,7 +63,7 @@ def time_scalings(profile: str, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray
         UnknownNameError: The profile is not one of :data:`PROFILES`.
     """
     _check(profile)
-    inside = (tau >= 0.0) & (tau <= 1.0)
+    held = (tau < 0.0) | (tau > 1.0)  # NaN is neither, and stays NaN, as in time_scaling
     # s(0) = 0 and s(1) = 1 exactly, so clipping holds s still outside; its rates are zero there.
     s, ds, dds = _polynomial(profile, np.clip(tau, 0.0, 1.0))
-    return s, np.where(inside, ds, 0.0), np.where(inside, dds, 0.0)
+    return s, np.where(held, 0.0, ds), np.where(held, 0.0, dds)
