@@ -139,7 +139,8 @@ class _Recorder(Controller):
 
     def tabulate(self, times):
         super().tabulate(times)
-        self.announced.update(times.tolist())
+        if times is not None:  # None: the run is over
+            self.announced.update(times.tolist())
 
     def efforts(self, t, q, qd):
         self.asked.append(t)
@@ -162,6 +163,10 @@ def test_time_only_efforts_are_asked_once_per_stage_time_and_announced(setup):
     assert recorder.asked == expected
     assert set(recorder.asked) <= recorder.announced
     assert len(recorder.announced) == 2 * steps + 1
+    # The tables serve that run only: afterwards the plan is evaluated per call again.
+    assert recorder._table is None
+    for a, b in zip(recorder.reference(0.5), setup.plan.state(0.5), strict=True):
+        np.testing.assert_array_equal(a[:, 0], b)
 
 
 def test_bad_specs(setup):

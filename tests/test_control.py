@@ -121,6 +121,31 @@ def test_tabulated_references_and_feed_forward_are_the_computed_ones(setup, nomi
         )
 
 
+def test_time_may_be_a_numpy_scalar_and_init_need_not_call_the_base(setup, nominal):
+    q = np.zeros((3, 2))
+    for name in ("open-loop", "pd"):
+        ctl = make_controller(name, nominal, setup.plan)
+        expected = ctl.efforts(0.5, q, q)
+        np.testing.assert_array_equal(ctl.efforts(np.float64(0.5), q, q), expected)
+        np.testing.assert_array_equal(ctl.efforts(np.array(0.5), q, q), expected)
+        ctl.tabulate(np.array([0.0, 0.5]))
+        tabulated = ctl.efforts(0.5, q, q)  # the table's (numpy's rounding)
+        np.testing.assert_array_equal(ctl.efforts(np.array(0.5), q, q), tabulated)
+
+    class OwnInit(Controller):
+        name = "toy-own-init"
+
+        def __init__(self, nominal, plan):  # sets what it needs itself
+            self.nominal, self.plan = nominal, plan
+
+        def efforts(self, t, q, qd):
+            return self.nominal.gravity(np.repeat(self.reference(t)[0], q.shape[1], axis=1))
+
+    own = OwnInit(nominal, setup.plan)
+    np.testing.assert_array_equal(own.efforts(0.5, q, q)[:, 0], nominal.gravity(
+        np.array(setup.plan.state(0.5)[0])[:, None])[:, 0])  # fmt: skip
+
+
 def test_pd_gains_follow_the_inertia_at_the_start(setup, nominal):
     pd = make_controller("pd", nominal, setup.plan, Gains(omega_n=10.0, zeta=0.5))
     H = pin.crba(setup.arm.model, setup.arm.model.createData(), setup.samples.q[0])

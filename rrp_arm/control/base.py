@@ -78,21 +78,23 @@ class Controller(ABC):
     stateful: ClassVar[bool] = False
     """Whether its efforts depend on its past (an estimate updated at every sample): such a
     controller runs sampled only, never under [control] continuous."""
+    _table: PlanTable | None = None  # set by tabulate (a class default: a subclass's own
+    # __init__ need not call this one's)
 
     def __init__(self, nominal: ParallelDynamics, plan: StraightLinePlan, gains: Gains) -> None:
         self.nominal = nominal
         self.plan = plan
         self.gains = gains
-        self._table: PlanTable | None = None
 
-    def tabulate(self, times: np.ndarray) -> None:
+    def tabulate(self, times: np.ndarray | None) -> None:
         """Precompute what the efforts need at the times an integrator will ask for [s], (m,).
 
         The fixed-step integrator announces its stage times a chunk at a time; the plan's
         states there then come from one numpy pass (shared by the controllers of a batch)
         instead of one evaluation per call. At other times they are computed when asked.
+        None forgets the table (the integrator does at the end of a run).
         """
-        self._table = plan_table(self.plan, times)
+        self._table = None if times is None else plan_table(self.plan, times)
 
     def reset(self, n: int) -> None:  # noqa: B027 (an optional hook, not abstract)
         """Prepare for a run of ``n`` simulations (controllers with internal state size it)."""
@@ -121,7 +123,7 @@ class Controller(ABC):
         """(q_d, q̇_d, q̈_d) at time t, each of shape (3, 1) (broadcasts over a batch), read-only."""
         table = self._table
         if table is not None:
-            k = table.index.get(t)
+            k = table.index.get(float(t))
             if k is not None:
                 return table.q_d[k], table.qd_d[k], table.qdd_d[k]
         return _reference(self.plan, float(t))

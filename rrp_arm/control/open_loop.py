@@ -42,7 +42,7 @@ class OpenLoop(Controller):
         self._table_tau = np.empty((0, 3, 1))
         self._table_columns: dict[int, np.ndarray] = {}  # (m, 3, n) views, per batch size n
 
-    def tabulate(self, times: np.ndarray) -> None:
+    def tabulate(self, times: np.ndarray | None) -> None:
         """Tabulate the plan at these times [s] and, for the exact feed-forward, τ_ff there.
 
         τ_ff of the whole chunk is one batched RNEA of the nominal arm (the interpolated
@@ -50,6 +50,7 @@ class OpenLoop(Controller):
         """
         super().tabulate(times)
         self._table_index, self._table_columns = {}, {}
+        self._table_tau = np.empty((0, 3, 1))
         if self._table is not None and isinstance(self._source, FeedForward):
             q, qd, qdd = (np.ascontiguousarray(x.T) for x in self._table.states.transpose(1, 0, 2))
             self._table_tau = np.ascontiguousarray(self.nominal.rnea(q, qd, qdd).T)[:, :, None]
@@ -80,7 +81,7 @@ class OpenLoop(Controller):
     def efforts(self, t: float, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         """τ_ff(t) for every column, shape (3, n) (read-only)."""
         n = q.shape[1]
-        k = self._table_index.get(t)
+        k = self._table_index.get(float(t))
         if k is None:
             tau = self._at(float(t))
             return tau if n == 1 else np.repeat(tau, n, axis=1)

@@ -34,10 +34,9 @@ class PD(Controller):
         H_diag = np.diag(ArmDynamics(nominal.arm).mass_matrix(plan.state(0.0)[0]))
         self.kp = gains.kp * H_diag
         self.kd = gains.kd * H_diag
-        self._kp_column, self._kd_column = self.kp[:, None], self.kd[:, None]
 
     def efforts(self, t: float, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         """K_p e + K_d ė + G(q), shape (3, n)."""
         q_d, qd_d, _ = self.reference(t)
         gravity = self.nominal.gravity(q)
-        return self._kp_column * (q_d - q) + self._kd_column * (qd_d - qd) + gravity
+        return self.kp[:, None] * (q_d - q) + self.kd[:, None] * (qd_d - qd) + gravity

@@ -182,50 +182,54 @@ def integrate(
         return np.concatenate([vs, plant.aba(qs, vs, efforts(time_s, qs, vs))])
 
     start = time.perf_counter()
-    for j in range(steps + 1):
-        t_j = t0 + j * h
-        if j % TABLE_STEPS == 0:
-            stage_times = _stage_times(t0, h, j, min(j + TABLE_STEPS, steps))
-            for c, _ in controllers:
-                c.tabulate(stage_times)
-        if j % per_sample == 0:
-            for c, part in sampled:
-                held[:, part] = c.efforts(t_j, q[:, part], v[:, part])
-        tau1 = efforts(t_j, q, v)
-        if observe is not None and j % per_output == 0:
-            observe(j // per_output, q, v, tau1, alive)
-        if j == steps:
-            break
-        with np.errstate(invalid="ignore", over="ignore"):
-            k1 = np.concatenate([v, plant.aba(q, v, tau1)])
-            k2 = derivative(x + 0.5 * h * k1, t_j + 0.5 * h)
-            k3 = derivative(x + 0.5 * h * k2, t_j + 0.5 * h)
-            k4 = derivative(x + h * k3, t0 + (j + 1) * h)  # the next step's t_j, to the bit
-            x_new = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-            fine = everyone_alive and _all_within(x_new)  # its sum may overflow: no warning
-        if fine:
-            x = x_new
-        else:
+    try:
+        for j in range(steps + 1):
+            t_j = t0 + j * h
+            if j % TABLE_STEPS == 0:
+                stage_times = _stage_times(t0, h, j, min(j + TABLE_STEPS, steps))
+                for c, _ in controllers:
+                    c.tabulate(stage_times)
+            if j % per_sample == 0:
+                for c, part in sampled:
+                    held[:, part] = c.efforts(t_j, q[:, part], v[:, part])
+            tau1 = efforts(t_j, q, v)
+            if observe is not None and j % per_output == 0:
+                observe(j // per_output, q, v, tau1, alive)
+            if j == steps:
+                break
             with np.errstate(invalid="ignore", over="ignore"):
-                speed = np.sqrt(np.sum(x_new[3:] ** 2, axis=0))
-            finite = np.all(np.isfinite(x_new[:3]), axis=0) & np.isfinite(speed)
-            bad = alive & ~(finite & (speed <= QD_BLOWUP))
-            blowup[bad] = t_j + h
-            nonfinite |= bad & ~finite
-            alive &= ~bad
-            everyone_alive = False
-            x = np.where(alive, x_new, x)
-        q_prev = q
-        q, v = x[:3], x[3:]
-        pending = _first_crossing(violation, limit_index, q_prev, q, t_j, h, pending)
-        if progress is not None and (j + 1) % 200 == 0:
-            progress(j + 1, steps)
-        if not alive.any():  # every column frozen: the rest of the grid holds their last state
-            if observe is not None:
-                for k in range(j // per_output + 1, len(t)):
-                    observe(k, q, v, held, alive)
-            steps = j + 1
-            break
+                k1 = np.concatenate([v, plant.aba(q, v, tau1)])
+                k2 = derivative(x + 0.5 * h * k1, t_j + 0.5 * h)
+                k3 = derivative(x + 0.5 * h * k2, t_j + 0.5 * h)
+                k4 = derivative(x + h * k3, t0 + (j + 1) * h)  # the next step's t_j, to the bit
+                x_new = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+                fine = everyone_alive and _all_within(x_new)  # its sum may overflow: no warning
+            if fine:
+                x = x_new
+            else:
+                with np.errstate(invalid="ignore", over="ignore"):
+                    speed = np.sqrt(np.sum(x_new[3:] ** 2, axis=0))
+                finite = np.all(np.isfinite(x_new[:3]), axis=0) & np.isfinite(speed)
+                bad = alive & ~(finite & (speed <= QD_BLOWUP))
+                blowup[bad] = t0 + (j + 1) * h
+                nonfinite |= bad & ~finite
+                alive &= ~bad
+                everyone_alive = False
+                x = np.where(alive, x_new, x)
+            q_prev = q
+            q, v = x[:3], x[3:]
+            pending = _first_crossing(violation, limit_index, q_prev, q, t_j, h, pending)
+            if progress is not None and (j + 1) % 200 == 0:
+                progress(j + 1, steps)
+            if not alive.any():  # every column frozen: the rest of the grid holds their last state
+                if observe is not None:
+                    for k in range(j // per_output + 1, len(t)):
+                        observe(k, q, v, held, alive)
+                steps = j + 1
+                break
+    finally:  # the tables serve this run only: they must not outlive it
+        for c, _ in controllers:
+            c.tabulate(None)
     wall_s = time.perf_counter() - start
     if progress is not None:
         progress(steps, steps)
