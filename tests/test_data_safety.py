@@ -108,6 +108,21 @@ def test_force_refuses_an_output_the_user_changed(tmp_path):
     assert (out / "summary.json").read_text() == "edited by hand"
 
 
+def test_force_refuses_another_runs_outputs_naming_that_run(tmp_path):
+    # A report's sweep/ is the report's (its manifest lists the files): a sweep run into it
+    # with --force must leave them, and say whose they are.
+    out = tmp_path / "out"
+    write_run(out, {"summary.json": "report", "sweep/M.csv": "report's sweep"})
+    (out / "sweep").joinpath("mine.txt").write_text("mine")
+    with pytest.raises(OutputError, match=f"belongs to the rrp-arm output {out} "):
+        write_run(out / "sweep", {"M.csv": "another sweep"})
+    assert tree(out) == {"summary.json": "report", "sweep/M.csv": "report's sweep",
+                         "sweep/mine.txt": "mine"}  # fmt: skip
+    # A file no output lists is still the user's, whatever the folders around it hold.
+    with pytest.raises(OutputError, match="did not write \\(or changed since\\)"):
+        write_run(out / "sweep", {"mine.txt": "another sweep"})
+
+
 @pytest.mark.parametrize("step", range(1, 9))
 def test_a_commit_interrupted_at_any_step_recovers_whole(tmp_path, monkeypatch, step):
     out = tmp_path / "out"

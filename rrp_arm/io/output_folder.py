@@ -265,7 +265,21 @@ def _check_target(root: Path, rel: str, ours: set[str]) -> None:
     if target.is_dir() and not target.is_symlink():
         raise OutputError(target, "a folder stands where rrp-arm writes a file")
     if (target.exists() or target.is_symlink()) and rel not in ours:
+        owner = _owner(root, target)
+        if owner is not None:  # e.g. a report's sweep/: that run's, not this one's
+            raise OutputError(target, f"it belongs to the rrp-arm output {owner} (listed in its "
+                              "manifest); write this run elsewhere (--out)")  # fmt: skip
         raise OutputError(target, "a file rrp-arm did not write (or changed since) is in the way")
+
+
+def _owner(root: Path, path: Path) -> Path | None:
+    """An output folder above ``root`` whose manifest lists ``path``, unchanged, if any."""
+    for folder in root.parents:
+        with contextlib.suppress(OutputError):  # an unreadable record claims nothing
+            files = _read_json(folder / INTERNAL / "manifest.json", MANIFEST) or {"files": {}}
+            if files["files"].get(path.relative_to(folder).as_posix()) == _identity(path):
+                return folder
+    return None
 
 
 def _roll_forward(root: Path, journal: dict[str, Any]) -> None:
