@@ -275,7 +275,7 @@ def _check_target(root: Path, rel: str, ours: set[str]) -> None:
 def _owner(root: Path, path: Path) -> Path | None:
     """An output folder above ``root`` whose manifest lists ``path``, unchanged, if any."""
     for folder in root.parents:
-        with contextlib.suppress(OutputError):  # an unreadable record claims nothing
+        with contextlib.suppress(OSError):  # an unreadable record (OutputError) claims nothing
             files = _read_json(folder / INTERNAL / "manifest.json", MANIFEST) or {"files": {}}
             if files["files"].get(path.relative_to(folder).as_posix()) == _identity(path):
                 return folder
