@@ -139,8 +139,7 @@ class _Recorder(Controller):
 
     def tabulate(self, times):
         super().tabulate(times)
-        if times is not None:  # None: the run is over
-            self.announced.update(times.tolist())
+        self.announced.update(times.tolist())
 
     def efforts(self, t, q, qd):
         self.asked.append(t)
@@ -153,9 +152,10 @@ def test_time_only_efforts_are_asked_once_per_stage_time_and_announced(setup):
     # announced first (through chunks of TABLE_STEPS steps), so tables are never missed.
     recorder = _Recorder(ParallelDynamics(setup.arm), setup.plan, setup.config.control.gains)
     t = setup.samples.t[: TABLE_STEPS + 301]  # two chunks
-    plant = PayloadForest(setup.arm, [0.5])
-    q0, qd0 = setup.samples.q[0][:, None], np.zeros((3, 1))
-    integrate(plant, [(recorder, np.array([0]))], q0, qd0, t, 1e-3)
+    open_loop = make_controller("open-loop", recorder.nominal, setup.plan)
+    plant = PayloadForest(setup.arm, [0.5, 0.5])
+    q0, qd0 = np.repeat(setup.samples.q[0][:, None], 2, axis=1), np.zeros((3, 2))
+    integrate(plant, [(recorder, np.array([0])), (open_loop, np.array([1]))], q0, qd0, t, 1e-3)
     steps = len(t) - 1
     expected = [0.0]
     for j in range(steps):
@@ -164,7 +164,8 @@ def test_time_only_efforts_are_asked_once_per_stage_time_and_announced(setup):
     assert set(recorder.asked) <= recorder.announced
     assert len(recorder.announced) == 2 * steps + 1
     # The tables serve that run only: afterwards the plan is evaluated per call again.
-    assert recorder._table is None
+    assert recorder._table is None and open_loop._table is None
+    assert not open_loop._table_index and len(open_loop._table_tau) == 0
     for a, b in zip(recorder.reference(0.5), setup.plan.state(0.5), strict=True):
         np.testing.assert_array_equal(a[:, 0], b)
 

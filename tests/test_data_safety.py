@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import json
 import os
+import signal
 import stat
 import sys
 from pathlib import Path
@@ -15,7 +16,7 @@ import pytest
 
 from rrp_arm.app.cli import main
 from rrp_arm.exceptions import OutputError
-from rrp_arm.io import output_folder
+from rrp_arm.io import output_folder, records
 from rrp_arm.io.atomic import write_output_file
 from rrp_arm.io.output_folder import INTERNAL, OutputFolder, recover
 
@@ -121,6 +122,52 @@ def test_force_refuses_another_runs_outputs_naming_that_run(tmp_path):
     # A file no output lists is still the user's, whatever the folders around it hold.
     with pytest.raises(OutputError, match="did not write \\(or changed since\\)"):
         write_run(out / "sweep", {"mine.txt": "another sweep"})
+
+
+def test_force_names_an_output_inside_the_folder_too(tmp_path):
+    # The reverse case: a sweep written on its own into out/sweep, then a report over out.
+    out = tmp_path / "out"
+    write_run(out, {"summary.json": "report"})
+    write_run(out / "sweep", {"M.csv": "a sweep of its own"}, force=False)
+    with pytest.raises(OutputError, match=f"belongs to the rrp-arm output {out / 'sweep'} "):
+        write_run(out, {"summary.json": "report again", "sweep/M.csv": "the report's sweep"})
+    assert tree(out) == {"summary.json": "report", "sweep/M.csv": "a sweep of its own"}
+
+
+@pytest.mark.parametrize("record", ["fifo", "device", "too large", "nested too deep", "folder"])
+def test_records_of_folders_around_claim_nothing_and_never_hang(tmp_path, monkeypatch, record):
+    # The owner of a file in the way is looked up in manifests others may have planted: each
+    # of these must be passed over quickly (a FIFO opened for reading would block forever).
+    manifest = tmp_path / INTERNAL / "manifest.json"
+    manifest.parent.mkdir()
+    monkeypatch.setattr(records, "MAX_RECORD_BYTES", 1000)
+    if record == "fifo":
+        os.mkfifo(manifest)
+    elif record == "device":
+        manifest.symlink_to("/dev/zero")
+    elif record == "too large":
+        manifest.write_text(json.dumps({"files": {"out/summary.json": [0, 0, 0]}, "folders": [],
+                                        "padding": "x" * 2000}))  # fmt: skip
+    elif record == "nested too deep":
+        manifest.write_text("[" * 100_000 + "]" * 100_000)
+    else:
+        manifest.mkdir()
+    out = tmp_path / "out"
+    write_run(out, {"summary.json": "old"})
+    (out / "summary.json").write_text("edited by hand")
+
+    def hung(*_):
+        raise TimeoutError("the lookup hung")
+
+    previous = signal.signal(signal.SIGALRM, hung)
+    signal.alarm(20)
+    try:
+        with pytest.raises(OutputError, match="did not write \\(or changed since\\)"):
+            write_run(out, {"summary.json": "new"})
+    finally:
+        signal.alarm(0)
+        signal.signal(signal.SIGALRM, previous)
+    assert (out / "summary.json").read_text() == "edited by hand"
 
 
 @pytest.mark.parametrize("step", range(1, 9))

@@ -86,15 +86,18 @@ class Controller(ABC):
         self.plan = plan
         self.gains = gains
 
-    def tabulate(self, times: np.ndarray | None) -> None:
+    def tabulate(self, times: np.ndarray) -> None:
         """Precompute what the efforts need at the times an integrator will ask for [s], (m,).
 
         The fixed-step integrator announces its stage times a chunk at a time; the plan's
         states there then come from one numpy pass (shared by the controllers of a batch)
         instead of one evaluation per call. At other times they are computed when asked.
-        None forgets the table (the integrator does at the end of a run).
         """
-        self._table = None if times is None else plan_table(self.plan, times)
+        self._table = plan_table(self.plan, times)
+
+    def forget_tables(self) -> None:
+        """Drop what :meth:`tabulate` made (the integrator does when a run ends, however)."""
+        self._table = None
 
     def reset(self, n: int) -> None:  # noqa: B027 (an optional hook, not abstract)
         """Prepare for a run of ``n`` simulations (controllers with internal state size it)."""

@@ -42,20 +42,28 @@ class OpenLoop(Controller):
         self._table_tau = np.empty((0, 3, 1))
         self._table_columns: dict[int, np.ndarray] = {}  # (m, 3, n) views, per batch size n
 
-    def tabulate(self, times: np.ndarray | None) -> None:
+    def tabulate(self, times: np.ndarray) -> None:
         """Tabulate the plan at these times [s] and, for the exact feed-forward, τ_ff there.
 
         τ_ff of the whole chunk is one batched RNEA of the nominal arm (the interpolated
         feed-forward is computed when asked).
         """
         super().tabulate(times)
-        self._table_index, self._table_columns = {}, {}
-        self._table_tau = np.empty((0, 3, 1))
+        self._forget_efforts()
         if self._table is not None and isinstance(self._source, FeedForward):
             q, qd, qdd = (np.ascontiguousarray(x.T) for x in self._table.states.transpose(1, 0, 2))
             self._table_tau = np.ascontiguousarray(self.nominal.rnea(q, qd, qdd).T)[:, :, None]
             self._table_tau.setflags(write=False)
             self._table_index = self._table.index
+
+    def forget_tables(self) -> None:
+        """Drop the plan's table and the efforts tabulated from it."""
+        super().forget_tables()
+        self._forget_efforts()
+
+    def _forget_efforts(self) -> None:
+        self._table_index, self._table_columns = {}, {}
+        self._table_tau = np.empty((0, 3, 1))
 
     @classmethod
     def interpolated(

@@ -22,7 +22,6 @@ from __future__ import annotations
 import contextlib
 import errno
 import fcntl
-import json
 import os
 import shutil
 import signal
@@ -31,52 +30,11 @@ from typing import Any
 
 from rrp_arm._process import pending_signal
 from rrp_arm.exceptions import Interrupted, OutputError
+from rrp_arm.io.records import read_record, write_record
 
 INTERNAL = ".rrp-arm"
 """rrp-arm's own folder inside an output folder (lock, manifest, journal, staging)."""
 _SIGNALS = {signal.SIGINT, signal.SIGTERM, signal.SIGHUP}
-
-
-def _write_json(path: Path, document: dict[str, Any]) -> None:
-    """Write JSON durably and atomically: a temporary file, fsync, rename, fsync the folder."""
-    tmp = path.with_name(path.name + ".tmp")
-    with tmp.open("w", encoding="utf-8") as fh:
-        json.dump(document, fh, indent=1)
-        fh.flush()
-        os.fsync(fh.fileno())
-    tmp.replace(path)
-    fd = os.open(path.parent, os.O_RDONLY)
-    try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)
-
-
-def _read_json(path: Path, shape: dict[str, type]) -> dict[str, Any] | None:
-    """Read one of rrp-arm's records, refusing one that is not as rrp-arm writes it."""
-    try:
-        document = json.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        return None
-    except (OSError, ValueError) as exc:
-        raise OutputError(path, f"rrp-arm's record is unreadable ({exc}); remove it") from None
-    ok = isinstance(document, dict) and all(
-        isinstance(document.get(k), v) for k, v in shape.items()
-    )
-    if ok:
-        names = [*document["new" if "new" in shape else "files"], *document["folders"]]
-        if "old" in shape:
-            names += list(document["old"])
-        ok = all(isinstance(n, str) and _relative(n) for n in names)
-    if not ok:
-        raise OutputError(path, "rrp-arm's record is not as rrp-arm writes it; remove it")
-    return document
-
-
-def _relative(name: str) -> bool:
-    """Whether a recorded name is a plain path below the output folder (no '..', not absolute)."""
-    parts = Path(name).parts
-    return bool(parts) and not Path(name).is_absolute() and ".." not in parts
 
 
 MANIFEST: dict[str, type] = {"files": dict, "folders": list}
@@ -160,7 +118,7 @@ class OutputFolder:
                 raise OutputError(self.internal, "it is not rrp-arm's folder; move it away")
             self._lock()
             recover(self.path)
-            _read_json(self.internal / "manifest.json", MANIFEST)  # refused now, not at the end
+            read_record(self.internal / "manifest.json", MANIFEST)  # refused now, not at the end
             if not self.force and self._holds_anything():
                 raise OutputError(
                     self.path, "the folder exists (use --force to replace what a run writes)"
@@ -190,7 +148,7 @@ class OutputFolder:
         Raises:
             OutputError: A user's file or folder stands where an output must go (nothing moved).
         """
-        manifest = _read_json(self.internal / "manifest.json", MANIFEST)
+        manifest = read_record(self.internal / "manifest.json", MANIFEST)
         manifest = manifest or {"files": {}, "folders": []}
         # Only files still as rrp-arm wrote them, where it wrote them, are its own: one changed
         # since, or reached now through a link the user made, is the user's.
@@ -216,7 +174,7 @@ class OutputFolder:
             signum = pending_signal()
             if signum is not None:  # a signal whose exception Python swallowed: do not commit
                 raise Interrupted(signum)
-            _write_json(self.internal / "journal.json", journal)  # the commit point
+            write_record(self.internal / "journal.json", journal)  # the commit point
             self._committed = True
             _roll_forward(self.path, journal)
         finally:
@@ -265,18 +223,26 @@ def _check_target(root: Path, rel: str, ours: set[str]) -> None:
     if target.is_dir() and not target.is_symlink():
         raise OutputError(target, "a folder stands where rrp-arm writes a file")
     if (target.exists() or target.is_symlink()) and rel not in ours:
-        owner = _owner(root, target)
-        if owner is not None:  # e.g. a report's sweep/: that run's, not this one's
+        owner = _owner(root, rel)
+        if owner is not None:
             raise OutputError(target, f"it belongs to the rrp-arm output {owner} (listed in its "
                               "manifest); write this run elsewhere (--out)")  # fmt: skip
         raise OutputError(target, "a file rrp-arm did not write (or changed since) is in the way")
 
 
-def _owner(root: Path, path: Path) -> Path | None:
-    """An output folder above ``root`` whose manifest lists ``path``, unchanged, if any."""
-    for folder in root.parents:
-        with contextlib.suppress(OSError):  # an unreadable record (OutputError) claims nothing
-            files = _read_json(folder / INTERNAL / "manifest.json", MANIFEST) or {"files": {}}
+def _owner(root: Path, rel: str) -> Path | None:
+    """Another output folder whose manifest lists file ``rel`` of ``root``, unchanged, if any.
+
+    The candidates are the folders between ``root`` and the file (a sweep's output inside a
+    report's folder), then the nearest output folder holding ``root`` (a report's, around its
+    sweep/). An unreadable record claims nothing.
+    """
+    root = root.resolve()
+    path = root / rel
+    outer = next((f for f in root.parents if (f / INTERNAL).is_dir()), None)
+    for folder in [*(root / p for p in Path(rel).parents[:-1]), *([outer] if outer else [])]:
+        with contextlib.suppress(OSError):  # OutputError included
+            files = read_record(folder / INTERNAL / "manifest.json", MANIFEST) or {"files": {}}
             if files["files"].get(path.relative_to(folder).as_posix()) == _identity(path):
                 return folder
     return None
@@ -310,7 +276,7 @@ def _roll_forward(root: Path, journal: dict[str, Any]) -> None:
             with contextlib.suppress(OSError):
                 here.rmdir()
     folders = [f for f in journal["folders"] if (root / f).is_dir()]
-    _write_json(internal / "manifest.json", {"files": new, "folders": folders})
+    write_record(internal / "manifest.json", {"files": new, "folders": folders})
     (internal / "journal.json").unlink(missing_ok=True)
     shutil.rmtree(trash, ignore_errors=True)
 
@@ -318,7 +284,7 @@ def _roll_forward(root: Path, journal: dict[str, Any]) -> None:
 def recover(root: Path) -> None:
     """Complete an interrupted commit and remove an interrupted run's leftovers (under lock)."""
     internal = root / INTERNAL
-    journal = _read_json(internal / "journal.json", JOURNAL)
+    journal = read_record(internal / "journal.json", JOURNAL)
     if journal is not None:
         _roll_forward(root, journal)
     for leftover in ("stage", "trash"):

@@ -229,7 +229,7 @@ def integrate(
                 break
     finally:  # the tables serve this run only: they must not outlive it
         for c, _ in controllers:
-            c.tabulate(None)
+            c.forget_tables()
     wall_s = time.perf_counter() - start
     if progress is not None:
         progress(steps, steps)
