@@ -31,16 +31,16 @@ class OpenLoop(Controller):
 
     name = "open-loop"
     feedback = False
+    _table_index: dict[float, int]  # τ_ff's rows (empty: none tabulated)
+    _table_tau: np.ndarray  # (m, 3, 1), read-only
+    _table_columns: dict[int, np.ndarray]  # (m, 3, n) views of it, per batch size n
 
     def __init__(self, nominal: ParallelDynamics, plan: StraightLinePlan, gains: Gains) -> None:
         super().__init__(nominal, plan, gains)
         self._source: Callable[[float], np.ndarray] = FeedForward(nominal.arm, plan)
-        # A fixed-step integrator asks for t + h/2 twice per step, and a batch of any size asks
-        # for one time: one RNEA per distinct time.
+        # Off the table, one RNEA per distinct time: a batch of any size asks for one time.
         self._at = lru_cache(maxsize=8)(self._tau)
-        self._table_index: dict[float, int] = {}  # τ_ff's rows (empty: none tabulated)
-        self._table_tau = np.empty((0, 3, 1))
-        self._table_columns: dict[int, np.ndarray] = {}  # (m, 3, n) views, per batch size n
+        self._forget_efforts()
 
     def tabulate(self, times: np.ndarray) -> None:
         """Tabulate the plan at these times [s] and, for the exact feed-forward, τ_ff there.
