@@ -162,6 +162,7 @@ def _plan_table(plan: StraightLinePlan, key: bytes) -> PlanTable:
     times = np.frombuffer(key)
     states = np.stack(plan.joint(times), axis=1)  # (m, q/q̇/q̈, joint)
     states.setflags(write=False)
+    # Each row's three (3, 1) views made once: a lookup is then a list index per array.
     columns = states[:, :, :, None]
     return PlanTable(dict(zip(times.tolist(), range(len(times)), strict=True)), states,
                      *(list(columns[:, kind]) for kind in range(3)))  # fmt: skip
