@@ -11,9 +11,8 @@ from rrp_arm.app.cli import main
 from rrp_arm.arm import closed_form as cf
 from rrp_arm.arm.model import unit_payload, with_payload
 from rrp_arm.arm.parallel import ParallelDynamics
-from rrp_arm.control import Gains, make_controller
+from rrp_arm.control import make_controller
 from rrp_arm.exceptions import ParameterError, ShapeError
-from rrp_arm.sim.sampled import simulate_sampled
 from rrp_arm.study.batch import Spec, run_batch
 from rrp_arm.study.config import RunConfig, from_dict
 from rrp_arm.study.scenarios import prepare, run_scenario
@@ -94,9 +93,7 @@ def test_without_adaptation_it_keeps_the_nominal_payload(setup):
 
 def test_the_estimate_never_goes_negative(setup):
     # Far past the hold's margin the update overshoots: the projection stops it at 0.
-    ctl = make_controller("adaptive", ParallelDynamics(setup.arm), setup.plan, Gains(gamma=2e3))
-    sim = simulate_sampled(with_payload(setup.arm, 0.6), ctl, setup.samples.q[0],
-                           setup.samples.qd[0], setup.samples.t, 0.001)  # fmt: skip
+    (sim,) = run_batch(setup, [Spec("adaptive", 0.0, 0.6, gamma=2e3)], trajectories=True).runs
     M_hat = sim.estimates["M_hat"]
     assert M_hat.min() == 0.0 and np.all(M_hat >= 0.0)
 
@@ -105,11 +102,11 @@ def test_the_estimates_are_sized_by_reset(setup):
     ctl = make_controller("adaptive", ParallelDynamics(setup.arm), setup.plan)
     q = np.tile(setup.samples.q[0][:, None], (1, 3))
     with pytest.raises(ShapeError, match="reset"):
-        ctl.efforts(0.0, q, np.zeros_like(q))
+        ctl.efforts(0.0, q, np.zeros_like(q), setup.plan.reference(0.0))
     ctl.reset(3)
-    assert ctl.efforts(0.0, q, np.zeros_like(q)).shape == (3, 3)
+    assert ctl.efforts(0.0, q, np.zeros_like(q), setup.plan.reference(0.0)).shape == (3, 3)
     with pytest.raises(ParameterError, match="do not go back"):
-        ctl.efforts(-1.0, q, np.zeros_like(q))
+        ctl.efforts(-1.0, q, np.zeros_like(q), setup.plan.reference(-1.0))
 
 
 def test_continuous_feedback_is_refused(setup):

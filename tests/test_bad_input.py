@@ -17,7 +17,6 @@ from rrp_arm.arm.parallel import ParallelDynamics
 from rrp_arm.arm.parameters import ArmParameters
 from rrp_arm.control import make_controller
 from rrp_arm.motion.plan import StraightLinePlan
-from rrp_arm.sim.sampled import simulate_sampled
 from rrp_arm.sim.simulate import simulate
 
 UNWRITABLE = "/sys/rrp-arm-out"  # even root cannot create entries in sysfs
@@ -196,17 +195,21 @@ def test_output_path_that_is_a_file(capsys, tmp_path):
 
 
 def test_singular_mass_matrix_is_a_status_not_a_crash():
+    import dataclasses
+
+    from rrp_arm.study.batch import Spec, run_batch
+    from rrp_arm.study.config import RunConfig
+    from rrp_arm.study.scenarios import prepare
+
     arm = load_arm()
     for j in (1, 2, 3):  # massless bodies: ABA divides by zero
         arm.model.inertias[j] = pin.Inertia.Zero()
-    t = np.arange(101) * 1e-3
-    plan = StraightLinePlan(ArmParameters(), (0.35, 0.0, 0.5), (0.0, 0.35, 0.7))
-    pd = make_controller("pd", ParallelDynamics(load_arm()), plan)
-    continuous = simulate(arm, lambda t, q, qd: np.zeros(3), [0.1, 0.2, 0.2], np.zeros(3), t)
-    sampled = simulate_sampled(arm, pd, [0.1, 0.2, 0.2], np.zeros(3), t, 1e-3)
+    setup = dataclasses.replace(prepare(RunConfig().with_changes(plan={"T": 0.1})), arm=arm)
+    specs = [Spec("open-loop", 0.0, 0.5, continuous=True), Spec("pd", 0.0, 0.5)]
+    continuous, sampled = run_batch(setup, specs, trajectories=True).runs
     # The fixed-step engine finds it after its first step, solve_ivp at its first evaluation.
     for sim, t_found in ((continuous, "0.0000"), (sampled, "0.0010")):
-        assert sim.status.startswith(f"singular mass matrix at t = {t_found} s"), sim.status
+        assert sim.stop_reason.startswith(f"singular mass matrix at t = {t_found} s")
         assert np.all(np.isfinite(sim.q)) and np.all(np.isfinite(sim.tau))
         assert len(sim.t) == 1
 
@@ -237,20 +240,22 @@ def test_simulate_checks_its_arguments(kwargs, message):
     [
         ({"period": -1e-3}, "invalid parameter period=-0.001: expected a sample period > 0"),
         ({"period": 7e-4}, "expected a whole multiple or divisor of the output step 0.001 s"),
-        ({"t_grid": np.array([0.0, 0.001, 0.003])}, "expected a uniform output grid [s]"),
-        ({"q0": [0.0, 0.0]}, "expected q0 of shape (3,), got (2,)"),
+        ({"t": np.array([0.0, 0.001, 0.003])}, "expected a uniform output grid [s]"),
+        ({"q0": np.zeros((2, 1))}, "expected q0 of shape (3, 1), got (2, 1)"),
     ],
 )
-def test_simulate_sampled_checks_its_arguments(kwargs, message):
+def test_the_fixed_step_engine_checks_its_arguments(kwargs, message):
+    from rrp_arm.arm.parallel import PayloadPlant
     from rrp_arm.exceptions import RRPArmError
+    from rrp_arm.sim.fixed_step import integrate
 
     plan = StraightLinePlan(ArmParameters(), (0.35, 0.0, 0.5), (0.0, 0.35, 0.7))
     arm = load_arm()
     pd = make_controller("pd", ParallelDynamics(arm), plan)
-    args = {"q0": [0.0, -0.8, 0.2], "qd0": np.zeros(3), "t_grid": np.arange(11) * 1e-3,
-            "period": 1e-3} | kwargs  # fmt: skip
+    args = {"q0": np.array([[0.0], [-0.8], [0.2]]), "qd0": np.zeros((3, 1))}
+    args |= {"t": np.arange(11) * 1e-3, "period": 1e-3} | kwargs
     with pytest.raises(RRPArmError) as info:
-        simulate_sampled(arm, pd, **args)
+        integrate(PayloadPlant(arm, [0.5]), [(pd, np.array([0]))], plan, **args)
     assert message in str(info.value)
 
 

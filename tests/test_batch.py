@@ -8,24 +8,19 @@ import pytest
 from conftest import in_process
 from scipy.integrate import solve_ivp
 
-from rrp_arm.arm.forest import PayloadForest
-from rrp_arm.arm.parallel import ParallelDynamics
+from rrp_arm.arm.parallel import ParallelDynamics, PayloadPlant
 from rrp_arm.control import Controller, make_controller
 from rrp_arm.exceptions import ParameterError, PlanError, UnknownNameError
-from rrp_arm.motion.feedforward import FeedForward
-from rrp_arm.sim.fixed_step import TABLE_STEPS, integrate
+from rrp_arm.sim.fixed_step import CHUNK_STEPS, integrate
 from rrp_arm.sim.linearise import linearise
-from rrp_arm.sim.sampled import simulate_sampled
 from rrp_arm.sim.simulate import simulate
-from rrp_arm.study.batch import TIP_CHUNK, Spec, run_batch
+from rrp_arm.study.batch import Spec, run_batch, start_state
 from rrp_arm.study.config import RunConfig, from_dict
-from rrp_arm.study.scenarios import prepare, run_scenario, start_state
+from rrp_arm.study.scenarios import prepare, run_scenario
 from rrp_arm.study.sweep import run_sweeps
 
 CASES = {(0.0, 0.5): "nominal", (0.01, 0.5): "perturbed-start", (0.0, 0.6): "heavy-payload"}
-SMALL_SWEEP = {
-    "dz_count": 3, "M_count": 3, "map_dz_count": 3, "map_M_count": 3, "gamma_count": 3,
-}  # fmt: skip
+SMALL_SWEEP = {"dz_count": 3, "M_count": 3, "map_dz_count": 3, "map_M_count": 3, "gamma_count": 3}
 
 
 @pytest.fixture(scope="module")
@@ -61,7 +56,7 @@ def zoh_reference(setup, controller, q0, qd0, t, period):
     x = np.r_[q0, qd0]
     out = [x.copy()]
     for a, b in zip(t[:-1], t[1:], strict=True):
-        tau = controller.efforts(a, x[:3, None], x[3:, None])[:, 0]
+        tau = controller.efforts(a, x[:3, None], x[3:, None], setup.plan.reference(a))[:, 0]
 
         def rhs(_, s, tau=tau):
             import pinocchio as pin
@@ -76,12 +71,13 @@ def zoh_reference(setup, controller, q0, qd0, t, period):
 @pytest.mark.parametrize("name", ["computed-torque", "pd"])
 def test_sampled_runs_match_the_previous_integrator(setup, name):
     t = setup.samples.t[:501]  # 0.5 s: the transient of the perturbed start
-    q0, qd0 = start_state(setup, (0.0, 0.0, 0.01), "a test")
+    spec = Spec(name, 0.01, 0.5)
+    q0, qd0 = start_state(setup, spec)
     ctl = make_controller(name, ParallelDynamics(setup.arm), setup.plan)
     reference = zoh_reference(setup, ctl, q0, qd0, t, 1e-3)
-    sim = simulate_sampled(setup.arm, ctl, q0, qd0, t, 1e-3)
-    np.testing.assert_allclose(sim.q, reference[:, :3], rtol=0, atol=1e-11)
-    np.testing.assert_allclose(sim.qd, reference[:, 3:], rtol=0, atol=1e-9)
+    (sim,) = run_batch(setup, [spec], trajectories=True).runs
+    np.testing.assert_allclose(sim.q[:501], reference[:, :3], rtol=0, atol=1e-11)
+    np.testing.assert_allclose(sim.qd[:501], reference[:, 3:], rtol=0, atol=1e-9)
 
 
 def test_blow_up_is_frozen_and_reported():
@@ -96,7 +92,7 @@ def test_blow_up_is_frozen_and_reported():
     # From the freeze on, the column holds the error of its last sample (errors are computed
     # in chunks of samples; the freeze falls inside the first one).
     last = int(np.searchsorted(result.t, result.blowup_time[0])) - 1
-    assert 0 < last < TIP_CHUNK
+    assert 0 < last < 50
     held = result.ee_error_ratio[last:, 0]
     assert np.all(held == held[0]) and held[0] != result.ee_error_ratio[last - 1, 0]
     # The column beside it gets the same bits as alone.
@@ -105,16 +101,24 @@ def test_blow_up_is_frozen_and_reported():
 
 
 def test_huge_finite_positions_run_without_a_warning(setup):
-    # q of 1e308 is finite: the step's cheap check (a sum of q, which overflows here) must fall
-    # through to the exact test quietly, and the run go on from where it is.
-    ctl = make_controller("open-loop", ParallelDynamics(setup.arm), setup.plan,
-                          setup.config.control.gains)  # fmt: skip
-    q0 = setup.samples.q[0] + np.array([1e308, 1e308, 0.0])
+    # q of 1e308 is finite: the step's checks must not overflow with a warning, and the run go
+    # on from where it is.
+    ctl = make_controller("open-loop", ParallelDynamics(setup.arm), setup.plan)
+    q0 = setup.samples.q[0][:, None] + np.array([[1e308], [1e308], [0.0]])
+    t = setup.samples.t[:11]
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        sim = simulate_sampled(setup.arm, ctl, q0, np.zeros(3), setup.samples.t[:11], 1e-3)
-    assert sim.status == "completed"
-    assert sim.q[-1][0] == 1e308 and sim.q[-1][1] == 1e308
+        result = integrate(
+            PayloadPlant(setup.arm, [0.5]),
+            [(ctl, np.array([0]))],
+            setup.plan,
+            q0,
+            np.zeros((3, 1)),
+            t,
+            1e-3,
+            lambda k, q, *_: None,
+        )
+    assert np.isnan(result.blowup_time[0])
 
 
 def test_each_column_leaves_its_limits_when_it_would_alone(setup):
@@ -128,46 +132,39 @@ def test_each_column_leaves_its_limits_when_it_would_alone(setup):
 
 
 class _Recorder(Controller):
-    """Zero efforts, a function of time only; records the times it is asked and announced."""
+    """Zero efforts, a function of time only; records the times and references it is given."""
 
     name = "toy-recorder"
     feedback = False
 
     def __init__(self, *args):
         super().__init__(*args)
-        self.asked, self.announced = [], set()
+        self.asked = []
 
-    def tabulate(self, times):
-        super().tabulate(times)
-        self.announced.update(times.tolist())
-
-    def efforts(self, t, q, qd):
-        self.asked.append(t)
+    def efforts(self, t, q, qd, ref):
+        self.asked.append((t, ref))
         return np.zeros_like(q)
 
 
-def test_time_only_efforts_are_asked_once_per_stage_time_and_announced(setup):
+def test_feed_forward_is_asked_once_per_stage_time_with_the_plan_there(setup):
     # RK4 evaluates at t_j, t_j + h/2 (twice) and t_j + h, which is t_(j+1) to the bit: a
-    # controller without feedback is asked each distinct time once, and every time was
-    # announced first (through chunks of TABLE_STEPS steps), so tables are never missed.
+    # controller without feedback is asked each distinct time once, and handed the plan's
+    # state there, across the integrator's chunks of steps.
     recorder = _Recorder(ParallelDynamics(setup.arm), setup.plan, setup.config.control.gains)
-    t = setup.samples.t[: TABLE_STEPS + 301]  # two chunks
+    t = setup.samples.t[: CHUNK_STEPS + 301]  # two chunks
     open_loop = make_controller("open-loop", recorder.nominal, setup.plan)
-    plant = PayloadForest(setup.arm, [0.5, 0.5])
+    plant = PayloadPlant(setup.arm, [0.5, 0.5])
     q0, qd0 = np.repeat(setup.samples.q[0][:, None], 2, axis=1), np.zeros((3, 2))
-    integrate(plant, [(recorder, np.array([0])), (open_loop, np.array([1]))], q0, qd0, t, 1e-3)
+    controllers = [(recorder, np.array([0])), (open_loop, np.array([1]))]
+    integrate(plant, controllers, setup.plan, q0, qd0, t, 1e-3)
     steps = len(t) - 1
-    expected = [0.0]
-    for j in range(steps):
-        expected += [j * 1e-3 + 0.5e-3, (j + 1) * 1e-3]
-    assert recorder.asked == expected
-    assert set(recorder.asked) <= recorder.announced
-    assert len(recorder.announced) == 2 * steps + 1
-    # The tables serve that run only: afterwards the plan is evaluated per call again.
-    assert recorder._table is None and open_loop._table is None
-    assert not open_loop._table_index and len(open_loop._table_tau) == 0
-    for a, b in zip(recorder.reference(0.5), setup.plan.state(0.5), strict=True):
-        np.testing.assert_array_equal(a[:, 0], b)
+    times = [time for time, _ in recorder.asked]
+    # Each stage time once (the first of a chunk is the last of the one before, asked again).
+    distinct = np.arange(2 * steps + 1) * 0.5e-3
+    assert len(times) == len(distinct) + 1 and len(set(times)) == len(distinct)
+    np.testing.assert_allclose(sorted(set(times)), distinct, rtol=0, atol=1e-15)
+    for time, ref in recorder.asked[::97]:
+        np.testing.assert_array_equal(ref, setup.plan.reference(time))
 
 
 def test_bad_specs(setup):
@@ -181,7 +178,11 @@ def test_bad_specs(setup):
 
 def test_state_transition_matrix_matches_finite_differences(setup):
     lin = linearise(setup.arm, setup.plan, setup.samples)
-    ff = FeedForward(setup.arm, setup.plan)
+    ol = make_controller("open-loop", ParallelDynamics(setup.arm), setup.plan)
+
+    def ff(t, q, qd):
+        return ol.efforts(t, q[:, None], qd[:, None], setup.plan.reference(t))[:, 0]
+
     q0 = setup.samples.q[0]
     t = setup.samples.t[:501]  # to 0.5 s, where the growth (×280) keeps differences linear
     eps = 1e-6
@@ -216,8 +217,9 @@ def test_sweeps_are_the_same_on_one_or_several_processes():
     one, three = run_sweeps(setup, threads=1), run_sweeps(setup, threads=3)
     assert three.threads == 3
     assert one.gamma is not None and three.gamma is not None
-    np.testing.assert_array_equal(one.gamma.final_estimates["M_hat"],
-                                  three.gamma.final_estimates["M_hat"])  # fmt: skip
+    np.testing.assert_array_equal(
+        one.gamma.final_estimates["M_hat"], three.gamma.final_estimates["M_hat"]
+    )
     for key in ("dz", "M", "map", "gamma"):
         a, b = getattr(one, key), getattr(three, key)
         assert a.specs == b.specs
@@ -236,10 +238,14 @@ def test_sweep_grids_come_from_the_configuration():
     assert doc["controllers"]["computed-torque"]["worst_final_ee_error_ratio_M"] < 3e-3
     assert doc["controllers"]["open-loop"]["worst_final_ee_error_ratio_dz"] > 1.0
     assert set(sweeps.tables()) == {
-        "dz_open-loop.csv", "M_open-loop.csv", "dz_computed-torque.csv",
-        "M_computed-torque.csv", "map_open-loop.csv", "map_computed-torque.csv",
+        "dz_open-loop.csv",
+        "M_open-loop.csv",
+        "dz_computed-torque.csv",
+        "M_computed-torque.csv",
+        "map_open-loop.csv",
+        "map_computed-torque.csv",
         "linearisation.csv",
-    }  # fmt: skip
+    }
 
 
 def test_sweep_command_writes_tables_and_summary(tmp_path, capsys):
@@ -276,9 +282,12 @@ def _same_run(together, alone) -> None:
     assert a.estimates.keys() == b.estimates.keys()
     for name, history in a.estimates.items():
         np.testing.assert_array_equal(history, b.estimates[name])
-    assert (a.status, a.nfev, a.limit_violation_time, a.limit_violation) == (
-        b.status, b.nfev, b.limit_violation_time, b.limit_violation
-    )  # fmt: skip
+    assert (a.stop_reason, a.nfev, a.limit_violation_time, a.limit_violation) == (
+        b.stop_reason,
+        b.nfev,
+        b.limit_violation_time,
+        b.limit_violation,
+    )
     assert together.status == alone.status
 
 
@@ -293,8 +302,8 @@ def test_scenarios_run_together_move_as_each_alone(changes):
     from rrp_arm.study.scenarios import run_scenarios
 
     setup = prepare(from_dict(changes))
-    pairs = [(name, c) for name in ("perturbed-start", "heavy-payload")
-             for c in ("pd", "open-loop", "computed-torque", "adaptive")]  # fmt: skip
+    controllers = ("pd", "open-loop", "computed-torque", "adaptive")
+    pairs = [(name, c) for name in ("perturbed-start", "heavy-payload") for c in controllers]
     together = run_scenarios(setup, pairs)
     assert [(r.name, r.controller) for r in together] == pairs
     for (name, controller), result in zip(pairs, together, strict=True):

@@ -1,6 +1,5 @@
 """Controllers: their laws, the registry, and one interface for single and batched runs."""
 
-import itertools
 import json
 
 import numpy as np
@@ -10,9 +9,9 @@ import pytest
 from rrp_arm.app.cli import main
 from rrp_arm.arm.parallel import ParallelDynamics
 from rrp_arm.control import Controller, Gains, controller_names, make_controller, register
-from rrp_arm.control.base import plan_table
 from rrp_arm.control.registry import unregister
-from rrp_arm.exceptions import ParameterError, UnknownNameError
+from rrp_arm.exceptions import ParameterError, ShapeError, UnknownNameError
+from rrp_arm.sim.simulate import simulate
 from rrp_arm.study.batch import Spec, run_batch
 from rrp_arm.study.config import RunConfig, from_dict
 from rrp_arm.study.scenarios import prepare, run_scenario, run_scenarios
@@ -30,8 +29,11 @@ def nominal(setup):
 
 @pytest.fixture(scope="module")
 def runs(setup):
-    pairs = [(name, c) for name in ("perturbed-start", "heavy-payload")
-             for c in ("pd", "computed-torque")]  # fmt: skip
+    pairs = [
+        (name, c)
+        for name in ("perturbed-start", "heavy-payload")
+        for c in ("pd", "computed-torque")
+    ]
     return dict(zip(pairs, run_scenarios(setup, pairs), strict=True))  # together, as run does
 
 
@@ -72,78 +74,37 @@ def test_sampled_feedback_holds_the_efforts_between_instants(setup, nominal):
     # for the recorded state at that time.
     k = 700
     sim = r.simulation
-    np.testing.assert_allclose(
-        sim.tau[k], ct.efforts(sim.t[k], sim.q[k][:, None], sim.qd[k][:, None])[:, 0],
-        rtol=1e-12, atol=1e-12,
-    )  # fmt: skip
+    ref = setup.plan.reference(sim.t[k])
+    tau = ct.efforts(sim.t[k], sim.q[k][:, None], sim.qd[k][:, None], ref)[:, 0]
+    np.testing.assert_allclose(sim.tau[k], tau, rtol=1e-12, atol=1e-12)
 
 
 def test_controllers_work_on_batches(setup, nominal):
     rng = np.random.default_rng(0)
     q = setup.samples.q[300][:, None] + rng.normal(0, 0.01, (3, 5))
     qd = rng.normal(0, 0.1, (3, 5))
+    ref = setup.plan.reference(0.3)
     for name in controller_names():
         ctl = make_controller(name, nominal, setup.plan)
         ctl.reset(5)  # a controller with an estimate keeps one per column
-        batch = ctl.efforts(0.3, q, qd)
+        batch = ctl.efforts(0.3, q, qd, ref)
         assert batch.shape == (3, 5)
         for j in range(5):
             ctl.reset(1)
-            single = ctl.efforts(0.3, q[:, j : j + 1], qd[:, j : j + 1])
+            single = ctl.efforts(0.3, q[:, j : j + 1], qd[:, j : j + 1], ref)
             np.testing.assert_allclose(batch[:, j : j + 1], single, rtol=1e-13, atol=1e-12)
 
 
-def test_tabulated_references_and_feed_forward_are_the_computed_ones(setup, nominal):
-    # What the fixed-step integrator announces comes from one numpy pass and one batched RNEA;
-    # it must be what each call would compute (to numpy's rounding), other times unchanged.
-    times = np.linspace(0.0, 2.0, 801)
-    table = plan_table(setup.plan, times)
-    for (q, qd), name in itertools.product(
-        [(np.zeros((3, 1)), np.zeros((3, 1))), (np.full((3, 4), 0.2), np.full((3, 4), -0.1))],
-        ("open-loop", "computed-torque"),
-    ):
-        tabulated, fresh = (make_controller(name, nominal, setup.plan) for _ in range(2))
-        tabulated.tabulate(times)
-        for t in times[::40]:
-            for a, b in zip(tabulated.reference(t), fresh.reference(t), strict=True):
-                assert np.shares_memory(a, table.states)  # from the table, not recomputed
-                assert not a.flags.writeable
-                np.testing.assert_allclose(a, b, rtol=0, atol=1e-14)
-            efforts = tabulated.efforts(t, q, qd)
-            assert efforts.shape == q.shape
-            np.testing.assert_allclose(efforts, fresh.efforts(t, q, qd), rtol=1e-13, atol=1e-12)
-        off_grid = 0.3712
-        for a, b in zip(tabulated.reference(off_grid), fresh.reference(off_grid), strict=True):
-            assert not np.shares_memory(a, table.states)
-            np.testing.assert_array_equal(a, b)
-        np.testing.assert_array_equal(
-            tabulated.efforts(off_grid, q, qd), fresh.efforts(off_grid, q, qd)
-        )
-
-
-def test_time_may_be_a_numpy_scalar_and_init_need_not_call_the_base(setup, nominal):
+def test_time_may_be_a_numpy_scalar(setup, nominal):
     q = np.zeros((3, 2))
-    for name in ("open-loop", "pd"):
+    ref = setup.plan.reference(0.5)
+    for name in ("open-loop", "pd", "adaptive"):
         ctl = make_controller(name, nominal, setup.plan)
-        expected = ctl.efforts(0.5, q, q)
-        np.testing.assert_array_equal(ctl.efforts(np.float64(0.5), q, q), expected)
-        np.testing.assert_array_equal(ctl.efforts(np.array(0.5), q, q), expected)
-        ctl.tabulate(np.array([0.0, 0.5]))
-        tabulated = ctl.efforts(0.5, q, q)  # the table's (numpy's rounding)
-        np.testing.assert_array_equal(ctl.efforts(np.array(0.5), q, q), tabulated)
-
-    class OwnInit(Controller):
-        name = "toy-own-init"
-
-        def __init__(self, nominal, plan):  # sets what it needs itself
-            self.nominal, self.plan = nominal, plan
-
-        def efforts(self, t, q, qd):
-            return self.nominal.gravity(np.repeat(self.reference(t)[0], q.shape[1], axis=1))
-
-    own = OwnInit(nominal, setup.plan)
-    np.testing.assert_array_equal(own.efforts(0.5, q, q)[:, 0], nominal.gravity(
-        np.array(setup.plan.state(0.5)[0])[:, None])[:, 0])  # fmt: skip
+        ctl.reset(2)
+        expected = ctl.efforts(0.5, q, q, ref)
+        for t in (np.float64(0.5), np.array(0.5)):
+            ctl.reset(2)
+            np.testing.assert_array_equal(ctl.efforts(t, q, q, ref), expected)
 
 
 def test_pd_gains_follow_the_inertia_at_the_start(setup, nominal):
@@ -155,8 +116,9 @@ def test_pd_gains_follow_the_inertia_at_the_start(setup, nominal):
 
 def test_open_loop_ignores_the_state(setup, nominal):
     ol = make_controller("open-loop", nominal, setup.plan)
-    a = ol.efforts(0.8, np.zeros((3, 1)), np.zeros((3, 1)))
-    b = ol.efforts(0.8, np.ones((3, 2)), -np.ones((3, 2)))
+    ref = setup.plan.reference(0.8)
+    a = ol.efforts(0.8, np.zeros((3, 1)), np.zeros((3, 1)), ref)
+    b = ol.efforts(0.8, np.ones((3, 2)), -np.ones((3, 2)), ref)
     np.testing.assert_array_equal(np.repeat(a, 2, axis=1), b)
     assert not ol.feedback
 
@@ -172,7 +134,7 @@ def test_a_name_is_registered_once():
     class Impostor(Controller):
         name = "pd"
 
-        def efforts(self, t, q, qd):
+        def efforts(self, t, q, qd, ref):
             return np.zeros_like(q)
 
     with pytest.raises(ParameterError, match="a controller name not registered yet"):
@@ -184,9 +146,8 @@ class Hold(Controller):
 
     name = "toy-hold"
 
-    def efforts(self, t, q, qd):
-        q_d, _, _ = self.reference(t)
-        return self.nominal.gravity(np.repeat(q_d, q.shape[1], axis=1))
+    def efforts(self, t, q, qd, ref):
+        return self.nominal.gravity(np.repeat(ref[0], q.shape[1], axis=1))
 
 
 @pytest.fixture()
@@ -227,3 +188,24 @@ def test_an_unregistered_controller_is_an_error_not_zero_effort(setup):
         run_batch(setup, [Spec("toy-hold", 0.0, 0.5)])
     with pytest.raises(Exception, match="unknown controller 'toy-hold'"):
         from_dict({"sweep": {"controllers": ["toy-hold"]}})
+
+
+class WrongShape(Controller):
+    """A broken controller: efforts for two joints."""
+
+    name = "toy-wrong-shape"
+
+    def efforts(self, t, q, qd, ref):
+        return np.zeros((2, q.shape[1]))
+
+
+@pytest.mark.parametrize("continuous", [False, True], ids=["sampled", "continuous"])
+def test_efforts_of_the_wrong_shape_are_the_packages_error(setup, continuous):
+    register(WrongShape)
+    try:
+        with pytest.raises(ShapeError, match="efforts of controller 'toy-wrong-shape'"):
+            run_batch(setup, [Spec(WrongShape.name, 0.0, 0.5, continuous=continuous)])
+    finally:
+        unregister(WrongShape.name)
+    with pytest.raises(ShapeError, match=r"expected the efforts of shape \(3,\), got \(2,\)"):
+        simulate(setup.arm, lambda t, q, qd: np.zeros(2), np.zeros(3), np.zeros(3), [0.0, 0.1])

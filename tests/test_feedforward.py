@@ -4,12 +4,9 @@ import numpy as np
 import pytest
 
 from rrp_arm.arm import closed_form as cf
-from rrp_arm.motion.feedforward import (
-    FeedForward,
-    InterpolatedFeedForward,
-    joint_axis,
-    plan_dynamics,
-)
+from rrp_arm.arm.parallel import ParallelDynamics
+from rrp_arm.control import OpenLoop, make_controller
+from rrp_arm.motion.feedforward import joint_axis, plan_dynamics
 from rrp_arm.motion.plan import StraightLinePlan
 
 sp = pytest.importorskip("sympy")
@@ -40,18 +37,29 @@ def test_efforts_agree_with_the_closed_form(params, samples, along_plan):
     np.testing.assert_allclose(along_plan.tau, expected, rtol=1e-12, atol=1e-14)
 
 
+def feed_forward(controller, plan, t):
+    still = np.zeros((3, 1))
+    return controller.efforts(t, still, still, plan.reference(t))[:, 0]
+
+
 def test_exact_feed_forward_is_the_sampled_rnea(arm, plan, samples, along_plan):
-    ff = FeedForward(arm, plan)
+    ff = make_controller("open-loop", ParallelDynamics(arm), plan)
     for k in (0, 137, 1000, 2000):
-        np.testing.assert_allclose(ff(samples.t[k]), along_plan.tau[k], rtol=1e-14, atol=1e-14)
+        tau = feed_forward(ff, plan, samples.t[k])
+        np.testing.assert_allclose(tau, along_plan.tau[k], rtol=1e-14, atol=1e-14)
 
 
 def test_interpolated_feed_forward_is_exact_on_the_samples_only(samples, along_plan, arm, plan):
-    interp = InterpolatedFeedForward(samples.t, along_plan.tau)
-    np.testing.assert_allclose(interp(samples.t[500]), along_plan.tau[500], rtol=1e-15)
+    nominal = ParallelDynamics(arm)
+    interp = OpenLoop.interpolated(nominal, plan, samples.t, along_plan.tau)
+    tau = feed_forward(interp, plan, samples.t[500])
+    np.testing.assert_allclose(tau, along_plan.tau[500], rtol=1e-15)
     between = 0.5 * (samples.t[500] + samples.t[501])
-    gap = np.abs(interp(between) - FeedForward(arm, plan)(between)).max()
+    exact = feed_forward(make_controller("open-loop", nominal, plan), plan, between)
+    gap = np.abs(feed_forward(interp, plan, between) - exact).max()
     assert 0 < gap < 1e-5  # linear interpolation error, O(dt²)
+    # Held at the ends outside the samples.
+    np.testing.assert_array_equal(feed_forward(interp, plan, 5.0), along_plan.tau[-1])
 
 
 def test_joint_2_axis_is_the_declared_one(arm):
@@ -104,13 +112,3 @@ def test_reaction_is_not_trivially_zero(along_plan):
     # Along the axis it is a few tenths of a newton; the full force carries the weight.
     assert 0.3 < np.abs(along_plan.f2_axis).max() < 1.0
     assert np.linalg.norm(along_plan.wrench2[:, :3], axis=1).min() > 10.0
-
-
-def test_interpolated_efforts_are_np_interp_per_joint():
-    rng = np.random.default_rng(5)
-    t = np.sort(rng.uniform(0.0, 2.0, 300))
-    tau = rng.normal(0.0, 3.0, (300, 3))
-    feed = InterpolatedFeedForward(t, tau)
-    times = np.concatenate([rng.uniform(-0.5, 2.5, 2000), t])  # outside, inside, on the knots
-    expected = np.array([[np.interp(x, t, tau[:, k]) for k in range(3)] for x in times])
-    np.testing.assert_array_equal(np.array([feed(x) for x in times]), expected)

@@ -6,9 +6,9 @@ import pytest
 
 from rrp_arm.arm import closed_form as cf
 from rrp_arm.arm.kinematics import inverse_kinematics_unchecked
-from rrp_arm.exceptions import ParameterError, UnknownNameError
+from rrp_arm.exceptions import NonFiniteError, ParameterError, UnknownNameError
 from rrp_arm.motion.plan import PlanError, StraightLinePlan, time_scaling
-from rrp_arm.motion.time_scaling import PROFILES, time_scalings
+from rrp_arm.motion.time_scaling import PROFILES
 
 A = (0.35, 0.0, 0.50)
 B = (0.0, 0.35, 0.70)
@@ -62,9 +62,9 @@ def test_rest_at_both_ends(samples):
 @pytest.mark.parametrize("t", [0.05, 0.4, 0.77, 1.0, 1.5, 1.93])
 def test_rates_agree_with_central_differences(plan, t):
     h = 1e-5
-    q_plus, qd_plus, _ = plan.state(t + h)
-    q_minus, qd_minus, _ = plan.state(t - h)
-    _, qd, qdd = plan.state(t)
+    q_plus, qd_plus, _ = plan.joint(t + h)
+    q_minus, qd_minus, _ = plan.joint(t - h)
+    _, qd, qdd = plan.joint(t)
     np.testing.assert_allclose(qd, (np.subtract(q_plus, q_minus)) / (2 * h), rtol=0, atol=1e-9)
     np.testing.assert_allclose(qdd, (np.subtract(qd_plus, qd_minus)) / (2 * h), rtol=0, atol=1e-8)
 
@@ -81,7 +81,7 @@ def test_joint_accelerations_give_the_planned_tip_acceleration_in_pinocchio(arm,
     np.testing.assert_allclose(v.linear, samples.pd[k], rtol=0, atol=1e-14)
 
 
-def test_scalar_state_matches_the_vectorised_inverse_kinematics(params, samples):
+def test_joint_states_match_the_closed_form_inverse_kinematics(params, samples):
     np.testing.assert_allclose(
         inverse_kinematics_unchecked(params, samples.p), samples.q, rtol=0, atol=1e-15
     )
@@ -89,11 +89,11 @@ def test_scalar_state_matches_the_vectorised_inverse_kinematics(params, samples)
 
 def test_constant_outside_the_duration(plan):
     for t, end in ((-1.0, 0), (2.5, -1)):
-        q, qd, qdd = plan.state(t)
-        q_end, _, _ = plan.state(0.0 if end == 0 else 2.0)
+        q, qd, qdd = plan.joint(t)
+        q_end, _, _ = plan.joint(0.0 if end == 0 else 2.0)
         np.testing.assert_array_equal(q, q_end)
-        assert qd == (0.0, 0.0, 0.0)
-        assert qdd == (0.0, 0.0, 0.0)
+        np.testing.assert_array_equal(qd, 0.0)
+        np.testing.assert_array_equal(qdd, 0.0)
 
 
 def test_samples_are_read_only(samples):
@@ -115,25 +115,26 @@ def test_time_scaling_values(profile, tau, expected):
 
 
 @pytest.mark.parametrize("profile", PROFILES)
-def test_time_scalings_are_time_scaling_at_each_time(profile):
+def test_time_scaling_holds_outside_and_keeps_nan(profile):
     # Before, at, inside and after both ends: the cubic's acceleration is −6 at τ = 1, 0 past it.
-    tau = np.array([-1.0, -1e-12, 0.0, 0.25, 0.5, 0.999, 1.0, 1.0 + 1e-12, 3.0, np.nan])
-    expected = np.array([time_scaling(profile, x) for x in tau])
-    vectorised = np.array(time_scalings(profile, tau)).T
-    np.testing.assert_allclose(vectorised, expected, rtol=0, atol=1e-15)  # NaN where NaN
+    tau = np.array([-1.0, -1e-12, 0.0, 1.0, 1.0 + 1e-12, 3.0, np.nan])
+    end = time_scaling(profile, 1.0)
+    expected = [(0.0, 0.0, 0.0)] * 2 + [time_scaling(profile, 0.0), end, (1.0, 0.0, 0.0)]
+    expected = np.array([*expected, (1.0, 0.0, 0.0), (np.nan,) * 3], dtype=float)
+    np.testing.assert_allclose(np.array(time_scaling(profile, tau)).T, expected, atol=1e-15)
 
 
 @pytest.mark.parametrize("profile", PROFILES)
-def test_vectorised_joint_states_are_the_scalar_ones(params, profile):
-    # One formula for floats (math) and arrays (numpy): their sin, cos and atan2 may differ by
-    # an ulp or two, nothing more (q̈ reaches about 3).
+def test_reference_is_the_joint_states_as_columns(params, profile):
     plan = StraightLinePlan(params, A, B, T=2.0, profile=profile)
     t = np.concatenate([np.random.default_rng(3).uniform(-0.5, 2.5, 500), [0.0, 2.0]])
-    scalar = np.array([plan.state(x) for x in t])
-    for kind, vectorised in enumerate(plan.joint(t)):
-        assert vectorised.shape == (len(t), 3)
-        np.testing.assert_allclose(vectorised, scalar[:, kind], rtol=0, atol=1e-14)
-    assert np.abs(scalar[:, 2]).max() > 1.0
+    ref = plan.reference(t)
+    assert ref.shape == (len(t), 3, 3, 1) and not ref.flags.writeable
+    for kind, states in enumerate(plan.joint(t)):
+        np.testing.assert_array_equal(ref[:, kind, :, 0], states)
+    np.testing.assert_array_equal(plan.reference(t[7]), ref[7])
+    with pytest.raises(NonFiniteError, match="expected finite values in t"):
+        plan.joint(np.nan)
 
 
 def test_cubic_profile_rests_at_the_ends_but_jumps_in_acceleration(params):

@@ -99,11 +99,29 @@ def test_free_motion_conserves_energy(gravity):
 
 def test_blow_up_ends_cleanly_with_a_status():
     arm = load_arm()
-    sim = simulate(arm, lambda t, q, qd: np.array([0.0, 0.0, 1e5]), np.array([0.0, 0.0, 0.2]),
-                   np.zeros(3), T_GRID)  # fmt: skip
-    assert sim.status.startswith("blow-up at t = ")
-    assert f"|qd| > {QD_BLOWUP:g}" in sim.status
+    sim = simulate(
+        arm,
+        lambda t, q, qd: np.array([0.0, 0.0, 1e5]),
+        np.array([0.0, 0.0, 0.2]),
+        np.zeros(3),
+        T_GRID,
+    )
+    assert sim.stop_reason.startswith("blow-up at t = ")
+    assert f"|qd| > {QD_BLOWUP:g}" in sim.stop_reason
     assert not sim.completed
     assert len(sim.t) < len(T_GRID)
     assert np.all(np.isfinite(sim.q)) and np.all(np.isfinite(sim.qd))
     assert np.linalg.norm(sim.qd, axis=1).max() <= QD_BLOWUP
+
+
+@pytest.mark.parametrize(("key", "value"), [("atol", 1e-300), ("rtol", 1e-13)])
+def test_documented_tolerances_that_crashed_end_in_a_status(key, value):
+    # A solver that fails at its first step returned its outputs as plain lists.
+    import warnings
+
+    setup = prepare(RunConfig().with_changes(solver={key: value}))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no numpy warning reaches the user either
+        r = run_scenario(setup, "perturbed-start")
+    assert np.all(np.isfinite(r.simulation.q)) and len(r.simulation.t) >= 1
+    assert r.status in ("diverged", "tracked", "converged") or "at t = " in r.status

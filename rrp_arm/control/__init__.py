@@ -17,6 +17,7 @@ from rrp_arm.control.adaptive import Adaptive
 # isort: on
 from rrp_arm.control.registry import (
     check_controller,
+    controller_class,
     controller_names,
     make_controller,
     register,
@@ -31,6 +32,7 @@ __all__ = [
     "Gains",
     "OpenLoop",
     "check_controller",
+    "controller_class",
     "controller_names",
     "make_controller",
     "register",

@@ -57,7 +57,7 @@ class Adaptive(Controller):
         self.M_nominal = arm.payload_mass
         self.free = ParallelDynamics(with_payload(arm, 0.0), nominal.threads)
         self.unit = ParallelDynamics(unit_payload(arm), nominal.threads)
-        H_diag = np.diag(ArmDynamics(arm).mass_matrix(plan.state(0.0)[0]))
+        H_diag = np.diag(ArmDynamics(arm).mass_matrix(plan.joint(0.0)[0]))
         self.lam = gains.omega_n
         self.kd = gains.kd * H_diag
         self._kd_column = self.kd[:, None]
@@ -78,7 +78,7 @@ class Adaptive(Controller):
         """``{"M_hat": M̂}`` [kg], shape (n,): what the sample just taken used."""
         return {"M_hat": self.M_hat.copy()}
 
-    def efforts(self, t: float, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+    def efforts(self, t: float, q: np.ndarray, qd: np.ndarray, ref: np.ndarray) -> np.ndarray:
         """Y_0 + M̂ y_M − K_D s, shape (3, n); M̂ first advanced over the last period."""
         if q.shape[1] != self.M_hat.size:
             raise ShapeError("q (reset(n) sizes the estimates)", (3, self.M_hat.size), q.shape)
@@ -89,14 +89,13 @@ class Adaptive(Controller):
                     "t", t, f"sample times that do not go back (last {self._t_last:g} s)"
                 )
             self.M_hat = np.maximum(self.M_hat - self.gamma * elapsed * self._rate, 0.0)
-        q_d, qd_d, qdd_d = self.reference(t)
+        q_d, qd_d, qdd_d = ref
         q_err, qd_err = q - q_d, qd - qd_d
         qd_ref = qd_d - self.lam * q_err
         qdd_ref = qdd_d - self.lam * qd_err
         s = qd - qd_ref
-        halves = (0.5 * (qd + qd_ref), 0.5 * s)  # the same for both models
-        y_M = self.unit.passivity_terms(q, qd, qd_ref, qdd_ref, halves)
-        tau = self.free.passivity_terms(q, qd, qd_ref, qdd_ref, halves) + self.M_hat * y_M
+        y_M = self.unit.passivity_terms(q, qd, qd_ref, qdd_ref)
+        tau = self.free.passivity_terms(q, qd, qd_ref, qdd_ref) + self.M_hat * y_M
         self._t_last = t
         self._rate = (y_M * s).sum(axis=0)
         return tau - self._kd_column * s

@@ -19,8 +19,8 @@ class ComputedTorque(Controller):
 
     name = "computed-torque"
 
-    def efforts(self, t: float, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+    def efforts(self, t: float, q: np.ndarray, qd: np.ndarray, ref: np.ndarray) -> np.ndarray:
         """H(q)(q̈_d + K_d ė + K_p e) + C(q, q̇)q̇ + G(q), shape (3, n)."""
-        q_d, qd_d, qdd_d = self.reference(t)
+        q_d, qd_d, qdd_d = ref
         a_ref = qdd_d + self.gains.kd * (qd_d - qd) + self.gains.kp * (q_d - q)
         return self.nominal.rnea(q, qd, a_ref)

@@ -31,12 +31,12 @@ class PD(Controller):
 
     def __init__(self, nominal: ParallelDynamics, plan: StraightLinePlan, gains: Gains) -> None:
         super().__init__(nominal, plan, gains)
-        H_diag = np.diag(ArmDynamics(nominal.arm).mass_matrix(plan.state(0.0)[0]))
+        H_diag = np.diag(ArmDynamics(nominal.arm).mass_matrix(plan.joint(0.0)[0]))
         self.kp = gains.kp * H_diag
         self.kd = gains.kd * H_diag
 
-    def efforts(self, t: float, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+    def efforts(self, t: float, q: np.ndarray, qd: np.ndarray, ref: np.ndarray) -> np.ndarray:
         """K_p e + K_d ė + G(q), shape (3, n)."""
-        q_d, qd_d, _ = self.reference(t)
+        q_d, qd_d, _ = ref
         gravity = self.nominal.gravity(q)
         return self.kp[:, None] * (q_d - q) + self.kd[:, None] * (qd_d - qd) + gravity

@@ -44,9 +44,13 @@ def controller_names() -> tuple[str, ...]:
     return tuple(_REGISTRY)
 
 
-def sampled_only(name: str) -> bool:
-    """Whether a registered controller runs sampled only (it updates an estimate per sample)."""
-    return _REGISTRY[check_controller(name)].stateful
+def controller_class(name: str) -> type[Controller]:
+    """The class registered under ``name`` (its ``feedback`` and ``stateful`` flags).
+
+    Raises:
+        UnknownNameError: It is not registered.
+    """
+    return _REGISTRY[check_controller(name)]
 
 
 def check_controller(name: str) -> str:
@@ -77,5 +81,4 @@ def make_controller(
     Raises:
         UnknownNameError: The name is not registered.
     """
-    cls = _REGISTRY[check_controller(name)]
-    return cls(nominal, plan, gains if gains is not None else Gains())
+    return controller_class(name)(nominal, plan, gains if gains is not None else Gains())

@@ -6,7 +6,6 @@ exerts on link 2 at joint 2), both from one RNEA pass per sample.
 
 from __future__ import annotations
 
-import bisect
 from typing import NamedTuple
 
 import numpy as np
@@ -14,7 +13,7 @@ import pinocchio as pin
 
 from rrp_arm.arm.model import ArmModel
 from rrp_arm.arm.parameters import JOINT_NAMES
-from rrp_arm.motion.plan import PlanSamples, StraightLinePlan
+from rrp_arm.motion.plan import PlanSamples
 
 JOINT2 = JOINT_NAMES[1]
 
@@ -80,51 +79,3 @@ def plan_dynamics(arm: ArmModel, samples: PlanSamples) -> PlanDynamics:
         wrench2[k] = data.f[j2].vector  # (linear, angular)
     f2_axis = wrench2[:, :3] @ joint_axis(arm, JOINT2)
     return PlanDynamics(tau=tau, wrench2=wrench2, f2_axis=f2_axis)
-
-
-class FeedForward:
-    """τ_ff(t): the nominal model's RNEA at the plan's state at time t, exactly.
-
-    Called at every right-hand-side evaluation of the simulator, so it evaluates the plan in
-    closed form there instead of interpolating samples.
-
-    Args:
-        arm: The nominal arm (the one the torques are computed for).
-        plan: The plan.
-    """
-
-    def __init__(self, arm: ArmModel, plan: StraightLinePlan) -> None:
-        self.model = arm.model
-        self.data = arm.model.createData()
-        self.plan = plan
-
-    def __call__(self, t: float, *_state: np.ndarray) -> np.ndarray:
-        """Efforts at time t [N·m, N·m, N], shape (3,); a measured state is ignored."""
-        q, qd, qdd = self.plan.state(t)
-        return pin.rnea(self.model, self.data, np.array(q), np.array(qd), np.array(qdd))
-
-
-class InterpolatedFeedForward:
-    """The report's method: efforts sampled on the plan grid, linearly interpolated in time.
-
-    Args:
-        t: Sample times [s], shape (n,), increasing.
-        tau: Efforts at those times, shape (n, 3).
-    """
-
-    def __init__(self, t: np.ndarray, tau: np.ndarray) -> None:
-        self.t = np.asarray(t, dtype=float)
-        self.tau = np.asarray(tau, dtype=float)
-        # np.interp's own formula, slope (τ[j+1] − τ[j]) / (t[j+1] − t[j]), per joint at once: an
-        # integrator calls this 10⁵ times, and three np.interp calls cost eight times as much.
-        self._times = self.t.tolist()
-        self._slopes = np.diff(self.tau, axis=0) / np.diff(self.t)[:, None]
-
-    def __call__(self, t: float, *_state: np.ndarray) -> np.ndarray:
-        """Interpolated efforts at time t, shape (3,) (held at the ends outside the samples)."""
-        if t <= self._times[0]:
-            return self.tau[0].copy()
-        if t >= self._times[-1]:
-            return self.tau[-1].copy()
-        j = bisect.bisect_right(self._times, t) - 1
-        return self._slopes[j] * (t - self._times[j]) + self.tau[j]

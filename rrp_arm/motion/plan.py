@@ -10,9 +10,8 @@ follow from the closed-form inverse kinematics; the joint rates are exact, not f
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, NamedTuple, TypeVar
+from typing import NamedTuple
 
 import numpy as np
 import numpy.typing as npt
@@ -28,8 +27,8 @@ from rrp_arm.arm.kinematics import (
     singularity,
 )
 from rrp_arm.arm.parameters import Q_LOWER, Q_UPPER, ArmParameters
-from rrp_arm.exceptions import ParameterError, PlanError, UnknownNameError
-from rrp_arm.motion.time_scaling import PROFILES, time_scaling, time_scalings
+from rrp_arm.exceptions import NonFiniteError, ParameterError, PlanError, UnknownNameError
+from rrp_arm.motion.time_scaling import PROFILES, time_scaling
 
 MAX_GRID_STEPS = 100_000
 """Most output steps a plan is sampled at (100 s at 1 ms): its arrays stay under 20 MB and its
@@ -37,20 +36,6 @@ inverse dynamics take seconds."""
 
 # The path is checked against the joint limits at this many points, finer than any output grid.
 PATH_CHECK_POINTS = 20001
-
-X = TypeVar("X", float, np.ndarray)
-
-
-class _Functions(NamedTuple):
-    hypot: Callable[..., Any]
-    sqrt: Callable[..., Any]
-    atan2: Callable[..., Any]
-    cos: Callable[..., Any]
-    sin: Callable[..., Any]
-
-
-_SCALAR = _Functions(math.hypot, math.sqrt, math.atan2, math.cos, math.sin)
-_ARRAYS = _Functions(np.hypot, np.sqrt, np.arctan2, np.cos, np.sin)
 
 
 class PlanSamples(NamedTuple):
@@ -196,53 +181,48 @@ class StraightLinePlan:
         Returns:
             (p [m], ṗ [m/s], p̈ [m/s²]), each of shape ``t.shape + (3,)``.
         """
-        t = np.asarray(t, dtype=float)
-        scaling = np.array([time_scaling(self.profile, ti / self.T) for ti in t.ravel()])
-        s, ds, dds = (scaling[:, k].reshape(t.shape) for k in range(3))
+        s, ds, dds = time_scaling(self.profile, np.asarray(t, dtype=float) / self.T)
         delta = np.subtract(self.B, self.A)
         p = np.asarray(self.A) + s[..., None] * delta
         pd = (ds / self.T)[..., None] * delta
         pdd = (dds / self.T**2)[..., None] * delta
         return p, pd, pdd
 
-    def state(self, t: float) -> tuple[tuple[float, ...], tuple[float, ...], tuple[float, ...]]:
-        """Joint positions, velocities and accelerations at one time, in plain floats.
-
-        This is the continuous integrators' hot path (once per right-hand-side evaluation),
-        hence scalar ``math`` rather than numpy on tiny arrays.
-
-        Args:
-            t: Time [s]; the plan holds still outside [0, T].
-
-        Returns:
-            (q, q̇, q̈), each a 3-tuple [rad, rad, m] (and per s, per s²).
-        """
-        s, ds, dds = time_scaling(self.profile, t / self.T)
-        return self._joint_state(s, ds, dds, _SCALAR)
-
     def joint(self, t: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Joint positions, velocities and accelerations at times t, in numpy at once.
-
-        The operations of :meth:`state` on arrays: the same values, to numpy's rounding of
-        sin, cos and atan2 (within an ulp or two of ``math``'s).
+        """Joint positions, velocities and accelerations at times t (held still outside [0, T]).
 
         Args:
             t: Times [s], any shape.
 
         Returns:
-            (q, q̇, q̈), each of shape ``t.shape + (3,)``.
+            (q [rad, rad, m], q̇, q̈), each of shape ``t.shape + (3,)``.
+
+        Raises:
+            NonFiniteError: A time is NaN or infinite.
         """
         t = np.asarray(t, dtype=float)
-        s, ds, dds = time_scalings(self.profile, t / self.T)
-        q, qd, qdd = self._joint_state(s, ds, dds, _ARRAYS)
+        if not np.all(np.isfinite(t)):
+            raise NonFiniteError("t", t)
+        q, qd, qdd = self._joint_state(*time_scaling(self.profile, t / self.T))
         return np.stack(q, axis=-1), np.stack(qd, axis=-1), np.stack(qdd, axis=-1)
 
-    def _joint_state(
-        self, s: X, ds: X, dds: X, f: _Functions
-    ) -> tuple[tuple[X, X, X], tuple[X, X, X], tuple[X, X, X]]:
-        # The closed-form inverse kinematics and its rates, written once for floats and arrays:
-        # J_L = Rz(θ1) K with K = [[0, −b, −s2], [a, 0, 0], [0, a, c2]], det K = a r, where a is
-        # the tip's reach, b = z − l1 its height above joint 2 and r = d3 + l4.
+    def reference(self, t: npt.ArrayLike) -> np.ndarray:
+        """The plan's (q_d, q̇_d, q̈_d) at times t as controllers take it, read-only.
+
+        Args:
+            t: Times [s], any shape.
+
+        Returns:
+            Shape ``t.shape + (3, 3, 1)``: per time, the three states as (3, 1) columns.
+        """
+        states = np.stack(self.joint(t), axis=-2)[..., None]
+        states.setflags(write=False)
+        return states
+
+    def _joint_state(self, s: np.ndarray, ds: np.ndarray, dds: np.ndarray) -> tuple[tuple, ...]:
+        # The closed-form inverse kinematics and its rates: J_L = Rz(θ1) K with
+        # K = [[0, −b, −s2], [a, 0, 0], [0, a, c2]], det K = a r, where a is the tip's reach,
+        # b = z − l1 its height above joint 2 and r = d3 + l4.
         p = self.params
         T = self.T
         ax, ay, az = self.A
@@ -250,15 +230,15 @@ class StraightLinePlan:
         x, y, z = ax + s * dx, ay + s * dy, az + s * dz
         k1, k2 = ds / T, dds / T**2
         # Inverse kinematics (the report's branch: reach a > 0, r > 0).
-        a = f.hypot(x, y)
+        a = np.hypot(x, y)
         b = z - p.l1
-        r = f.sqrt(a * a + b * b - p.l2 * p.l2)
-        theta1 = math.atan2(ay, ax) + f.atan2(ax * y - ay * x, ax * x + ay * y)
-        theta2 = f.atan2(b, a) - f.atan2(r, p.l2)
+        r = np.sqrt(a * a + b * b - p.l2 * p.l2)
+        theta1 = math.atan2(ay, ax) + np.arctan2(ax * y - ay * x, ax * x + ay * y)
+        theta2 = np.arctan2(b, a) - np.arctan2(r, p.l2)
         c1, s1 = x / a, y / a
-        c2, s2 = f.cos(theta2), f.sin(theta2)
+        c2, s2 = np.cos(theta2), np.sin(theta2)
 
-        def solve(v1: X, v2: X, v3: X) -> tuple[X, X, X]:
+        def solve(v1: np.ndarray, v2: np.ndarray, v3: np.ndarray) -> tuple:
             u1 = c1 * v1 + s1 * v2  # R_z(θ1)ᵀ v
             u2 = -s1 * v1 + c1 * v2
             return u2 / a, -(c2 * u1 + s2 * v3) / r, (a * u1 + b * v3) / r

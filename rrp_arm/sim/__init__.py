@@ -3,6 +3,5 @@
 - ``result``: a simulated motion and the words for how a run ended;
 - ``simulate``: DOP853 (or the report's RK45) under efforts evaluated at every solver time;
 - ``fixed_step``: RK4 on a batch with sampled feedback held between samples;
-- ``sampled``: one run on the fixed-step engine (n = 1);
 - ``linearise``: Φ(t) of the open loop along the plan.
 """

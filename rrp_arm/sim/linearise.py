@@ -24,7 +24,6 @@ from scipy.integrate import solve_ivp
 
 from rrp_arm.arm import closed_form as cf
 from rrp_arm.arm.model import ArmModel
-from rrp_arm.motion.feedforward import FeedForward
 from rrp_arm.motion.plan import PlanSamples, StraightLinePlan
 
 
@@ -98,11 +97,11 @@ def linearise(
     """
     model = nominal.model
     data = model.createData()
-    ff = FeedForward(nominal, plan)
+    ff_data = model.createData()
 
     def rhs(t: float, flat: np.ndarray) -> np.ndarray:
-        q, qd, _ = plan.state(t)
-        A = state_matrix(model, data, np.array(q), np.array(qd), ff(t))
+        q, qd, qdd = plan.joint(t)
+        A = state_matrix(model, data, q, qd, pin.rnea(model, ff_data, q, qd, qdd))
         return (A @ flat.reshape(6, 6)).ravel()
 
     t = samples.t

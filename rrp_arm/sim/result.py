@@ -14,8 +14,6 @@ QD_BLOWUP = 1e3
 """Blow-up guard on ‖q̇‖ [rad/s, m/s mixed]: far above anything a 2 s motion of this arm reaches
 with bounded efforts; past it the run is reported as blown up rather than integrated on."""
 
-STATUS_COMPLETED = "completed"
-
 
 @dataclass(frozen=True)
 class SimulationResult:
@@ -26,7 +24,7 @@ class SimulationResult:
         q: Joint positions, shape (n, 3).
         qd: Joint velocities, shape (n, 3).
         tau: Efforts applied from those times on [N·m, N·m, N], shape (n, 3).
-        status: ``"completed"``, or why it stopped early (with the time).
+        stop_reason: Why it stopped before the end of the grid (with the time), or None.
         end_time: Time the integration reached [s].
         nfev: Right-hand-side (state-derivative) evaluations.
         wall_s: Wall time of the integration [s].
@@ -41,7 +39,7 @@ class SimulationResult:
     q: np.ndarray
     qd: np.ndarray
     tau: np.ndarray
-    status: str
+    stop_reason: str | None
     end_time: float
     nfev: int
     wall_s: float
@@ -52,7 +50,63 @@ class SimulationResult:
     @property
     def completed(self) -> bool:
         """Whether the integration reached the end of the grid."""
-        return self.status == STATUS_COMPLETED
+        return self.stop_reason is None
+
+
+def motion(
+    t: np.ndarray,
+    q: np.ndarray,
+    qd: np.ndarray,
+    tau: np.ndarray,
+    *,
+    stop_reason: str | None,
+    end_time: float,
+    nfev: int,
+    wall_s: float,
+    crossing: tuple[float, str] | None,
+    estimates: dict[str, np.ndarray] | None = None,
+) -> SimulationResult:
+    """A simulation's result from its samples up to where it stopped, never holding NaN.
+
+    Both integrators' motions are made here: a sample whose state or effort is not finite
+    ends the motion there (with its status); the first time out of the joint limits is kept
+    if it falls within the samples kept.
+
+    Args:
+        t: Times of the samples before the stop [s], shape (n,).
+        q: Joint positions there, shape (n, 3).
+        qd: Joint velocities, shape (n, 3).
+        tau: Efforts applied from there on, shape (n, 3).
+        stop_reason: Why the integration stopped before the end of the grid, or None.
+        end_time: Time the integration reached [s].
+        nfev: State-derivative evaluations.
+        wall_s: Wall time [s].
+        crossing: First time out of the joint limits [s] and which limit, or None.
+        estimates: The controller's estimates per sample, each of shape (n,).
+    """
+    n = len(t)
+    finite = np.all(np.isfinite(np.concatenate([q, qd, tau], axis=1)), axis=1)
+    if not finite.all():
+        first = int(np.argmin(finite))
+        n, end_time = max(first, 1), float(t[first])
+        state = np.concatenate([q[first], qd[first]])
+        what = "efforts" if np.all(np.isfinite(state)) else "state"
+        stop_reason = f"non-finite {what} at t = {end_time:.4f} s"
+    if crossing is not None and crossing[0] > t[n - 1] + 1e-12:
+        crossing = None
+    return SimulationResult(
+        t=t[:n].copy(),
+        q=q[:n].copy(),
+        qd=qd[:n].copy(),
+        tau=tau[:n].copy(),
+        stop_reason=stop_reason,
+        end_time=end_time,
+        nfev=nfev,
+        wall_s=wall_s,
+        limit_violation_time=None if crossing is None else crossing[0],
+        limit_violation=None if crossing is None else crossing[1],
+        estimates={name: values[:n].copy() for name, values in (estimates or {}).items()},
+    )
 
 
 def blowup_status(t: float) -> str:

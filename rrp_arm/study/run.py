@@ -13,8 +13,7 @@ from importlib.metadata import version
 from typing import Any
 
 from rrp_arm._version import __version__
-from rrp_arm.control import check_controller, controller_names
-from rrp_arm.control.registry import sampled_only
+from rrp_arm.control import check_controller, controller_class, controller_names
 from rrp_arm.study.config import RunConfig
 from rrp_arm.study.scenarios import ScenarioResult, Setup, check_scenarios, prepare, run_scenarios
 
@@ -82,7 +81,7 @@ def resolve_controllers(
         names = controller_names()
         if not continuous:
             return names
-        skipped = [name for name in names if sampled_only(name)]
+        skipped = [name for name in names if controller_class(name).stateful]
         if skipped:
             warnings.warn(
                 f"[control] continuous = true: {', '.join(skipped)} left out (sampled only)",
@@ -117,8 +116,7 @@ def run_study(
         PlanError: The plan or a start point is infeasible.
         ModelError: The URDF is unusable.
     """
-    names = tuple(config.scenarios) if names is None else tuple(names)
-    check_scenarios(config, names)
+    names = check_scenarios(config, tuple(config.scenarios) if names is None else names)
     controllers = resolve_controllers(tuple(controllers))
     setup = prepare(config, urdf)
     pairs = [(name, c) for name in names for c in controllers]

@@ -2,9 +2,9 @@
 
 The grids and controllers come from ``[sweep]`` (defaults: δz ∈ [−2, 2] cm in 41 values and
 M ∈ [0.3, 0.8] kg in 51 for every controller; a 21 × 21 map over (δz, M) for the open loop and
-computed torque), plus the open loop's linearisation along the plan. The three sweeps are one
-batch of :func:`rrp_arm.study.batch.run_batch`: the fixed cost of a step is shared by all their
-simulations, and the payloads of all three share the forests' calls.
+computed torque), plus the open loop's linearisation along the plan. The sweeps are one batch
+of :func:`rrp_arm.study.batch.run_batch`: the fixed cost of a step is shared by all their
+simulations, and the columns of one payload by all three.
 """
 
 from __future__ import annotations
@@ -71,8 +71,9 @@ class SweepResults:
         M_hat = g.final_estimates["M_hat"]
         M = self.config.gamma_M
         relative = np.abs(M_hat - M) / M if M > 0 else np.abs(M_hat)
-        return np.column_stack([[s.gamma for s in g.specs], g.final_error, g.max_error, M_hat,
-                                relative])  # fmt: skip
+        return np.column_stack(
+            [[s.gamma for s in g.specs], g.final_error, g.max_error, M_hat, relative]
+        )
 
     def gamma_margin(self, error: float = 1e-5, estimate: float = 0.01) -> dict[str, Any]:
         """The γ range that meets the targets, and the first γ past it that does not.
@@ -125,7 +126,7 @@ class SweepResults:
                 "M": len(self.M.specs),
                 "map": len(self.map.specs),
                 "gamma": 0 if self.gamma is None else len(self.gamma.specs),
-            },  # fmt: skip
+            },
             "wall_s": self.dz.wall_s,  # one batch for the three sweeps
             "threads": self.threads,
             "controllers": worst,
@@ -163,17 +164,28 @@ class SweepResults:
             cols = self.map.columns(controller)
             specs = [self.map.specs[i] for i in cols]
             rows = np.column_stack(
-                [[s.dz for s in specs], [s.M for s in specs], self.map.final_error[cols],
-                 self.map.max_error[cols]]
-            )  # fmt: skip
+                [
+                    [s.dz for s in specs],
+                    [s.M for s in specs],
+                    self.map.final_error[cols],
+                    self.map.max_error[cols],
+                ]
+            )
             tables[f"map_{controller}.csv"] = (
-                ("dz", "M", "final_ee_error_ratio", "max_ee_error_ratio"), rows,
-            )  # fmt: skip
+                ("dz", "M", "final_ee_error_ratio", "max_ee_error_ratio"),
+                rows,
+            )
         if self.gamma is not None:
             tables["gamma_adaptive.csv"] = (
-                ("gamma", "final_ee_error_ratio", "max_ee_error_ratio", "M_hat_final",
-                 "M_hat_relative_error"), self.gamma_table(),
-            )  # fmt: skip
+                (
+                    "gamma",
+                    "final_ee_error_ratio",
+                    "max_ee_error_ratio",
+                    "M_hat_final",
+                    "M_hat_relative_error",
+                ),
+                self.gamma_table(),
+            )
         if "open-loop" in self.config.controllers:
             tables["linearisation.csv"] = (
                 ("dz", "predicted_final_ee_error_ratio", "final_ee_error_ratio"),
@@ -207,8 +219,14 @@ class SweepResults:
 def _rows(result: BatchResult, key: str, controller: str) -> np.ndarray:
     cols = result.columns(controller)
     values = np.array([getattr(result.specs[i], key) for i in cols])
-    return np.column_stack([values, result.final_error[cols], result.max_error[cols],
-                            result.limit_violation_time[cols]])  # fmt: skip
+    return np.column_stack(
+        [
+            values,
+            result.final_error[cols],
+            result.max_error[cols],
+            result.limit_violation_time[cols],
+        ]
+    )
 
 
 def sweep_parts(c: SweepConfig, M0: float) -> tuple[list[Spec], ...]:
@@ -254,5 +272,14 @@ def run_sweeps(
         batch.take(int(a), int(b)) for a, b in zip(ends[:-1], ends[1:], strict=True)
     )
     lin = linearise(setup.arm, setup.plan, setup.samples)
-    return SweepResults(c, dz, M, plane, lin, setup.plan.length, threads,
-                        gamma if parts[3] else None, setup.config.control.gamma)  # fmt: skip
+    return SweepResults(
+        c,
+        dz,
+        M,
+        plane,
+        lin,
+        setup.plan.length,
+        threads,
+        gamma if parts[3] else None,
+        setup.config.control.gamma,
+    )

@@ -1,0 +1,262 @@
+"""One process's share of a batch: its columns on the two integrators, tip errors, motions.
+
+The fixed-step columns are integrated together (:func:`rrp_arm.sim.fixed_step.integrate`: each
+column moves as it would alone, to the bit); the continuous ones each with ``solve_ivp``
+(:func:`rrp_arm.sim.simulate.simulate`). :func:`tip_positions` is the one place tip positions
+come from, and :func:`rrp_arm.sim.result.motion` assembles every kept motion.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from rrp_arm.arm import closed_form as cf
+from rrp_arm.arm.kinematics import limit_violation
+from rrp_arm.arm.model import with_payload
+from rrp_arm.arm.parallel import ParallelDynamics, PayloadPlant
+from rrp_arm.control import OpenLoop, make_controller
+from rrp_arm.exceptions import ParameterError
+from rrp_arm.sim.fixed_step import FixedStepResult, checked_efforts, integrate, step_counts
+from rrp_arm.sim.result import (
+    SimulationResult,
+    blowup_status,
+    describe_limit,
+    failure_status,
+    motion,
+)
+from rrp_arm.sim.simulate import REPORT_METHOD, simulate
+from rrp_arm.study.setup import Setup
+
+
+@dataclass(frozen=True)
+class Spec:
+    """One simulation of a batch.
+
+    Attributes:
+        controller: A registered controller.
+        offset: Start offset of the tip from A, world frame [m]: three coordinates, or one
+            number for an offset along z. Non-zero starts at rest at IK(A + offset).
+        M: Payload of the simulated arm [kg].
+        gamma: Adaptation gain of an adaptive controller [kg²/J]; None: ``[control] gamma``.
+        continuous: Integrate with ``solve_ivp`` (the controller evaluated at every solver
+            time) instead of fixed-step RK4 with sampled feedback.
+        name: What the simulation is, for messages (a scenario's name).
+    """
+
+    controller: str
+    offset: tuple[float, float, float] | float
+    M: float
+    gamma: float | None = None
+    continuous: bool = False
+    name: str = ""
+
+    def __post_init__(self) -> None:
+        """Store the offset as three floats."""
+        offset = np.broadcast_to(np.asarray(self.offset, dtype=float), (3,)).copy()
+        if np.ndim(self.offset) == 0:
+            offset[:2] = 0.0
+        object.__setattr__(self, "offset", tuple(float(c) for c in offset))
+
+    @property
+    def dz(self) -> float:
+        """The offset along z [m]."""
+        return self.offset[2]  # type: ignore[index]
+
+
+def tip_positions(setup: Setup, q: np.ndarray) -> np.ndarray:
+    """Tip positions ``p_world_ee`` [m] of joint positions q, shape (3, ...) → (3, ...)."""
+    c1, s1, c2, s2 = np.cos(q[0]), np.sin(q[0]), np.cos(q[1]), np.sin(q[1])
+    return np.array(cf.ee_position_entries(setup.config.arm, c1, s1, c2, s2, q[2]))
+
+
+def run_share(
+    setup: Setup,
+    specs: list[Spec],
+    q0: np.ndarray,
+    qd0: np.ndarray,
+    trajectories: bool,
+    progress: Callable[[int, int], None] | None,
+) -> _Share:
+    """One process's columns, on single-threaded Pinocchio."""
+    n = len(specs)
+    share = _Share(setup, trajectories, n)
+    stepped = np.array([k for k, s in enumerate(specs) if not s.continuous], dtype=int)
+    if stepped.size:
+        share.evaluations = _fixed_step(
+            setup,
+            [specs[k] for k in stepped],
+            q0[:, stepped],
+            qd0[:, stepped],
+            stepped,
+            share,
+            progress,
+        )
+    for k, spec in enumerate(specs):
+        if spec.continuous:
+            share.store(k, _continuous(setup, spec, q0[:, k], qd0[:, k]))
+    return share
+
+
+class _Share:
+    """What one process computes for its k columns: errors (T, k), stop times (k,), ..."""
+
+    def __init__(self, setup: Setup, trajectories: bool, n: int) -> None:
+        self.setup, self.trajectories = setup, trajectories
+        self.error = np.empty((len(setup.samples.t), n))
+        self.blowup, self.violation = np.full(n, np.nan), np.full(n, np.nan)
+        self.estimates: dict[str, np.ndarray] = {}
+        self.runs: list | None = [None] * n if trajectories else None
+        self.evaluations = 0
+
+    def __getstate__(self) -> dict:
+        """Pickled back from a worker without the setup (the parent has it)."""
+        return {k: v for k, v in vars(self).items() if k != "setup"}
+
+    def store(self, k: int, sim: SimulationResult) -> None:
+        """Column k's motion: its tip error (held after it stopped), its run if kept."""
+        tips = tip_positions(self.setup, sim.q.T).T
+        error = error_ratio(self.setup, tips, self.setup.samples.p[: len(tips)])
+        self.error[: len(error), k], self.error[len(error) :, k] = error, error[-1]
+        self.blowup[k] = np.nan if sim.completed else sim.end_time
+        crossing = sim.limit_violation_time
+        self.violation[k] = np.nan if crossing is None else crossing
+        if self.runs is not None:
+            self.runs[k] = (sim, tips)
+
+
+def error_ratio(setup: Setup, p_world_ee: np.ndarray, p_planned: np.ndarray) -> np.ndarray:
+    """‖p − p_d‖ / ‖B − A‖ of tip positions (..., 3) against planned ones (broadcast)."""
+    return np.sqrt(np.sum((p_world_ee - p_planned) ** 2, axis=-1)) / setup.plan.length
+
+
+def _fixed_step(
+    setup: Setup,
+    specs: list[Spec],
+    q0: np.ndarray,
+    qd0: np.ndarray,
+    columns: np.ndarray,
+    share: _Share,
+    progress: Callable[[int, int], None] | None,
+) -> int:
+    """The share's fixed-step columns, integrated together; their results go to ``share``."""
+    nominal = ParallelDynamics(setup.arm)
+    gains = setup.config.control.gains
+    names = np.array([s.controller for s in specs])
+    controllers = []
+    for name in dict.fromkeys(names.tolist()):
+        cols = np.flatnonzero(names == name)
+        controller = make_controller(str(name), nominal, setup.plan, gains)
+        gammas = [specs[i].gamma for i in cols]
+        if any(g is not None for g in gammas):  # a γ sweep: one instance, a γ per column
+            controller.column_gains(np.array([gains.gamma if g is None else g for g in gammas]))
+        controllers.append((controller, cols))
+    t, m = setup.samples.t, len(specs)
+    error = np.empty((len(t), m))
+    kept = np.empty((3, len(t), m, 3)) if share.trajectories else None
+    history: dict[str, np.ndarray] = {}
+    final: dict[str, np.ndarray] = {}
+    estimating = [(c, cols) for c, cols in controllers if c.estimates()]
+
+    def observe(k: int, q: np.ndarray, v: np.ndarray, tau: np.ndarray, alive: np.ndarray) -> None:
+        if kept is not None:
+            kept[0, k], kept[1, k], kept[2, k] = q.T, v.T, tau.T
+        else:  # a frozen column holds the error of its last sample
+            e = error_ratio(setup, tip_positions(setup, q).T, setup.samples.p[k])
+            error[k] = e if alive.all() else np.where(alive, e, error[k - 1])
+        # An estimate as of the last sample at which its column moved, as a single run ends it.
+        for c, cols in estimating:
+            for name, value in c.estimates().items():
+                held = final.setdefault(name, np.full(m, np.nan))
+                held[cols] = np.where(alive[cols], value, held[cols])
+                if kept is not None:
+                    history.setdefault(name, np.full((len(t), m), np.nan))[k, cols] = value
+
+    plant = PayloadPlant(setup.arm, [s.M for s in specs])
+    period = setup.config.control.period
+    result = integrate(plant, controllers, setup.plan, q0, qd0, t, period, observe, progress)
+    share.blowup[columns], share.violation[columns] = (
+        result.blowup_time,
+        result.limit_violation_time,
+    )
+    for name, values in final.items():
+        share.estimates.setdefault(name, np.full(len(share.blowup), np.nan))[columns] = values
+    if kept is None:
+        share.error[:, columns] = error
+        return result.evaluations
+    h = step_counts(t, period)[0]
+    for controller, cols in controllers:
+        for c in cols:
+            estimates = {name: history[name][:, c] for name in controller.estimates()}
+            motion = (kept[0, :, c], kept[1, :, c], kept[2, :, c], estimates)
+            share.store(int(columns[c]), _stepped_run(setup, specs[c], result, int(c), h, *motion))
+    return result.evaluations
+
+
+def _stepped_run(
+    setup: Setup,
+    spec: Spec,
+    result: FixedStepResult,
+    c: int,
+    h: float,
+    q: np.ndarray,
+    qd: np.ndarray,
+    tau: np.ndarray,
+    estimates: dict[str, np.ndarray],
+) -> SimulationResult:
+    """Column c of a fixed-step batch as one motion, up to where it stopped."""
+    t = setup.samples.t
+    end, stop, end_time = len(t), None, float(t[-1])
+    nfev = result.evaluations
+    t_stop = float(result.blowup_time[c])
+    if not np.isnan(t_stop):
+        nfev = 4 * round((t_stop - float(t[0])) / h)  # the steps this column took
+        end, end_time = max(int(np.searchsorted(t, t_stop - 1e-12)), 1), t_stop
+        stop = blowup_status(t_stop)
+        if bool(result.nonfinite[c]):
+            stop = failure_status(with_payload(setup.arm, spec.M).model, t_stop, q[end - 1])
+    crossing = None
+    if not np.isnan(result.limit_violation_time[c]):
+        time_out = float(result.limit_violation_time[c])
+        described = limit_violation(q[0]) if time_out == 0.0 else None
+        crossing = (time_out, described or describe_limit(int(result.limit_index[c])))
+    return motion(
+        t[:end],
+        q[:end],
+        qd[:end],
+        tau[:end],
+        stop_reason=stop,
+        end_time=end_time,
+        nfev=nfev,
+        wall_s=result.wall_s / len(result.blowup_time),
+        crossing=crossing,
+        estimates={name: history[:end] for name, history in estimates.items()},
+    )
+
+
+def _continuous(setup: Setup, spec: Spec, q0: np.ndarray, qd0: np.ndarray) -> SimulationResult:
+    """A column in continuous time: the open loop, or feedback evaluated at every solver time."""
+    config, plan = setup.config, setup.plan
+    nominal = ParallelDynamics(setup.arm)
+    controller = make_controller(spec.controller, nominal, plan, config.control.gains)
+    if controller.stateful:
+        raise ParameterError(
+            "[control] continuous",
+            "true",
+            f"false for controller {spec.controller!r} (it updates an estimate at every sample)",
+        )
+    solver = config.solver
+    options: dict[str, Any] = {"rtol": solver.rtol, "atol": solver.atol}
+    if not controller.feedback and solver.torque_interp == "linear":
+        controller = OpenLoop.interpolated(nominal, plan, setup.samples.t, setup.dynamics.tau)
+        options = {"atol": solver.atol, **REPORT_METHOD}
+    arm = setup.arm if spec.M == setup.arm.payload_mass else with_payload(setup.arm, spec.M)
+
+    def tau(t: float, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        ref = plan.reference(t)
+        return checked_efforts(controller, t, q[:, None], qd[:, None], ref)[:, 0]
+
+    return simulate(arm, tau, q0, qd0, setup.samples.t, **options)
