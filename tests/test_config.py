@@ -3,6 +3,7 @@ from pathlib import Path
 
 import pytest
 
+from rrp_arm._validation import declared
 from rrp_arm.exceptions import ConfigError
 from rrp_arm.study.config import RunConfig, from_dict
 from rrp_arm.study.config_file import config_markdown, dump_toml, load_config
@@ -126,10 +127,10 @@ def test_a_file_defines_new_scenarios_and_keeps_the_defaults(tmp_path):
 
 def test_every_key_is_documented_in_the_schema_and_the_readme():
     lines = config_markdown()
-    keys = [(table, name) for table, schema in TABLES.items() for name in schema.model_fields]
+    keys = [(table, name) for table, schema in TABLES.items() for name in declared(schema)]
     assert len(lines) == 2 + len(keys)
     for table, schema in TABLES.items():
-        for name, field in schema.model_fields.items():
+        for name, field in declared(schema).items():
             assert field.description, f"[{table}] {name} has no description"
     readme = (REPO / "README.md").read_text(encoding="utf-8")
     block = readme.partition("<!-- config:start -->\n")[2].partition("\n<!-- config:end -->")[0]
@@ -143,3 +144,14 @@ def test_with_changes_validates_like_a_file():
         ConfigError, match=r"\[control\] zeta = -1: expected a finite number in \(0, 1000\]"
     ):
         RunConfig().with_changes(control={"zeta": -1})
+
+
+def test_with_changes_validates_only_the_tables_it_changes():
+    config = RunConfig()
+    changed = config.with_changes(solver={"torque_interp": "linear"}, scenarios={"mine": {}})
+    assert changed.solver.torque_interp == "linear" and changed.solver.rtol == config.solver.rtol
+    assert changed.sweep is config.sweep and changed.arm is config.arm  # kept as validated
+    assert list(changed.scenarios) == [*DEFAULT_SCENARIOS, "mine"]
+    # The checks across tables run again: this period does not fit the plan.
+    with pytest.raises(ConfigError, match=r"\[control\] invalid parameter period=0.0007"):
+        config.with_changes(control={"period": 0.0007})

@@ -1,9 +1,10 @@
-"""Hypothesis writes hostile configuration files; every one is accepted or refused in one line.
+"""Hostile configurations: each is accepted, or refused in one line with rrp-arm's own error.
 
-Random tables (the real ones and others), keys (real and not), types (numbers from 1e-320 to
-1e308, integers beyond any float, booleans, strings, arrays, nested tables) and magnitudes: the
-command line must answer exit 0, or exit 2 with one line on stderr and nothing on stdout; never
-a traceback, never exit 1 or 3.
+Hypothesis writes hostile files: random tables (the real ones and others), keys (real and not),
+types (numbers from 1e-320 to 1e308, integers beyond any float, booleans, strings, arrays, nested
+tables) and magnitudes. The command line must answer exit 0, or exit 2 with one line on stderr and
+nothing on stdout; never a traceback, never exit 1 or 3. The API, given hostile values, raises a
+ConfigError, ParameterError or UnknownNameError, never pydantic's, numpy's or Python's own.
 """
 
 from __future__ import annotations
@@ -11,14 +12,20 @@ from __future__ import annotations
 import tempfile
 from pathlib import Path
 
+import pytest
 import tomlkit
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from rrp_arm._validation import declared
 from rrp_arm.app.cli import main
+from rrp_arm.arm.parameters import ArmParameters
+from rrp_arm.exceptions import ConfigError, ParameterError, UnknownNameError
+from rrp_arm.study.config import RunConfig, from_dict
+from rrp_arm.study.config_file import load_config
 from rrp_arm.study.schema import TABLES
 
-REAL_KEYS = {name.split(".")[0]: list(schema.model_fields) for name, schema in TABLES.items()}
+REAL_KEYS = {name.split(".")[0]: list(declared(schema)) for name, schema in TABLES.items()}
 EXAMPLES = 300  # in every run of the suite, CI included
 
 magnitudes = st.sampled_from([0.0, 1e-320, 1e-300, 1e-12, 1e-3, 0.5, 1.0, 2.0, 1e3, 1e12,
@@ -118,3 +125,65 @@ def test_any_arm_is_checked_or_refused_in_one_line(capsys, arm):
     assert "Traceback" not in err and "internal error" not in err
     if code == 2:
         assert len(err.splitlines()) == 1, err
+
+
+# The public API's hostile classes: each refused with the package's own error, in one line.
+
+
+def _one_line(error: Exception) -> str:
+    assert "\n" not in str(error) and "pydantic" not in str(error), str(error)
+    return str(error)
+
+
+def test_run_config_with_a_table_that_is_not_a_table():
+    with pytest.raises(ConfigError) as info:
+        RunConfig(arm="x")
+    assert _one_line(info.value) == "<config>: [arm] must be a table"
+    with pytest.raises(ConfigError, match=r"unknown table \[bogus\]: expected one of arm, plan"):
+        RunConfig(bogus={})
+
+
+def test_load_config_of_something_not_a_path():
+    with pytest.raises(ConfigError) as info:
+        load_config(123)
+    assert _one_line(info.value) == "123: expected the path of a TOML file"
+
+
+def test_arm_parameters_with_an_integer_beyond_floats():
+    with pytest.raises(ParameterError) as info:
+        ArmParameters(l1=10**400)
+    assert _one_line(info.value).endswith("0: expected a finite number")
+    assert info.value.field == "l1"
+
+
+def test_scenario_payload_of_an_unknown_scenario():
+    with pytest.raises(UnknownNameError) as info:
+        RunConfig().scenario_payload("nope")
+    assert _one_line(info.value) == (
+        "unknown scenario 'nope': expected one of nominal, perturbed-start, heavy-payload"
+    )
+
+
+def test_a_plan_too_long_to_simulate_is_blamed_on_the_plan():
+    with pytest.raises(ConfigError) as info:
+        from_dict({"plan": {"T": 1e300, "dt": 1e299}})
+    assert _one_line(info.value).startswith("<config>: [plan] T = 1e+300: expected a motion that")
+    # A period too short for a sane plan is still the period's fault.
+    with pytest.raises(ConfigError, match=r"^<config>: \[control\] invalid parameter period"):
+        from_dict({"control": {"period": 1e-12}})
+
+
+@pytest.mark.parametrize(
+    ("scenarios", "first", "second"),
+    [
+        ({"NOMINAL": {}}, "nominal", "NOMINAL"),
+        ({"My-Case": {}, "my-case": {}}, "My-Case", "my-case"),
+    ],
+)
+def test_scenario_names_that_differ_only_in_case(scenarios, first, second):
+    with pytest.raises(ConfigError) as info:
+        from_dict({"scenarios": scenarios})
+    assert _one_line(info.value) == (
+        f"<config>: scenario names {first!r} and {second!r} differ only in case: expected names "
+        "that do not share an output folder on any file system"
+    )

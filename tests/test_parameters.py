@@ -4,7 +4,8 @@ import math
 import pytest
 
 from rrp_arm.arm.parameters import Q_LOWER, Q_UPPER, ArmParameters, rod_mass
-from rrp_arm.exceptions import ParameterError
+from rrp_arm.exceptions import ConfigError, ParameterError
+from rrp_arm.study.config import from_dict
 
 
 def test_rod_masses_match_the_report(params):
@@ -79,3 +80,29 @@ def test_replace_validates_and_rejects_unknown_fields(params):
         params.replace(mass=1)
     with pytest.raises(ParameterError, match="l1=-1"):
         params.replace(l1=-1)
+
+
+def test_hashable_and_equal_by_value(params):
+    # A cache key (with the plan): equal parameters hash alike.
+    assert ArmParameters() == params and hash(ArmParameters()) == hash(params)
+    assert {params: 1}[ArmParameters(M=0.5)] == 1
+    assert params.replace(M=0.6) != params
+
+
+@pytest.mark.parametrize(
+    ("field", "value", "message"),
+    [
+        ("l1", -0.4, "[arm] l1 = -0.4: expected a finite number > 0 [m]"),
+        ("rho", 0.0, "[arm] rho = 0.0: expected a finite number > 0 [kg/m^3]"),
+        ("l4", 0.7, "[arm] invalid parameter l4=0.7: expected a tip offset in [0, l=0.6] [m]"),
+        ("M", 1e308, "[arm] invalid parameter M=1e+308: expected a value whose weight moment"),
+    ],
+)
+def test_the_arm_table_is_this_declaration(field, value, message):
+    # One declaration: the [arm] table refuses what the class refuses, and builds the class.
+    with pytest.raises(ParameterError):
+        ArmParameters(**{field: value})
+    with pytest.raises(ConfigError) as info:
+        from_dict({"arm": {field: value}})
+    assert message in str(info.value)
+    assert from_dict({"arm": {"M": 0.6}}).arm == ArmParameters(M=0.6)

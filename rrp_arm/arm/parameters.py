@@ -6,14 +6,22 @@ assume the end effector sits ``l4 = 0.10 m`` beyond joint 3's slider along its a
 
 from __future__ import annotations
 
+import dataclasses
+import functools
 import math
 import sys
-from dataclasses import asdict, dataclass, fields
-from numbers import Real
+from typing import Annotated, Any, TypeVar
 
 import numpy as np
+from pydantic import ConfigDict, Strict, ValidationError, ValidationInfo, field_validator
+from pydantic.dataclasses import dataclass
+from pydantic_core import ErrorDetails
 
+from rrp_arm._validation import declared, expected, key
 from rrp_arm.exceptions import ParameterError
+
+Number = Annotated[float, Strict()]
+"""A real number: an int or a float, never a bool or a string (finite: see the models' config)."""
 
 JOINT_NAMES: tuple[str, str, str] = ("theta1", "theta2", "d3")
 """Names of the actuated joints, in the order of q [rad, rad, m]."""
@@ -50,9 +58,31 @@ def rod_mass(length: float, d: float, rho: float) -> float:
     return rho * length * math.pi * (d * d) / 4.0  # d * d: inf on overflow, not an exception
 
 
-@dataclass(frozen=True)
+_T = TypeVar("_T")
+
+
+def _raising_parameter_errors(cls: type[_T]) -> type[_T]:
+    """Make the validating ``__init__`` raise :class:`ParameterError`, not pydantic's error."""
+    validate = cls.__init__
+
+    @functools.wraps(validate)
+    def __init__(self: Any, *args: Any, **kwargs: Any) -> None:
+        try:
+            validate(self, *args, **kwargs)
+        except ValidationError as exc:
+            raise parameter_error(exc.errors()[0]) from None
+
+    cls.__init__ = __init__  # type: ignore[method-assign]
+    return cls
+
+
+@_raising_parameter_errors
+@dataclass(frozen=True, config=ConfigDict(extra="forbid", allow_inf_nan=False))
 class ArmParameters:
     """Geometry, materials and payload of the RRP arm.
+
+    Each field is declared once, here: the ``[arm]`` table of a configuration validates into this
+    class, and its bounds, units and meanings are those of its errors and documentation.
 
     Attributes:
         l1: Length of link 1, the vertical rod from the base to joint 2 [m].
@@ -67,53 +97,66 @@ class ArmParameters:
 
     Raises:
         ParameterError: A value is not a finite real number, a length, diameter or density is not
-            positive, ``M`` or ``g`` is negative, or ``l4`` lies outside ``[0, l]``.
+            positive, ``M`` or ``g`` is negative, ``l4`` lies outside ``[0, l]``, or a rod's mass
+            or inertia, or the weight's moment on the arm, is not a normal finite float.
     """
 
-    l1: float = 0.40
-    l2: float = 0.15
-    l: float = 0.60  # noqa: E741 - the report's name for the rod of links 3+4
-    l4: float = 0.10
-    d: float = 0.015
-    rho: float = 7800.0
-    M: float = 0.5
-    g: float = 9.81
+    l1: Number = key(
+        0.40, "link 1, the vertical rod from the base to joint 2", "m", "a length", gt=0
+    )
+    l2: Number = key(0.15, "link 2, from joint 2 to joint 3", "m", "a length", gt=0)
+    l: Number = key(0.60, "rod of links 3+4, one body", "m", "a length", gt=0)  # noqa: E741
+    l4: Number = key(
+        0.10,
+        "tip offset: the end effector sits at d3 + l4 along joint 3's axis (at most l)",
+        "m",
+        "a tip offset",
+        ge=0,
+    )
+    d: Number = key(0.015, "rod diameter", "m", "a diameter", gt=0)
+    rho: Number = key(7800.0, "rod density", "kg/m^3", "a density", gt=0)
+    M: Number = key(
+        0.5,
+        "nominal point-mass payload at the tip: the feed-forward's and the controllers' model",
+        "kg",
+        "a payload mass",
+        ge=0,
+    )
+    g: Number = key(9.81, "gravity along -z of the world", "m/s^2", "a gravity magnitude", ge=0)
+
+    @field_validator("l4", mode="before")
+    @classmethod
+    def _on_the_rod(cls, l4: Any, info: ValidationInfo) -> Any:
+        # Before l4's own bound, so that a negative l4 is told the whole range too.
+        l = info.data.get("l")  # noqa: E741 - absent when l itself was refused
+        if l is not None and isinstance(l4, int | float) and not isinstance(l4, bool):
+            if not 0 <= l4 <= l:
+                raise ParameterError("l4", l4, f"a tip offset in [0, l={l}] [m]")
+        return l4
 
     def __post_init__(self) -> None:
-        """Check every field; store them as plain floats."""
-        for f in fields(self):
-            value = getattr(self, f.name)
-            if isinstance(value, bool) or not isinstance(value, Real):
-                raise ParameterError(f.name, value, "a real number")
-            if not math.isfinite(value):
-                raise ParameterError(f.name, value, "a finite number")
-            object.__setattr__(self, f.name, float(value))
-        for name in ("l1", "l2", "l"):
-            _require(name, getattr(self, name), lambda v: v > 0, "a length > 0 [m]")
-        _require("d", self.d, lambda v: v > 0, "a diameter > 0 [m]")
-        _require("rho", self.rho, lambda v: v > 0, "a density > 0 [kg/m³]")
-        _require("M", self.M, lambda v: v >= 0, "a payload mass >= 0 [kg]")
-        _require("g", self.g, lambda v: v >= 0, "a gravity magnitude >= 0 [m/s²]")
-        _require("l4", self.l4, lambda v: 0 <= v <= self.l, f"a tip offset in [0, l={self.l}] [m]")
+        """Check what no single field's bounds say: the rods' masses and the weight's moment."""
         # Each rod's mass and inertia m·length²/12 must be normal, finite floats: an overflow
         # makes the dynamics NaN, an underflow to zero makes H singular (a massless arm).
-        for name, length, mass in (("l1", self.l1, self.m1), ("l2", self.l2, self.m2),
-                                   ("l", self.l, self.m3)):  # fmt: skip
+        for name, mass in (("l1", self.m1), ("l2", self.m2), ("l", self.m3)):
+            length = getattr(self, name)
             inertia = mass * (length * length) / 12.0
             if not all(math.isfinite(x) and x >= sys.float_info.min for x in (mass, inertia)):
                 raise ParameterError(
-                    name, length, f"a rod whose mass and inertia are finite and > 0 (rho = "
-                    f"{self.rho:g} kg/m³, d = {self.d:g} m give m = {mass:g} kg, "
-                    f"m·{name}²/12 = {inertia:g} kg·m²)",
-                )  # fmt: skip
+                    name,
+                    length,
+                    f"a rod whose mass and inertia are finite and > 0 (rho = {self.rho:g} kg/m³, "
+                    f"d = {self.d:g} m give m = {mass:g} kg, m·{name}²/12 = {inertia:g} kg·m²)",
+                )
         reach = self.l1 + self.l2 + self.l
         moment = (self.m1 + self.m2 + self.m3 + self.M) * self.g * reach
         if not (math.isfinite(reach) and math.isfinite(moment)):
             name = "M" if self.M > self.m1 + self.m2 + self.m3 else "g"
             raise ParameterError(
-                name, getattr(self, name), f"a value whose weight moment on the arm is finite "
-                f"(M·g·reach = {moment:g} N·m)",
-            )  # fmt: skip
+                name,
+                getattr(self, name),
+                f"a value whose weight moment on the arm is finite (M·g·reach = {moment:g} N·m)",
+            )
 
     @property
     def m1(self) -> float:
@@ -131,30 +174,29 @@ class ArmParameters:
         return rod_mass(self.l, self.d, self.rho)
 
     def replace(self, **changes: float) -> ArmParameters:
-        """Return a copy with some fields changed (validated like a new instance).
-
-        Args:
-            **changes: Field names and their new values.
-
-        Returns:
-            The new parameter set.
+        """Return a copy with some fields changed, validated like a new instance.
 
         Raises:
             ParameterError: A name is not a field, or a value is invalid.
         """
-        valid = {f.name for f in fields(self)}
-        for name in changes:
-            if name not in valid:
-                raise ParameterError(
-                    name, changes[name], f"a field among {', '.join(sorted(valid))}"
-                )
-        return ArmParameters(**{**asdict(self), **changes})
+        return dataclasses.replace(self, **changes)
 
     def as_dict(self) -> dict[str, float]:
         """The fields as a plain dict (for JSON and TOML)."""
-        return asdict(self)
+        return dataclasses.asdict(self)
 
 
-def _require(name: str, value: float, ok, expected: str) -> None:
-    if not ok(value):
-        raise ParameterError(name, value, expected)
+def parameter_error(error: ErrorDetails) -> ParameterError:
+    """The :class:`ParameterError` for one of pydantic's errors on :class:`ArmParameters`."""
+    cause = error.get("ctx", {}).get("error")
+    if isinstance(cause, ParameterError):  # raised by a check of ours
+        return cause
+    name, value = str(error["loc"][0]) if error["loc"] else "", error["input"]
+    fields = declared(ArmParameters)
+    if name not in fields:
+        return ParameterError(name, value, f"a field among {', '.join(sorted(fields))}")
+    if error["type"] == "float_type" and not isinstance(value, int) or isinstance(value, bool):
+        return ParameterError(name, value, "a real number")
+    if error["type"] in ("float_type", "finite_number"):  # an int beyond floats, inf, nan
+        return ParameterError(name, value, "a finite number")
+    return ParameterError(name, float(value), expected(fields[name], noun=True))

@@ -11,27 +11,20 @@ Tables (every key optional in a file; what is left out keeps its default)::
     [scenarios.NAME]   a scenario: a start offset and a payload (any NAME)
 
 The keys are declared once, in :mod:`rrp_arm.study.schema`; a bad value is reported as
-``[table] key = value: expected ...``, words derived from that schema.
+``[table] key = value: expected ...``, words :func:`explain` derives from that declaration.
 """
 
 from __future__ import annotations
 
-from typing import Any, Literal, get_args, get_origin
+from typing import Any
 
-from pydantic import (
-    BaseModel,
-    ConfigDict,
-    Field,
-    InstanceOf,
-    ValidationError,
-    field_validator,
-    model_validator,
-)
-from pydantic.fields import FieldInfo
-from pydantic_core import PydanticCustomError
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+from pydantic import model_validator as checks
+from pydantic_core import ErrorDetails, PydanticCustomError
 
+from rrp_arm._validation import declared, expected
 from rrp_arm.arm.parameters import ArmParameters
-from rrp_arm.exceptions import ConfigError, ParameterError
+from rrp_arm.exceptions import ConfigError, ParameterError, UnknownNameError
 from rrp_arm.motion.plan import grid_steps
 from rrp_arm.sim.fixed_step import sampling_steps
 from rrp_arm.study.schema import (
@@ -39,7 +32,6 @@ from rrp_arm.study.schema import (
     RESERVED_NAMES,
     SCENARIO_NAME,
     TABLES,
-    ArmTable,
     ControlConfig,
     IdentifyConfig,
     PlanConfig,
@@ -50,6 +42,11 @@ from rrp_arm.study.schema import (
 
 MAX_SWEEP_BYTES = 2 * 2**30
 """Most memory a sweep's batch may need for its error ratios [bytes]."""
+
+
+def _refuse(message: str) -> PydanticCustomError:
+    """An error whose message is whole: :func:`explain` passes it on as it is."""
+    return PydanticCustomError("explained", message)
 
 
 class RunConfig(BaseModel):
@@ -63,11 +60,14 @@ class RunConfig(BaseModel):
         sweep: The sensitivity sweeps.
         identify: The identification's differentiator.
         scenarios: The scenarios by name, in file order (the three defaults first).
+
+    Raises:
+        ConfigError: A table or key is unknown, or a value is refused (see :func:`from_dict`).
     """
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    arm: InstanceOf[ArmParameters] = Field(default_factory=ArmParameters)
+    arm: ArmParameters = Field(default_factory=ArmParameters)
     plan: PlanConfig = Field(default_factory=PlanConfig)
     solver: SolverConfig = Field(default_factory=SolverConfig)
     control: ControlConfig = Field(default_factory=ControlConfig)
@@ -77,105 +77,118 @@ class RunConfig(BaseModel):
         default_factory=lambda: {k: ScenarioConfig(**v) for k, v in DEFAULT_SCENARIOS.items()}
     )
 
-    @field_validator("arm", mode="before")
-    @classmethod
-    def _arm(cls, value: Any) -> Any:
-        if isinstance(value, ArmParameters):
-            return value
-        if not isinstance(value, dict):
-            raise PydanticCustomError("explained", "[arm] must be a table")
+    def __init__(self, **tables: Any) -> None:
+        """Validate the tables given (each its keys, or a validated table) over the defaults."""
         try:
-            table = ArmTable.model_validate(value)
-        except ValidationError as exc:  # keep the key in the message: [arm] is one field here
-            raise PydanticCustomError("explained", explain(exc.errors()[0], value, "arm")) from None
-        try:
-            return ArmParameters(**table.model_dump())
-        except ParameterError as exc:  # l4 > l: a bound across keys
-            raise PydanticCustomError("explained", f"[arm] {exc}") from None
+            super().__init__(**tables)
+        except ValidationError as exc:
+            raise ConfigError("<config>", explain(exc.errors()[0], tables)) from None
 
     @field_validator("scenarios", mode="before")
     @classmethod
     def _scenarios(cls, value: Any) -> Any:
         if not isinstance(value, dict):
             return value
-        for name in value:
-            if not (isinstance(name, str) and SCENARIO_NAME.fullmatch(name)):
-                raise ValueError(
-                    f"scenario name {name!r}: expected letters, digits, '.', '_' or '-' "
-                    "(at most 100, not starting with '.', '_' or '-')"
-                )
-            if name.lower() in RESERVED_NAMES:  # also on case-insensitive file systems
-                raise ValueError(f"scenario name {name!r} is reserved for an output folder")
         # A table for a default scenario changes only the keys it names.
-        merged: dict[str, Any] = dict(DEFAULT_SCENARIOS)
+        merged: dict[Any, Any] = dict(DEFAULT_SCENARIOS)
         for name, table in value.items():
             base = DEFAULT_SCENARIOS.get(name, {})
             merged[name] = {**base, **table} if isinstance(table, dict) else table
+        folders: dict[str, str] = {}
+        for name in merged:
+            if not (isinstance(name, str) and SCENARIO_NAME.fullmatch(name)):
+                raise _refuse(
+                    f"scenario name {name!r}: expected letters, digits, '.', '_' or '-' "
+                    "(at most 100, not starting with '.', '_' or '-')"
+                )
+            # Each scenario has an output folder: their names must differ on any file system.
+            if name.lower() in RESERVED_NAMES:
+                raise _refuse(f"scenario name {name!r} is reserved for an output folder")
+            if name.lower() in folders:
+                raise _refuse(
+                    f"scenario names {folders[name.lower()]!r} and {name!r} differ only in case: "
+                    "expected names that do not share an output folder on any file system"
+                )
+            folders[name.lower()] = name
         return merged
 
-    @model_validator(mode="after")
-    def _sampling(self) -> RunConfig:
-        # The grid must fit T, and the fixed-step engine steps at min(dt, period): the two must
-        # be whole multiples of it.
-        try:
-            grid_steps(self.plan.T, self.plan.dt)
+    @checks(mode="after")
+    def _across_tables(self) -> RunConfig:
+        T, dt, period = self.plan.T, self.plan.dt, self.control.period
+        try:  # the grid must fit T
+            grid_steps(T, dt)
         except ParameterError as exc:
-            raise PydanticCustomError("explained", f"[plan] {exc}") from None
-        try:
-            sampling_steps(self.plan.dt, self.control.period, self.plan.T)
+            raise _refuse(f"[plan] {exc}") from None
+        try:  # the fixed-step engine steps at min(dt, period): both whole multiples of it
+            sampling_steps(dt, period, T)
         except ParameterError as exc:
-            raise PydanticCustomError("explained", f"[control] {exc}") from None
+            # A hold is stable only for omega_n·period < 2: when even a period that long
+            # takes too many steps, the motion is too long, not the period too short.
+            stable = min(dt, 2.0 / self.control.omega_n, T)
+            try:
+                sampling_steps(stable, stable, T)
+            except ParameterError as too_long:
+                raise _refuse(
+                    f"[plan] T = {T!r}: expected a motion that a stable hold (period at most "
+                    f"2/omega_n = {stable:g} s) covers in "
+                    f"{too_long.expected.removeprefix('a period giving ')}"
+                ) from None
+            raise _refuse(f"[control] {exc}") from None
         for name, scenario in self.scenarios.items():  # its payload's weight must be finite
             if scenario.M is not None:
                 try:
                     self.arm.replace(M=scenario.M)
                 except ParameterError as exc:
-                    raise PydanticCustomError("explained", f"[scenarios.{name}] {exc}") from None
+                    raise _refuse(f"[scenarios.{name}] {exc}") from None
         # A sweep keeps the error ratio of every column at every sample: bound that memory.
-        s, samples = self.sweep, round(self.plan.T / self.plan.dt) + 1
-        columns = max(len(s.controllers) * max(s.dz_count, s.M_count),
-                      len(s.map_controllers) * s.map_dz_count * s.map_M_count)  # fmt: skip
+        s, samples = self.sweep, round(T / dt) + 1
+        columns = max(
+            len(s.controllers) * max(s.dz_count, s.M_count),
+            len(s.map_controllers) * s.map_dz_count * s.map_M_count,
+        )
         if columns * samples * 8 > MAX_SWEEP_BYTES:
-            raise PydanticCustomError(
-                "explained", f"[sweep] a batch of {columns} simulations × {samples} samples needs "
+            raise _refuse(
+                f"[sweep] a batch of {columns} simulations × {samples} samples needs "
                 f"{columns * samples * 8 / 2**30:.3g} GiB: expected at most "
-                f"{MAX_SWEEP_BYTES // 2**30} GiB (fewer points, or a coarser [plan] dt)",
-            )  # fmt: skip
+                f"{MAX_SWEEP_BYTES // 2**30} GiB (fewer points, or a coarser [plan] dt)"
+            )
         return self
 
     def scenario_payload(self, name: str) -> float:
-        """Payload of the simulated arm in a scenario [kg]."""
+        """Payload of the simulated arm in a scenario [kg].
+
+        Raises:
+            UnknownNameError: The configuration has no scenario of that name.
+        """
+        if name not in self.scenarios:
+            raise UnknownNameError("scenario", name, list(self.scenarios))
         M = self.scenarios[name].M
         return self.arm.M if M is None else M
 
     def with_changes(self, **tables: dict[str, Any]) -> RunConfig:
         """A copy with some keys of some tables changed, validated like a file.
 
+        Each table named is validated again from its keys and the changes; the others are kept
+        as validated, and the checks across tables run again. In ``scenarios``, the keys are
+        scenario names and the changes their tables.
+
         Example: ``config.with_changes(control={"continuous": True})``.
+
+        Raises:
+            ConfigError: As :func:`from_dict` does.
         """
-        data = self.as_dict()
-        for table, keys in tables.items():
-            data[table] = {**data.get(table, {}), **keys}
-        return from_dict(data, "<changes>")
+        current = dict(self)
+        for name, keys in tables.items():
+            table = current.get(name, {})
+            current[name] = {**(table if isinstance(table, dict) else vars(table)), **keys}
+        return RunConfig(**current)
 
     def as_dict(self) -> dict[str, Any]:
-        """The resolved configuration as plain data (for JSON and TOML)."""
-        return {
-            "arm": self.arm.as_dict(),
-            "plan": _plain(self.plan.model_dump()),
-            "solver": self.solver.model_dump(),
-            "control": self.control.model_dump(),
-            "sweep": self.sweep.model_dump(),
-            "identify": self.identify.model_dump(),
-            "scenarios": {
-                name: {"start_offset": list(s.start_offset), "M": self.scenario_payload(name)}
-                for name, s in self.scenarios.items()
-            },
-        }
-
-
-def _plain(table: dict[str, Any]) -> dict[str, Any]:
-    return {k: list(v) if isinstance(v, tuple) else v for k, v in table.items()}
+        """The resolved configuration as plain data (for JSON and TOML): payloads resolved."""
+        data = self.model_dump(mode="json")
+        for name, scenario in data["scenarios"].items():
+            scenario["M"] = self.scenario_payload(name)
+        return data
 
 
 def from_dict(data: Any, source: str = "<config>") -> RunConfig:
@@ -192,101 +205,54 @@ def from_dict(data: Any, source: str = "<config>") -> RunConfig:
         ConfigError: An unknown table or key, a wrong type, or a value out of range; the message
             names the table and key, the value and what was expected.
     """
+    if not (isinstance(data, dict) and all(isinstance(name, str) for name in data)):
+        raise ConfigError(source, "expected a TOML document of tables")
     try:
-        return RunConfig.model_validate(data)
-    except ValidationError as exc:
-        raise ConfigError(source, explain(exc.errors()[0], data)) from None
+        return RunConfig(**data)
+    except ConfigError as exc:
+        raise ConfigError(source, exc.reason) from None
 
 
-def explain(error: Any, data: Any, table: str | None = None) -> str:
-    """One line for a pydantic error: ``[table] key = value: expected ...``.
+def explain(error: ErrorDetails, data: dict[str, Any]) -> str:
+    """One line for a pydantic error, from the schema: ``[table] key = value: expected ...``.
 
     Args:
-        error: One entry of ``ValidationError.errors()``.
-        data: The document (or, with ``table``, that table) the error's location points into.
-        table: The table ``data`` is, if not the whole document.
+        error: The first of ``ValidationError.errors()``.
+        data: The tables validated, which the error's location points into.
 
     Returns:
         The message.
     """
-    loc = list(error["loc"])
-    if error["type"] == "explained":  # a validator of ours wrote the whole message
-        return str(error["msg"])
-    if table is None:
-        if not loc:
-            return "expected a TOML document of tables"
-        table = str(loc.pop(0))
-        data = data.get(table) if isinstance(data, dict) else None
-        if table == "scenarios" and loc:
-            table = f"scenarios.{loc.pop(0)}"
-            data = data.get(table.split(".", 1)[1]) if isinstance(data, dict) else None
-    if table == "scenarios":  # the name of a scenario, or the table of them
-        if error["type"] == "dict_type":
-            return "[scenarios] must hold tables: [scenarios.NAME]"
-        return str(error["msg"]).removeprefix("Value error, ")
-    if table not in _TABLE_KEYS and not table.startswith("scenarios."):
-        return f"unknown table [{_one_line(table)}]: expected one of {', '.join(_TOP)}"
-    schema = TABLES["scenarios.NAME" if table.startswith("scenarios.") else table]
+    loc, kind, cause = list(error["loc"]), error["type"], error.get("ctx", {}).get("error")
+    reason = str(cause or error["msg"])  # a check's own words
+    table = str(loc.pop(0)) if loc else ""
+    if table == "scenarios" and loc:
+        table = f"scenarios.{loc.pop(0)}"
+    schema = TABLES.get("scenarios.NAME" if table.startswith("scenarios.") else table)
+    if kind == "explained":
+        return reason
+    if table == "scenarios":
+        return "[scenarios] must hold tables: [scenarios.NAME]"
+    if schema is None:
+        top = ", ".join(name for name in (*TABLES, "scenarios") if "." not in name)
+        return f"unknown table [{repr(table)[1:-1]}]: expected one of {top}"
+    fields = declared(schema)
     if not loc:
-        if error["type"] in ("model_type", "dict_type", "model_attributes_type"):
-            return f"[{table}] must be a table"
-        return f"[{table}] {str(error['msg']).removeprefix('Value error, ')}"
+        if kind in ("value_error", "assertion_error"):
+            return f"[{table}] {reason}"
+        return f"[{table}] must be a table"
     key = str(loc[0])
-    if key not in schema.model_fields:
-        valid = ", ".join(schema.model_fields)
-        return f"unknown key {_show(key)} in [{table}]: expected one of {valid}"
-    value = data.get(key, error.get("input")) if isinstance(data, dict) else error.get("input")
-    reason = str(error["msg"]).removeprefix("Value error, ")
-    if error["type"] == "value_error":  # from a validator: its message says what is expected
-        return f"[{table}] {key}: {reason}"
-    return f"[{table}] {key} = {_show(value)}: expected {expected(schema.model_fields[key])}"
-
-
-def _one_line(name: str) -> str:
-    """A name with control characters escaped (a newline in a key must not break the line)."""
-    return repr(str(name))[1:-1]
+    if key not in fields:
+        return f"unknown key {_show(key)} in [{table}]: expected one of {', '.join(fields)}"
+    if kind == "value_error":  # a check of the key: its message says what is expected
+        return f"[{table}] {reason if isinstance(cause, ParameterError) else f'{key}: {reason}'}"
+    value: Any = data
+    for part in error["loc"][: len(error["loc"]) - len(loc) + 1]:
+        value = value.get(part, error["input"]) if isinstance(value, dict) else error["input"]
+    return f"[{table}] {key} = {_show(value)}: expected {expected(fields[key])}"
 
 
 def _show(value: Any) -> str:
     """A value on one short line (repr escapes newlines)."""
     text = repr(value)
     return text if len(text) <= 60 else text[:57] + "..."
-
-
-def expected(field: FieldInfo) -> str:
-    """What a key takes, in words, from its schema: kind, bounds and unit."""
-    annotation = field.annotation
-    args = [a for a in get_args(annotation) if a is not type(None)]
-    origin = get_origin(annotation)
-    if origin is Literal:
-        kind = "one of " + ", ".join(repr(a) for a in args)
-    elif origin is tuple:
-        kind = f"{len(args)} numbers"
-    elif origin is list:
-        kind = "a list of controller names"
-    elif annotation is bool:
-        kind = "true or false"
-    elif annotation is int:
-        kind = "an integer"
-    else:
-        kind = "a finite number"
-    bounds = {b: getattr(m, b) for m in field.metadata for b in ("gt", "ge", "lt", "le")
-              if hasattr(m, b)}  # fmt: skip
-    low = ("(", bounds["gt"]) if "gt" in bounds else ("[", bounds["ge"]) if "ge" in bounds else None
-    high = (
-        (")", bounds["lt"]) if "lt" in bounds else ("]", bounds["le"]) if "le" in bounds else None
-    )
-    if low and high:
-        kind += f" in {low[0]}{low[1]:g}, {high[1]:g}{high[0]}"
-    elif low:
-        kind += f" {'>' if low[0] == '(' else '>='} {low[1]:g}"
-    elif high:
-        kind += f" {'<' if high[0] == ')' else '<='} {high[1]:g}"
-    extra = field.json_schema_extra
-    if isinstance(extra, dict) and "unit" in extra:
-        kind += f" [{extra['unit']}]"
-    return kind
-
-
-_TABLE_KEYS = tuple(name for name in TABLES if "." not in name)
-_TOP = (*_TABLE_KEYS, "scenarios")

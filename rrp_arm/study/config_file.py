@@ -13,7 +13,10 @@ from typing import Any
 import tomlkit
 
 from rrp_arm._files import read_input_text
-from rrp_arm.study.config import ConfigError, RunConfig, expected, from_dict
+from rrp_arm._validation import declared, expected
+from rrp_arm.arm.parameters import ArmParameters
+from rrp_arm.exceptions import ConfigError
+from rrp_arm.study.config import RunConfig, from_dict
 from rrp_arm.study.schema import TABLES, Table
 
 HEADER = "rrp-arm run configuration: every key, with its value. Units in brackets."
@@ -33,6 +36,8 @@ def load_config(path: str | os.PathLike[str] | None) -> RunConfig:
     """
     if path is None:
         return RunConfig()
+    if not isinstance(path, str | os.PathLike):
+        raise ConfigError(repr(path), "expected the path of a TOML file")
     source = str(path)
     try:
         text = read_input_text(path)
@@ -51,14 +56,14 @@ def load_config(path: str | os.PathLike[str] | None) -> RunConfig:
     return from_dict(data, source)
 
 
-def _comment(schema: type[Table], name: str) -> str:
-    field = schema.model_fields[name]
+def _comment(schema: type[Table] | type[ArmParameters], name: str) -> str:
+    field = declared(schema)[name]
     extra = field.json_schema_extra
     unit = f" [{extra['unit']}]" if isinstance(extra, dict) and "unit" in extra else ""
     return f"{field.description}{unit}"
 
 
-def _table(schema: type[Table], values: dict[str, Any]) -> Any:
+def _table(schema: type[Table] | type[ArmParameters], values: dict[str, Any]) -> Any:
     table = tomlkit.table()
     for name, value in values.items():
         item = tomlkit.item(value)
@@ -98,7 +103,7 @@ def config_markdown() -> list[str]:
     defaults = RunConfig().as_dict()
     lines = ["| key | default | takes | meaning |", "|---|---|---|---|"]
     for table, schema in TABLES.items():
-        for name, field in schema.model_fields.items():
+        for name, field in declared(schema).items():
             if table == "scenarios.NAME":
                 default = "see below"
             else:

@@ -9,21 +9,13 @@ from __future__ import annotations
 import re
 from typing import Annotated, Any, Literal
 
-from pydantic import (
-    BaseModel,
-    ConfigDict,
-    Field,
-    JsonValue,
-    Strict,
-    field_validator,
-    model_validator,
-)
+from pydantic import BaseModel, ConfigDict, Strict, field_validator, model_validator
 
-from rrp_arm.arm.parameters import ArmParameters
+from rrp_arm._validation import key
+from rrp_arm.arm.parameters import ArmParameters, Number
 from rrp_arm.control import Gains, check_controller, controller_names
 from rrp_arm.exceptions import RRPArmError
 
-Number = Annotated[float, Strict()]  # an int or a float from TOML, never a bool or a string
 Count = Annotated[int, Strict()]
 Flag = Annotated[bool, Strict()]
 Point = tuple[Number, Number, Number]
@@ -48,36 +40,10 @@ DEFAULT_SCENARIOS: dict[str, dict[str, Any]] = {
 """The report's three scenarios (sections 4–6), present unless a file redefines them."""
 
 
-def key(default: Any, description: str, unit: str | None = None, **bounds: Any) -> Any:
-    """Declare a key: its default, what it means, its unit (shown as ``[unit]``) and bounds."""
-    extra: dict[str, JsonValue] | None = {"unit": unit} if unit is not None else None
-    if callable(default):
-        return Field(default_factory=default, description=description, json_schema_extra=extra)
-    return Field(default, description=description, json_schema_extra=extra, **bounds)
-
-
 class Table(BaseModel):
     """A TOML table: unknown keys refused, values immutable, numbers finite."""
 
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
-
-
-_ARM = ArmParameters()
-
-
-class ArmTable(Table):
-    """``[arm]``: the nominal arm (defaults: the report's, plus our l4)."""
-
-    l1: Number = key(_ARM.l1, "link 1, the vertical rod from the base to joint 2", "m", gt=0)
-    l2: Number = key(_ARM.l2, "link 2, from joint 2 to joint 3", "m", gt=0)
-    l: Number = key(_ARM.l, "rod of links 3+4, one body", "m", gt=0)  # noqa: E741
-    l4: Number = key(_ARM.l4, "tip offset: the end effector sits at d3 + l4 along joint 3's "
-                     "axis (at most l)", "m", ge=0)  # fmt: skip
-    d: Number = key(_ARM.d, "rod diameter", "m", gt=0)
-    rho: Number = key(_ARM.rho, "rod density", "kg/m^3", gt=0)
-    M: Number = key(_ARM.M, "nominal point-mass payload at the tip: the feed-forward's and "
-                    "the controllers' model", "kg", ge=0)  # fmt: skip
-    g: Number = key(_ARM.g, "gravity along -z of the world", "m/s^2", ge=0)
 
 
 class PlanConfig(Table):
@@ -113,27 +79,29 @@ class ControlConfig(Table):
     """
 
     # Bounded far above any loop the 1 kHz hold keeps stable (ω_n T < 2), so that a continuous
-    # run cannot turn stiff enough to integrate for hours.
+    # run cannot turn stiff enough to integrate for hours (and the gains stay finite).
     omega_n: Number = key(50.0, "natural frequency of the error dynamics", "rad/s", gt=0, le=1e4)
     zeta: Number = key(1.0, "damping ratio of the error dynamics", "-", gt=0, le=1e3)
-    period: Number = key(0.001, "sample period of the feedback, efforts held in between (a "
-                         "multiple or divisor of [plan] dt)", "s", gt=0)  # fmt: skip
+    period: Number = key(
+        0.001,
+        "sample period of the feedback, efforts held in between (a "
+        "multiple or divisor of [plan] dt)",
+        "s",
+        gt=0,
+    )
     continuous: Flag = key(False, "evaluate the feedback continuously (DOP853) instead")
-    gamma: Number = key(10.0, "adaptation gain of the adaptive controller's payload estimate",
-                        "kg^2/J", ge=0, le=1e6)  # fmt: skip
+    gamma: Number = key(
+        10.0,
+        "adaptation gain of the adaptive controller's payload estimate",
+        "kg^2/J",
+        ge=0,
+        le=1e6,
+    )
 
     @property
     def gains(self) -> Gains:
         """The error-dynamics design the controllers take."""
         return Gains(omega_n=self.omega_n, zeta=self.zeta, gamma=self.gamma)
-
-    @model_validator(mode="after")
-    def _finite_gains(self) -> ControlConfig:
-        try:
-            _ = self.gains
-        except RRPArmError as exc:  # ω_n² overflows
-            raise ValueError(str(exc)) from None
-        return self
 
 
 def _controllers(names: list[str]) -> list[str]:
@@ -152,8 +120,9 @@ def _controllers(names: list[str]) -> list[str]:
 class SweepConfig(Table):
     """``[sweep]``: the sensitivity sweeps' grids (δz and M ranges, the map) and controllers."""
 
-    dz_min: Number = key(-0.02, "start offset along z of the dz sweep and the map, lowest", "m",
-                         ge=-1, le=1)  # fmt: skip
+    dz_min: Number = key(
+        -0.02, "start offset along z of the dz sweep and the map, lowest", "m", ge=-1, le=1
+    )
     dz_max: Number = key(0.02, "start offset along z, highest", "m", ge=-1, le=1)
     dz_count: Count = key(41, "start offsets in the dz sweep", ge=1, le=MAX_COUNT)
     M_min: Number = key(0.3, "payload of the M sweep and the map, lowest", "kg", ge=0, le=MAX_M)
@@ -165,27 +134,39 @@ class SweepConfig(Table):
     map_controllers: list[str] = key(
         lambda: ["open-loop", "computed-torque"], "controllers of the (dz, M) map"
     )
-    gamma_min: Number = key(0.1, "adaptation gain of the adaptive controller's gamma sweep "
-                            "(log-spaced; run when controllers has adaptive), lowest", "kg^2/J",
-                            gt=0, le=1e6)  # fmt: skip
+    gamma_min: Number = key(
+        0.1,
+        "adaptation gain of the adaptive controller's gamma sweep "
+        "(log-spaced; run when controllers has adaptive), lowest",
+        "kg^2/J",
+        gt=0,
+        le=1e6,
+    )
     gamma_max: Number = key(1e4, "adaptation gain, highest", "kg^2/J", gt=0, le=1e6)
-    gamma_count: Count = key(21, "adaptation gains in the gamma sweep (0: none)", ge=0,
-                             le=1000)  # fmt: skip
-    gamma_M: Number = key(0.6, "simulated payload of the gamma sweep (the controller assumes "
-                          "[arm] M)", "kg", ge=0, le=MAX_M)  # fmt: skip
+    gamma_count: Count = key(21, "adaptation gains in the gamma sweep (0: none)", ge=0, le=1000)
+    gamma_M: Number = key(
+        0.6,
+        "simulated payload of the gamma sweep (the controller assumes [arm] M)",
+        "kg",
+        ge=0,
+        le=MAX_M,
+    )
     threads: Count = key(
-        0, "processes sharing the sweeps (and a report's figures); 0: the cores this process "
-        "may run on", ge=0, le=MAX_THREADS,
-    )  # fmt: skip
+        0,
+        "processes sharing the sweeps (and a report's figures); 0: the cores this process "
+        "may run on",
+        ge=0,
+        le=MAX_THREADS,
+    )
 
     _check_controllers = field_validator("controllers", "map_controllers")(_controllers)
 
     @model_validator(mode="after")
     def _ranges(self) -> SweepConfig:
-        for key in ("dz", "M", "gamma"):
-            low, high = getattr(self, f"{key}_min"), getattr(self, f"{key}_max")
+        for axis in ("dz", "M", "gamma"):
+            low, high = getattr(self, f"{axis}_min"), getattr(self, f"{axis}_max")
             if low > high:
-                raise ValueError(f"{key}_min = {low!r} is above {key}_max = {high!r}")
+                raise ValueError(f"{axis}_min = {low!r} is above {axis}_max = {high!r}")
         return self
 
 
@@ -199,15 +180,22 @@ class IdentifyConfig(Table):
     """
 
     method: Literal["auto", "savgol", "spline"] = key(
-        "auto", 'differentiator of q: "savgol" (uniform samples), "spline" (a smoothing spline, '
+        "auto",
+        'differentiator of q: "savgol" (uniform samples), "spline" (a smoothing spline, '
         'any samples), or "auto" (savgol when the samples are uniform, else spline)',
-    )  # fmt: skip
-    window: Count = key(51, "Savitzky-Golay window, an odd number of samples (its half is left "
-                        "out at each end)", ge=5, le=10001)  # fmt: skip
-    polyorder: Count = key(4, "Savitzky-Golay polynomial order (at least 2, below the window)",
-                           ge=2, le=10)  # fmt: skip
-    spline_lam: Number = key(0.0, "smoothing spline's lambda; 0: chosen by generalised "
-                             "cross-validation", ge=0)  # fmt: skip
+    )
+    window: Count = key(
+        51,
+        "Savitzky-Golay window, an odd number of samples (its half is left out at each end)",
+        ge=5,
+        le=10001,
+    )
+    polyorder: Count = key(
+        4, "Savitzky-Golay polynomial order (at least 2, below the window)", ge=2, le=10
+    )
+    spline_lam: Number = key(
+        0.0, "smoothing spline's lambda; 0: chosen by generalised cross-validation", ge=0
+    )
 
     @model_validator(mode="after")
     def _window(self) -> IdentifyConfig:
@@ -221,15 +209,23 @@ class IdentifyConfig(Table):
 class ScenarioConfig(Table):
     """``[scenarios.NAME]``: how a scenario departs from the plan."""
 
-    start_offset: Point = key((0.0, 0.0, 0.0), "start point offset from A, world frame; "
-                              "non-zero: start at rest at the inverse kinematics of A + offset",
-                              "m")  # fmt: skip
-    M: Number | None = key(None, "payload of the simulated arm (default [arm] M; the "
-                           "controllers keep the nominal model)", "kg", ge=0, le=MAX_M)  # fmt: skip
+    start_offset: Point = key(
+        (0.0, 0.0, 0.0),
+        "start point offset from A, world frame; "
+        "non-zero: start at rest at the inverse kinematics of A + offset",
+        "m",
+    )
+    M: Number | None = key(
+        None,
+        "payload of the simulated arm (default [arm] M; the controllers keep the nominal model)",
+        "kg",
+        ge=0,
+        le=MAX_M,
+    )
 
 
-TABLES: dict[str, type[Table]] = {
-    "arm": ArmTable,
+TABLES: dict[str, type[Table] | type[ArmParameters]] = {
+    "arm": ArmParameters,
     "plan": PlanConfig,
     "solver": SolverConfig,
     "control": ControlConfig,
@@ -237,4 +233,4 @@ TABLES: dict[str, type[Table]] = {
     "identify": IdentifyConfig,
     "scenarios.NAME": ScenarioConfig,
 }
-"""Every table of the schema, in file order."""
+"""Every table of the schema, in file order (``[arm]``: the arm's own declaration)."""
