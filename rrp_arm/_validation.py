@@ -72,7 +72,10 @@ def as_real(
     """
     if isinstance(value, bool) or not isinstance(value, Real):
         raise ParameterError(name, value, expected)
-    x = float(value)
+    try:
+        x = float(value)
+    except OverflowError:  # an int beyond floats
+        x = math.inf
     ok = math.isfinite(x)
     ok = ok and (gt is None or x > gt) and (ge is None or x >= ge) and (lt is None or x < lt)
     if not ok:
@@ -94,17 +97,10 @@ def as_count(name: str, value: object, minimum: int) -> int:
 def key(
     default: Any, description: str, unit: str | None = None, noun: str | None = None, **bounds: Any
 ) -> Any:
-    """Declare a field: its default (or a factory of it), meaning, unit and bounds.
+    """A pydantic field: its default (or a factory), meaning, ASCII unit, noun and bounds.
 
-    Args:
-        default: The default value, or a function returning it.
-        description: What the field means (the configuration file's comment).
-        unit: Its unit in ASCII, e.g. ``"kg/m^3"``, shown as ``[kg/m^3]``.
-        noun: What a value is, for the API's messages, e.g. ``"a length"``.
-        **bounds: Pydantic's numeric bounds: ``gt``, ``ge``, ``lt``, ``le``.
-
-    Returns:
-        The pydantic field.
+    The noun names a value in the API's errors (``"a length"``); the bounds are pydantic's
+    ``gt``, ``ge``, ``lt``, ``le``.
     """
     extra: dict[str, JsonValue] = {k: v for k, v in (("unit", unit), ("noun", noun)) if v}
     if callable(default):
@@ -122,19 +118,12 @@ _BOUNDS = {"gt": ">", "ge": ">=", "lt": "<", "le": "<="}
 
 
 def expected(field: FieldInfo, noun: bool = False) -> str:
-    """What a declared field takes, in words: its kind, bounds and unit.
+    """What a declared field takes, in words: kind, bounds and unit, from its declaration.
 
-    Args:
-        field: The declaration (see :func:`key`).
-        noun: Name the value by the field's noun (``"a length > 0 [m]"``, units with
-            superscripts, as the API's errors do) instead of its kind (``"a finite number > 0
-            [m]"``, as the configuration's errors and documentation do).
-
-    Returns:
-        The words, e.g. ``"a finite number in (0, 10000] [rad/s]"``.
+    The configuration's errors and docs say ``"a finite number in (0, 10000] [rad/s]"``; with
+    ``noun``, the API's errors say ``"a length > 0 [m]"`` (the field's noun, units in superscript).
     """
-    extra = field.json_schema_extra if isinstance(field.json_schema_extra, dict) else {}
-    words = str(extra["noun"]) if noun else _kind(field.annotation)
+    words = meta(field, "noun") if noun else _kind(field.annotation)
     bound = {b: getattr(m, b) for b in _BOUNDS for m in field.metadata if hasattr(m, b)}
     if len(bound) == 2:
         (low, lo), (high, hi) = bound.items()
@@ -142,10 +131,15 @@ def expected(field: FieldInfo, noun: bool = False) -> str:
     elif bound:
         ((name, value),) = bound.items()
         words += f" {_BOUNDS[name]} {value:g}"
-    if "unit" in extra:
-        unit = str(extra["unit"])
+    if unit := meta(field, "unit"):
         words += f" [{unit.replace('^2', '²').replace('^3', '³') if noun else unit}]"
     return words
+
+
+def meta(field: FieldInfo, name: str) -> str:
+    """The ``unit`` or ``noun`` that :func:`key` declared for a field, or ``""``."""
+    extra = field.json_schema_extra
+    return str(extra.get(name, "")) if isinstance(extra, dict) else ""
 
 
 def _kind(annotation: Any) -> str:

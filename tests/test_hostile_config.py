@@ -17,7 +17,7 @@ import tomlkit
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from rrp_arm._validation import declared
+from rrp_arm._validation import as_real, declared
 from rrp_arm.app.cli import main
 from rrp_arm.arm.parameters import ArmParameters
 from rrp_arm.exceptions import ConfigError, ParameterError, UnknownNameError
@@ -187,3 +187,10 @@ def test_scenario_names_that_differ_only_in_case(scenarios, first, second):
         f"<config>: scenario names {first!r} and {second!r} differ only in case: expected names "
         "that do not share an output folder on any file system"
     )
+
+
+def test_as_real_with_an_integer_beyond_floats():
+    # The argument checks of the other public functions (plan durations, tolerances, gains).
+    with pytest.raises(ParameterError) as info:
+        as_real("T", 10**400, "a duration > 0 [s]", gt=0.0)
+    assert _one_line(info.value).endswith("0: expected a duration > 0 [s]")

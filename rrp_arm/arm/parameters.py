@@ -70,7 +70,7 @@ def _raising_parameter_errors(cls: type[_T]) -> type[_T]:
         try:
             validate(self, *args, **kwargs)
         except ValidationError as exc:
-            raise parameter_error(exc.errors()[0]) from None
+            raise _parameter_error(exc.errors()[0]) from None
 
     cls.__init__ = __init__  # type: ignore[method-assign]
     return cls
@@ -81,19 +81,10 @@ def _raising_parameter_errors(cls: type[_T]) -> type[_T]:
 class ArmParameters:
     """Geometry, materials and payload of the RRP arm.
 
-    Each field is declared once, here: the ``[arm]`` table of a configuration validates into this
-    class, and its bounds, units and meanings are those of its errors and documentation.
-
-    Attributes:
-        l1: Length of link 1, the vertical rod from the base to joint 2 [m].
-        l2: Length of link 2, from joint 2 to joint 3 [m].
-        l: Length of the rod of links 3+4, one rigid body [m].
-        l4: Tip offset: the end effector sits at ``d3 + l4`` along joint 3's axis [m]
-            (our assumption; the report does not give it). Must lie in ``[0, l]``.
-        d: Diameter of every rod [m].
-        rho: Density of the rods [kg/m³] (steel).
-        M: Point-mass payload held at the tip [kg] (0 allowed).
-        g: Magnitude of gravity, which acts along −z of the world [m/s²] (0 allowed).
+    Each field is declared once, below, with its meaning, unit and bounds: the ``[arm]`` table of
+    a configuration validates into this class, and its errors and documentation read those
+    declarations. Lengths and the diameter in [m], the rods' density in [kg/m³] (steel), the
+    point-mass payload held at the tip in [kg], gravity, along −z of the world, in [m/s²].
 
     Raises:
         ParameterError: A value is not a finite real number, a length, diameter or density is not
@@ -186,7 +177,7 @@ class ArmParameters:
         return dataclasses.asdict(self)
 
 
-def parameter_error(error: ErrorDetails) -> ParameterError:
+def _parameter_error(error: ErrorDetails) -> ParameterError:
     """The :class:`ParameterError` for one of pydantic's errors on :class:`ArmParameters`."""
     cause = error.get("ctx", {}).get("error")
     if isinstance(cause, ParameterError):  # raised by a check of ours

@@ -1,17 +1,8 @@
 """Run configuration: the validated whole, built from TOML data on top of the defaults.
 
-Tables (every key optional in a file; what is left out keeps its default)::
-
-    [arm]              the nominal arm (rrp_arm.arm.parameters.ArmParameters)
-    [plan]             the straight-line plan
-    [solver]           the continuous integration (solve_ivp)
-    [control]          the feedback design and its sampling
-    [sweep]            the sensitivity sweeps' grids and controllers
-    [identify]         how rrp-arm identify differentiates recorded positions
-    [scenarios.NAME]   a scenario: a start offset and a payload (any NAME)
-
-The keys are declared once, in :mod:`rrp_arm.study.schema`; a bad value is reported as
-``[table] key = value: expected ...``, words :func:`explain` derives from that declaration.
+Every key is optional in a file (what is left out keeps its default) and declared once, in
+:mod:`rrp_arm.study.schema`; :func:`explain` words a refusal from that declaration as
+``[table] key = value: expected ...``. The checks across tables are here.
 """
 
 from __future__ import annotations
@@ -73,9 +64,7 @@ class RunConfig(BaseModel):
     control: ControlConfig = Field(default_factory=ControlConfig)
     sweep: SweepConfig = Field(default_factory=SweepConfig)
     identify: IdentifyConfig = Field(default_factory=IdentifyConfig)
-    scenarios: dict[str, ScenarioConfig] = Field(
-        default_factory=lambda: {k: ScenarioConfig(**v) for k, v in DEFAULT_SCENARIOS.items()}
-    )
+    scenarios: dict[str, ScenarioConfig] = Field({}, validate_default=True)  # + the defaults
 
     def __init__(self, **tables: Any) -> None:
         """Validate the tables given (each its keys, or a validated table) over the defaults."""

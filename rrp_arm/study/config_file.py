@@ -13,7 +13,7 @@ from typing import Any
 import tomlkit
 
 from rrp_arm._files import read_input_text
-from rrp_arm._validation import declared, expected
+from rrp_arm._validation import declared, expected, meta
 from rrp_arm.arm.parameters import ArmParameters
 from rrp_arm.exceptions import ConfigError
 from rrp_arm.study.config import RunConfig, from_dict
@@ -56,19 +56,12 @@ def load_config(path: str | os.PathLike[str] | None) -> RunConfig:
     return from_dict(data, source)
 
 
-def _comment(schema: type[Table] | type[ArmParameters], name: str) -> str:
-    field = declared(schema)[name]
-    extra = field.json_schema_extra
-    unit = f" [{extra['unit']}]" if isinstance(extra, dict) and "unit" in extra else ""
-    return f"{field.description}{unit}"
-
-
 def _table(schema: type[Table] | type[ArmParameters], values: dict[str, Any]) -> Any:
     table = tomlkit.table()
     for name, value in values.items():
-        item = tomlkit.item(value)
-        item.comment(_comment(schema, name))
-        table.add(name, item)
+        field = declared(schema)[name]
+        unit = f" [{meta(field, 'unit')}]" if meta(field, "unit") else ""
+        table.add(name, tomlkit.item(value).comment(f"{field.description}{unit}"))
     return table
 
 
