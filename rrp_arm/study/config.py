@@ -112,7 +112,8 @@ class RunConfig(BaseModel):
             sampling_steps(dt, period, T)
         except ParameterError as exc:
             # A hold is stable only for omega_n·period < 2: when even a period that long
-            # takes too many steps, the motion is too long, not the period too short.
+            # takes too many steps, the motion is too long, not the period too short. (At dt
+            # or at T, the steps are few: the grid's own bound is lower.)
             stable = min(dt, 2.0 / self.control.omega_n, T)
             try:
                 sampling_steps(stable, stable, T)

@@ -1,7 +1,8 @@
 """The configuration's schema: every TOML key once, with its type, bounds, unit and meaning.
 
-Validation (:mod:`rrp_arm.study.config`), the commented ``rrp-arm config`` dump and the README's
-table (:mod:`rrp_arm.study.config_file`) all read these models; nothing restates a key.
+The ``[arm]`` table is :class:`~rrp_arm.arm.parameters.ArmParameters` itself. Validation and its
+errors (:mod:`rrp_arm.study.config`), the commented ``rrp-arm config`` dump and the README's table
+(:mod:`rrp_arm.study.config_file`) all read these declarations; nothing restates a key.
 """
 
 from __future__ import annotations
