@@ -9,8 +9,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
-from pydantic import model_validator as checks
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 from pydantic_core import ErrorDetails, PydanticCustomError
 
 from rrp_arm._validation import declared, expected
@@ -101,7 +100,7 @@ class RunConfig(BaseModel):
             folders[name.lower()] = name
         return merged
 
-    @checks(mode="after")
+    @model_validator(mode="after")
     def _across_tables(self) -> RunConfig:
         T, dt, period = self.plan.T, self.plan.dt, self.control.period
         try:  # the grid must fit T
@@ -215,22 +214,20 @@ def explain(error: ErrorDetails, data: dict[str, Any]) -> str:
     """
     loc, kind, cause = list(error["loc"]), error["type"], error.get("ctx", {}).get("error")
     reason = str(cause or error["msg"])  # a check's own words
+    if kind == "explained":
+        return reason
     table = str(loc.pop(0)) if loc else ""
     if table == "scenarios" and loc:
         table = f"scenarios.{loc.pop(0)}"
     schema = TABLES.get("scenarios.NAME" if table.startswith("scenarios.") else table)
-    if kind == "explained":
-        return reason
     if table == "scenarios":
         return "[scenarios] must hold tables: [scenarios.NAME]"
     if schema is None:
         top = ", ".join(name for name in (*TABLES, "scenarios") if "." not in name)
         return f"unknown table [{repr(table)[1:-1]}]: expected one of {top}"
     fields = declared(schema)
-    if not loc:
-        if kind in ("value_error", "assertion_error"):
-            return f"[{table}] {reason}"
-        return f"[{table}] must be a table"
+    if not loc:  # the table itself: a check across its keys, or not a table
+        return f"[{table}] {reason if kind == 'value_error' else 'must be a table'}"
     key = str(loc[0])
     if key not in fields:
         return f"unknown key {_show(key)} in [{table}]: expected one of {', '.join(fields)}"
