@@ -114,8 +114,10 @@ def test_unreadable_file(tmp_path):
 
 def test_a_file_defines_new_scenarios_and_keeps_the_defaults(tmp_path):
     path = tmp_path / "mine.toml"
-    path.write_text("[scenarios.my-case]\nstart_offset = [0.0, 0.005, 0.0]\nM = 0.55\n"
-                    "[scenarios.perturbed-start]\nM = 0.7\n")  # fmt: skip
+    path.write_text(
+        "[scenarios.my-case]\nstart_offset = [0.0, 0.005, 0.0]\nM = 0.55\n"
+        "[scenarios.perturbed-start]\nM = 0.7\n"
+    )
     config = load_config(path)
     assert list(config.scenarios) == [*DEFAULT_SCENARIOS, "my-case"]
     assert config.scenarios["my-case"].start_offset == (0.0, 0.005, 0.0)

@@ -28,8 +28,8 @@ from rrp_arm.study.schema import TABLES
 REAL_KEYS = {name.split(".")[0]: list(declared(schema)) for name, schema in TABLES.items()}
 EXAMPLES = 300  # in every run of the suite, CI included
 
-magnitudes = st.sampled_from([0.0, 1e-320, 1e-300, 1e-12, 1e-3, 0.5, 1.0, 2.0, 1e3, 1e12,
-                              1e300, 1e308, float("inf"), float("nan")])  # fmt: skip
+FINITE = (0.0, 1e-320, 1e-300, 1e-12, 1e-3, 0.5, 1.0, 2.0, 1e3, 1e12, 1e300, 1e308)
+magnitudes = st.sampled_from([*FINITE, float("inf"), float("nan")])
 numbers = st.one_of(
     st.builds(lambda m, s: s * m, magnitudes, st.sampled_from([1.0, -1.0])),
     st.floats(allow_nan=True, allow_infinity=True),
