@@ -1,12 +1,20 @@
-"""Argument checks shared by the public functions: shapes and finiteness at the boundary."""
+"""Argument checks at the boundary, and the declaration of a validated field.
+
+``as_vector``, ``as_real`` and ``as_count`` check one argument of a public function. ``key``
+declares a field of a pydantic model (the arm's parameters, the configuration's tables) once,
+and ``expected`` words what it takes from that declaration, for every error and the docs.
+"""
 
 from __future__ import annotations
 
 import math
 from numbers import Real
+from typing import Any, Literal, get_args, get_origin
 
 import numpy as np
 import numpy.typing as npt
+from pydantic import Field, JsonValue
+from pydantic.fields import FieldInfo
 
 from rrp_arm.exceptions import NonFiniteError, ParameterError, ShapeError
 
@@ -64,7 +72,10 @@ def as_real(
     """
     if isinstance(value, bool) or not isinstance(value, Real):
         raise ParameterError(name, value, expected)
-    x = float(value)
+    try:
+        x = float(value)
+    except OverflowError:  # an int beyond floats
+        x = math.inf
     ok = math.isfinite(x)
     ok = ok and (gt is None or x > gt) and (ge is None or x >= ge) and (lt is None or x < lt)
     if not ok:
@@ -81,3 +92,62 @@ def as_count(name: str, value: object, minimum: int) -> int:
     if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
         raise ParameterError(name, value, f"an integer >= {minimum}")
     return value
+
+
+def key(
+    default: Any, description: str, unit: str | None = None, noun: str | None = None, **bounds: Any
+) -> Any:
+    """A pydantic field: its default (or a factory), meaning, ASCII unit, noun and bounds.
+
+    The noun names a value in the API's errors (``"a length"``); the bounds are pydantic's
+    ``gt``, ``ge``, ``lt``, ``le``.
+    """
+    extra: dict[str, JsonValue] = {k: v for k, v in (("unit", unit), ("noun", noun)) if v}
+    if callable(default):
+        return Field(default_factory=default, description=description, json_schema_extra=extra)
+    return Field(default, description=description, json_schema_extra=extra, **bounds)
+
+
+def declared(model: Any) -> dict[str, FieldInfo]:
+    """The fields a pydantic model or pydantic dataclass declares, by name, in order."""
+    fields: dict[str, FieldInfo] = model.__pydantic_fields__
+    return fields
+
+
+_BOUNDS = {"gt": ">", "ge": ">=", "lt": "<", "le": "<="}
+
+
+def expected(field: FieldInfo, noun: bool = False) -> str:
+    """What a declared field takes, in words: kind, bounds and unit, from its declaration.
+
+    The configuration's errors and docs say ``"a finite number in (0, 10000] [rad/s]"``; with
+    ``noun``, the API's errors say ``"a length > 0 [m]"`` (the field's noun, units in superscript).
+    """
+    words = meta(field, "noun") if noun else _kind(field.annotation)
+    bound = {b: getattr(m, b) for b in _BOUNDS for m in field.metadata if hasattr(m, b)}
+    if len(bound) == 2:
+        (low, lo), (high, hi) = bound.items()
+        words += f" in {'(' if low == 'gt' else '['}{lo:g}, {hi:g}{')' if high == 'lt' else ']'}"
+    elif bound:
+        ((name, value),) = bound.items()
+        words += f" {_BOUNDS[name]} {value:g}"
+    if unit := meta(field, "unit"):
+        words += f" [{unit.replace('^2', '²').replace('^3', '³') if noun else unit}]"
+    return words
+
+
+def meta(field: FieldInfo, name: str) -> str:
+    """The ``unit`` or ``noun`` that :func:`key` declared for a field, or ``""``."""
+    extra = field.json_schema_extra
+    return str(extra.get(name, "")) if isinstance(extra, dict) else ""
+
+
+def _kind(annotation: Any) -> str:
+    args = get_args(annotation)
+    if get_origin(annotation) is Literal:
+        return "one of " + ", ".join(repr(a) for a in args)
+    if get_origin(annotation) is tuple:
+        return f"{len(args)} numbers"
+    if get_origin(annotation) is list:
+        return "a list of controller names"
+    return {bool: "true or false", int: "an integer"}.get(annotation, "a finite number")
