@@ -13,6 +13,7 @@ from typing import Annotated, Any, Literal
 from pydantic import BaseModel, ConfigDict, Strict, field_validator, model_validator
 
 from rrp_arm._validation import key
+from rrp_arm.arm.parallel import MAX_THREADS
 from rrp_arm.arm.parameters import ArmParameters, Number
 from rrp_arm.control import Gains, check_controller, controller_names
 from rrp_arm.exceptions import RRPArmError
@@ -21,8 +22,6 @@ Count = Annotated[int, Strict()]
 Flag = Annotated[bool, Strict()]
 Point = tuple[Number, Number, Number]
 
-MAX_THREADS = 256
-"""Most threads a sweep may ask for."""
 
 MAX_COUNT = 100_000
 """Most values a sweep's axis takes (its memory is bounded in ``RunConfig`` too)."""
