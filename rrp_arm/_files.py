@@ -1,4 +1,4 @@
-"""Reading a file (a configuration, a URDF, a record) without trusting it to be small or regular."""
+"""Reading an input file (a configuration, a URDF, a recording) without trusting it to be small."""
 
 from __future__ import annotations
 
@@ -29,25 +29,3 @@ def read_input_text(path: str | os.PathLike[str], limit: int = MAX_INPUT_BYTES) 
     if len(data) > limit:
         raise ValueError(f"larger than {limit // 2**20} MiB")
     return data.decode("utf-8-sig")  # a byte-order mark is no part of the text
-
-
-def read_regular_text(path: str | os.PathLike[str], limit: int) -> str:
-    """Read a regular UTF-8 file of at most ``limit`` bytes; anything else is refused unread.
-
-    For records rrp-arm reads on its own initiative, in folders others may write: a FIFO is
-    opened without blocking and refused (a run must not hang on it), a device refused (a link
-    to ``/dev/zero`` is not read forever). Links to a regular file are followed.
-
-    Raises:
-        OSError: It cannot be opened or read (``FileNotFoundError`` when it is not there).
-        UnicodeDecodeError: It is not UTF-8 text.
-        ValueError: It is not a regular file, or too large; the message says which.
-    """
-    fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | os.O_CLOEXEC)
-    with os.fdopen(fd, "rb") as fh:
-        if not stat.S_ISREG(os.fstat(fd).st_mode):
-            raise ValueError("not a regular file")
-        data = fh.read(limit + 1)
-    if len(data) > limit:
-        raise ValueError(f"larger than {limit // 2**20} MiB")
-    return data.decode("utf-8")

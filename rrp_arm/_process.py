@@ -1,10 +1,13 @@
-"""Work shared among forked processes that die with their parent.
+"""Forked worker processes that die with their parent, and the signals that stop a run.
 
 Pinocchio's parallel calls synchronise their threads at every call; a sweep makes tens of
 thousands of small calls, and on a machine whose cores are shared each one waits for the
-slowest thread. Whole processes, each integrating its own columns with single-threaded
-Pinocchio, never wait for one another until the end. They are forked (no re-import, nothing
-pickled on the way in) and ask the kernel to kill them when their parent dies, even by SIGKILL.
+slowest thread. Whole processes, each integrating its own share with single-threaded Pinocchio,
+never wait for one another until the end. They are forked (no re-import, nothing pickled on the
+way in), ask the kernel to kill them when their parent dies (even by SIGKILL), and are killed
+and reaped when the call that started them ends or fails: none outlives it. A worker's result,
+or its exception (with its traceback as a note), comes back pickled, so an error reads the
+same whichever process raised it.
 """
 
 from __future__ import annotations
@@ -13,43 +16,71 @@ import contextlib
 import ctypes
 import multiprocessing
 import os
+import pickle
 import signal
+import sys
 import traceback
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from typing import Any, TypeVar
 
-from rrp_arm.exceptions import RRPArmError
+from rrp_arm.exceptions import Interrupted, RRPArmError
 
 HANDLED = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
-
-# Signals received while handled. The handler raises, but Python swallows an exception raised
-# inside a weakref callback or a __del__; recorded here, such a signal still stops the run at
-# its next check (before an output folder commits, and when the command returns).
-_RECEIVED: list[int] = []
-
-
-def note_signal(signum: int) -> None:
-    """Record that a handled signal arrived."""
-    _RECEIVED.append(signum)
-
-
-def pending_signal() -> int | None:
-    """The first handled signal received since :func:`clear_signals`, or None."""
-    return _RECEIVED[0] if _RECEIVED else None
-
-
-def clear_signals() -> None:
-    """Forget the signals received (a new run starts)."""
-    _RECEIVED.clear()
-
+WORKER_NOTE = "in the worker process:\n"
+"""How the note that carries a worker's traceback starts."""
 
 T = TypeVar("T")
 R = TypeVar("R")
 
+# Signals received while handled. The handler raises, but Python swallows an exception raised
+# inside a weakref callback or a __del__; recorded here, such a signal still stops the run at
+# its next check (before an output folder commits, and when the run ends).
+_RECEIVED: list[int] = []
 
-WORKER_NOTE = "in the worker process:\n"
-"""How the note that carries a child's traceback starts (see :func:`fork_map`)."""
+
+def note_signal(signum: int) -> None:
+    """Record that a handled signal arrived (what the handler does before it raises)."""
+    _RECEIVED.append(signum)
+
+
+def pending_signal() -> int | None:
+    """The first handled signal received since :func:`signals_raise` began, or None."""
+    return _RECEIVED[0] if _RECEIVED else None
+
+
+@contextlib.contextmanager
+def signals_raise() -> Iterator[None]:
+    """Turn SIGINT, SIGTERM and SIGHUP into :class:`~rrp_arm.exceptions.Interrupted`.
+
+    The exception unwinds the stack, so every ``with`` block cleans up (staging folders, worker
+    processes, servers). One whose exception Python swallowed (in a weakref callback or a
+    ``__del__``, which it would print as "Exception ignored") is recorded instead, stops the run
+    at its next check, and is raised when the block ends.
+
+    Raises:
+        Interrupted: A signal arrived (its number in ``signum``).
+    """
+
+    def handler(signum: int, frame: object) -> None:
+        note_signal(signum)
+        raise Interrupted(signum)
+
+    def unraisable(u: Any) -> None:
+        if not isinstance(u.exc_value, Interrupted):
+            hook(u)
+
+    _RECEIVED.clear()
+    hook, sys.unraisablehook = sys.unraisablehook, unraisable
+    previous = {s: signal.signal(s, handler) for s in HANDLED}
+    try:
+        yield
+        if _RECEIVED:
+            raise Interrupted(_RECEIVED[0])
+    finally:
+        for s, old in previous.items():
+            signal.signal(s, old)
+        sys.unraisablehook = hook
 
 
 def die_with_parent(parent_pid: int) -> None:
@@ -68,31 +99,10 @@ def die_with_parent(parent_pid: int) -> None:
         os._exit(1)
 
 
-def fork_map(function: Callable[[T], R], items: Sequence[T]) -> list[R]:
-    """``[function(item) for item in items]``, the first item here and the others in children.
-
-    Each child is forked, runs its item and sends the result back through a pipe. If anything
-    fails, or this process is interrupted, the children are killed and reaped before the error
-    goes on: none outlives the call.
-
-    Raises:
-        RRPArmError: A child failed for a reason of the input (its message), or died.
-        RuntimeError: A child failed otherwise (an internal error): its message is the child's
-            error line (``ValueError: ...``), and a note holds its traceback.
-    """
-    if len(items) <= 1:
-        return [function(item) for item in items]
-    children: list[Child] = []
-    try:
-        children += [Child(function, item) for item in items[1:]]
-        return [function(items[0])] + [child.result() for child in children]
-    finally:
-        for child in children:
-            child.stop()
-
-
-class Child:
+class Worker:
     """``function(item)`` in a forked child that dies with this process.
+
+    Use as a context manager (the child is killed and reaped on leaving), or call :meth:`stop`.
 
     Args:
         function: What to run; its result must pickle.
@@ -102,7 +112,7 @@ class Child:
     def __init__(self, function: Callable[[T], R], item: T) -> None:
         context = multiprocessing.get_context("fork")
         self._receive, send = context.Pipe(duplex=False)
-        # Not a daemon: a child may have workers of its own. It still cannot outlive this
+        # Not a daemon: a worker may have workers of its own. It still cannot outlive this
         # process (the kernel kills it), and stop() reaps it.
         self._process = context.Process(target=_child, args=(send, os.getpid(), function, item))
         self._process.start()
@@ -112,10 +122,18 @@ class Child:
         """Wait for the result.
 
         Raises:
-            RRPArmError: The child failed for a reason of the input (its message), or died.
-            RuntimeError: It failed otherwise (an internal error), as :func:`fork_map` says.
+            Exception: The child's own exception, its traceback in a note.
+            RRPArmError: The child died before it answered.
         """
-        return _receive(self._process, self._receive)
+        try:
+            kind, payload = pickle.loads(self._receive.recv_bytes())
+        except EOFError:
+            self._process.join(5)
+            code = self._process.exitcode
+            raise RRPArmError(f"a worker process died (exit code {code})") from None
+        if kind == "error":
+            raise payload
+        return payload
 
     def stop(self) -> None:
         """Kill the child if it is still running, and reap it."""
@@ -124,32 +142,79 @@ class Child:
         self._process.join()
         self._receive.close()
 
+    def __enter__(self) -> Worker:
+        """The worker, running."""
+        return self
 
-def _receive(child: Any, receive: Any) -> Any:
-    try:
-        kind, payload = receive.recv()
-    except EOFError:
-        raise RRPArmError(f"a worker process died (exit code {child.exitcode})") from None
-    if kind == "error":
-        raise RRPArmError(payload)
-    if kind == "crash":
-        line, text = payload
-        error = RuntimeError(line)
-        error.add_note(WORKER_NOTE + text)
-        raise error
-    return payload
+    def __exit__(self, *exc: object) -> None:
+        """Kill and reap the child."""
+        self.stop()
 
 
 def _child(send: Any, parent: int, function: Callable[[Any], Any], item: Any) -> None:
     die_with_parent(parent)
-    # Exceptions with their own constructors do not survive pickling; send the message.
-    outcome: tuple[str, Any]
     try:
-        outcome = ("ok", function(item))
-    except RRPArmError as exc:
-        outcome = ("error", str(exc))
-    except Exception:  # an internal error: the parent reports it (exit code 3)
-        text = traceback.format_exc()
-        outcome = ("crash", (text.strip().splitlines()[-1], text))
-    send.send(outcome)
+        outcome = pickle.dumps(("ok", function(item)))
+    except Exception as exc:
+        exc.add_note(WORKER_NOTE + traceback.format_exc())
+        try:
+            outcome = pickle.dumps(("error", exc))
+            pickle.loads(outcome)  # an exception whose constructor takes other arguments
+        except Exception:
+            error = RuntimeError(f"{type(exc).__name__}: {exc}")
+            error.__notes__ = exc.__notes__
+            outcome = pickle.dumps(("error", error))
+    send.send_bytes(outcome)
     send.close()
+
+
+def fork_map(
+    function: Callable[[T], R], items: Sequence[T], processes: int | None = None
+) -> list[R]:
+    """``[function(item) for item in items]`` on forked processes, this one among them.
+
+    By default each item has a process of its own (the first item this one). With
+    ``processes``, each of them takes the next item when it is free, so that processes given
+    long and short items end together (put the longest first). Once an item fails, no process
+    takes a new one; the children are killed and reaped before the error goes on.
+
+    Args:
+        function: Applied to each item; its results must pickle.
+        items: The items (inherited by the forks, not pickled).
+        processes: Processes in all, taking items as they come (default: one per item).
+
+    Raises:
+        Exception: The first error of an item, as it was raised (see :meth:`Worker.result`).
+    """
+    workers = min(len(items) if processes is None else processes, len(items))
+    if workers <= 1:
+        return [function(item) for item in items]
+    taken = multiprocessing.get_context("fork").Value("i", 0)  # shared by the forks
+
+    def share(worker: int) -> dict[int, R]:
+        if processes is None:
+            return {worker: function(items[worker])}
+        done: dict[int, R] = {}
+        while True:
+            with taken.get_lock():
+                k = taken.value
+                taken.value = k + 1
+            if k >= len(items):
+                return done
+            try:
+                done[k] = function(items[k])
+            except BaseException:
+                with taken.get_lock():  # the others take no new item: the call fails anyway
+                    taken.value = len(items)
+                raise
+
+    children: list[Worker] = []
+    try:
+        children += [Worker(share, w) for w in range(1, workers)]
+        results = share(0)
+        for child in children:
+            results |= child.result()
+    finally:
+        for child in children:
+            child.stop()
+    return [results[k] for k in range(len(items))]

@@ -2,7 +2,8 @@
 
 Every error the package raises on purpose derives from :class:`RRPArmError`, so a caller (and the
 CLI) can catch them all in one place. Each subclass keeps the offending value and what was
-expected as attributes, and its message fits on one line.
+expected as attributes, and its message fits on one line. Every error pickles with its message
+and attributes, so one raised in a worker process reaches the caller as it was.
 """
 
 from __future__ import annotations
@@ -14,6 +15,17 @@ import numpy as np
 
 class RRPArmError(Exception):
     """Base class of every error raised by rrp_arm."""
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        """Pickle the attributes as they are (the subclasses' constructors take other args)."""
+        return _rebuild, (type(self), self.args, self.__dict__)
+
+
+def _rebuild(cls: type[RRPArmError], args: tuple[Any, ...], state: dict[str, Any]) -> RRPArmError:
+    error = cls.__new__(cls)
+    error.args = args
+    error.__dict__.update(state)
+    return error
 
 
 class ParameterError(RRPArmError, ValueError):
@@ -102,11 +114,14 @@ class OutputError(RRPArmError, OSError):
     Attributes:
         path: The output location.
         reason: Why it cannot be written.
+        storage: Whether the storage refused the data (a full disk or quota, a file-size
+            limit, a read-only file system) rather than the location being wrong.
     """
 
-    def __init__(self, path: Any, reason: str) -> None:
+    def __init__(self, path: Any, reason: str, *, storage: bool = False) -> None:
         self.path = path
         self.reason = reason
+        self.storage = storage
         super().__init__(f"cannot write {path}: {reason}")
 
     def __str__(self) -> str:

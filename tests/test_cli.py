@@ -85,4 +85,4 @@ def test_console_script_is_installed():
         text=True,
         check=True,
     )
-    assert "rrp-arm" in result.stdout and "rrp_arm.app.entry:main" in result.stdout
+    assert "rrp-arm" in result.stdout and "rrp_arm.__main__:main" in result.stdout

@@ -16,9 +16,9 @@ import pytest
 
 from rrp_arm.app.cli import main
 from rrp_arm.exceptions import OutputError
-from rrp_arm.io import output_folder, records
-from rrp_arm.io.atomic import write_output_file
-from rrp_arm.io.output_folder import INTERNAL, OutputFolder, recover
+from rrp_arm.io import output, output_file
+from rrp_arm.io.output import INTERNAL, OutputFolder, recover
+from rrp_arm.io.output_file import write_output_file
 
 
 def write_run(out: Path, files: dict[str, str], *, force: bool = True) -> None:
@@ -76,23 +76,21 @@ def test_force_refuses_a_users_entry_where_an_output_goes(tmp_path, entry, make)
 def test_finishing_a_killed_commit_keeps_what_the_user_did_meanwhile(tmp_path, monkeypatch):
     # Killed after the commit point: the journal stays for the next command to finish. Before
     # it does, the user edits an old output and puts a file where a new one goes: both stay.
-    from rrp_arm.io import output_folder
-
     out = tmp_path / "out"
     write_run(out, OLD)
-    real = output_folder._roll_forward
+    real = output._roll_forward
 
     def killed(root, journal):
         raise RuntimeError("killed")  # as SIGKILL: no move made, the journal left behind
 
-    monkeypatch.setattr(output_folder, "_roll_forward", killed)
+    monkeypatch.setattr(output, "_roll_forward", killed)
     with pytest.raises(RuntimeError, match="killed"):
         write_run(out, NEW)
     assert (out / INTERNAL / "journal.json").exists()
     (out / "summary.json").write_text("edited by hand")
     (out / "nominal" / "open-loop").mkdir(parents=True)
     (out / "nominal" / "open-loop" / "simulation.csv").write_text("mine")
-    monkeypatch.setattr(output_folder, "_roll_forward", real)
+    monkeypatch.setattr(output, "_roll_forward", real)
     recover(out)  # what the next rrp-arm command on the folder does first
     assert tree(out) == {"summary.json": "edited by hand", "plan/plan.csv": "new",
                          "nominal/open-loop/simulation.csv": "mine"}  # fmt: skip
@@ -140,7 +138,7 @@ def test_records_of_folders_around_claim_nothing_and_never_hang(tmp_path, monkey
     # of these must be passed over quickly (a FIFO opened for reading would block forever).
     manifest = tmp_path / INTERNAL / "manifest.json"
     manifest.parent.mkdir()
-    monkeypatch.setattr(records, "MAX_RECORD_BYTES", 1000)
+    monkeypatch.setattr(output_file, "MAX_RECORD_BYTES", 1000)
     if record == "fifo":
         os.mkfifo(manifest)
     elif record == "device":
@@ -170,24 +168,29 @@ def test_records_of_folders_around_claim_nothing_and_never_hang(tmp_path, monkey
     assert (out / "summary.json").read_text() == "edited by hand"
 
 
-@pytest.mark.parametrize("step", range(1, 9))
+@pytest.mark.parametrize("step", range(1, 12))
 def test_a_commit_interrupted_at_any_step_recovers_whole(tmp_path, monkeypatch, step):
     out = tmp_path / "out"
     write_run(out, OLD)
     (out / "nominal" / "my_notes.txt").write_text("mine")
     calls = {"n": 0}
-    real_replace = Path.replace
+    real_replace, real_unlink = Path.replace, Path.unlink
 
-    def failing_replace(self, target):
-        calls["n"] += 1
-        if calls["n"] == step:
-            raise KeyboardInterrupt  # a kill between two renames
-        return real_replace(self, target)
+    def failing(real):
+        def call(self, *args, **kwargs):
+            calls["n"] += 1
+            if calls["n"] == step:
+                raise KeyboardInterrupt  # a kill between two renames or removals
+            return real(self, *args, **kwargs)
 
-    monkeypatch.setattr(Path, "replace", failing_replace)
+        return call
+
+    monkeypatch.setattr(Path, "replace", failing(real_replace))
+    monkeypatch.setattr(Path, "unlink", failing(real_unlink))
     with pytest.raises(KeyboardInterrupt):
         write_run(out, NEW)
     monkeypatch.setattr(Path, "replace", real_replace)
+    monkeypatch.setattr(Path, "unlink", real_unlink)
     recover(out)  # what the next rrp-arm command on the folder does first
     after = tree(out)
     mine = {"nominal/my_notes.txt": "mine"}
@@ -239,7 +242,7 @@ def test_single_file_outputs_write_through_special_targets(tmp_path, kind):
         real.write_text("old")
         target = tmp_path / "link.json"
         target.symlink_to(real)
-        write_output_file(target, "new")
+        write_output_file(target, "new", force=True)
         assert target.is_symlink() and real.read_text() == "new"
     elif kind == "fifo":
         target = tmp_path / "pipe"
@@ -343,7 +346,7 @@ def test_the_record_of_a_run_lists_exactly_its_files(tmp_path):
     write_run(out, NEW)
     manifest = json.loads((out / INTERNAL / "manifest.json").read_text())
     assert sorted(manifest["files"]) == sorted(NEW)
-    assert output_folder.INTERNAL == ".rrp-arm"
+    assert output.INTERNAL == ".rrp-arm"
 
 
 def test_two_processes_racing_for_one_new_folder_do_not_merge(tmp_path):
@@ -433,5 +436,5 @@ def test_a_replaced_file_keeps_its_permissions(tmp_path):
     private = tmp_path / "arm.urdf"
     private.write_text("old")
     private.chmod(0o600)
-    write_output_file(private, "new")
+    write_output_file(private, "new", force=True)
     assert stat.S_IMODE(private.stat().st_mode) == 0o600 and private.read_text() == "new"

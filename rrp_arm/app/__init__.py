@@ -1,9 +1,7 @@
-"""Programs: the command line, the live viewer, background work.
+"""Programs: the command line and the live viewer.
 
-- ``entry``: the console script (a Ctrl-C while the libraries load, too);
-- ``cli``: argument parsing and exit codes;
+- ``cli``: argument parsing and exit codes (the console script is ``rrp_arm.__main__``);
 - ``commands``: what each subcommand does;
-- ``background``: the sweeps in a forked child during ``rrp-arm report``;
 - ``progress``: progress bars on a terminal;
 - ``live``, ``meshcat_server``: the live meshcat viewer and its loopback server.
 """

@@ -1,6 +1,6 @@
-"""Argument types of the command line: bounded integers, positive numbers, schema choices.
+"""Arguments of the command line: bounded numbers, schema choices, flags that do not apply.
 
-Each parses one argument or raises ``argparse.ArgumentTypeError`` with the words of the
+Each type parses one argument or raises ``argparse.ArgumentTypeError`` with the words of the
 one-line error (``expected ..., got ...``).
 """
 
@@ -15,9 +15,9 @@ from pydantic import BaseModel
 
 def int_at_least(minimum: int, maximum: int | None = None):
     """A parser of integers in ``[minimum, maximum]`` (no upper bound if ``maximum`` is None)."""
-    expected = f"an integer >= {minimum}" if maximum is None else (
-        f"an integer in [{minimum}, {maximum}]"
-    )  # fmt: skip
+    expected = f"an integer in [{minimum}, {maximum}]"
+    if maximum is None:
+        expected = f"an integer >= {minimum}"
 
     def parse(text: str) -> int:
         try:
@@ -45,3 +45,21 @@ def positive_float(text: str) -> float:
 def choices(table: type[BaseModel], key: str) -> tuple[str, ...]:
     """The values a ``Literal`` key of the schema takes."""
     return typing.get_args(table.model_fields[key].annotation)
+
+
+def not_applying(args: argparse.Namespace) -> str | None:
+    """Why a flag given means nothing with the rest of the command line, if it does not."""
+    closed_loop = getattr(args, "controller", None) not in ("open-loop", "all")
+    if args.command == "run" and args.torque_interp and closed_loop:
+        return "argument --torque-interp: applies to the open loop only, not to --controller " + (
+            args.controller
+        )
+    if args.command == "view":
+        if args.zmq_url is not None and args.port is not None:
+            return "argument --port: the server at --zmq-url has its own port"
+        for flag in ("controller", "speed"):
+            if args.scenario is None and getattr(args, flag) is not None:
+                return f"argument --{flag}: applies to a scenario's motion: name a SCENARIO"
+        args.controller = args.controller or "open-loop"
+        args.speed = args.speed or 1.0
+    return None

@@ -1,8 +1,9 @@
 """The ``rrp-arm`` command line: thin wrappers that parse, call the library and write files.
 
 Every failure the user can cause ends with one line on stderr and exit code 2; a failed check
-ends with exit code 1; anything else (a bug) with one line and exit code 3; a signal with
-128 + its number, after cleanup.
+ends with exit code 1; a storage that refuses the data (a full disk, a file-size limit) with
+exit code 4; anything else (a bug) with one line and exit code 3; a signal with 128 + its
+number, after cleanup.
 """
 
 from __future__ import annotations
@@ -16,16 +17,19 @@ import warnings
 from pathlib import Path
 from typing import NoReturn
 
-from rrp_arm._process import WORKER_NOTE, pending_signal
+from rrp_arm._process import signals_raise
 from rrp_arm._version import __version__
 from rrp_arm.app import commands
-from rrp_arm.app.argtypes import choices, int_at_least, positive_float
-from rrp_arm.app.commands import EXIT_INTERNAL, EXIT_USAGE
-from rrp_arm.app.lifecycle import signals_raise
+from rrp_arm.app.argtypes import choices, int_at_least, not_applying, positive_float
+from rrp_arm.app.commands import EXIT_INTERNAL, EXIT_STORAGE, EXIT_USAGE
 from rrp_arm.control import controller_names
-from rrp_arm.exceptions import Interrupted, RRPArmError
+from rrp_arm.exceptions import Interrupted, OutputError, RRPArmError
 from rrp_arm.study.schema import DEFAULT_SCENARIOS, MAX_THREADS, SolverConfig
 from rrp_arm.verify.checker import DEFAULT_SAMPLES, DEFAULT_SEED
+
+RUN_OUT = "out-run"
+SWEEP_OUT = "out-sweep"
+"""Default folders of ``run`` and ``sweep``: beside the report's ``out/``, never inside it."""
 
 
 class _Parser(argparse.ArgumentParser):
@@ -68,6 +72,7 @@ def _build_parser() -> argparse.ArgumentParser:
     check.add_argument(
         "--json-out", type=Path, metavar="FILE", help="also write the JSON results to FILE"
     )
+    _add_force(check, "FILE")
     check.add_argument(
         "--urdf", type=Path, metavar="FILE", help="URDF for Pinocchio (default: rendered)"
     )
@@ -84,6 +89,7 @@ def _build_parser() -> argparse.ArgumentParser:
     )
     urdf.add_argument("--out", type=Path, metavar="FILE", help="write to FILE (default: stdout)")
     urdf.add_argument("--config", type=Path, metavar="FILE", help="TOML file with an [arm] table")
+    _add_force(urdf, "FILE")
     urdf.set_defaults(handler=commands.cmd_urdf)
 
     run = sub.add_parser(
@@ -100,7 +106,7 @@ def _build_parser() -> argparse.ArgumentParser:
         help=f"scenarios of the configuration (default: all; built in: {scenarios}; more "
         "from [scenarios.NAME] tables)",
     )
-    _add_run_options(run, default_out="out")
+    _add_run_options(run, default_out=RUN_OUT)
     run.add_argument(
         "--controller",
         choices=(*controllers, "all"),
@@ -134,17 +140,12 @@ def _build_parser() -> argparse.ArgumentParser:
         help=f"a scenario of the configuration ({scenarios}, ...)",
     )
     view.add_argument(
-        "--controller",
-        choices=controllers,
-        default="open-loop",
-        help="controller to run (default open-loop)",
+        "--controller", choices=controllers, help="controller to run (default open-loop)"
     )
     view.add_argument("--zmq-url", metavar="URL", help="use the meshcat server at URL")
     view.add_argument("--port", type=int_at_least(1), help="web port of the server to start")
     view.add_argument("--no-open", action="store_true", help="do not open a browser")
-    view.add_argument(
-        "--speed", type=positive_float, default=1.0, help="playback speed (default 1: real time)"
-    )
+    view.add_argument("--speed", type=positive_float, help="playback speed (default 1: real time)")
     view.add_argument("--config", type=Path, metavar="FILE", help="TOML file over the defaults")
     view.add_argument("--urdf", type=Path, metavar="FILE", help="URDF to use")
     view.set_defaults(handler=commands.cmd_view, torque_interp=None)
@@ -161,15 +162,13 @@ def _build_parser() -> argparse.ArgumentParser:
     sweep.add_argument(
         "--out",
         type=Path,
-        default=Path("out/sweep"),
+        default=Path(SWEEP_OUT),
         metavar="DIR",
-        help="output folder (default: out/sweep)",
+        help=f"output folder (default: {SWEEP_OUT})",
     )
     sweep.add_argument("--config", type=Path, metavar="FILE", help="TOML file over the defaults")
     sweep.add_argument("--urdf", type=Path, metavar="FILE", help="URDF to use")
-    sweep.add_argument(
-        "--force", action="store_true", help="write into an existing DIR (replaces what it writes)"
-    )
+    _add_force(sweep, "DIR")
     _add_threads(sweep)
     _add_tables_only(sweep, "figures")
     sweep.set_defaults(handler=commands.cmd_sweep, torque_interp=None)
@@ -222,13 +221,19 @@ def _add_run_options(parser: argparse.ArgumentParser, default_out: str) -> None:
     parser.add_argument(
         "--urdf", type=Path, metavar="FILE", help="URDF to use (default: rendered from [arm])"
     )
-    parser.add_argument(
-        "--force", action="store_true", help="write into an existing DIR (replaces what it writes)"
-    )
+    _add_force(parser, "DIR")
     parser.add_argument(
         "--torque-interp",
         choices=choices(SolverConfig, "torque_interp"),
         help="override [solver] torque_interp: exact, or linear (the report's method)",
+    )
+
+
+def _add_force(parser: argparse.ArgumentParser, what: str) -> None:
+    parser.add_argument(
+        "--force",
+        action="store_true",
+        help=f"write into an existing {what} (replaces what rrp-arm wrote there)",
     )
 
 
@@ -263,32 +268,32 @@ def main(argv: list[str] | None = None) -> int:
         argv: Arguments without the program name (default: ``sys.argv[1:]``).
 
     Returns:
-        The exit code: 0 success, 1 a check failed, 2 bad input, 3 an internal error, 128 + N
-        for signal N (130 SIGINT, 143 SIGTERM, 129 SIGHUP; 141 when stdout's reader is gone).
+        The exit code: 0 success, 1 a check failed, 2 bad input, 3 an internal error, 4 the
+        storage refused the data (a full disk or quota, a file-size limit, a read-only file
+        system), 128 + N for signal N (130 SIGINT, 143 SIGTERM, 129 SIGHUP; 141 when stdout's
+        reader is gone).
     """
-    # Library warnings (a skipped animation, ...) as one line each.
-    warnings.formatwarning = lambda message, *_, **__: (
-        f"rrp-arm: warning: {one_line(str(message))}\n"
-    )
-    args = _build_parser().parse_args(argv)
+    parser = _build_parser()
+    args = parser.parse_args(argv)
+    reason = not_applying(args)
+    if reason is not None:
+        parser.exit(EXIT_USAGE, f"rrp-arm: error: {args.command}: {one_line(reason)}\n")
     debug = args.debug or os.environ.get("RRP_ARM_DEBUG", "") not in ("", "0")
-    unraisable = sys.unraisablehook
-    # A signal's exception raised inside a weakref callback or __del__ cannot unwind the run:
-    # Python would print it as "Exception ignored"; it is recorded and acted on instead.
-    sys.unraisablehook = lambda u: None if isinstance(u.exc_value, Interrupted) else unraisable(u)
     try:
-        with signals_raise():
-            code = args.handler(args)
-            signum = pending_signal()
-            if signum is not None:
-                raise Interrupted(signum)
-            return code
+        with warnings.catch_warnings(), signals_raise():
+            # The package's warnings (a skipped animation, ...) as one line each; numpy's
+            # floating-point warnings are not the user's business (results say what failed).
+            warnings.simplefilter("ignore", RuntimeWarning)
+            warnings.formatwarning = lambda message, *_, **__: (
+                f"rrp-arm: warning: {one_line(str(message))}\n"
+            )
+            return int(args.handler(args))
     except RRPArmError as exc:
         print(f"rrp-arm: error: {one_line(str(exc))}", file=sys.stderr)
-        return EXIT_USAGE
+        storage = isinstance(exc, OutputError) and exc.storage
+        return EXIT_STORAGE if storage else EXIT_USAGE
     except Interrupted as exc:
-        name = signal.Signals(exc.signum).name
-        print(f"rrp-arm: interrupted by {name}", file=sys.stderr)
+        print(f"rrp-arm: interrupted by {signal.Signals(exc.signum).name}", file=sys.stderr)
         return 128 + exc.signum
     except KeyboardInterrupt:
         print("rrp-arm: interrupted by SIGINT", file=sys.stderr)
@@ -301,14 +306,9 @@ def main(argv: list[str] | None = None) -> int:
     except Exception as exc:
         if debug:
             traceback.print_exc()  # a worker's error: its own traceback is the note
-        # A worker's error reads as it would have here (its message names its own type).
-        worker = any(note.startswith(WORKER_NOTE) for note in getattr(exc, "__notes__", ()))
-        reason = one_line(str(exc) if worker else f"{type(exc).__name__}: {exc}")
         print(
-            f"rrp-arm: internal error: {reason} (please report it; --debug or RRP_ARM_DEBUG=1 "
-            "shows the traceback)",
+            f"rrp-arm: internal error: {one_line(f'{type(exc).__name__}: {exc}')} (please "
+            "report it; --debug or RRP_ARM_DEBUG=1 shows the traceback)",
             file=sys.stderr,
         )
         return EXIT_INTERNAL
-    finally:
-        sys.unraisablehook = unraisable

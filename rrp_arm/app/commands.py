@@ -14,12 +14,14 @@ import webbrowser
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from rrp_arm._process import Worker
 from rrp_arm.app.progress import terminal_progress
 from rrp_arm.arm.parallel import resolve_threads
 from rrp_arm.arm.urdf import render_urdf
 from rrp_arm.exceptions import DataError
-from rrp_arm.io.atomic import check_output_file, write_output_file
-from rrp_arm.io.output_folder import OutputFolder
+from rrp_arm.io.layout import CHECK_FILE, PLAN_FOLDER, REPORT_FILE, SUMMARY_FILE, run_folder
+from rrp_arm.io.output import OutputFolder
+from rrp_arm.io.output_file import check_output_file, write_output_file
 from rrp_arm.io.tables import json_text
 from rrp_arm.study.config import RunConfig
 from rrp_arm.study.config_file import dump_toml, load_config
@@ -37,6 +39,7 @@ EXIT_OK = 0
 EXIT_FAILED = 1
 EXIT_USAGE = 2
 EXIT_INTERNAL = 3
+EXIT_STORAGE = 4
 
 
 def _load_run_config(args: argparse.Namespace) -> RunConfig:
@@ -75,7 +78,11 @@ def cmd_run(args: argparse.Namespace) -> int:
     names = tuple(args.scenarios) or tuple(config.scenarios)
     check_scenarios(config, names)
     controllers = resolve_controllers(args.controller, config.control.continuous)
-    with OutputFolder(args.out, force=args.force) as output:  # before the work: fail fast
+    expected = [SUMMARY_FILE, f"{PLAN_FOLDER}/plan.csv"]
+    expected += [
+        (run_folder(n, c) / "simulation.csv").as_posix() for n in names for c in controllers
+    ]
+    with OutputFolder(args.out, force=args.force, expected=expected) as output:  # fail fast
         results = run_study(config, names, controllers, urdf=args.urdf)
         tables_only = args.tables_only
         write_study(results, output.stage, plots=not tables_only, animations=not tables_only)
@@ -86,15 +93,18 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 def cmd_report(args: argparse.Namespace) -> int:
     """``rrp-arm report``: checker, scenarios, controllers and sweeps; write DIR and report.md."""
-    from rrp_arm.app.background import SweepsInBackground
+    from rrp_arm.io.layout import SWEEP_FOLDER
     from rrp_arm.io.writers import write_report
     from rrp_arm.study.run import resolve_controllers, run_study
 
     config = _load_run_config(args)
     threads = _threads(args, config)
+    expected = [SUMMARY_FILE, CHECK_FILE, REPORT_FILE, f"{SWEEP_FOLDER}/{SUMMARY_FILE}"]
     with (
-        OutputFolder(args.out, force=args.force) as output,
-        SweepsInBackground(config, args.urdf, threads) as sweeps,
+        OutputFolder(args.out, force=args.force, expected=expected) as output,
+        # The sweeps overlap the rest, in a worker forked now: before this process starts any
+        # OpenMP thread (GNU OpenMP does not survive a fork once its threads exist).
+        Worker(_sweeps, (config, args.urdf, threads)) as sweeps,
     ):
         check = run_check(params=config.arm, urdf=args.urdf)
         print(check.format_table())
@@ -107,9 +117,17 @@ def cmd_report(args: argparse.Namespace) -> int:
     return EXIT_OK if check.passed else EXIT_FAILED
 
 
+def _sweeps(job: tuple[RunConfig, Path | None, int]) -> SweepResults:
+    from rrp_arm.study.scenarios import prepare
+    from rrp_arm.study.sweep import run_sweeps
+
+    config, urdf, threads = job
+    return run_sweeps(prepare(config, urdf), terminal_progress(), threads=threads)
+
+
 def cmd_view(args: argparse.Namespace) -> int:
     """``rrp-arm view``: the live meshcat viewer, until Ctrl-C."""
-    from rrp_arm.app.live import LiveViewer, ViewerError
+    from rrp_arm.app.live import LiveViewer, ViewerError, check_zmq_url
     from rrp_arm.io.animation import meshcat_available
     from rrp_arm.study.run import resolve_controllers
     from rrp_arm.study.scenarios import check_scenarios, prepare, run_scenario
@@ -118,6 +136,8 @@ def cmd_view(args: argparse.Namespace) -> int:
     if args.scenario is not None:
         check_scenarios(config, [args.scenario])
     resolve_controllers(args.controller)
+    if args.zmq_url is not None:
+        check_zmq_url(args.zmq_url)
     if not meshcat_available():
         raise ViewerError("meshcat is not installed: install the 'viz' extra")
     setup = prepare(config, args.urdf)
@@ -183,7 +203,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     from rrp_arm.study.sweep import run_sweeps
 
     config = _load_run_config(args)
-    with OutputFolder(args.out, force=args.force) as output:
+    with OutputFolder(args.out, force=args.force, expected=[SUMMARY_FILE]) as output:
         setup = prepare(config, args.urdf)
         threads = _threads(args, config)
         results = run_sweeps(setup, terminal_progress(), threads=threads)
@@ -203,11 +223,11 @@ def cmd_check(args: argparse.Namespace) -> int:
     """``rrp-arm check``: Pinocchio against the closed form; exit 1 if a check fails."""
     params = load_config(args.config).arm
     if args.json_out is not None:
-        check_output_file(args.json_out)  # before the work: fail fast
+        check_output_file(args.json_out, force=args.force)  # before the work: fail fast
     report = run_check(params=params, urdf=args.urdf, samples=args.samples, seed=args.seed)
     payload = json_text(report.as_json_dict(), indent=None)
     if args.json_out is not None:
-        write_output_file(args.json_out, payload)
+        write_output_file(args.json_out, payload, force=args.force)
     print(payload.rstrip("\n") if args.json else report.format_table())
     return EXIT_OK if report.passed else EXIT_FAILED
 
@@ -218,7 +238,7 @@ def cmd_urdf(args: argparse.Namespace) -> int:
     if args.out is None:
         sys.stdout.write(text)
     else:
-        write_output_file(args.out, text)
+        write_output_file(args.out, text, force=args.force)
         print(f"wrote {args.out}", file=sys.stderr)
     return EXIT_OK
 

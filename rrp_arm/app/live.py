@@ -14,12 +14,12 @@ import atexit
 import contextlib
 import io
 import os
-import re
 import socket
 import subprocess
 import sys
 import time
 from collections.abc import Sequence
+from urllib.parse import urlsplit
 
 from rrp_arm.arm.model import ArmModel
 from rrp_arm.exceptions import ViewerError
@@ -45,6 +45,22 @@ def check_port_free(port: int) -> None:
             raise ViewerError(f"port {port} is already in use on 127.0.0.1") from None
 
 
+def check_zmq_url(zmq_url: str) -> None:
+    """Refuse a malformed ZeroMQ address at once (ZeroMQ would only fail to connect, later).
+
+    Raises:
+        ViewerError: It is not ``tcp://HOST:PORT`` (or ``ipc://PATH``).
+    """
+    try:
+        parts = urlsplit(zmq_url)
+        tcp = parts.scheme == "tcp" and bool(parts.hostname) and parts.port is not None
+        ok = (tcp and not parts.path) or (parts.scheme == "ipc" and len(zmq_url) > len("ipc://"))
+    except ValueError:  # a bracket left open, a port out of range or not a number
+        ok = False
+    if not ok or any(c.isspace() for c in zmq_url):
+        raise ViewerError(f"invalid --zmq-url {zmq_url!r}: expected tcp://HOST:PORT")
+
+
 def check_server(zmq_url: str, timeout: float = SERVER_TIMEOUT) -> str:
     """Ask a meshcat server for its web address, giving up after ``timeout`` seconds.
 
@@ -62,8 +78,7 @@ def check_server(zmq_url: str, timeout: float = SERVER_TIMEOUT) -> str:
     """
     import zmq
 
-    if not re.fullmatch(r"(tcp|ipc)://\S+", zmq_url):
-        raise ViewerError(f"invalid --zmq-url {zmq_url!r}: expected tcp://HOST:PORT")
+    check_zmq_url(zmq_url)
     context: zmq.Context = zmq.Context.instance()
     sock = context.socket(zmq.REQ)
     sock.setsockopt(zmq.LINGER, 0)

@@ -20,7 +20,7 @@ def main() -> None:
     parser.add_argument("--parent", type=int, default=None, help="die with this process")
     args = parser.parse_args()
     if args.parent is not None:
-        from rrp_arm.app.lifecycle import die_with_parent
+        from rrp_arm._process import die_with_parent
 
         die_with_parent(args.parent)
 

@@ -2,7 +2,7 @@
 
 - ``layout``: where every output goes;
 - ``tables``: CSV and JSON text;
-- ``atomic``: atomic files and staged output folders;
+- ``output``, ``output_file``: output folders (locked, staged, owned file by file) and files;
 - ``plots``, ``sweep_plots``: the figures;
 - ``animation``: the meshcat scene and offline animation pages;
 - ``report``: ``report.md`` and the docs' tables, rendered from JSON documents;

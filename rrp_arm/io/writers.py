@@ -7,7 +7,6 @@ folder and moves it into place only when everything is written.
 
 from __future__ import annotations
 
-import multiprocessing
 import os
 import warnings
 from collections.abc import Callable, Sequence
@@ -26,7 +25,7 @@ from rrp_arm.io.layout import (
     SWEEP_FOLDER,
     run_folder,
 )
-from rrp_arm.io.output_folder import OutputFolder
+from rrp_arm.io.output import OutputFolder
 from rrp_arm.io.report import report_markdown
 from rrp_arm.io.tables import (
     PLAN_COLUMNS,
@@ -62,34 +61,15 @@ writing tables only does not pay their import (about a second)."""
 def run_jobs(jobs: Sequence[Job], processes: int = 1) -> None:
     """Run the jobs on ``processes`` forked processes, each taking the next job when it is free.
 
-    Jobs take from 0.1 s (an animation page) to 1 s (the noise study): dealt out in turn, one
-    process could be left with the long ones; taken as they come, the processes end together
-    (callers put the longest first). The processes die with this one
-    (:func:`rrp_arm._process.fork_map`); a job that fails fails the call, and the caller's
-    staging folder is then discarded.
+    Jobs take from 0.1 s (an animation page) to 1 s (the noise study): taken as they come, the
+    processes end together (callers put the longest first). A job that fails fails the call
+    (:func:`rrp_arm._process.fork_map`), and the caller's staging folder is then discarded.
     """
-    workers = min(processes, len(jobs))
-    if workers <= 1:
-        for job in jobs:
-            job()
-        return
-    taken = multiprocessing.get_context("fork").Value("i", 0)  # shared by the forks
+    fork_map(_run, jobs, processes)
 
-    def work(_worker: int) -> None:
-        while True:
-            with taken.get_lock():
-                k = taken.value
-                taken.value = k + 1
-            if k >= len(jobs):
-                return
-            try:
-                jobs[k]()
-            except BaseException:
-                with taken.get_lock():  # the others take no new job: the call fails anyway
-                    taken.value = len(jobs)
-                raise
 
-    fork_map(work, range(workers))
+def _run(job: Job) -> None:
+    job()
 
 
 def write_study(
@@ -220,7 +200,11 @@ def write_report(
 
 
 def write_output(
-    out: str | os.PathLike[str], write: Callable[[Path], None], *, force: bool = False
+    out: str | os.PathLike[str],
+    write: Callable[[Path], None],
+    *,
+    force: bool = False,
+    expected: Sequence[str] = (),
 ) -> Path:
     """Lock an output folder, fill its staging with ``write(stage)``, then commit it.
 
@@ -228,11 +212,16 @@ def write_output(
         out: Output folder.
         write: Writes the outputs into the staging folder it is given.
         force: Replace what this writes in an existing folder.
+        expected: Paths (relative, POSIX) it will write, checked before ``write`` runs.
 
     Returns:
         The output folder.
+
+    Raises:
+        OutputError: The folder cannot be used (checked before ``write``), an output's place is
+            taken by a user's entry, or the storage refused the data (``storage`` set).
     """
-    with OutputFolder(out, force=force) as folder:
+    with OutputFolder(out, force=force, expected=expected) as folder:
         write(folder.stage)
         folder.commit()
     return Path(out)

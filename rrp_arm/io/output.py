@@ -1,0 +1,321 @@
+"""Outputs rrp-arm shares with its user: an output folder owned file by file, and single files.
+
+The folder's contract:
+
+1. rrp-arm owns only what it wrote. ``.rrp-arm/manifest.json`` lists each file with its stat
+   (inode, size, modification time) and SHA-256, and the folders it made. A file whose stat is
+   unchanged is rrp-arm's; one whose stat changed is hashed, and is still rrp-arm's if its
+   content is (a folder copied, moved or restored from a backup), the user's otherwise. ``--force``
+   replaces exactly rrp-arm's files; one of the user's where an output goes is refused, naming it.
+2. A run commits whole: its files are staged in ``.rrp-arm/stage``, a journal naming every move
+   is written (the commit point), then the old outputs go and the new ones move in. A run killed
+   at any instant leaves no journal (the old results) or one that the next run completes first.
+3. Nothing acts on the folder before it holds ``.rrp-arm/lock`` (``flock``); a run refused
+   because another holds it changes nothing. Everything that can refuse a run is checked then,
+   before any computation.
+4. Nothing inside ``.rrp-arm/`` is reached through a symbolic link: a link planted there is
+   refused (the lock, the records) or removed (leftover staging), never written through.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import errno
+import fcntl
+import hashlib
+import os
+import shutil
+import signal
+from collections.abc import Iterable
+from pathlib import Path
+from typing import Any
+
+from rrp_arm._process import pending_signal
+from rrp_arm.exceptions import Interrupted, OutputError
+from rrp_arm.io.output_file import STORAGE_ERRNOS, output_error, read_record, write_record
+
+INTERNAL = ".rrp-arm"
+"""rrp-arm's own folder inside an output folder (lock, manifest, journal, staging)."""
+_SIGNALS = {signal.SIGINT, signal.SIGTERM, signal.SIGHUP}
+_MANIFEST: dict[str, type] = {"files": dict, "folders": list}
+_JOURNAL: dict[str, type] = {"old": dict, "new": dict, "folders": list}
+_NOT_OURS = "a file rrp-arm did not write (or changed since) is in the way"
+
+
+def _stat(path: Path) -> list[int]:
+    st = path.lstat()
+    return [st.st_ino, st.st_size, st.st_mtime_ns]
+
+
+def _sha256(path: Path) -> str:
+    with path.open("rb") as fh:
+        return hashlib.file_digest(fh, "sha256").hexdigest()
+
+
+def _plain_path(root: Path, rel: str) -> bool:
+    """Whether root/rel is reached without passing through a symbolic link to a folder."""
+    return not any((root / p).is_symlink() for p in Path(rel).parents[:-1])
+
+
+def _is_ours(root: Path, rel: str, ident: list[Any]) -> bool:
+    """Whether root/rel is the recorded file: the same stat, or else the same content."""
+    path = root / rel
+    if not (_plain_path(root, rel) and path.is_file() and not path.is_symlink()):
+        return False
+    now = _stat(path)
+    if now == ident[:3]:
+        return True
+    return len(ident) == 4 and now[1] == ident[1] and _sha256(path) == ident[3]
+
+
+def _remove(path: Path) -> None:
+    """Remove a file, a link (never what it points to) or a whole folder, if there."""
+    if path.is_symlink() or (path.exists() and not path.is_dir()):
+        path.unlink(missing_ok=True)
+    elif path.exists():
+        shutil.rmtree(path, ignore_errors=True)  # it never follows a link inside
+
+
+class OutputFolder:
+    """Lock an output folder, stage a run's files, and commit them under the contract above.
+
+    Use as a context manager; :meth:`commit` moves the staged files into place. Leaving the
+    block without committing (an error, a signal) discards the staging and, if this run created
+    the folder and nothing else is in it, the folder. An :class:`OSError` of the storage (a full
+    disk, a file-size limit) leaving the block becomes an :class:`OutputError` naming the folder.
+
+    Args:
+        path: The output folder.
+        force: Replace the outputs of an earlier run (refused without it if the folder holds
+            anything).
+        expected: Paths (relative, POSIX) the run will write, checked on entry so that a user's
+            entry in the way is refused before any work.
+
+    Raises:
+        OutputError: On entry, the folder cannot be used (the message says why).
+    """
+
+    def __init__(
+        self, path: str | os.PathLike[str], *, force: bool = False, expected: Iterable[str] = ()
+    ) -> None:
+        self.path = Path(path)
+        self.force = force
+        self.expected = tuple(expected)
+        self.internal = self.path / INTERNAL
+        self.stage = self.internal / "stage"
+        self._fd: int | None = None
+        self._created = self._created_internal = self._staged = False
+
+    def __enter__(self) -> OutputFolder:
+        """Lock the folder (creating it if needed), recover, check everything, then stage."""
+        self._lock()
+        try:
+            recover(self.path)
+            manifest = read_record(self.internal / "manifest.json", _MANIFEST)
+            if not self.force and any(e.name != INTERNAL for e in self.path.iterdir()):
+                raise OutputError(
+                    self.path, "the folder exists (use --force to replace what a run writes)"
+                )
+            files = (manifest or {"files": {}})["files"]
+            for rel, ident in files.items():  # an output the user edited is theirs now
+                path = self.path / rel
+                edited = _plain_path(self.path, rel) and path.is_file() and not path.is_symlink()
+                if edited and not _is_ours(self.path, rel, ident):
+                    _refuse(self.path, rel)
+            for rel in self.expected:
+                _check_target(self.path, rel, set(files))
+            self.stage.mkdir()
+            self._staged = True
+        except BaseException:
+            self._discard()
+            raise
+        return self
+
+    def _lock(self) -> None:
+        """Create the folder and its lock as needed and take the lock, touching nothing else."""
+        if not self.path.absolute().parent.is_dir():
+            raise OutputError(self.path, f"the folder {self.path.absolute().parent} does not exist")
+        for _ in range(10):  # again only if the lock taken was removed by its leaving owner
+            try:
+                self.path.mkdir()
+                self._created = True
+            except FileExistsError:
+                if self.path.is_symlink():
+                    raise OutputError(
+                        self.path, "it is a symbolic link: give the folder it points to"
+                    ) from None
+                if not self.path.is_dir():
+                    raise OutputError(self.path, "it exists and is not a folder") from None
+            except OSError as exc:
+                raise output_error(self.path, exc) from None
+            lock = self.internal / "lock"
+            try:
+                with contextlib.suppress(FileExistsError):
+                    self.internal.mkdir()
+                    self._created_internal = True
+                if self.internal.is_symlink() or not self.internal.is_dir():
+                    raise OutputError(self.internal, "it is not rrp-arm's folder; move it away")
+                fd = os.open(lock, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW | os.O_CLOEXEC, 0o644)
+            except OSError as exc:
+                if exc.errno == errno.ELOOP:
+                    raise OutputError(lock, "it is a symbolic link; remove it") from None
+                raise output_error(self.internal, exc) from None
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError:
+                os.close(fd)
+                raise OutputError(self.path, "another rrp-arm run is writing it") from None
+            with contextlib.suppress(OSError):
+                if os.path.samestat(os.fstat(fd), lock.lstat()):
+                    self._fd = fd
+                    return
+            os.close(fd)
+        raise OutputError(self.path, "another rrp-arm run is writing it")
+
+    def commit(self) -> None:
+        """Move the staged files into place, replacing exactly the previous run's outputs.
+
+        Raises:
+            OutputError: A user's file or folder stands where an output must go (nothing moved).
+        """
+        manifest = read_record(self.internal / "manifest.json", _MANIFEST)
+        manifest = manifest or {"files": {}, "folders": []}
+        old = {
+            rel: _stat(self.path / rel)
+            for rel, ident in manifest["files"].items()
+            if _is_ours(self.path, rel, ident)
+        }
+        files = sorted(p.relative_to(self.stage).as_posix() for p in self.stage.rglob("*"))
+        new_files = [rel for rel in files if not (self.stage / rel).is_dir()]
+        for rel in new_files:
+            _check_target(self.path, rel, set(old))
+        created = [d for d in files if (self.stage / d).is_dir() and not (self.path / d).is_dir()]
+        journal = {
+            "old": old,
+            "new": {
+                rel: [*_stat(self.stage / rel), _sha256(self.stage / rel)] for rel in new_files
+            },
+            "folders": sorted(set(manifest["folders"]) | set(created)),
+        }
+        previous = signal.pthread_sigmask(signal.SIG_BLOCK, _SIGNALS)
+        try:
+            signum = pending_signal()
+            if signum is not None:  # a signal whose exception Python swallowed: do not commit
+                raise Interrupted(signum)
+            write_record(self.internal / "journal.json", journal)  # the commit point
+            _roll_forward(self.path, journal)
+        finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, previous)
+
+    def __exit__(self, kind: object, exc: BaseException | None, tb: object) -> None:
+        """Discard what was not committed; release the lock; name a storage error's folder."""
+        self._discard()
+        if isinstance(exc, OSError) and not isinstance(exc, OutputError):
+            if exc.errno in STORAGE_ERRNOS:
+                raise output_error(self.path, exc) from None
+
+    def _discard(self) -> None:
+        if self._fd is None:  # another run holds the folder: touch nothing of it
+            return
+        journal = self.internal / "journal.json"
+        if os.path.lexists(journal):  # killed after the commit point: finish it now, or later
+            with contextlib.suppress(Exception):
+                recover(self.path)
+        elif self._staged:
+            _remove(self.stage)
+        if not os.path.lexists(journal) and not os.path.lexists(self.internal / "manifest.json"):
+            if self._created_internal:  # nothing written: leave a user's folder as it was
+                _remove(self.internal)
+            if self._created:
+                with contextlib.suppress(OSError):
+                    self.path.rmdir()
+        os.close(self._fd)
+        self._fd = None
+
+
+def _check_target(root: Path, rel: str, ours: set[str]) -> None:
+    """Refuse to put an output where a user's entry stands (or under one that is not a folder)."""
+    parts = Path(rel).parts
+    for depth in range(1, len(parts)):
+        here = root.joinpath(*parts[:depth])
+        if here.is_symlink() or (here.exists() and not here.is_dir()):
+            raise OutputError(here, "an entry rrp-arm did not make stands where it puts a folder")
+    target = root / rel
+    if target.is_dir() and not target.is_symlink():
+        raise OutputError(target, "a folder stands where rrp-arm writes a file")
+    if os.path.lexists(target) and rel not in ours:
+        _refuse(root, rel)
+
+
+def _refuse(root: Path, rel: str) -> None:
+    """Refuse the entry root/rel in an output's way, naming the rrp-arm output it belongs to."""
+    owner = _owner(root, rel)
+    if owner is not None:
+        raise OutputError(
+            root / rel,
+            f"it belongs to the rrp-arm output {owner} (listed in "
+            "its manifest); write this run elsewhere (--out)",
+        )
+    raise OutputError(root / rel, _NOT_OURS)
+
+
+def _owner(root: Path, rel: str) -> Path | None:
+    """Another output folder whose manifest lists file ``rel`` of ``root``, as written, if any.
+
+    The candidates are the folders between ``root`` and the file (a sweep's output inside a
+    report's folder), then the nearest output folder holding ``root`` (a report's, around its
+    sweep/). An unreadable record claims nothing.
+    """
+    root = root.resolve()
+    path = root / rel
+    outer = next((f for f in root.parents if (f / INTERNAL).is_dir()), None)
+    for folder in [*(root / p for p in Path(rel).parents[:-1]), *([outer] if outer else [])]:
+        with contextlib.suppress(OSError):  # OutputError included
+            files = read_record(folder / INTERNAL / "manifest.json", _MANIFEST) or {}
+            name = path.relative_to(folder).as_posix()
+            if name in files.get("files", {}) and _is_ours(folder, name, files["files"][name]):
+                return folder
+    return None
+
+
+def _roll_forward(root: Path, journal: dict[str, Any]) -> None:
+    """Finish a journalled commit; every step can be repeated after a kill."""
+    internal = root / INTERNAL
+    for rel, ident in journal["old"].items():
+        source = root / rel
+        # Only the old file itself: after a kill, the new one may already stand there.
+        if _plain_path(root, rel) and source.is_file() and not source.is_symlink():
+            if _stat(source) == ident[:3]:
+                source.unlink()
+    for rel in journal["new"]:
+        source, target = internal / "stage" / rel, root / rel
+        # At the commit point every target was free or an old output (now gone): an entry
+        # there now was made or edited by the user after a kill, and stays theirs.
+        if source.is_file() and _plain_path(root, rel) and not os.path.lexists(target):
+            with contextlib.suppress(FileExistsError, NotADirectoryError):  # a file of theirs
+                target.parent.mkdir(parents=True, exist_ok=True)
+                source.replace(target)
+    new = {
+        rel: ident
+        for rel, ident in journal["new"].items()
+        if (root / rel).is_file() and _stat(root / rel) == ident[:3]
+    }
+    # Folders rrp-arm made and no longer uses go, if nothing of the user's is in them.
+    for folder in sorted(journal["folders"], key=lambda f: -f.count("/")):
+        if _plain_path(root, folder) and not (root / folder).is_symlink():
+            with contextlib.suppress(OSError):
+                (root / folder).rmdir()
+    folders = [f for f in journal["folders"] if (root / f).is_dir()]
+    write_record(internal / "manifest.json", {"files": new, "folders": folders})
+    (internal / "journal.json").unlink(missing_ok=True)
+    _remove(internal / "stage")
+
+
+def recover(root: Path) -> None:
+    """Complete an interrupted commit and remove an interrupted run's leftovers (under lock)."""
+    internal = root / INTERNAL
+    journal = read_record(internal / "journal.json", _JOURNAL)
+    if journal is not None:
+        _roll_forward(root, journal)
+    for leftover in ("stage", "trash", "manifest.json.tmp", "journal.json.tmp"):
+        _remove(internal / leftover)

@@ -1,0 +1,186 @@
+"""Files written whole: single-file outputs, and rrp-arm's records in an output folder.
+
+Single-file outputs (``--json-out``, ``urdf --out``) are checked before any work.
+``/dev/stdout`` and ``/dev/fd/N`` are written through the descriptor already open (so ``>> log``
+appends and a pipe works); a FIFO or a device is written into, never replaced; a link keeps
+being a link (its target is written); a folder is refused. An existing regular file is replaced
+only with ``force``, atomically (a reader never sees it half-written) and keeping its permissions.
+
+The records (the manifest, the journal) are JSON, written durably and atomically, and read with
+suspicion: they sit in folders others may write. Neither is reached through a symbolic link.
+"""
+
+from __future__ import annotations
+
+import errno
+import json
+import os
+import re
+import stat
+import tempfile
+from pathlib import Path
+from typing import Any
+
+from rrp_arm.exceptions import OutputError
+
+MAX_RECORD_BYTES = 64 * 2**20
+"""Largest record read [bytes]: a manifest of a million files (rrp-arm's are kilobytes)."""
+STORAGE_ERRNOS = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EFBIG, errno.EROFS})
+"""The storage refusing data (full, over quota, a file-size limit, read-only), not a bad path."""
+
+
+def output_error(path: Any, exc: OSError) -> OutputError:
+    """The one-line error of a failed write, marked as the storage's when it is."""
+    reason = exc.strerror or str(exc)
+    return OutputError(path, reason, storage=exc.errno in STORAGE_ERRNOS)
+
+
+def write_record(path: Path, document: dict[str, Any]) -> None:
+    """Write JSON durably and atomically; an entry planted at the temporary name is replaced."""
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.unlink(missing_ok=True)  # a link planted there goes; its target is never written
+    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW | os.O_CLOEXEC, 0o644)
+    with os.fdopen(fd, "w", encoding="utf-8") as fh:
+        json.dump(document, fh, indent=1)
+        fh.flush()
+        os.fsync(fd)
+    tmp.replace(path)
+    folder = os.open(path.parent, os.O_RDONLY | os.O_CLOEXEC)
+    try:
+        os.fsync(folder)
+    finally:
+        os.close(folder)
+
+
+def read_record(path: Path, shape: dict[str, type]) -> dict[str, Any] | None:
+    """Read one of rrp-arm's records (None if absent), refusing one not as rrp-arm writes it.
+
+    A record must be a regular file, not a link, of at most :data:`MAX_RECORD_BYTES`: a FIFO is
+    refused unopened (a run must not hang on it), ``/dev/zero`` unread.
+    """
+    try:
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | os.O_NOFOLLOW | os.O_CLOEXEC)
+        with os.fdopen(fd, "rb") as fh:
+            if not stat.S_ISREG(os.fstat(fd).st_mode):
+                raise ValueError("not a regular file")
+            data = fh.read(MAX_RECORD_BYTES + 1)
+        if len(data) > MAX_RECORD_BYTES:
+            raise ValueError(f"larger than {MAX_RECORD_BYTES // 2**20} MiB")
+        document = json.loads(data.decode("utf-8"))
+    except FileNotFoundError:
+        return None
+    except (OSError, ValueError, RecursionError) as exc:  # JSON nested too deep: RecursionError
+        why = "a symbolic link" if getattr(exc, "errno", None) == errno.ELOOP else exc
+        raise OutputError(path, f"rrp-arm's record is unreadable ({why}); remove it") from None
+    if not (
+        isinstance(document, dict) and all(isinstance(document.get(k), t) for k, t in shape.items())
+    ):
+        raise OutputError(path, "rrp-arm's record is not as rrp-arm writes it; remove it")
+    entries = [document[k] for k in shape if k != "folders"]
+    names = [*document["folders"], *(n for entry in entries for n in entry)]
+    idents = [ident for entry in entries for ident in entry.values()]
+    if not (all(isinstance(n, str) and _plain_name(n) for n in names) and all(map(_valid, idents))):
+        raise OutputError(path, "rrp-arm's record is not as rrp-arm writes it; remove it")
+    return document
+
+
+def _plain_name(name: str) -> bool:
+    parts = Path(name).parts
+    return bool(parts) and not Path(name).is_absolute() and ".." not in parts
+
+
+def _valid(ident: Any) -> bool:
+    """A recorded file: [inode, size, mtime_ns], and its SHA-256 (older manifests have none)."""
+    return (
+        isinstance(ident, list)
+        and len(ident) in (3, 4)
+        and all(isinstance(x, int) for x in ident[:3])
+        and all(isinstance(x, str) for x in ident[3:])
+    )
+
+
+def check_output_file(path: str | os.PathLike[str], *, force: bool = False) -> Path:
+    """Refuse, before any work, a single-file output that cannot be written as the module says.
+
+    Returns:
+        Where the text will go: the path itself, or the target of a symbolic link.
+
+    Raises:
+        OutputError: It is a folder, an existing file without ``force``, its folder does not
+            exist, or it cannot be written.
+    """
+    dest = Path(path)
+    if _open_descriptor(dest) is not None:
+        return dest
+    try:
+        real = Path(os.path.realpath(dest, strict=False))
+        st = real.stat() if real.exists() else None
+    except OSError as exc:
+        raise output_error(dest, exc) from None
+    if st is not None and stat.S_ISDIR(st.st_mode):
+        raise OutputError(dest, "it is a folder")
+    if st is not None and stat.S_ISREG(st.st_mode) and not force:
+        raise OutputError(dest, "the file exists (use --force to replace it)")
+    if st is not None and not stat.S_ISREG(st.st_mode):
+        if not os.access(real, os.W_OK):
+            raise OutputError(dest, "it cannot be written")
+    elif not real.parent.is_dir():
+        raise OutputError(dest, f"the folder {real.parent} does not exist")
+    elif not os.access(real.parent, os.W_OK | os.X_OK):
+        raise OutputError(dest, f"the folder {real.parent} cannot be written")
+    return real
+
+
+def write_output_file(path: str | os.PathLike[str], text: str, *, force: bool = False) -> Path:
+    """Write a text file (UTF-8) as :func:`check_output_file` says; return the path written.
+
+    Raises:
+        OutputError: It cannot be written (``storage`` set when the storage refused the data).
+    """
+    real = check_output_file(path, force=force)
+    fd = _open_descriptor(real)
+    try:
+        if fd is not None:  # /dev/stdout and the like: through the open descriptor
+            os.write(fd, text.encode("utf-8"))
+        elif real.exists() and not real.is_file():  # a FIFO or a device: write into it
+            with real.open("w", encoding="utf-8") as fh:
+                fh.write(text)
+        else:
+            # The replacement keeps the permissions of the file it replaces; a new file gets
+            # those a plain open() would give it (mkstemp's are private).
+            umask = os.umask(0)
+            os.umask(umask)
+            mode = stat.S_IMODE(real.stat().st_mode) if real.is_file() else 0o666 & ~umask
+            fd, tmp = tempfile.mkstemp(dir=real.parent, prefix=".rrp-arm.", suffix=".tmp")
+            try:
+                with os.fdopen(fd, "w", encoding="utf-8") as fh:
+                    fh.write(text)
+                Path(tmp).chmod(mode)
+                Path(tmp).replace(real)
+            except BaseException:
+                Path(tmp).unlink(missing_ok=True)
+                raise
+    except OSError as exc:
+        raise output_error(path, exc) from None
+    return real
+
+
+_FD_LINK = re.compile(r"/(?:proc/(?:self|thread-self|\d+)|dev)/fd/(\d+)")
+
+
+def _open_descriptor(path: Path) -> int | None:
+    """The descriptor behind ``/dev/stdout``, ``/dev/fd/N`` or ``/proc/self/fd/N``, if any.
+
+    Such a path names a file this process already has open (perhaps in append mode, perhaps a
+    pipe): it is written to through that descriptor, never reopened or replaced.
+    """
+    here = Path(path)
+    for _ in range(40):  # the kernel's own limit on nested links
+        name = here.as_posix()
+        match = _FD_LINK.fullmatch(name)
+        if match and (name.startswith("/dev") or "/self/" in name or f"/{os.getpid()}/" in name):
+            return int(match.group(1))
+        if not here.is_symlink():
+            return None
+        here = here.parent / here.readlink()
+    return None
