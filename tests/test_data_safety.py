@@ -438,3 +438,237 @@ def test_a_replaced_file_keeps_its_permissions(tmp_path):
     private.chmod(0o600)
     write_output_file(private, "new", force=True)
     assert stat.S_IMODE(private.stat().st_mode) == 0o600 and private.read_text() == "new"
+
+
+def snapshot(root: Path) -> dict[str, tuple]:
+    """Every entry below root, rrp-arm's own included: its kind, stat and bytes (or target)."""
+    found = {}
+    for p in sorted(root.rglob("*")):
+        st = p.lstat()
+        body = p.readlink() if p.is_symlink() else p.read_bytes() if p.is_file() else None
+        found[p.relative_to(root).as_posix()] = (st.st_mode, st.st_ino, st.st_mtime_ns, body)
+    return found
+
+
+def proc_state(pid: int) -> str:
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return "gone"
+
+
+STOP_AT_COMMIT = """
+import os, signal, sys
+from rrp_arm.io import output
+real = output.write_record
+def write_record(path, document):
+    real(path, document)
+    if path.name == "journal.json":  # the commit point: stop here, the moves still to make
+        os.kill(os.getpid(), signal.SIGSTOP)
+output.write_record = write_record
+from rrp_arm.app.cli import main
+sys.exit(main(sys.argv[1:]))
+"""
+
+
+def test_the_lock_is_held_before_the_folder_is_touched(tmp_path):
+    import subprocess
+    import time
+
+    out = tmp_path / "out"
+    write_run(out, OLD)
+    argv = ["run", "nominal", "--tables-only", "--out", str(out), "--force"]
+    owner = subprocess.Popen(
+        [sys.executable, "-c", STOP_AT_COMMIT, *argv],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    deadline = time.monotonic() + 300
+    while proc_state(owner.pid) != "T":
+        assert owner.poll() is None, owner.communicate()
+        assert time.monotonic() < deadline, "the owner never stopped at its commit point"
+        time.sleep(0.05)
+    assert (out / INTERNAL / "journal.json").exists()
+    before = snapshot(out)
+    racers = [
+        subprocess.Popen(
+            [sys.executable, "-m", "rrp_arm", *argv],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        for _ in range(3)
+    ]
+    try:
+        refused = [r.communicate(timeout=120) + (r.returncode,) for r in racers]
+        assert snapshot(out) == before  # no replay of the journal, nothing removed
+    finally:
+        os.kill(owner.pid, signal.SIGCONT)
+    _, err = owner.communicate(timeout=120)
+    assert owner.returncode == 0, err
+    for _, stderr, code in refused:
+        assert code == 2
+        assert stderr.splitlines() == [
+            f"rrp-arm: error: cannot write {out}: another rrp-arm run is writing it"
+        ]
+    files = set(tree(out))
+    assert {
+        "summary.json",
+        "plan/plan.csv",
+        "nominal/open-loop/simulation.csv",
+        "nominal/open-loop/efforts.csv",
+    } == files
+    manifest = json.loads((out / INTERNAL / "manifest.json").read_text())
+    assert set(manifest["files"]) == files
+    assert sorted(p.name for p in (out / INTERNAL).iterdir()) == ["lock", "manifest.json"]
+
+
+@pytest.mark.parametrize("entry", ["trash", "stage", "lock", "manifest.json", "journal.json"])
+def test_links_inside_rrp_arm_are_never_followed(tmp_path, entry):
+    out = tmp_path / "out"
+    write_run(out, OLD)
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    (elsewhere / "summary.json").write_text("mine")
+    target = elsewhere if entry in ("trash", "stage") else elsewhere / "summary.json"
+    (out / INTERNAL / entry).unlink(missing_ok=True)
+    (out / INTERNAL / entry).symlink_to(target)
+    if entry in ("trash", "stage"):  # a leftover: the link goes, never what it points to
+        write_run(out, NEW)
+        assert tree(out) == NEW
+        assert not (out / INTERNAL / entry).is_symlink()
+    else:
+        with pytest.raises(OutputError, match="symbolic link") as info:
+            write_run(out, NEW)
+        assert str(out / INTERNAL / entry) in str(info.value)
+        assert tree(out) == OLD
+    assert [p.name for p in elsewhere.iterdir()] == ["summary.json"]
+    assert (elsewhere / "summary.json").read_text() == "mine"
+
+
+def test_a_copied_or_restored_folder_is_still_rrp_arms(tmp_path, capsys):
+    import subprocess
+
+    out, copy = tmp_path / "out", tmp_path / "copy"
+    write_run(out, OLD)
+    subprocess.run(["cp", "-a", str(out), str(copy)], check=True)  # new inodes, same content
+    (copy / "nominal" / "my_notes.txt").write_text("mine")
+    assert main(["run", "nominal", "--tables-only", "--out", str(copy), "--force"]) == 0
+    files = tree(copy)
+    assert files["nominal/my_notes.txt"] == "mine"
+    assert "nominal/pd/simulation.csv" not in files and files["summary.json"] != "old"
+    assert tree(out) == OLD
+
+
+def test_an_edited_file_is_the_users_and_refused_before_computing(tmp_path, capsys, monkeypatch):
+    import subprocess
+
+    def never(*args, **kwargs):
+        raise AssertionError("the work started before the folder was checked")
+
+    monkeypatch.setattr("rrp_arm.study.run.run_study", never)
+    monkeypatch.setattr("rrp_arm.study.sweep.run_sweeps", never)
+    out, copy = tmp_path / "out", tmp_path / "copy"
+    write_run(out, OLD)
+    subprocess.run(["cp", "-a", str(out), str(copy)], check=True)
+    (copy / "plan" / "plan.csv").write_text("old plan, edited")  # same size is no disguise
+    before = snapshot(copy)
+    for argv in (["run", "nominal"], ["sweep"], ["report"]):
+        assert main([*argv, "--out", str(copy), "--force"]) == 2
+        assert capsys.readouterr().err.splitlines() == [
+            f"rrp-arm: error: cannot write {copy / 'plan' / 'plan.csv'}: {output._NOT_OURS}"
+        ]
+    assert snapshot(copy) == before
+
+
+@pytest.mark.parametrize("command", [["run", "nominal"], ["sweep"], ["report"]])
+def test_everything_that_can_refuse_is_checked_before_computing(
+    tmp_path, capsys, monkeypatch, command
+):
+    def never(*args, **kwargs):
+        raise AssertionError("the work started before the folder was checked")
+
+    monkeypatch.setattr("rrp_arm.study.run.run_study", never)
+    monkeypatch.setattr("rrp_arm.study.sweep.run_sweeps", never)
+    monkeypatch.setattr("rrp_arm.app.commands.run_check", never)
+    out = tmp_path / "out"
+    write_run(out, {"notes.txt": "x"})
+    (out / "summary.json").mkdir()  # a user's folder where every command writes a file
+    assert main([*command, "--out", str(out), "--force"]) == 2
+    err = capsys.readouterr().err
+    where = out / "summary.json"
+    assert err.splitlines() == [
+        f"rrp-arm: error: cannot write {where}: a folder stands where rrp-arm writes a file"
+    ]
+
+
+def test_a_full_disk_or_a_file_size_limit_ends_in_one_line_with_exit_4(tmp_path):
+    import resource
+    import subprocess
+
+    out = tmp_path / "out"
+    write_run(out, OLD)
+    manifest = (out / INTERNAL / "manifest.json").read_bytes()
+
+    def limit() -> None:  # Python ignores SIGXFSZ: the write fails with EFBIG instead
+        resource.setrlimit(resource.RLIMIT_FSIZE, (20_000, 20_000))
+
+    result = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "rrp_arm",
+            "run",
+            "nominal",
+            "--tables-only",
+            "--out",
+            str(out),
+            "--force",
+        ],
+        capture_output=True,
+        text=True,
+        preexec_fn=limit,
+        check=False,
+    )
+    assert result.returncode == 4, result.stderr
+    assert result.stderr.splitlines() == [f"rrp-arm: error: cannot write {out}: File too large"]
+    assert tree(out) == OLD  # the previous results, whole, and nothing left of the run
+    assert (out / INTERNAL / "manifest.json").read_bytes() == manifest
+    assert sorted(p.name for p in (out / INTERNAL).iterdir()) == ["lock", "manifest.json"]
+
+
+def test_every_error_pickles_with_its_message_and_attributes():
+    import inspect
+    import pickle
+
+    from rrp_arm import exceptions
+
+    examples = {
+        "ParameterError": ("l1", 10.0, "a finite length > 0 [m]"),
+        "ShapeError": ("q", (3,), (2,)),
+        "NonFiniteError": ("tau", [1.0, float("inf")]),
+        "ModelError": ("arm.urdf", "no joint d3"),
+        "UnknownNameError": ("scenario", "wobbly", ["nominal", "heavy-payload"]),
+        "OutputError": ("out", "No space left on device"),
+        "ConfigError": ("run.toml", "[plan] T = -1: expected a finite number > 0 [s]"),
+        "DataError": ("rec.csv", "row 3: 'x' is not a number"),
+        "PlanError": ("the path crosses theta2's lower limit at t = 0.8 s",),
+        "ReachError": ((1.0, 0.0, 0.0), "it lies beyond the arm's reach"),
+        "ViewerError": ("port 7000 is already in use on 127.0.0.1",),
+        "RRPArmError": ("anything",),
+    }
+    classes = {
+        name: cls
+        for name, cls in vars(exceptions).items()
+        if inspect.isclass(cls) and issubclass(cls, exceptions.RRPArmError)
+    }
+    assert set(classes) == set(examples)
+    for name, cls in classes.items():
+        error = cls(*examples[name])
+        error.add_note("a note")
+        copy = pickle.loads(pickle.dumps(error))
+        assert type(copy) is cls and str(copy) == str(error), name
+        assert vars(copy) == vars(error) and copy.args == error.args, name
+    storage = pickle.loads(pickle.dumps(exceptions.OutputError("out", "full", storage=True)))
+    assert storage.storage is True and str(storage) == "cannot write out: full"

@@ -1,5 +1,6 @@
 """The section scripts are thin, but they must run and write the figures they promise."""
 
+import json
 import subprocess
 import sys
 
@@ -42,3 +43,23 @@ def test_section_script_refuses_a_bad_config_in_one_line(tmp_path):
     assert result.returncode == 2
     assert len(result.stderr.splitlines()) == 1
     assert "[plan] T = -1: expected a finite number > 0 [s]" in result.stderr
+
+
+def test_scripts_write_through_the_output_contract(tmp_path):
+    out = tmp_path / "sections"
+    script = [sys.executable, str(REPO / "scripts" / "inverse_dynamics.py"), "--out", str(out)]
+    first = subprocess.run(script, capture_output=True, text=True, check=False)
+    assert first.returncode == 0, first.stderr
+    assert first.stdout.splitlines() == [
+        f"wrote {out / 'torques.png'}",
+        f"wrote {out / 'torques.svg'}",
+    ]
+    manifest = json.loads((out / ".rrp-arm" / "manifest.json").read_text())
+    assert sorted(manifest["files"]) == ["torques.png", "torques.svg"]
+    again = subprocess.run(script, capture_output=True, text=True, check=False)
+    assert again.returncode == 2
+    assert again.stderr.splitlines() == [
+        f"error: cannot write {out}: the folder exists (use --force to replace what a run writes)"
+    ]
+    forced = subprocess.run([*script, "--force"], capture_output=True, text=True, check=False)
+    assert forced.returncode == 0, forced.stderr
