@@ -329,3 +329,27 @@ def test_a_symlink_loop_as_output_is_refused(capsys, tmp_path):
     loop = tmp_path / "loop"
     loop.symlink_to(loop)
     assert "cannot write" in refused(capsys, ["run", "nominal", "--out", str(loop)])
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (
+            ["run", "nominal", "--torque-interp", "linear", "--controller", "pd"],
+            "run: argument --torque-interp: applies to the open loop only, not to --controller pd",
+        ),
+        (
+            ["view", "--zmq-url", "tcp://127.0.0.1:6000", "--port", "7001"],
+            "view: argument --port: the server at --zmq-url has its own port",
+        ),
+        (["view", "--speed", "2"], "argument --speed: applies to a scenario's motion: name a"),
+        (["view", "--controller", "pd"], "argument --controller: applies to a scenario's motion"),
+    ],
+)
+def test_flags_that_do_not_apply_are_refused(capsys, monkeypatch, argv, message):
+    def never(*args, **kwargs):
+        raise AssertionError("the work started")
+
+    monkeypatch.setattr("rrp_arm.study.run.run_study", never)
+    monkeypatch.setattr("rrp_arm.study.scenarios.prepare", never)
+    assert message in refused(capsys, [*argv, "--out", "x"] if argv[0] == "run" else argv)

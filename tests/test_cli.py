@@ -86,3 +86,66 @@ def test_console_script_is_installed():
         check=True,
     )
     assert "rrp-arm" in result.stdout and "rrp_arm.__main__:main" in result.stdout
+
+
+def test_run_and_sweep_work_right_after_make_report(tmp_path, monkeypatch, capsys):
+    from rrp_arm.io.output import OutputFolder
+
+    monkeypatch.chdir(tmp_path)
+    with OutputFolder("out") as report:  # what `make report` leaves: out/, out/sweep/ its own
+        for name in ("summary.json", "sweep/summary.json"):
+            (report.stage / name).parent.mkdir(parents=True, exist_ok=True)
+            (report.stage / name).write_text("the report's")
+        report.commit()
+    small = tmp_path / "small.toml"
+    small.write_text(
+        '[sweep]\ncontrollers = ["open-loop"]\nmap_controllers = ["open-loop"]\ndz_count = 1\n'
+        "M_count = 1\nmap_dz_count = 1\nmap_M_count = 1\ngamma_count = 0\n"
+    )
+    assert main(["run", "nominal", "--tables-only"]) == 0
+    assert main(["sweep", "--tables-only", "--config", str(small)]) == 0
+    assert (tmp_path / "out-run" / "nominal" / "open-loop" / "simulation.csv").is_file()
+    assert (tmp_path / "out-sweep" / "summary.json").is_file()
+    assert (tmp_path / "out" / "sweep" / "summary.json").read_text() == "the report's"
+    capsys.readouterr()
+    # Once more, the one thing that will is named.
+    assert main(["run", "nominal", "--tables-only"]) == 2
+    assert capsys.readouterr().err.splitlines() == [
+        "rrp-arm: error: cannot write out-run: the folder exists (use --force to replace what a "
+        "run writes)"
+    ]
+
+
+@pytest.mark.parametrize(
+    "argv", [["urdf", "--out"], ["check", "--samples", "3", "--json-out"]], ids=["urdf", "check"]
+)
+def test_an_existing_file_is_replaced_only_with_force_as_a_folder_is(tmp_path, capsys, argv):
+    target = tmp_path / "mine.txt"
+    target.write_text("mine")
+    code, _, err = in_process(capsys, [*argv, str(target)])
+    assert (code, err.splitlines()) == (
+        2,
+        [f"rrp-arm: error: cannot write {target}: the file exists (use --force to replace it)"],
+    )
+    assert target.read_text() == "mine"
+    assert in_process(capsys, [*argv, str(target), "--force"])[0] == 0
+    assert target.read_text() != "mine"
+
+
+NOISY = """
+import sys, warnings
+import numpy as np
+from rrp_arm.app import cli, commands
+def noisy(config):
+    np.array([1e308]) * 10.0  # overflow: numpy's RuntimeWarning
+    warnings.warn("one of the package's own", stacklevel=1)
+    return "ok\\n"
+commands.dump_toml = noisy
+sys.exit(cli.main(["config"]))
+"""
+
+
+def test_numpy_runtime_warnings_do_not_reach_stderr():
+    result = subprocess.run([sys.executable, "-c", NOISY], capture_output=True, text=True)
+    assert (result.returncode, result.stdout) == (0, "ok\n"), result.stderr
+    assert result.stderr.splitlines() == ["rrp-arm: warning: one of the package's own"]

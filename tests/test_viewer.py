@@ -176,3 +176,16 @@ def test_view_bad_arguments(capsys, args, message):
     assert code == 2
     lines = err.splitlines()
     assert len(lines) == 1 and message in lines[0], err
+
+
+@pytest.mark.parametrize("url", ["tcp://[::1", "tcp://127.0.0.1:99999", "tcp://host", "tcp:// x:1"])
+def test_a_malformed_zmq_url_is_refused_at_once(capsys, monkeypatch, url):
+    def never(*args, **kwargs):
+        raise AssertionError("the work started before the URL was checked")
+
+    monkeypatch.setattr("rrp_arm.study.scenarios.prepare", never)
+    code, _, err = in_process(capsys, ["view", "nominal", "--zmq-url", url, "--no-open"])
+    assert code == 2
+    assert err.splitlines() == [
+        f"rrp-arm: error: invalid --zmq-url {url!r}: expected tcp://HOST:PORT"
+    ]
