@@ -344,6 +344,8 @@ def test_a_symlink_loop_as_output_is_refused(capsys, tmp_path):
         ),
         (["view", "--speed", "2"], "argument --speed: applies to a scenario's motion: name a"),
         (["view", "--controller", "pd"], "argument --controller: applies to a scenario's motion"),
+        (["check", "--force"], "check: argument --force: applies to --json-out FILE, not given"),
+        (["urdf", "--force"], "urdf: argument --force: applies to --out FILE, not given"),
     ],
 )
 def test_flags_that_do_not_apply_are_refused(capsys, monkeypatch, argv, message):

@@ -54,6 +54,9 @@ def not_applying(args: argparse.Namespace) -> str | None:
         return "argument --torque-interp: applies to the open loop only, not to --controller " + (
             args.controller
         )
+    file = {"check": "json_out", "urdf": "out"}.get(args.command)
+    if file is not None and args.force and getattr(args, file) is None:
+        return f"argument --force: applies to --{file.replace('_', '-')} FILE, not given"
     if args.command == "view":
         if args.zmq_url is not None and args.port is not None:
             return "argument --port: the server at --zmq-url has its own port"

@@ -224,7 +224,7 @@ class OutputFolder:
         elif self._staged:
             _remove(self.stage)
         if not os.path.lexists(journal) and not os.path.lexists(self.internal / "manifest.json"):
-            if self._created_internal:  # nothing written: leave a user's folder as it was
+            if self._created_internal or self._created:  # leave a user's folder as it was
                 _remove(self.internal)
             if self._created:
                 with contextlib.suppress(OSError):
