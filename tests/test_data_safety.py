@@ -672,3 +672,26 @@ def test_every_error_pickles_with_its_message_and_attributes():
         assert vars(copy) == vars(error) and copy.args == error.args, name
     storage = pickle.loads(pickle.dumps(exceptions.OutputError("out", "full", storage=True)))
     assert storage.storage is True and str(storage) == "cannot write out: full"
+
+
+def test_a_copied_report_takes_a_run_and_an_edit_is_refused_in_one_line(
+    report_dir, tmp_path, capsys
+):
+    import subprocess
+
+    copy = tmp_path / "copy"
+    subprocess.run(["cp", "-a", str(report_dir), str(copy)], check=True)
+    (copy / "my_notes.txt").write_text("mine")
+    (copy / "sweep" / "mine.csv").write_text("mine too")
+    argv = ["run", "nominal", "--tables-only", "--out", str(copy), "--force"]
+    assert main(argv) == 0
+    capsys.readouterr()
+    assert (copy / "my_notes.txt").read_text() == "mine"
+    assert (copy / "sweep" / "mine.csv").read_text() == "mine too"
+    assert not (copy / "report.md").exists()  # the report's outputs went whole, as they were its
+    (copy / "summary.json").write_text("edited by hand")
+    assert main(argv) == 2
+    assert capsys.readouterr().err.splitlines() == [
+        f"rrp-arm: error: cannot write {copy / 'summary.json'}: {output._NOT_OURS}"
+    ]
+    assert (copy / "summary.json").read_text() == "edited by hand"
