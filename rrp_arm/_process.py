@@ -1,13 +1,11 @@
 """Forked worker processes that die with their parent, and the signals that stop a run.
 
-Pinocchio's parallel calls synchronise their threads at every call; a sweep makes tens of
-thousands of small calls, and on a machine whose cores are shared each one waits for the
-slowest thread. Whole processes, each integrating its own share with single-threaded Pinocchio,
-never wait for one another until the end. They are forked (no re-import, nothing pickled on the
-way in), ask the kernel to kill them when their parent dies (even by SIGKILL), and are killed
-and reaped when the call that started them ends or fails: none outlives it. A worker's result,
-or its exception (with its traceback as a note), comes back pickled, so an error reads the
-same whichever process raised it.
+Whole processes, each integrating its own share with single-threaded Pinocchio, never wait for
+one another until the end (Pinocchio's parallel calls synchronise their threads at every call).
+They are forked (nothing pickled on the way in), ask the kernel to kill them when their parent
+dies (even by SIGKILL), and are killed and reaped when the call that started them ends or
+fails. A worker's result, or its exception (its traceback in a note), comes back pickled, so an
+error reads the same whichever process raised it.
 """
 
 from __future__ import annotations

@@ -146,8 +146,7 @@ def _build_parser() -> argparse.ArgumentParser:
     view.add_argument("--port", type=int_at_least(1), help="web port of the server to start")
     view.add_argument("--no-open", action="store_true", help="do not open a browser")
     view.add_argument("--speed", type=positive_float, help="playback speed (default 1: real time)")
-    view.add_argument("--config", type=Path, metavar="FILE", help="TOML file over the defaults")
-    view.add_argument("--urdf", type=Path, metavar="FILE", help="URDF to use")
+    _add_inputs(view)
     view.set_defaults(handler=commands.cmd_view, torque_interp=None)
 
     sweep = sub.add_parser(
@@ -159,16 +158,7 @@ def _build_parser() -> argparse.ArgumentParser:
         "values from 0.1 to 1e4 kg²/J, when [sweep] controllers has adaptive), and linearise the "
         "open loop along the plan. Writes CSV files, figures and summary.json into DIR.",
     )
-    sweep.add_argument(
-        "--out",
-        type=Path,
-        default=Path(SWEEP_OUT),
-        metavar="DIR",
-        help=f"output folder (default: {SWEEP_OUT})",
-    )
-    sweep.add_argument("--config", type=Path, metavar="FILE", help="TOML file over the defaults")
-    sweep.add_argument("--urdf", type=Path, metavar="FILE", help="URDF to use")
-    _add_force(sweep, "DIR")
+    _add_output(sweep, SWEEP_OUT)
     _add_threads(sweep)
     _add_tables_only(sweep, "figures")
     sweep.set_defaults(handler=commands.cmd_sweep, torque_interp=None)
@@ -209,19 +199,22 @@ def _build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _add_run_options(parser: argparse.ArgumentParser, default_out: str) -> None:
-    parser.add_argument(
-        "--out",
-        type=Path,
-        default=Path(default_out),
-        metavar="DIR",
-        help=f"output folder (default: {default_out})",
-    )
+def _add_inputs(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--config", type=Path, metavar="FILE", help="TOML file over the defaults")
     parser.add_argument(
         "--urdf", type=Path, metavar="FILE", help="URDF to use (default: rendered from [arm])"
     )
+
+
+def _add_output(parser: argparse.ArgumentParser, default_out: str) -> None:
+    text = f"output folder (default: {default_out})"
+    parser.add_argument("--out", type=Path, default=Path(default_out), metavar="DIR", help=text)
+    _add_inputs(parser)
     _add_force(parser, "DIR")
+
+
+def _add_run_options(parser: argparse.ArgumentParser, default_out: str) -> None:
+    _add_output(parser, default_out)
     parser.add_argument(
         "--torque-interp",
         choices=choices(SolverConfig, "torque_interp"),

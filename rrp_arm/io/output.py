@@ -8,8 +8,9 @@ The folder's contract:
    content is (a folder copied, moved or restored from a backup), the user's otherwise. ``--force``
    replaces exactly rrp-arm's files; one of the user's where an output goes is refused, naming it.
 2. A run commits whole: its files are staged in ``.rrp-arm/stage``, a journal naming every move
-   is written (the commit point), then the old outputs go and the new ones move in. A run killed
-   at any instant leaves no journal (the old results) or one that the next run completes first.
+   is written (the commit point), then the old outputs go and the new ones move in, signals
+   held back meanwhile. A run killed at any instant leaves no journal (the old results) or one
+   that the next run completes first.
 3. Nothing acts on the folder before it holds ``.rrp-arm/lock`` (``flock``); a run refused
    because another holds it changes nothing. Everything that can refuse a run is checked then,
    before any computation.
@@ -30,13 +31,12 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
-from rrp_arm._process import pending_signal
+from rrp_arm._process import HANDLED, pending_signal
 from rrp_arm.exceptions import Interrupted, OutputError
 from rrp_arm.io.output_file import STORAGE_ERRNOS, output_error, read_record, write_record
 
 INTERNAL = ".rrp-arm"
 """rrp-arm's own folder inside an output folder (lock, manifest, journal, staging)."""
-_SIGNALS = {signal.SIGINT, signal.SIGTERM, signal.SIGHUP}
 _MANIFEST: dict[str, type] = {"files": dict, "folders": list}
 _JOURNAL: dict[str, type] = {"old": dict, "new": dict, "folders": list}
 _NOT_OURS = "a file rrp-arm did not write (or changed since) is in the way"
@@ -197,7 +197,7 @@ class OutputFolder:
             },
             "folders": sorted(set(manifest["folders"]) | set(created)),
         }
-        previous = signal.pthread_sigmask(signal.SIG_BLOCK, _SIGNALS)
+        previous = signal.pthread_sigmask(signal.SIG_BLOCK, HANDLED)
         try:
             signum = pending_signal()
             if signum is not None:  # a signal whose exception Python swallowed: do not commit
