@@ -198,7 +198,7 @@ def test_live_viewer_shows_the_arm_at_the_plan_start(tmp_path, free_port, arm, p
     plan = StraightLinePlan(params, (0.35, 0.0, 0.5), (0.0, 0.35, 0.7))
     mask = link3_mask(image)
     assert mask.sum() > 60
-    np.testing.assert_allclose(centroid(mask), link3_pixel(arm, plan.state(0.0)[0]), atol=12)
+    np.testing.assert_allclose(centroid(mask), link3_pixel(arm, plan.joint(0.0)[0]), atol=12)
 
 
 def test_live_viewer_plays_a_scenario(tmp_path, free_port):
