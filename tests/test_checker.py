@@ -23,7 +23,7 @@ def test_every_check_passes_at_machine_precision(report):
 
 
 def test_json_has_exactly_the_documented_shape(report):
-    doc = json.loads(json.dumps(report.as_json_dict(), allow_nan=False))
+    doc = json.loads(json.dumps(report.to_document(), allow_nan=False))
     assert list(doc) == ["samples", "seed", "edge_states", "source", "checks", "skew", "passed"]
     assert (doc["samples"], doc["seed"], doc["edge_states"], doc["passed"]) == (200, 0, 12, True)
     assert list(doc["checks"]) == list(CHECK_NAMES) == ["H", "C_qd", "G", "tau", "qdd", "J"]

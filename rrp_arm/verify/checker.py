@@ -140,8 +140,8 @@ class CheckResult:
         """Whether the largest relative error is within tolerance (NaN fails)."""
         return bool(self.max_rel <= self.tol)
 
-    def as_dict(self) -> dict[str, float | bool | None]:
-        """The JSON record: max_abs, max_rel (None where not finite), tol, passed."""
+    def to_document(self) -> dict[str, float | bool | None]:
+        """Plain data: max_abs, max_rel (None where not finite), tol, passed."""
         return {
             "max_abs": _finite_or_none(self.max_abs),
             "max_rel": _finite_or_none(self.max_rel),
@@ -177,8 +177,8 @@ class CheckReport:
         """Whether every comparison and both skew checks pass."""
         return all(c.passed for c in (*self.checks, *self.skew))
 
-    def as_json_dict(self) -> dict:
-        """The documented JSON document (strict: no NaN, None instead).
+    def to_document(self) -> dict:
+        """Plain data, as ``check.json`` holds it (strict: no NaN, None instead).
 
         Keys: samples, seed, edge_states, source, checks (H, C_qd, G, tau, qdd, J), skew (the
         two skew-symmetry rows, which ``passed`` includes), passed.
@@ -188,10 +188,12 @@ class CheckReport:
             "seed": self.seed,
             "edge_states": self.n_states - self.samples,
             "source": self.source,
-            "checks": {c.name: c.as_dict() for c in self.checks},
-            "skew": {c.name: c.as_dict() for c in self.skew},
+            "checks": {c.name: c.to_document() for c in self.checks},
+            "skew": {c.name: c.to_document() for c in self.skew},
             "passed": self.passed,
         }
+
+    as_json_dict = to_document  # the old name, still called by app/commands.py's check command
 
     def format_table(self) -> str:
         """A plain-text table: quantity, max abs error, max rel error, tolerance, pass."""
