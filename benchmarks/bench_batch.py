@@ -32,11 +32,11 @@ import numpy as np
 import pinocchio as pin
 
 from rrp_arm.arm.parallel import machine_threads
-from rrp_arm.io.identify_plots import write_noise_study
 from rrp_arm.io.sweep_plots import sweep_figure_jobs
-from rrp_arm.io.writers import run_jobs, study_jobs
+from rrp_arm.io.writers import run_jobs, study_jobs, write_noise_study
 from rrp_arm.study.batch import Spec, process_shares, run_batch
 from rrp_arm.study.config import RunConfig
+from rrp_arm.study.identify_noise import noise_study
 from rrp_arm.study.run import resolve_controllers, run_study
 from rrp_arm.study.scenarios import prepare
 from rrp_arm.study.sweep import run_sweeps, sweep_parts
@@ -154,7 +154,7 @@ def report_stages(threads: int) -> None:
             time.perf_counter() - start
         )
         start = time.perf_counter()
-        write_noise_study(results.setup, Path(tmp) / "identify")
+        write_noise_study(noise_study(results.setup), Path(tmp) / "identify")
         stages["identification against noise (1 process)"] = time.perf_counter() - start
         start = time.perf_counter()
         sweeps = run_sweeps(prepare(config), threads=threads)

@@ -4,8 +4,8 @@ Usage: ``python scripts/update_docs.py [OUT]`` (default ``out``, as ``make repor
 
 Each table goes between ``<!-- NAME:start -->`` and ``<!-- NAME:end -->`` markers, without wall
 times, so that the committed docs change only when the results do. Every table is rendered from
-the run's JSON documents (``summary.json``, ``sweep/summary.json``) or from the configuration's
-schema, by the same functions that write ``report.md``.
+the run's JSON documents (``summary.json``, ``sweep/summary.json``, ``identify/summary.json``)
+or from the configuration's schema, by the same functions that write ``report.md``.
 """
 
 from __future__ import annotations
@@ -15,7 +15,13 @@ import json
 import shutil
 from pathlib import Path
 
-from rrp_arm.io.report import controllers_table, gamma_sentence, results_table, sweep_markdown
+from rrp_arm.io.report import (
+    controllers_table,
+    gamma_sentence,
+    noise_table,
+    results_table,
+    sweep_markdown,
+)
 from rrp_arm.study.config_file import config_markdown
 
 DOCS_FIGURES = (
@@ -41,21 +47,6 @@ DOCS_FIGURES = (
 )
 
 
-def noise_table(path: Path) -> list[str]:
-    """The identification's accuracy against noise, from the report's noise.csv."""
-    lines = [
-        "| σ_q [rad, m] | σ_τ [N·m, N] | mean \\|M̂ − M\\| / M | max \\|M̂ − M\\| / M "
-        "| mean standard error / M | 2σ covers M |",
-        "|---|---|---|---|---|---|",
-    ]
-    rows = path.read_text(encoding="utf-8").splitlines()[1:]
-    for row in rows:
-        sq, st, mean, worst, stderr, cover = (float(v) for v in row.split(","))
-        lines.append(f"| {sq:g} | {st:g} | {mean:.2e} | {worst:.2e} | {stderr:.2e} | "
-                     f"{cover:.0%} |")  # fmt: skip
-    return lines
-
-
 def replace_block(path: Path, name: str, block: str) -> None:
     """Replace the text between the ``name`` markers in a file."""
     start, end = f"<!-- {name}:start -->", f"<!-- {name}:end -->"
@@ -70,25 +61,28 @@ def replace_block(path: Path, name: str, block: str) -> None:
 def main() -> None:
     """Update the docs from a run folder."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("out", nargs="?", type=Path, default=Path("out"),
-                        help="the folder rrp-arm report wrote (default: out)")  # fmt: skip
+    parser.add_argument(
+        "out", nargs="?", type=Path, default=Path("out"), help="the folder rrp-arm report wrote"
+    )
     out = parser.parse_args().out
     if not (out / "summary.json").is_file():
         parser.error(f"{out}: no summary.json in it: expected the folder rrp-arm report wrote")
     repo = Path(__file__).resolve().parent.parent
-    summary = json.loads((out / "summary.json").read_text(encoding="utf-8"))
+    summary, sweep, identify = (
+        json.loads((out / folder / "summary.json").read_text(encoding="utf-8"))
+        for folder in (".", "sweep", "identify")
+    )
     table = "\n".join(results_table(summary))
     for doc in (repo / "README.md", repo / "docs" / "scenarios.md"):
         replace_block(doc, "results", table)
     controllers = "\n".join(controllers_table(summary))
     for doc in (repo / "README.md", repo / "docs" / "control.md"):
         replace_block(doc, "controllers", controllers)
-    sweep = json.loads((out / "sweep" / "summary.json").read_text(encoding="utf-8"))
     replace_block(repo / "docs" / "control.md", "sweep", "\n".join(sweep_markdown(sweep)))
     replace_block(repo / "README.md", "config", "\n".join(config_markdown()))
     adaptive = repo / "docs" / "adaptive.md"
     replace_block(adaptive, "gamma", gamma_sentence(sweep["gamma"], sweep["grids"]))
-    replace_block(adaptive, "identify", "\n".join(noise_table(out / "identify" / "noise.csv")))
+    replace_block(adaptive, "identify", "\n".join(noise_table(identify)))
     figures = repo / "docs" / "img" / "scenarios"
     figures.mkdir(parents=True, exist_ok=True)
     for folder, name in DOCS_FIGURES:

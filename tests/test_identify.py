@@ -1,6 +1,8 @@
 """Identification: the payload from the planned motion, with and without noise; bad files."""
 
+import csv
 import json
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -9,12 +11,15 @@ from conftest import in_process
 
 from rrp_arm.arm.model import load_arm, with_payload
 from rrp_arm.exceptions import DataError, NonFiniteError, ShapeError
+from rrp_arm.io.report import noise_table
 from rrp_arm.study.config import RunConfig
 from rrp_arm.study.identify import Recording, identify, identify_payload
+from rrp_arm.study.identify_noise import NOISE_COLUMNS, noise_study
 from rrp_arm.study.scenarios import prepare
 from rrp_arm.study.schema import IdentifyConfig
 
 M_TRUE = 0.6
+DOCS = Path(__file__).resolve().parent.parent / "docs"
 
 
 @pytest.fixture(scope="module")
@@ -172,3 +177,32 @@ def test_a_negative_payload_is_flagged(setup, plan_efforts, recwarn):
     recwarn.clear()
     identify(setup.arm, Recording(s.t, s.q, plan_efforts))
     assert not [w for w in recwarn if "negative" in str(w.message)]
+
+
+def test_the_noise_study_is_computed_in_study_and_its_rows_are_read_only(setup, plan_efforts):
+    study = noise_study(setup, sigmas=(1e-5,), trials=1)
+    assert (study.M, study.trials, study.rows.shape) == (M_TRUE, 1, (1, len(NOISE_COLUMNS)))
+    assert not study.rows.flags.writeable
+    # Its one trial, made by hand: the plan's inverse dynamics carrying M, the seeded noise.
+    rng = np.random.default_rng([0, 0])
+    q = setup.samples.q + rng.normal(0.0, 1e-5, setup.samples.q.shape)
+    tau = plan_efforts + rng.normal(0.0, 1e3 * 1e-5, plan_efforts.shape)
+    rec = Recording(setup.samples.t, q, tau)
+    M, stderr = identify_payload(setup.arm, rec, setup.config.identify)
+    error = abs(M - M_TRUE) / M_TRUE
+    covered = float(abs(M - M_TRUE) <= 2.0 * stderr)
+    assert study.rows.tolist() == [[1e-5, 0.01, error, error, stderr / M_TRUE, covered]]
+
+
+def test_the_reports_noise_study_is_one_document_that_the_docs_render(report_dir):
+    # noise.csv and identify/summary.json hold the same numbers; the docs' table is rendered
+    # from the document (scripts/update_docs.py reads no CSV).
+    document = json.loads((report_dir / "identify" / "summary.json").read_text())
+    assert (document["M"], document["trials"]) == (M_TRUE, 10)
+    with (report_dir / "identify" / "noise.csv").open() as fh:
+        header, *rows = list(csv.reader(fh))
+    assert tuple(header) == NOISE_COLUMNS
+    levels = [dict(zip(NOISE_COLUMNS, map(float, row), strict=True)) for row in rows]
+    assert levels == document["levels"]
+    assert [level["sigma_q"] for level in levels] == [1e-7, 1e-6, 1e-5, 1e-4]
+    assert "\n".join(noise_table(document)) in (DOCS / "adaptive.md").read_text(encoding="utf-8")

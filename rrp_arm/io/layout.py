@@ -10,7 +10,9 @@ Layout of an output folder (a contract other tools read)::
     <scenario>/<controller>/{joints,ee_error}.{png,svg}
     <scenario>/<controller>/animation.html    the motion in meshcat, offline (viz extra)
     sweep/                                    the sweeps (rrp-arm sweep writes these alone)
-    report.md, check.json                     rrp-arm report only
+    identify/summary.json, noise.csv          the identification against noise (NoiseStudy)
+    identify/noise.{png,svg}                  its figure
+    report.md, check.json                     rrp-arm report only (with identify/)
 
 Every controller's files sit in ``<scenario>/<controller>/``, whichever controllers were asked
 for and in whatever order.

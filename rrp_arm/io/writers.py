@@ -13,6 +13,7 @@ import warnings
 from collections.abc import Callable, Sequence
 from functools import partial
 from pathlib import Path
+from typing import Any
 
 from rrp_arm._process import fork_map
 from rrp_arm.io.animation import animation_html, meshcat_available
@@ -38,10 +39,13 @@ from rrp_arm.io.tables import (
     plan_table,
     simulation_table,
 )
+from rrp_arm.study.identify_noise import NOISE_COLUMNS, NoiseStudy
 from rrp_arm.study.run import StudyResults
 from rrp_arm.study.scenarios import ScenarioResult
 from rrp_arm.study.sweep import SweepResults
 from rrp_arm.verify.checker import CheckReport
+
+Document = dict[str, Any]
 
 
 def write_text(folder: Path, name: str | Path, text: str) -> Path:
@@ -99,7 +103,7 @@ def write_study(
     plots: bool = True,
     animations: bool = True,
     processes: int = 1,
-) -> None:
+) -> Document:
     """Write the plan once, every simulation's files, and ``summary.json``.
 
     Args:
@@ -108,14 +112,20 @@ def write_study(
         plots: Write the figures.
         animations: Write ``animation.html`` (skipped with one warning if meshcat is missing).
         processes: Processes sharing the figures and animations.
+
+    Returns:
+        The study's document, as ``summary.json`` holds it.
     """
+    document = results.to_document()
+    write_text(folder, SUMMARY_FILE, json_text(document))
     run_jobs(study_jobs(results, folder, plots=plots, animations=animations), processes)
+    return document
 
 
 def study_jobs(
     results: StudyResults, folder: Path, *, plots: bool = True, animations: bool = True
 ) -> list[Job]:
-    """Write the study's tables and ``summary.json`` now; return its figures and animations."""
+    """Write the study's tables now; return its figures and animations as jobs."""
     if animations and not meshcat_available():
         warnings.warn(
             "meshcat is not installed (the 'viz' extra): animations skipped", stacklevel=2
@@ -129,17 +139,9 @@ def study_jobs(
 
         jobs.append(partial(plot_plan, results.setup, plan))
     for result in results.results():
-        jobs += simulation_jobs(result, folder / run_folder(result.name, result.controller),
-                                plots=plots, animations=animations)  # fmt: skip
-    write_text(folder, SUMMARY_FILE, json_text(results.to_document()))
+        run = folder / run_folder(result.name, result.controller)
+        jobs += simulation_jobs(result, run, plots=plots, animations=animations)
     return jobs
-
-
-def write_simulation(
-    result: ScenarioResult, folder: Path, *, plots: bool = True, animations: bool = True
-) -> None:
-    """Write one simulation's tables, figures and animation page into its folder."""
-    run_jobs(simulation_jobs(result, folder, plots=plots, animations=animations))
 
 
 def simulation_jobs(
@@ -174,15 +176,31 @@ def scenario_animation(result: ScenarioResult) -> str:
 
 def write_sweeps(
     results: SweepResults, folder: Path, *, plots: bool = True, processes: int = 1
-) -> None:
-    """Write the sweeps' tables, figures and ``summary.json`` into a (staging) folder."""
+) -> Document:
+    """Write the sweeps' tables, figures and ``summary.json`` into a (staging) folder.
+
+    Returns:
+        The sweeps' document, as ``summary.json`` holds it.
+    """
     for name, (columns, table) in results.tables().items():
         write_text(folder, name, csv_text(columns, table))
-    write_text(folder, SUMMARY_FILE, json_text(results.to_document()))
+    document = results.to_document()
+    write_text(folder, SUMMARY_FILE, json_text(document))
     if plots:
         from rrp_arm.io.sweep_plots import sweep_figure_jobs
 
         run_jobs(sweep_figure_jobs(results, folder), processes)
+    return document
+
+
+def write_noise_study(study: NoiseStudy, folder: Path) -> None:
+    """Write the identification's noise study: ``noise.csv``, ``summary.json``, its figure."""
+    from rrp_arm.io.identify_plots import noise_figure
+    from rrp_arm.io.plots import save
+
+    write_text(folder, "noise.csv", csv_text(NOISE_COLUMNS, study.rows))
+    write_text(folder, SUMMARY_FILE, json_text(study.to_document()))
+    save(noise_figure(study), folder, "noise")
 
 
 def write_report(
@@ -191,8 +209,11 @@ def write_report(
     folder: Path,
     sweeps: SweepResults | Callable[[], SweepResults] | None = None,
     processes: int = 1,
-) -> None:
-    """Write the study, ``check.json``, the sweeps (``sweep/``) and ``report.md``.
+) -> Document:
+    """Write the study, its noise study, ``check.json``, the sweeps and ``report.md``.
+
+    The noise study (:func:`rrp_arm.study.identify_noise.noise_study`) goes to ``identify/``,
+    the sweeps to ``sweep/``.
 
     Args:
         results: The study.
@@ -200,23 +221,27 @@ def write_report(
         folder: Destination (a staging folder).
         sweeps: The sweeps, or a function that waits for them (they may still be running while
             the study's figures are drawn), or None.
-        processes: Processes sharing the figures and animations.
-    """
-    from rrp_arm.io.identify_plots import write_noise_study
+        processes: Processes sharing the noise study, the figures and the animations.
 
+    Returns:
+        The study's document, as ``summary.json`` holds it.
+    """
+    from rrp_arm.study.identify_noise import noise_study
+
+    summary = results.to_document()
+    write_text(folder, SUMMARY_FILE, json_text(summary))
     # The noise study first: the longest job (see run_jobs).
-    jobs = [partial(write_noise_study, results.setup, folder / IDENTIFY_FOLDER)]
+    identify = folder / IDENTIFY_FOLDER
+    jobs = [lambda: write_noise_study(noise_study(results.setup), identify)]
     run_jobs(jobs + study_jobs(results, folder), processes)
-    if callable(sweeps):
-        sweeps = sweeps()
-    sweep_document = None
+    sweeps = sweeps() if callable(sweeps) else sweeps
+    sweep = None
     if sweeps is not None:
-        write_sweeps(sweeps, folder / SWEEP_FOLDER, processes=processes)
-        sweep_document = sweeps.to_document()
-    check_document = check.as_json_dict()
+        sweep = write_sweeps(sweeps, folder / SWEEP_FOLDER, processes=processes)
+    check_document = check.to_document()
     write_text(folder, CHECK_FILE, json_text(check_document))
-    markdown = report_markdown(results.to_document(), check_document, sweep_document)
-    write_text(folder, REPORT_FILE, markdown)
+    write_text(folder, REPORT_FILE, report_markdown(summary, check_document, sweep))
+    return summary
 
 
 def write_output(

@@ -1,55 +1,92 @@
-"""How identification degrades with noise: seeded trials on a known motion and payload."""
+"""How identification degrades with noise: seeded trials on the planned motion, a known payload."""
 
 from __future__ import annotations
 
+from typing import Any, NamedTuple
+
 import numpy as np
 
-from rrp_arm.arm.model import ArmModel
+from rrp_arm.arm.model import with_payload
+from rrp_arm.motion.feedforward import plan_dynamics
 from rrp_arm.study.identify import Recording, identify_payload
-from rrp_arm.study.schema import IdentifyConfig
+from rrp_arm.study.scenarios import Setup
+
+NOISE_COLUMNS = (
+    "sigma_q",
+    "sigma_tau",
+    "mean_relative_error",
+    "max_relative_error",
+    "mean_relative_stderr",
+    "coverage_2sigma",
+)
+"""The columns of :attr:`NoiseStudy.rows` (and of ``identify/noise.csv``)."""
+M_IDENTIFIED = 0.6
+"""Payload the study's efforts carry [kg] (the heavy payload)."""
+SIGMAS = (1e-7, 1e-6, 1e-5, 1e-4)
+"""Position noise levels [rad, m]; the efforts get 1000 times as much [N·m, N]."""
+TRIALS = 10
+"""Seeded trials per noise level."""
+
+
+class NoiseStudy(NamedTuple):
+    """The payload estimate's accuracy at each noise level.
+
+    Attributes:
+        M: The payload that produced the efforts [kg].
+        trials: Seeded trials per level.
+        rows: One row per level in the order of :data:`NOISE_COLUMNS`: σ_q [rad, m], σ_τ
+            [N·m, N], mean and max of |M̂ − M| / M, mean standard error / M, and the share of
+            trials whose 2σ interval covers M; shape (levels, 6), read-only.
+    """
+
+    M: float
+    trials: int
+    rows: np.ndarray
+
+    def to_document(self) -> dict[str, Any]:
+        """Plain data: ``M``, ``trials``, and ``levels``, one record per row keyed by column."""
+        levels = [dict(zip(NOISE_COLUMNS, map(float, row), strict=True)) for row in self.rows]
+        return {"M": self.M, "trials": self.trials, "levels": levels}
 
 
 def noise_study(
-    arm: ArmModel,
-    t: np.ndarray,
-    q: np.ndarray,
-    tau: np.ndarray,
-    M: float,
-    sigmas: tuple[float, ...] = (1e-7, 1e-6, 1e-5, 1e-4),
-    trials: int = 10,
-    config: IdentifyConfig | None = None,
-) -> np.ndarray:
-    """How the payload estimate degrades with noise, seeded: one row per noise level.
+    setup: Setup, M: float = M_IDENTIFIED, sigmas: tuple[float, ...] = SIGMAS, trials: int = TRIALS
+) -> NoiseStudy:
+    """Identify the payload of the planned motion under seeded Gaussian noise, level by level.
 
-    Gaussian noise of σ [rad, m] on q and 1000 σ [N·m, N] on τ (σ = 1e-5: the issue's case).
+    The efforts are the inverse dynamics of the plan carrying ``M``; each trial adds noise of σ
+    on q and 1000 σ on τ (σ = 1e-5: the issue's case) and identifies with ``[identify]``'s
+    differentiator.
 
     Args:
-        arm: The arm (links known).
-        t: Times [s], shape (N,).
-        q: Noise-free positions, shape (N, 3).
-        tau: Noise-free efforts carrying payload M, shape (N, 3).
-        M: The payload that produced tau [kg].
-        sigmas: Position noise levels.
+        setup: The arm (links known), the plan on its grid and the configuration.
+        M: The payload that produces the efforts [kg].
+        sigmas: Position noise levels [rad, m].
         trials: Seeded trials per level.
-        config: The differentiator (defaults if None).
 
     Returns:
-        Rows (σ_q, σ_τ, mean |M̂ − M| / M, max |M̂ − M| / M, mean stderr / M, 2σ coverage).
+        The study.
     """
-    config = config or IdentifyConfig()
+    s = setup.samples
+    tau = plan_dynamics(with_payload(setup.arm, M), s).tau
     rows = []
     for level, sigma in enumerate(sigmas):
         errors, stderrs, covered = [], [], 0
         for trial in range(trials):
             rng = np.random.default_rng([level, trial])
-            rec = Recording(t, q + rng.normal(0.0, sigma, q.shape),
-                            tau + rng.normal(0.0, 1e3 * sigma, tau.shape))  # fmt: skip
-            M_hat, stderr = identify_payload(arm, rec, config)
+            q = s.q + rng.normal(0.0, sigma, s.q.shape)
+            noisy_tau = tau + rng.normal(0.0, 1e3 * sigma, tau.shape)
+            M_hat, stderr = identify_payload(
+                setup.arm, Recording(s.t, q, noisy_tau), setup.config.identify
+            )
             errors.append(abs(M_hat - M) / M)
             stderrs.append(stderr / M)
             covered += abs(M_hat - M) <= 2.0 * stderr
         # Rounded for the table only (0.0001, not 9.999999999999999e-05).
         sigma_tau = float(f"{1e3 * sigma:.12g}")
-        rows.append([sigma, sigma_tau, np.mean(errors), np.max(errors), np.mean(stderrs),
-                     covered / trials])  # fmt: skip
-    return np.array(rows)
+        rows.append(
+            [sigma, sigma_tau, np.mean(errors), np.max(errors), np.mean(stderrs), covered / trials]
+        )
+    table = np.array(rows)
+    table.setflags(write=False)
+    return NoiseStudy(M, trials, table)
