@@ -3,6 +3,7 @@
 import csv
 import json
 import os
+import re
 import subprocess
 import sys
 import time
@@ -259,6 +260,11 @@ def test_report_writes_check_and_markdown(report_dir):
     assert "theta2 went below its lower limit -1.5708 rad at t = 0.629 s" in text
     assert "## Sensitivity sweeps" in text and "(sweep/map_open-loop.png)" in text
     summary = json.loads((folder / "summary.json").read_text())
+    # The command that wrote it and the versions, no date: report.md is reproducible too.
+    versions = ", ".join(f"{name} {v}" for name, v in summary["versions"].items())
+    assert versions.startswith(f"rrp_arm {rrp_arm.__version__}, pin {pin.__version__}")
+    assert text.splitlines()[2].startswith(f"Written by `rrp-arm report` with {versions}; ")
+    assert "make report" not in text and not re.search(r"\b20\d\d-\d\d-\d\d\b", text)
     for name in ("perturbed-start", "heavy-payload"):
         ct = summary["scenarios"][name]["controllers"]["computed-torque"]
         assert ct["final_ee_error_ratio"] < 1e-3

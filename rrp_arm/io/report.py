@@ -1,15 +1,22 @@
 """The Markdown of ``report.md`` and of the docs' generated tables, from JSON documents only.
 
-Every function here reads documents (``summary.json``, ``check.json``, ``sweep/summary.json``),
-never results objects or another Markdown text, so the report and the committed docs are built
-from the same numbers by the same code.
+Every function here reads documents (``summary.json``, ``check.json``, ``sweep/summary.json``,
+``identify/summary.json``), never results objects or another Markdown text, so the report and
+the committed docs are built from the same numbers by the same code.
 """
 
 from __future__ import annotations
 
 from typing import Any
 
-from rrp_arm.io.layout import ANIMATION_FILE, CHECK_FILE, PLAN_FOLDER, SWEEP_FOLDER, run_folder
+from rrp_arm.io.layout import (
+    ANIMATION_FILE,
+    CHECK_FILE,
+    PLAN_FOLDER,
+    SUMMARY_FILE,
+    SWEEP_FOLDER,
+    run_folder,
+)
 from rrp_arm.study.scenarios import STATUS_MEANINGS
 
 Document = dict[str, Any]
@@ -109,22 +116,43 @@ def gamma_sentence(m: Document, g: Document) -> str:
     if m["meets_targets_from"] is None:
         return f"Adaptive control, {g['gamma_M']:g} kg payload: no γ swept meets the targets."
     after = m["fails_again_at"]
+    lost = ""
+    if after is not None:
+        lost = f"; from γ = {after:g} the update, held over each sample period, overshoots and the "
+        lost += "targets are lost"
     return (
         f"Adaptive control of a {g['gamma_M']:g} kg payload (the model assumes the nominal one): "
         f"the final error ratio is at most {m['targets']['final_ee_error_ratio']:g} and the "
         f"estimate within {100 * m['targets']['M_hat_relative_error']:g} % for γ from "
-        f"{m['meets_targets_from']:g} to {m['meets_targets_up_to']:g} kg²/J"
-        + (f"; from γ = {after:g} the update, held over each sample period, overshoots and the "
-           "targets are lost"
-           if after is not None else "")
-        + f". [control] gamma = {m['default']:g} kg²/J."
-    )  # fmt: skip
+        f"{m['meets_targets_from']:g} to {m['meets_targets_up_to']:g} kg²/J{lost}. "
+        f"[control] gamma = {m['default']:g} kg²/J."
+    )
+
+
+def noise_table(identify: Document) -> list[str]:
+    """The identification's accuracy against noise as Markdown table lines.
+
+    Args:
+        identify: The ``identify/summary.json`` document (its noise study).
+    """
+    lines = [
+        "| σ_q [rad, m] | σ_τ [N·m, N] | mean \\|M̂ − M\\| / M | max \\|M̂ − M\\| / M "
+        "| mean standard error / M | 2σ covers M |",
+        "|---|---|---|---|---|---|",
+    ]
+    for level in identify["levels"]:
+        lines.append(
+            f"| {level['sigma_q']:g} | {level['sigma_tau']:g} "
+            f"| {level['mean_relative_error']:.2e} | {level['max_relative_error']:.2e} "
+            f"| {level['mean_relative_stderr']:.2e} | {level['coverage_2sigma']:.0%} |"
+        )
+    return lines
 
 
 def _sweep_figures(sweep: Document) -> list[str]:
     g = sweep["grids"]
-    figures = [("dz", "error ratio against the start offset"),
-               ("M", "error ratio against the payload")]  # fmt: skip
+    figures = [("dz", "error ratio against the start offset")]
+    figures.append(("M", "error ratio against the payload"))
     figures += [(f"map_{c}", f"{c} over (δz, M)") for c in g["map_controllers"]]
     if "open-loop" in g["controllers"]:
         figures.append(("linearisation", "linearised prediction against simulation"))
@@ -187,14 +215,15 @@ def report_markdown(summary: Document, check: Document, sweep: Document | None =
     worst = rows[worst_name]
     config = summary["config"]
     control, solver = config["control"], config["solver"]
-    sampling = (
-        "evaluated continuously" if control["continuous"]
-        else f"sampled every {control['period']:g} s and held (zero-order hold)"
-    )  # fmt: skip
+    sampling = "evaluated continuously"
+    if not control["continuous"]:
+        sampling = f"sampled every {control['period']:g} s and held (zero-order hold)"
+    versions = ", ".join(f"{name} {v}" for name, v in summary["versions"].items())
     lines = [
         "# rrp_arm report",
         "",
-        "Written by `make report` (`rrp-arm report`); every number below comes from this run.",
+        f"Written by `rrp-arm report` with {versions}; every number below comes from this run, "
+        f"whose configuration and wall times are in [{SUMMARY_FILE}]({SUMMARY_FILE}).",
         "",
         "## Pinocchio against the report's closed form",
         "",
