@@ -3,12 +3,13 @@
 Each figure is written as PNG and SVG with a title, axis units and a legend, the legend outside
 the plotting area so that it never hides a curve. Figures are built on
 ``matplotlib.figure.Figure`` (no pyplot state), so plotting is safe in any thread and needs no
-display. Their axes are placed by fixed margins, checked once drawn
-(:mod:`rrp_arm.io.figure_layout`).
+display. Matplotlib's constrained layout places every axes, title and legend, and its own
+formatters label the axes.
 """
 
 from __future__ import annotations
 
+import textwrap
 from pathlib import Path
 from typing import Any
 
@@ -16,13 +17,11 @@ import matplotlib
 import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
-from matplotlib.figure import Figure
+from matplotlib.figure import Figure, FigureBase
 from matplotlib.legend_handler import HandlerTuple
 from matplotlib.patches import Patch
 
 from rrp_arm.arm.parameters import Q_LOWER, Q_UPPER
-from rrp_arm.io.figure_layout import LINE, fits, grid, wrap
-from rrp_arm.io.tick_labels import plain_log_labels
 from rrp_arm.study.scenarios import TRACKING_THRESHOLD, ScenarioResult, Setup
 
 # SVG ids and metadata fixed, so that a figure's file does not change from run to run.
@@ -46,33 +45,42 @@ THRESHOLD_LABEL = (
 
 
 def save(fig: Figure, folder: Path, name: str) -> list[Path]:
-    """Write a figure as ``name.png`` and ``name.svg`` into ``folder``; return both paths.
-
-    A figure placed by fixed margins whose drawing does not fit them (:func:`fits`) is laid
-    out again by constrained layout and drawn again.
-    """
+    """Write a figure as ``name.png`` and ``name.svg`` into ``folder``; return both paths."""
     folder.mkdir(parents=True, exist_ok=True)
     paths = [folder / f"{name}.png", folder / f"{name}.svg"]
-    plain_log_labels(fig)
-    FigureCanvasAgg(fig)  # the PNG's canvas, whose renderer fits() then reads
+    # The layout is in figure fractions and points, the same at any resolution: solve it once,
+    # measured by the PNG's renderer (which then reuses what it measured), and draw each file
+    # without it.
+    FigureCanvasAgg(fig)
+    engine = fig.get_layout_engine()
+    if engine is not None:
+        engine.execute(fig)
+        fig.set_layout_engine(None)
     fig.savefig(paths[0], dpi=100, metadata=_PNG_METADATA)
-    if fig.get_layout_engine() is None and not fits(fig):
-        fig.set_layout_engine("constrained")
-        fig.savefig(paths[0], dpi=100, metadata=_PNG_METADATA)
-    # The layout is the same for both files: solve it once (it is half the drawing time).
-    fig.set_layout_engine("none")
     fig.savefig(paths[1], metadata=_SVG_METADATA)
     return paths
 
 
-LEGEND_ROW = 0.2
-"""Height of a legend row at fontsize 8 [in], for the bottom margins."""
+def legend_below(fig: FigureBase, handles: list, labels: list[str], ncol: int) -> None:
+    """One legend for the whole figure, below its axes (the layout leaves it room)."""
+    fig.legend(
+        handles,
+        labels,
+        loc="outside lower center",
+        ncol=ncol,
+        fontsize=8,
+        frameon=False,
+        handler_map={tuple: HandlerTuple(ndivide=None)},
+    )
 
 
-def legend_below(fig: Figure, handles: list, labels: list[str], ncol: int) -> None:
-    """One legend for the whole figure, at its bottom edge (the bottom margin leaves room)."""
-    fig.legend(handles, labels, loc="outside lower center", ncol=ncol, fontsize=8,
-               frameon=False, handler_map={tuple: HandlerTuple(ndivide=None)})  # fmt: skip
+def wrapped(title: str, fig: Figure, fontsize: float = 12.0) -> str:
+    """A title broken into lines no wider than the figure, long words included.
+
+    Titles hold scenario names and statuses, which may be long, and no layout shrinks a line
+    wider than the figure. A character is taken as 0.62 em wide (DejaVu Sans averages less).
+    """
+    return textwrap.fill(title, max(int(fig.get_figwidth() * 72.0 / (0.62 * fontsize)), 20))
 
 
 def _mark_violation(axes, result: ScenarioResult) -> tuple[list, list[str]]:
@@ -87,8 +95,8 @@ def _mark_violation(axes, result: ScenarioResult) -> tuple[list, list[str]]:
 def plot_torques(setup: Setup, folder: Path) -> list[Path]:
     """Feed-forward efforts along the plan (section 2)."""
     t, tau = setup.samples.t, setup.dynamics.tau
-    fig = Figure(figsize=(8, 7.3))
-    axes = fig.subplots(3, 1, sharex=True, gridspec_kw=grid(fig, 3, 1, bottom=0.95, hspace=0.2))
+    fig = Figure(figsize=(8, 7.3), layout="constrained")
+    axes = fig.subplots(3, 1, sharex=True)
     lines = []
     for k, ax in enumerate(axes):
         lines += ax.plot(t, tau[:, k], color=f"C{k}")
@@ -106,8 +114,8 @@ def plot_torques(setup: Setup, folder: Path) -> list[Path]:
 def plot_reaction_force(setup: Setup, folder: Path) -> list[Path]:
     """Force along joint 2's axis that link 1 exerts on link 2 (section 3)."""
     t, f2 = setup.samples.t, setup.dynamics.f2_axis
-    fig = Figure(figsize=(8, 4.4))
-    ax = fig.subplots(gridspec_kw=grid(fig, top=0.45, bottom=0.95))
+    fig = Figure(figsize=(8, 4.4), layout="constrained")
+    ax = fig.subplots()
     lines = ax.plot(t, f2, color="C3") + ax.plot(t, -f2, color="C7", ls="--", lw=1)
     ax.set_xlabel("t [s]")
     ax.set_ylabel("force [N]")
@@ -155,8 +163,9 @@ def _shade_limits(ax: Axes, k: int, view: tuple[float, float]) -> bool:
     return view[0] < lower or view[1] > upper
 
 
-def _note_off_axis(ax: Axes, t: np.ndarray, y: np.ndarray, view: tuple[float, float], unit: str,
-                   color: str) -> None:  # fmt: skip
+def _note_off_axis(
+    ax: Axes, t: np.ndarray, y: np.ndarray, view: tuple[float, float], unit: str, color: str
+) -> None:
     """Say where and how far the simulated curve leaves the visible range (nothing if never)."""
     bottom, top = view
     outside = (y < bottom) | (y > top)
@@ -166,8 +175,9 @@ def _note_off_axis(ax: Axes, t: np.ndarray, y: np.ndarray, view: tuple[float, fl
     farthest = y[int(np.argmax(np.maximum(y - top, bottom - y)))]
     above = bool(y[first] > top)
     # A triangle on the edge where the curve leaves, in its colour, pointing the way it goes.
-    ax.plot(t[first], 1.0 if above else 0.0, "^" if above else "v", color=color, ms=6,
-            transform=ax.get_xaxis_transform(), clip_on=False)  # fmt: skip
+    marker = "^" if above else "v"
+    edge = ax.get_xaxis_transform()
+    ax.plot(t[first], float(above), marker, color=color, ms=6, transform=edge, clip_on=False)
     # The note is the axes' title: inside the plotting area it would cover some curve.
     ax.set_title(
         f"simulated leaves the axis at t = {t[first]:.2f} s,\n"
@@ -186,7 +196,7 @@ def plot_joints(result: ScenarioResult, folder: Path) -> list[Path]:
     """
     s, sim = result.samples, result.simulation
     dots = slice(None, None, PLAN_DOT_EVERY)
-    fig = Figure(figsize=(11, 7))
+    fig = Figure(figsize=(11, 7), layout="constrained")
     axes = fig.subplots(2, 3, sharex=True)
     position_lines, shaded = [], False
     for k in range(3):
@@ -217,23 +227,18 @@ def plot_joints(result: ScenarioResult, folder: Path) -> list[Path]:
         labels.append("outside the joint limits")
     violation = _mark_violation(axes.ravel(), result)
     legend_below(fig, handles + violation[0], labels + violation[1], ncol=4)
-    title, title_lines = wrap(
+    title = (
         f"{result.name}, {result.controller}: joint positions (top) and velocities (bottom), "
-        f"simulated payload {result.payload:g} kg", fig,
-    )  # fmt: skip
-    fig.suptitle(title)
-    # Room above a row for the two-line notes of curves that leave an axis.
-    top, middle = (0.35 * any(ax.get_title() for ax in row) for row in axes)
-    margins = grid(fig, 2, 3, left=0.85, wspace=0.95, bottom=0.95,
-                   top=0.35 + LINE * title_lines + top, hspace=0.2 + middle)  # fmt: skip
-    fig.subplots_adjust(**margins)
+        f"simulated payload {result.payload:g} kg"
+    )
+    fig.suptitle(wrapped(title, fig))
     return save(fig, folder, "joints")
 
 
 def plot_ee_error(result: ScenarioResult, folder: Path) -> list[Path]:
     """End-effector error ratio ‖p − p_d‖ / ‖B − A‖ on a log axis, against the 1 % threshold."""
     sim = result.simulation
-    fig = Figure(figsize=(8, 5))
+    fig = Figure(figsize=(8, 5), layout="constrained")
     ax = fig.subplots()
     lines = ax.semilogy(sim.t, np.maximum(result.ee_error_ratio, ERROR_FLOOR), color="C0")
     lines.append(ax.axhline(TRACKING_THRESHOLD, color="0.4", ls="--", lw=1))
@@ -243,13 +248,11 @@ def plot_ee_error(result: ScenarioResult, folder: Path) -> list[Path]:
     ax.grid(True, which="both", alpha=0.3)
     labels = ["e(t)", THRESHOLD_LABEL] + violation[1]
     legend_below(fig, lines + violation[0], labels, ncol=2)
-    title, title_lines = wrap(
+    title = (
         f"{result.name}, {result.controller}: end-effector error ratio, "
-        f"max {result.ee_error_ratio.max():.3g} ({result.status})", fig,
-    )  # fmt: skip
-    ax.set_title(title)
-    rows = -(-len(labels) // 2)
-    fig.subplots_adjust(**grid(fig, top=0.25 + LINE * title_lines, bottom=0.6 + LEGEND_ROW * rows))
+        f"max {result.ee_error_ratio.max():.3g} ({result.status})"
+    )
+    ax.set_title(wrapped(title, fig))
     return save(fig, folder, "ee_error")
 
 
@@ -257,15 +260,12 @@ def plot_payload_estimate(result: ScenarioResult, folder: Path) -> list[Path]:
     """The adaptive controller's payload estimate M̂(t) against the simulated payload."""
     sim = result.simulation
     M_hat = sim.estimates["M_hat"]
-    fig = Figure(figsize=(8, 6.5))
-    head = f"{result.name}, {result.controller}: payload estimate, final {M_hat[-1]:.5g} kg"
+    fig = Figure(figsize=(8, 6.5), layout="constrained")
+    title = f"{result.name}, {result.controller}: payload estimate, final {M_hat[-1]:.5g} kg"
     if result.payload > 0:
-        head += f" ({(M_hat[-1] - result.payload) / result.payload:+.2e})"
-    title, title_lines = wrap(head, fig)
-    fig.suptitle(title)
-    # Left 1.05 in: the M̂ axis has tick labels like 0.50005.
-    margins = grid(fig, 2, 1, left=1.05, bottom=0.95, hspace=0.2, top=0.35 + LINE * title_lines)
-    ax_M, ax_error = fig.subplots(2, 1, sharex=True, gridspec_kw=margins)
+        title += f" ({(M_hat[-1] - result.payload) / result.payload:+.2e})"
+    fig.suptitle(wrapped(title, fig))
+    ax_M, ax_error = fig.subplots(2, 1, sharex=True)
     lines = ax_M.plot(sim.t, M_hat, color="C0")
     lines.append(ax_M.axhline(result.payload, color="0.4", ls="--", lw=1))
     ax_M.set_ylabel(r"$\hat M$ [kg]")
@@ -283,11 +283,3 @@ def plot_payload_estimate(result: ScenarioResult, folder: Path) -> list[Path]:
 def plot_plan(setup: Setup, folder: Path) -> list[Path]:
     """Write the plan's figures (efforts and joint-2 reaction) into ``folder``."""
     return plot_torques(setup, folder) + plot_reaction_force(setup, folder)
-
-
-def plot_simulation(result: ScenarioResult, folder: Path) -> list[Path]:
-    """Write a simulation's figures (joints, error ratio, an estimate) into ``folder``."""
-    paths = plot_joints(result, folder) + plot_ee_error(result, folder)
-    if "M_hat" in result.simulation.estimates:
-        paths += plot_payload_estimate(result, folder)
-    return paths

@@ -18,8 +18,7 @@ from matplotlib.axes import Axes
 from matplotlib.colors import LogNorm
 from matplotlib.figure import Figure
 
-from rrp_arm.io.figure_layout import grid
-from rrp_arm.io.plots import ERROR_FLOOR, LEGEND_ROW, legend_below, save
+from rrp_arm.io.plots import ERROR_FLOOR, legend_below, save
 from rrp_arm.study.scenarios import TRACKING_THRESHOLD
 from rrp_arm.study.sweep import SweepResults
 
@@ -37,33 +36,26 @@ def _branches(ax: Axes, dz: np.ndarray, values: np.ndarray, *args, **kwargs) -> 
     return lines[:1]  # one legend entry for both
 
 
-def _legend_under(ax: Axes, handles: list, labels: list[str], ncol: int) -> None:
-    """A legend under one of two side-by-side axes, below its x label (the margin leaves room)."""
-    ax.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=ncol,
-              fontsize=8, frameon=False)  # fmt: skip
-
-
 def _error_figure(results: SweepResults, key: str, unit: str, scale: float) -> Figure:
     """Final and max error ratio of each controller against δz or M."""
     result = results.dz if key == "dz" else results.M
-    fig = Figure(figsize=(9.6, 5.6))  # wide enough for a legend of five columns
+    fig = Figure(figsize=(9.6, 5.6), layout="constrained")  # wide enough for five columns
     ax = fig.subplots()
     handles, labels = [], []
     for k, controller in enumerate(results.config.controllers):
         cols = result.columns(controller)
         x = np.array([getattr(result.specs[i], key) for i in cols]) * scale
-        handles += ax.semilogy(x, np.maximum(result.final_error[cols], ERROR_FLOOR), "o-", ms=3,
-                               color=f"C{k}")  # fmt: skip
-        handles += ax.semilogy(x, np.maximum(result.max_error[cols], ERROR_FLOOR), "--", lw=1,
-                               color=f"C{k}")  # fmt: skip
+        final, worst = (
+            np.maximum(e[cols], ERROR_FLOOR) for e in (result.final_error, result.max_error)
+        )
+        handles += ax.semilogy(x, final, "o-", ms=3, color=f"C{k}")
+        handles += ax.semilogy(x, worst, "--", lw=1, color=f"C{k}")
         labels += [f"{controller}, final", f"{controller}, max"]
     if key == "dz" and "open-loop" in results.config.controllers:
         table = results.linear_comparison()
         branch = _branches(ax, table[:, 0] * scale, table[:, 1], ":", color="k")
-        handles += branch
-        labels += ["open-loop, final, linearised (0 at δz = 0)"] * len(
-            branch
-        )  # none at δz = 0 only
+        handles += branch  # none if δz = 0 is the only value
+        labels += ["open-loop, final, linearised (0 at δz = 0)"] * len(branch)
     handles.append(ax.axhline(TRACKING_THRESHOLD, color="0.5", lw=0.8, ls="-."))
     labels.append(THRESHOLD_LABEL)
     ax.set_xlabel(unit)
@@ -71,7 +63,6 @@ def _error_figure(results: SweepResults, key: str, unit: str, scale: float) -> F
     ax.grid(True, which="both", alpha=0.3)
     # Two entries a column: a controller's final and max, then the linearisation and threshold.
     legend_below(fig, handles, labels, ncol=ceil(len(handles) / 2))
-    fig.subplots_adjust(**grid(fig, top=0.45, bottom=0.65 + 2 * LEGEND_ROW))
     duration = float(result.t[-1] - result.t[0])
     ax.set_title(f"Error ratio against the {unit.split(' [')[0]} ({duration:g} s motion)")
     return fig
@@ -99,20 +90,14 @@ def _map_figure(results: SweepResults, controller: str) -> Figure:
     map_dz, map_M = results.map_dz, results.map_M
     cols = results.map.columns(controller)
     final = results.map.final_error[cols].reshape(len(map_M), len(map_dz))
-    fig = Figure(figsize=(7, 5.5))
-    # The colour bar is an axes of the grid, not space taken from the map's: fixed margins
-    # place both, and constrained layout, when they do not fit, rearranges both.
-    width, height = fig.get_size_inches()
-    left, gap, bar, right = 0.9, 0.2, 0.2, 1.05  # [in]; right: the bar's tick labels and label
-    map_width = width - left - gap - bar - right
-    margins: dict[str, object] = {**grid(fig, left=left, right=right, top=0.45, bottom=0.6)}
-    margins |= {"width_ratios": [map_width, bar], "wspace": gap / ((map_width + bar) / 2)}
-    ax, cax = fig.subplots(1, 2, gridspec_kw=margins)
+    fig = Figure(figsize=(7, 5.5), layout="constrained")
+    ax = fig.subplots()
+    dz_edges, M_edges = _cell_edges(map_dz * 100.0, 0.5), _cell_edges(map_M, 0.1)
+    shown = np.maximum(final, ERROR_FLOOR)
     mesh = ax.pcolormesh(
-        _cell_edges(map_dz * 100.0, 0.5), _cell_edges(map_M, 0.1), np.maximum(final, ERROR_FLOOR),
-        shading="flat", norm=_log_norm(final), cmap="viridis",
-    )  # fmt: skip
-    fig.colorbar(mesh, cax=cax, label="final end-effector error ratio [-]")
+        dz_edges, M_edges, shown, shading="flat", norm=_log_norm(final), cmap="viridis"
+    )
+    fig.colorbar(mesh, ax=ax, label="final end-effector error ratio [-]")
     ax.set_xlabel("start offset δz [cm]")
     ax.set_ylabel("payload M [kg]")
     ax.set_title(f"{controller}: final error ratio over (δz, M)")
@@ -122,9 +107,10 @@ def _map_figure(results: SweepResults, controller: str) -> Figure:
 def _linearisation_figure(results: SweepResults) -> Figure:
     """Open loop: e(t) simulated and linearised at a few δz, and e(T) against δz."""
     histories = results.open_loop_histories((0.001, 0.005, 0.01, 0.02))
-    fig = Figure(figsize=(12, 5.6))
-    # Below each axes: its x label, then its legend (up to four rows).
-    ax_t, ax_dz = fig.subplots(1, 2, gridspec_kw=grid(fig, 1, 2, top=0.45, bottom=1.75))
+    fig = Figure(figsize=(12, 5.6), layout="constrained")
+    # A panel each, with its legend below its axes.
+    left, right = fig.subfigures(1, 2, squeeze=False)[0]
+    ax_t, ax_dz = left.subplots(), right.subplots()
     t = results.dz.t
     handles, labels = [], []
     for k, (dz, (simulated, predicted)) in enumerate(histories.items()):
@@ -139,21 +125,23 @@ def _linearisation_figure(results: SweepResults) -> Figure:
     ax_t.set_ylabel("open-loop error ratio [-]")
     ax_t.set_title("Linear growth until the nonlinearity takes over")
     ax_t.grid(True, which="both", alpha=0.3)
-    _legend_under(ax_t, handles, labels, ncol=2)
+    legend_below(left, handles, labels, ncol=2)
 
     table = results.linear_comparison()
     x, predicted, simulated = table[:, 0] * 100, table[:, 1], table[:, 2]
     handles = _branches(ax_dz, x, predicted, "-", color="k")
     labels = ["linearised (Φ from ABA derivatives), ∝ |δz|"] * len(handles)  # none at δz = 0 only
     off = x != 0.0
-    handles += ax_dz.semilogy(x[off], np.maximum(simulated[off], ERROR_FLOOR), "o", ms=4,
-                              color="C3")  # fmt: skip
+    shown = np.maximum(simulated[off], ERROR_FLOOR)
+    handles += ax_dz.semilogy(x[off], shown, "o", ms=4, color="C3")
     labels.append("nonlinear simulation")
     if not np.all(off):
         # At δz = 0 the simulation stays on the plan: its e(T) is round-off, orders of magnitude
         # below the rest, so it is marked on the bottom edge and its value given, not plotted.
-        (on_plan,) = ax_dz.plot(0.0, 0.0, "v", ms=7, mfc="none", color="C3", clip_on=False,
-                                transform=ax_dz.get_xaxis_transform())  # fmt: skip
+        edge = ax_dz.get_xaxis_transform()
+        (on_plan,) = ax_dz.plot(
+            0.0, 0.0, "v", ms=7, mfc="none", color="C3", clip_on=False, transform=edge
+        )
         handles.append(on_plan)
         labels.append(
             f"δz = 0: e(T) = {simulated[~off][0]:.1e}, on the plan (below the axis); linearised: 0"
@@ -162,7 +150,7 @@ def _linearisation_figure(results: SweepResults) -> Figure:
     ax_dz.set_ylabel("final error ratio at t = T [-]")
     ax_dz.set_title("Final error: prediction against simulation")
     ax_dz.grid(True, which="both", alpha=0.3)
-    _legend_under(ax_dz, handles, labels, ncol=1)
+    legend_below(right, handles, labels, ncol=1)
     return fig
 
 
@@ -170,7 +158,7 @@ def _gamma_figure(results: SweepResults) -> Figure:
     """Adaptive controller: final error ratio and payload estimate against γ."""
     table = results.gamma_table()
     margin = results.gamma_margin()
-    fig = Figure(figsize=(8, 5.6))
+    fig = Figure(figsize=(8, 5.6), layout="constrained")
     ax = fig.subplots()
     gamma = table[:, 0]
     handles = ax.loglog(gamma, np.maximum(table[:, 1], ERROR_FLOOR), "o-", ms=3, color="C0")
@@ -187,8 +175,6 @@ def _gamma_figure(results: SweepResults) -> Figure:
     ax.set_ylabel("[-]")
     ax.grid(True, which="both", alpha=0.3)
     legend_below(fig, handles, labels, ncol=2)
-    rows = -(-len(labels) // 2)
-    fig.subplots_adjust(**grid(fig, top=0.7, bottom=0.65 + LEGEND_ROW * rows))
     ax.set_title(
         f"Adaptive control, {results.config.gamma_M:g} kg payload: the end of the motion against γ"
         "\n(targets: final error ratio 1e-5, estimate within 1 %)"
@@ -218,8 +204,3 @@ def sweep_figure_jobs(results: SweepResults, folder: Path) -> list[Callable[[], 
         )
     ]
     return jobs
-
-
-def plot_sweeps(results: SweepResults, folder: Path) -> list[Path]:
-    """Write the sweeps' figures: error against δz and M, the two maps, the linearisation."""
-    return [path for job in sweep_figure_jobs(results, folder) for path in job()]
