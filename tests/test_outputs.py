@@ -19,7 +19,7 @@ from rrp_arm.arm.parameters import ArmParameters
 from rrp_arm.arm.urdf import render_urdf
 from rrp_arm.io import writers
 from rrp_arm.io.layout import ESTIMATE_FIGURES, PLAN_FIGURES, SIMULATION_FIGURES
-from rrp_arm.io.tables import PLAN_COLUMNS, SIMULATION_COLUMNS
+from rrp_arm.io.tables import PLAN_COLUMNS, SIMULATION_COLUMNS, json_text
 from rrp_arm.study.config import RunConfig
 from rrp_arm.study.run import TIMING_FIELDS, StudyResults, run_study
 
@@ -157,6 +157,13 @@ def test_outputs_are_byte_identical_between_runs(results, tmp_path):
         assert (a / name / f).read_bytes() == (b / name / f).read_bytes()
     sa, sb = (json.loads((d / "summary.json").read_text()) for d in (a, b))
     assert _without_timing(sa) == _without_timing(sb)
+
+
+def test_write_study_returns_the_document_it_wrote(results, tmp_path):
+    # Built once: what is printed can come from the document summary.json holds.
+    document = writers.write_study(results, tmp_path, plots=False, animations=False)
+    written = (tmp_path / "summary.json").read_text(encoding="utf-8")
+    assert written == json_text(document)
 
 
 def test_existing_folder_is_refused_and_left_alone(out, capsys):

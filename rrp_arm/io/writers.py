@@ -13,7 +13,6 @@ import warnings
 from collections.abc import Callable, Sequence
 from functools import partial
 from pathlib import Path
-from typing import Any
 
 from rrp_arm._process import fork_map
 from rrp_arm.io.animation import animation_html, meshcat_available
@@ -28,7 +27,7 @@ from rrp_arm.io.layout import (
     run_folder,
 )
 from rrp_arm.io.output_folder import OutputFolder
-from rrp_arm.io.report import report_markdown
+from rrp_arm.io.report import Document, report_markdown
 from rrp_arm.io.tables import (
     PLAN_COLUMNS,
     SIMULATION_COLUMNS,
@@ -44,8 +43,6 @@ from rrp_arm.study.run import StudyResults
 from rrp_arm.study.scenarios import ScenarioResult
 from rrp_arm.study.sweep import SweepResults
 from rrp_arm.verify.checker import CheckReport
-
-Document = dict[str, Any]
 
 
 def write_text(folder: Path, name: str | Path, text: str) -> Path:
