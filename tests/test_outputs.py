@@ -3,6 +3,7 @@
 import csv
 import json
 import os
+import re
 import subprocess
 import sys
 import time
@@ -18,7 +19,7 @@ from rrp_arm.arm.parameters import ArmParameters
 from rrp_arm.arm.urdf import render_urdf
 from rrp_arm.io import writers
 from rrp_arm.io.layout import ESTIMATE_FIGURES, PLAN_FIGURES, SIMULATION_FIGURES
-from rrp_arm.io.tables import PLAN_COLUMNS, SIMULATION_COLUMNS
+from rrp_arm.io.tables import PLAN_COLUMNS, SIMULATION_COLUMNS, json_text
 from rrp_arm.study.config import RunConfig
 from rrp_arm.study.run import TIMING_FIELDS, StudyResults, run_study
 
@@ -158,6 +159,13 @@ def test_outputs_are_byte_identical_between_runs(results, tmp_path):
     assert _without_timing(sa) == _without_timing(sb)
 
 
+def test_write_study_returns_the_document_it_wrote(results, tmp_path):
+    # Built once: what is printed can come from the document summary.json holds.
+    document = writers.write_study(results, tmp_path, plots=False, animations=False)
+    written = (tmp_path / "summary.json").read_text(encoding="utf-8")
+    assert written == json_text(document)
+
+
 def test_existing_folder_is_refused_and_left_alone(out, capsys):
     before = (out / "summary.json").read_bytes()
     code, _, err = in_process(capsys, ["run", "nominal", "--out", str(out)])
@@ -259,6 +267,11 @@ def test_report_writes_check_and_markdown(report_dir):
     assert "theta2 went below its lower limit -1.5708 rad at t = 0.629 s" in text
     assert "## Sensitivity sweeps" in text and "(sweep/map_open-loop.png)" in text
     summary = json.loads((folder / "summary.json").read_text())
+    # The command that wrote it and the versions, no date: report.md is reproducible too.
+    versions = ", ".join(f"{name} {v}" for name, v in summary["versions"].items())
+    assert versions.startswith(f"rrp_arm {rrp_arm.__version__}, pin {pin.__version__}")
+    assert text.splitlines()[2].startswith(f"Written by `rrp-arm report` with {versions}; ")
+    assert "make report" not in text and not re.search(r"\b20\d\d-\d\d-\d\d\b", text)
     for name in ("perturbed-start", "heavy-payload"):
         ct = summary["scenarios"][name]["controllers"]["computed-torque"]
         assert ct["final_ee_error_ratio"] < 1e-3

@@ -28,7 +28,6 @@ from rrp_arm.study.config_file import dump_toml, load_config
 from rrp_arm.verify.checker import run_check
 
 if TYPE_CHECKING:
-    from rrp_arm.study.run import StudyResults
     from rrp_arm.study.sweep import SweepResults
 
 # The simulating commands import the simulation, the figures and the sweeps when they run (SciPy's
@@ -49,18 +48,23 @@ def _load_run_config(args: argparse.Namespace) -> RunConfig:
     return config
 
 
-def _print_results(results: StudyResults, out: Path) -> None:
-    for r in results.results():
-        s = r.to_document()
-        violation = s["limit_violation_time"]
-        print(
-            f"{r.name:<16} {r.controller:<16} {s['status']:<10} "
-            f"max error ratio {s['max_ee_error_ratio']:.3e}  "
-            f"final {s['final_ee_error_ratio']:.3e}  "
-            f"limits left at {'-' if violation is None else f'{violation:.3f} s'}  "
-            f"simulation {s['wall_s']:.3f} s ({s['nfev']} evaluations)"
-        )
+def _print_results(summary: dict, out: Path) -> None:
+    """One line per run, from the ``summary.json`` document that was written."""
+    for name, scenario in summary["scenarios"].items():
+        for controller, s in scenario["controllers"].items():
+            _print_run(name, controller, s)
     print(f"wrote {out}")
+
+
+def _print_run(name: str, controller: str, s: dict) -> None:
+    violation = s["limit_violation_time"]
+    print(
+        f"{name:<16} {controller:<16} {s['status']:<10} "
+        f"max error ratio {s['max_ee_error_ratio']:.3e}  "
+        f"final {s['final_ee_error_ratio']:.3e}  "
+        f"limits left at {'-' if violation is None else f'{violation:.3f} s'}  "
+        f"simulation {s['wall_s']:.3f} s ({s['nfev']} evaluations)"
+    )
 
 
 def _threads(args: argparse.Namespace, config: RunConfig) -> int:
@@ -85,9 +89,11 @@ def cmd_run(args: argparse.Namespace) -> int:
     with OutputFolder(args.out, force=args.force, expected=expected) as output:  # fail fast
         results = run_study(config, names, controllers, urdf=args.urdf)
         tables_only = args.tables_only
-        write_study(results, output.stage, plots=not tables_only, animations=not tables_only)
+        summary = write_study(
+            results, output.stage, plots=not tables_only, animations=not tables_only
+        )
         output.commit()
-    _print_results(results, args.out)
+    _print_results(summary, args.out)
     return EXIT_OK
 
 
@@ -110,9 +116,9 @@ def cmd_report(args: argparse.Namespace) -> int:
         print(check.format_table())
         controllers = resolve_controllers("all", config.control.continuous)
         results = run_study(config, None, controllers, urdf=args.urdf)
-        write_report(results, check, output.stage, sweeps.result, processes=threads)
+        summary = write_report(results, check, output.stage, sweeps.result, processes=threads)
         output.commit()
-    _print_results(results, args.out)
+    _print_results(summary, args.out)
     print(f"report: {args.out / 'report.md'}")
     return EXIT_OK if check.passed else EXIT_FAILED
 
@@ -178,8 +184,8 @@ def _wait_forever() -> None:
         time.sleep(3600)
 
 
-def _print_sweep(results: SweepResults, out: Path) -> None:
-    s = results.to_document()
+def _print_sweep(s: dict, out: Path) -> None:
+    """The sweeps' counts and the linearisation, from ``sweep/summary.json``'s document."""
     lin = s["linearisation"]
     sims = s["simulations"]
     print(
@@ -207,9 +213,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         setup = prepare(config, args.urdf)
         threads = _threads(args, config)
         results = run_sweeps(setup, terminal_progress(), threads=threads)
-        write_sweeps(results, output.stage, plots=not args.tables_only, processes=threads)
+        summary = write_sweeps(results, output.stage, plots=not args.tables_only, processes=threads)
         output.commit()
-    _print_sweep(results, args.out)
+    _print_sweep(summary, args.out)
     return EXIT_OK
 
 
@@ -225,7 +231,7 @@ def cmd_check(args: argparse.Namespace) -> int:
     if args.json_out is not None:
         check_output_file(args.json_out, force=args.force)  # before the work: fail fast
     report = run_check(params=params, urdf=args.urdf, samples=args.samples, seed=args.seed)
-    payload = json_text(report.as_json_dict(), indent=None)
+    payload = json_text(report.to_document(), indent=None)
     if args.json_out is not None:
         write_output_file(args.json_out, payload, force=args.force)
     print(payload.rstrip("\n") if args.json else report.format_table())
