@@ -4,6 +4,10 @@ These functions know nothing of Pinocchio: they are the hand derivation the chec
 Pinocchio against. Notation follows the report: ``c2 = cos θ2``, ``s2 = sin θ2``, the tip at
 ``d3 + l4`` along joint 3's axis, the centre of the rod of links 3+4 at ``d3 + l4 − l/2``.
 
+The ``*_entries`` functions take the cosines, sines and ``d3`` [m] and any ``p`` with the named
+attributes (an :class:`ArmParameters`, or sympy symbols for the symbolic tests), and return nested
+lists of plain arithmetic. The others take ``q = (θ1 [rad], θ2 [rad], d3 [m])`` and return arrays.
+
 .. math:: H(q)\ddot q + C(q, \dot q)\dot q + G(q) = \tau + J_L^{World}(q)^T F_e
 """
 
@@ -21,51 +25,19 @@ def _trig(q: np.ndarray) -> tuple[float, float, float, float]:
 
 
 def ee_position_entries(p: ArmParameters, c1, s1, c2, s2, d3) -> list:
-    """Entries of :math:`r_{Fe}` as plain arithmetic.
-
-    Args:
-        p: Anything with the attributes ``l1, l2, l4``.
-        c1: cos θ1.
-        s1: sin θ1.
-        c2: cos θ2.
-        s2: sin θ2.
-        d3: Slider position [m].
-
-    Returns:
-        (x, y, z) [m].
-    """
+    """Entries (x, y, z) [m] of :math:`r_{Fe}`; ``p`` needs ``l1, l2, l4``."""
     reach = p.l2 * c2 - (d3 + p.l4) * s2  # horizontal distance from the base axis
     return [reach * c1, reach * s1, p.l1 + p.l2 * s2 + (d3 + p.l4) * c2]
 
 
 def ee_position(p: ArmParameters, q: npt.ArrayLike) -> np.ndarray:
-    """End-effector position :math:`r_{Fe}` in the world (report, section 1a).
-
-    Args:
-        p: Parameters.
-        q: Joint positions (θ1 [rad], θ2 [rad], d3 [m]).
-
-    Returns:
-        ``p_world_ee`` [m], shape (3,).
-    """
+    """End-effector position ``p_world_ee`` [m] (report, section 1a), shape (3,)."""
     q = as_vector(q, 3, "q")
     return np.array(ee_position_entries(p, *_trig(q), q[2]), dtype=float)
 
 
 def ee_jacobian_entries(p: ArmParameters, c1, s1, c2, s2, d3) -> list[list]:
-    """Entries of :math:`J_L^{World}` as plain arithmetic (section 1b).
-
-    Args:
-        p: Anything with the attributes ``l2, l4``.
-        c1: cos θ1.
-        s1: sin θ1.
-        c2: cos θ2.
-        s2: sin θ2.
-        d3: Slider position [m].
-
-    Returns:
-        J_L as a 3 × 3 nested list.
-    """
+    """Entries of :math:`J_L^{World}` (section 1b), 3 × 3; ``p`` needs ``l2, l4``."""
     r = d3 + p.l4
     a = p.l2 * c2 - r * s2
     b = p.l2 * s2 + r * c2
@@ -77,32 +49,13 @@ def ee_jacobian_entries(p: ArmParameters, c1, s1, c2, s2, d3) -> list[list]:
 
 
 def ee_jacobian(p: ArmParameters, q: npt.ArrayLike) -> np.ndarray:
-    """Linear Jacobian of the end effector in world axes, :math:`J_L^{World}` (section 1b).
-
-    Args:
-        p: Parameters.
-        q: Joint positions.
-
-    Returns:
-        J_L [m/rad, m/rad, 1], shape (3, 3).
-    """
+    """Linear Jacobian of the end effector in world axes, :math:`J_L^{World}`, shape (3, 3)."""
     q = as_vector(q, 3, "q")
     return np.array(ee_jacobian_entries(p, *_trig(q), q[2]), dtype=float)
 
 
 def mass_matrix_entries(p: ArmParameters, c2, s2, d3) -> list[list]:
-    """Entries of the boxed H as plain arithmetic (numbers or sympy expressions).
-
-    Args:
-        p: Anything with the attributes ``l2, l, l4, M, m2, m3`` (an :class:`ArmParameters`,
-            or sympy symbols for the symbolic tests).
-        c2: cos θ2.
-        s2: sin θ2.
-        d3: Slider position [m].
-
-    Returns:
-        H as a 3 × 3 nested list.
-    """
+    """Entries of the boxed H, 3 × 3; ``p`` needs ``l2, l, l4, M, m2, m3``."""
     r = d3 + p.l4  # tip, along joint 3's axis
     rc = r - p.l / 2  # centre of the rod of links 3+4
     H11 = (
@@ -116,32 +69,14 @@ def mass_matrix_entries(p: ArmParameters, c2, s2, d3) -> list[list]:
 
 
 def mass_matrix(p: ArmParameters, q: npt.ArrayLike) -> np.ndarray:
-    """Inertia matrix H(q), the report's boxed result.
-
-    Args:
-        p: Parameters.
-        q: Joint positions.
-
-    Returns:
-        H, shape (3, 3).
-    """
+    """Inertia matrix H(q), the report's boxed result, shape (3, 3)."""
     q = as_vector(q, 3, "q")
     _, _, c2, s2 = _trig(q)
     return np.array(mass_matrix_entries(p, c2, s2, q[2]), dtype=float)
 
 
 def mass_matrix_partials(p: ArmParameters, c2, s2, d3) -> tuple:
-    """The three non-zero partial derivatives of H, as the report gives them (section 1b).
-
-    Args:
-        p: Anything with the attributes ``l2, l, l4, M, m2, m3``.
-        c2: cos θ2.
-        s2: sin θ2.
-        d3: Slider position [m].
-
-    Returns:
-        (∂H11/∂θ2, ∂H11/∂d3, ∂H22/∂d3).
-    """
+    """The non-zero partials of H as the report gives them: (∂H11/∂θ2, ∂H11/∂d3, ∂H22/∂d3)."""
     r = d3 + p.l4
     rc = r - p.l / 2
     dH11_dq2 = (
@@ -155,25 +90,12 @@ def mass_matrix_partials(p: ArmParameters, c2, s2, d3) -> tuple:
     return dH11_dq2, dH11_dq3, dH22_dq3
 
 
-def _partials(p: ArmParameters, q: npt.ArrayLike) -> tuple[float, float, float]:
+def mass_matrix_derivative(p: ArmParameters, q: npt.ArrayLike, qd: npt.ArrayLike) -> np.ndarray:
+    """Time derivative Ḣ = Σ_k ∂H/∂q_k q̇_k along a motion, shape (3, 3)."""
+    qd = as_vector(qd, 3, "qd")
     q = as_vector(q, 3, "q")
     _, _, c2, s2 = _trig(q)
-    return mass_matrix_partials(p, c2, s2, q[2])
-
-
-def mass_matrix_derivative(p: ArmParameters, q: npt.ArrayLike, qd: npt.ArrayLike) -> np.ndarray:
-    """Time derivative Ḣ = Σ_k ∂H/∂q_k q̇_k along a motion.
-
-    Args:
-        p: Parameters.
-        q: Joint positions.
-        qd: Joint velocities.
-
-    Returns:
-        Ḣ, shape (3, 3).
-    """
-    qd = as_vector(qd, 3, "qd")
-    dH11_dq2, dH11_dq3, dH22_dq3 = _partials(p, q)
+    dH11_dq2, dH11_dq3, dH22_dq3 = mass_matrix_partials(p, c2, s2, q[2])
     Hdot = np.zeros((3, 3))
     Hdot[0, 0] = dH11_dq2 * qd[1] + dH11_dq3 * qd[2]
     Hdot[1, 1] = dH22_dq3 * qd[2]
@@ -181,18 +103,7 @@ def mass_matrix_derivative(p: ArmParameters, q: npt.ArrayLike, qd: npt.ArrayLike
 
 
 def coriolis_matrix_entries(p: ArmParameters, c2, s2, d3, qd) -> list[list]:
-    """Entries of C(q, q̇) in the report's Christoffel form, as plain arithmetic.
-
-    Args:
-        p: Anything with the attributes ``l2, l, l4, M, m2, m3``.
-        c2: cos θ2.
-        s2: sin θ2.
-        d3: Slider position [m].
-        qd: Joint velocities (θ̇1, θ̇2, ḋ3).
-
-    Returns:
-        C as a 3 × 3 nested list.
-    """
+    """Entries of C(q, q̇) in the report's Christoffel form, 3 × 3; ``qd = (θ̇1, θ̇2, ḋ3)``."""
     dH11_dq2, dH11_dq3, dH22_dq3 = mass_matrix_partials(p, c2, s2, d3)
     t1, t2, v3 = qd
     # Halves written as "/ 2" so that sympy keeps them exact.
@@ -204,16 +115,7 @@ def coriolis_matrix_entries(p: ArmParameters, c2, s2, d3, qd) -> list[list]:
 
 
 def coriolis_matrix(p: ArmParameters, q: npt.ArrayLike, qd: npt.ArrayLike) -> np.ndarray:
-    """Coriolis matrix C(q, q̇) in the report's Christoffel form.
-
-    Args:
-        p: Parameters.
-        q: Joint positions.
-        qd: Joint velocities.
-
-    Returns:
-        C, shape (3, 3).
-    """
+    """Coriolis matrix C(q, q̇) in the report's Christoffel form, shape (3, 3)."""
     q = as_vector(q, 3, "q")
     qd = as_vector(qd, 3, "qd")
     _, _, c2, s2 = _trig(q)
@@ -221,17 +123,7 @@ def coriolis_matrix(p: ArmParameters, q: npt.ArrayLike, qd: npt.ArrayLike) -> np
 
 
 def gravity_entries(p: ArmParameters, c2, s2, d3) -> list:
-    """Entries of the boxed G as plain arithmetic.
-
-    Args:
-        p: Anything with the attributes ``l2, l, l4, M, m2, m3, g``.
-        c2: cos θ2.
-        s2: sin θ2.
-        d3: Slider position [m].
-
-    Returns:
-        G as a list of 3.
-    """
+    """Entries of the boxed G, 3; ``p`` needs ``l2, l, l4, M, m2, m3, g``."""
     r = d3 + p.l4
     rc = r - p.l / 2
     G2 = p.M * (p.l2 * c2 - r * s2) + p.m3 * (p.l2 * c2 - rc * s2) + p.m2 * p.l2 / 2 * c2
@@ -239,31 +131,14 @@ def gravity_entries(p: ArmParameters, c2, s2, d3) -> list:
 
 
 def gravity_vector(p: ArmParameters, q: npt.ArrayLike) -> np.ndarray:
-    """Generalised gravity G(q), the report's boxed result.
-
-    Args:
-        p: Parameters.
-        q: Joint positions.
-
-    Returns:
-        G [N·m, N·m, N], shape (3,).
-    """
+    """Generalised gravity G(q) [N·m, N·m, N], the report's boxed result, shape (3,)."""
     q = as_vector(q, 3, "q")
     _, _, c2, s2 = _trig(q)
     return np.array(gravity_entries(p, c2, s2, q[2]), dtype=float)
 
 
 def external_torque(p: ArmParameters, q: npt.ArrayLike, f_world_ee: npt.ArrayLike) -> np.ndarray:
-    r"""Generalised force :math:`J_L^{World\,T} F_e` of a world-frame force at the tip.
-
-    Args:
-        p: Parameters.
-        q: Joint positions.
-        f_world_ee: Force at the end effector, world axes [N], shape (3,).
-
-    Returns:
-        [N·m, N·m, N], shape (3,).
-    """
+    r""":math:`J_L^{World\,T} F_e` [N·m, N·m, N] of a force ``f_world_ee`` [N] at the tip."""
     return ee_jacobian(p, q).T @ as_vector(f_world_ee, 3, "f_world_ee")
 
 
@@ -274,18 +149,7 @@ def inverse_dynamics(
     qdd: npt.ArrayLike,
     f_world_ee: npt.ArrayLike | None = None,
 ) -> np.ndarray:
-    """Efforts τ = Hq̈ + Cq̇ + G − J_Lᵀ F_e.
-
-    Args:
-        p: Parameters.
-        q: Joint positions.
-        qd: Joint velocities.
-        qdd: Joint accelerations.
-        f_world_ee: Optional force at the end effector, world axes [N].
-
-    Returns:
-        τ [N·m, N·m, N], shape (3,).
-    """
+    """Efforts τ = Hq̈ + Cq̇ + G − J_Lᵀ F_e [N·m, N·m, N]; ``f_world_ee`` [N] in world axes."""
     qd = as_vector(qd, 3, "qd")
     tau = (
         mass_matrix(p, q) @ as_vector(qdd, 3, "qdd")
@@ -304,18 +168,7 @@ def forward_dynamics(
     tau: npt.ArrayLike,
     f_world_ee: npt.ArrayLike | None = None,
 ) -> np.ndarray:
-    """Accelerations q̈ = H⁻¹(τ + J_Lᵀ F_e − Cq̇ − G), by a linear solve.
-
-    Args:
-        p: Parameters.
-        q: Joint positions.
-        qd: Joint velocities.
-        tau: Joint efforts.
-        f_world_ee: Optional force at the end effector, world axes [N].
-
-    Returns:
-        q̈, shape (3,).
-    """
+    """Accelerations q̈ = H⁻¹(τ + J_Lᵀ F_e − Cq̇ − G), by a linear solve."""
     qd = as_vector(qd, 3, "qd")
     rhs = as_vector(tau, 3, "tau") - coriolis_matrix(p, q, qd) @ qd - gravity_vector(p, q)
     if f_world_ee is not None:
