@@ -61,31 +61,17 @@ class ArmDynamics:
         return as_vector(q, NV, "q")
 
     def mass_matrix(self, q: npt.ArrayLike) -> np.ndarray:
-        """Joint-space inertia matrix H(q) by CRBA.
-
-        Args:
-            q: Joint positions [rad, rad, m], shape (3,).
-
-        Returns:
-            H [kg·m², kg·m, kg], shape (3, 3), symmetric.
-        """
+        """Joint-space inertia matrix H(q) [kg·m², kg·m, kg] by CRBA, shape (3, 3), symmetric."""
         H = pin.crba(self.model, self.data, self._q(q)).copy()
         # The C++ CRBA fills only the upper triangle: mirror it here rather than rely on the
         # binding to do so.
         return np.triu(H) + np.triu(H, 1).T
 
     def mass_matrix_derivative(self, q: npt.ArrayLike, qd: npt.ArrayLike) -> np.ndarray:
-        """Time derivative Ḣ(q, q̇) = Σ_k ∂H/∂q_k q̇_k, exact (no finite differences).
+        """Time derivative Ḣ(q, q̇) = Σ_k ∂H/∂q_k q̇_k, exact (no finite differences), (3, 3).
 
         At zero velocity RNEA is ``τ = H(q) a + G(q)``, so with gravity removed its
         q-derivative at ``a = e_j`` is ``∂(H e_j)/∂q``; applying it to q̇ gives column j of Ḣ.
-
-        Args:
-            q: Joint positions, shape (3,).
-            qd: Joint velocities, shape (3,).
-
-        Returns:
-            Ḣ, shape (3, 3).
         """
         q = self._q(q)
         qd = as_vector(qd, NV, "qd")
@@ -103,38 +89,22 @@ class ArmDynamics:
         return Hdot
 
     def coriolis_matrix(self, q: npt.ArrayLike, qd: npt.ArrayLike) -> np.ndarray:
-        """Coriolis matrix C(q, q̇) (Pinocchio's choice, for which Ḣ − 2C is skew-symmetric).
+        """Pinocchio's C(q, q̇), for which Ḣ − 2C is skew-symmetric, shape (3, 3).
 
-        Args:
-            q: Joint positions, shape (3,).
-            qd: Joint velocities [rad/s, rad/s, m/s], shape (3,).
-
-        Returns:
-            C, shape (3, 3); ``C @ qd`` is the Coriolis and centrifugal effort.
+        ``C @ qd`` is the Coriolis and centrifugal effort; ``qd`` in [rad/s, rad/s, m/s].
         """
         return pin.computeCoriolisMatrix(
             self.model, self.data, self._q(q), as_vector(qd, NV, "qd")
         ).copy()
 
     def gravity(self, q: npt.ArrayLike) -> np.ndarray:
-        """Generalised gravity G(q).
-
-        Args:
-            q: Joint positions, shape (3,).
-
-        Returns:
-            G [N·m, N·m, N], shape (3,).
-        """
+        """Generalised gravity G(q) [N·m, N·m, N], shape (3,)."""
         return pin.computeGeneralizedGravity(self.model, self.data, self._q(q)).copy()
 
     def external_forces(
         self, q: npt.ArrayLike, f_world_ee: npt.ArrayLike | None
     ) -> list[pin.Force]:
-        """Express a world-frame force at the end effector as Pinocchio's per-joint forces.
-
-        Args:
-            q: Joint positions, shape (3,).
-            f_world_ee: Force at the ``ee`` point, world axes [N], shape (3,); None for none.
+        """A world-frame force [N] at the ``ee`` point (None for none) as Pinocchio's ``fext``.
 
         Returns:
             One ``pinocchio.Force`` per joint (universe included), each in its joint's frame,
@@ -152,6 +122,10 @@ class ArmDynamics:
         fext[self._ee_joint] = self._joint_M_ee.act(pin.Force(R_world_ee.T @ f_world, np.zeros(3)))
         return fext
 
+    def _fext(self, q: np.ndarray, f_world_ee: npt.ArrayLike | None) -> tuple:
+        # Without a force, call rnea/aba without fext, as the library's fast path.
+        return () if f_world_ee is None else (self.external_forces(q, f_world_ee),)
+
     def inverse_dynamics(
         self,
         q: npt.ArrayLike,
@@ -159,24 +133,18 @@ class ArmDynamics:
         qdd: npt.ArrayLike,
         f_world_ee: npt.ArrayLike | None = None,
     ) -> np.ndarray:
-        """Joint efforts for a motion, by RNEA: τ = Hq̈ + Cq̇ + G − J_Lᵀ F_e.
+        """Efforts τ = Hq̈ + Cq̇ + G − J_Lᵀ F_e [N·m, N·m, N] by RNEA.
 
         Args:
-            q: Joint positions, shape (3,).
-            qd: Joint velocities, shape (3,).
+            q: Joint positions [rad, rad, m], shape (3,).
+            qd: Joint velocities [rad/s, rad/s, m/s], shape (3,).
             qdd: Joint accelerations [rad/s², rad/s², m/s²], shape (3,).
             f_world_ee: Optional world-frame force at the end effector [N], shape (3,).
-
-        Returns:
-            τ [N·m, N·m, N], shape (3,).
         """
         q = self._q(q)
         qd = as_vector(qd, NV, "qd")
         qdd = as_vector(qdd, NV, "qdd")
-        if f_world_ee is None:
-            return pin.rnea(self.model, self.data, q, qd, qdd).copy()
-        fext = self.external_forces(q, f_world_ee)
-        return pin.rnea(self.model, self.data, q, qd, qdd, fext).copy()
+        return pin.rnea(self.model, self.data, q, qd, qdd, *self._fext(q, f_world_ee)).copy()
 
     def forward_dynamics(
         self,
@@ -185,24 +153,14 @@ class ArmDynamics:
         tau: npt.ArrayLike,
         f_world_ee: npt.ArrayLike | None = None,
     ) -> np.ndarray:
-        """Joint accelerations under given efforts, by ABA.
+        """Accelerations q̈ [rad/s², rad/s², m/s²] under efforts τ [N·m, N·m, N], by ABA.
 
-        Args:
-            q: Joint positions, shape (3,).
-            qd: Joint velocities, shape (3,).
-            tau: Joint efforts [N·m, N·m, N], shape (3,).
-            f_world_ee: Optional world-frame force at the end effector [N], shape (3,).
-
-        Returns:
-            q̈ [rad/s², rad/s², m/s²], shape (3,).
+        Arguments as for :meth:`inverse_dynamics`, with ``tau`` in place of ``qdd``.
         """
         q = self._q(q)
         qd = as_vector(qd, NV, "qd")
         tau = as_vector(tau, NV, "tau")
-        if f_world_ee is None:
-            return pin.aba(self.model, self.data, q, qd, tau).copy()
-        fext = self.external_forces(q, f_world_ee)
-        return pin.aba(self.model, self.data, q, qd, tau, fext).copy()
+        return pin.aba(self.model, self.data, q, qd, tau, *self._fext(q, f_world_ee)).copy()
 
     def ee_position(self, q: npt.ArrayLike) -> np.ndarray:
         """Position of the end effector in the world, ``p_world_ee`` [m], shape (3,)."""
@@ -229,21 +187,13 @@ class ArmDynamics:
         qdd: npt.ArrayLike,
         f_world_ee: npt.ArrayLike | None = None,
     ) -> dict[str, JointWrench]:
-        """Reaction wrenches in the joints for a motion, from RNEA's backward pass.
+        """Reaction wrench in each joint (``theta1``, ``theta2``, ``d3``) for a motion.
 
         ``data.f[i]`` after RNEA is the spatial force that body ``parent(i)`` exerts on body
         ``i`` through joint ``i``: the inertial forces and weight of everything beyond the joint
         minus the external forces there. It is exactly the joint's reaction, in the joint's frame,
-        so no separate supported-force computation is needed.
-
-        Args:
-            q: Joint positions, shape (3,).
-            qd: Joint velocities, shape (3,).
-            qdd: Joint accelerations, shape (3,).
-            f_world_ee: Optional world-frame force at the end effector [N], shape (3,).
-
-        Returns:
-            For each joint name (``theta1``, ``theta2``, ``d3``), its :class:`JointWrench`.
+        so no separate supported-force computation is needed. Arguments as for
+        :meth:`inverse_dynamics`.
         """
         self.inverse_dynamics(q, qd, qdd, f_world_ee)
         return {
