@@ -1,4 +1,4 @@
-"""Closed-form inverse kinematics and the Jacobian's time derivative.
+"""Closed-form inverse kinematics and its refusals (singular points, joint limits).
 
 In the vertical plane of the arm, with ``a`` the horizontal reach of the tip from the base axis and
 ``h = z − l1`` its height above joint 2, the tip is link 2 (``l2``) followed at a right angle by
@@ -39,15 +39,7 @@ def format_point(p: npt.ArrayLike) -> str:
 
 
 def inverse_kinematics_unchecked(p: ArmParameters, p_world_ee: npt.ArrayLike) -> np.ndarray:
-    """Joint positions for tip positions, without limit checks (NaN where no solution exists).
-
-    Args:
-        p: Parameters (l1, l2, l4 are used).
-        p_world_ee: Tip positions [m], shape (..., 3).
-
-    Returns:
-        q, shape (..., 3).
-    """
+    """Joint positions q (..., 3) for tip positions [m] (..., 3), unchecked: NaN if unreachable."""
     pts = np.asarray(p_world_ee, dtype=float)
     x, y, z = pts[..., 0], pts[..., 1], pts[..., 2]
     a = np.hypot(x, y)
@@ -60,13 +52,9 @@ def inverse_kinematics_unchecked(p: ArmParameters, p_world_ee: npt.ArrayLike) ->
 
 
 def limit_violation(q: npt.ArrayLike) -> str | None:
-    """Describe the first joint limit that ``q`` violates, or None.
+    """The first joint limit ``q`` (3,) violates, or None.
 
-    Args:
-        q: Joint positions, shape (3,).
-
-    Returns:
-        For example ``"d3 = 0.52 m is above its upper limit 0.5 m"``, or None.
+    For example ``"d3 = 0.52 m is above its upper limit 0.5 m"``.
     """
     q = np.asarray(q, dtype=float)
     for i, name in enumerate(JOINT_NAMES):
@@ -81,12 +69,8 @@ def limit_violation(q: npt.ArrayLike) -> str | None:
 def inverse_kinematics(p: ArmParameters, p_world_ee: npt.ArrayLike) -> np.ndarray:
     """Joint positions that put the tip at a point, inside the joint limits.
 
-    Args:
-        p: Parameters.
-        p_world_ee: Tip position in the world [m], shape (3,).
-
     Returns:
-        q = (θ1 [rad], θ2 [rad], d3 [m]).
+        q = (θ1 [rad], θ2 [rad], d3 [m]) for ``p_world_ee`` [m], shape (3,).
 
     Raises:
         ReachError: The point is on the base axis, out of reach, or needs a joint beyond a limit.
@@ -105,15 +89,7 @@ def inverse_kinematics(p: ArmParameters, p_world_ee: npt.ArrayLike) -> np.ndarra
 
 
 def singularity(p: ArmParameters, p_world_ee: np.ndarray) -> str | None:
-    """Why a point has no regular inverse kinematics (None if it has one).
-
-    Args:
-        p: Parameters.
-        p_world_ee: Tip position [m], shape (3,).
-
-    Returns:
-        A reason, or None.
-    """
+    """Why a tip position [m] (3,) has no regular inverse kinematics, or None if it has one."""
     a = float(np.hypot(p_world_ee[0], p_world_ee[1]))
     h = float(p_world_ee[2] - p.l1)
     distance = math.hypot(a, h)
