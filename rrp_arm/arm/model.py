@@ -56,14 +56,6 @@ class ArmModel:
         return float(-self.model.gravity.linear[2])
 
 
-def _payload_frame(model: pin.Model) -> pin.Frame:
-    # Pinocchio merges the fixed payload link into joint d3 and keeps the link's inertia on the
-    # frame of the fixed joint, not on the body frame.
-    if not model.existFrame(PAYLOAD_JOINT):
-        raise ModelError("model", f"no fixed joint {PAYLOAD_JOINT!r} carrying the payload")
-    return model.frames[model.getFrameId(PAYLOAD_JOINT)]
-
-
 def _validate(model: pin.Model, source: str) -> None:
     names = tuple(model.names)[1:]
     if model.nq != 3 or model.nv != 3 or names != JOINT_NAMES:
@@ -82,11 +74,17 @@ def _validate(model: pin.Model, source: str) -> None:
     for name, inertia in zip(JOINT_NAMES, list(model.inertias)[1:], strict=True):
         mass, rotational = float(inertia.mass), np.asarray(inertia.inertia)
         if not (math.isfinite(mass) and mass > 0 and np.all(np.isfinite(rotational))):
-            raise ModelError(source, f"the body of joint {name!r} has mass {mass:g} kg: "
-                             "expected a finite mass > 0 and a finite inertia")  # fmt: skip
+            raise ModelError(
+                source,
+                f"the body of joint {name!r} has mass {mass:g} kg: "
+                "expected a finite mass > 0 and a finite inertia",
+            )
         if np.linalg.eigvalsh(0.5 * (rotational + rotational.T))[0] < -1e-12 * max(mass, 1.0):
-            raise ModelError(source, f"the body of joint {name!r} has a rotational inertia that "
-                             "is not positive semi-definite")  # fmt: skip
+            raise ModelError(
+                source,
+                f"the body of joint {name!r} has a rotational inertia that "
+                "is not positive semi-definite",
+            )
 
 
 def _read_urdf(path: Path) -> str:
@@ -153,26 +151,18 @@ def load_arm(
     """Load the arm into Pinocchio.
 
     Args:
-        urdf: Path of a URDF file. If omitted, the URDF is rendered from ``params`` in memory.
+        urdf: Path of a URDF file; if omitted, the URDF is rendered from ``params`` in memory.
         params: Parameters to render when ``urdf`` is omitted (defaults if omitted too).
-        gravity: Magnitude of gravity along −z [m/s²]; defaults to ``params.g`` (9.81).
-
-    Returns:
-        The model, its visual geometry and the end-effector frame.
+        gravity: Magnitude of gravity along −z [m/s²]; defaults to ``params.g``.
 
     Raises:
         ModelError: The file is missing, is not a URDF, or is not this arm.
         ParameterError: ``gravity`` is negative or not finite.
     """
     p = params if params is not None else ArmParameters()
-    g = p.g if gravity is None else gravity
-    g = as_real("g", g, "a gravity magnitude >= 0 [m/s²]", ge=0.0)
-    if urdf is None:
-        source = "<rendered>"
-        xml = render_urdf(p)
-    else:
-        source = str(urdf)
-        xml = _read_urdf(Path(urdf))
+    g = as_real("g", p.g if gravity is None else gravity, "a gravity magnitude >= 0 [m/s²]", ge=0)
+    source = "<rendered>" if urdf is None else str(urdf)
+    xml = render_urdf(p) if urdf is None else _read_urdf(Path(urdf))
     model = _parse(source, pin.buildModelFromXML, xml)
     # Check the joints before the geometry, whose meshes another robot's URDF may not resolve.
     _validate(model, source)
@@ -182,23 +172,18 @@ def load_arm(
         model=model,
         visual_model=visual_model,
         ee_frame_id=int(model.getFrameId(EE_FRAME)),
-        payload_mass=float(_payload_frame(model).inertia.mass),
+        # Pinocchio merges the fixed payload link into joint d3 and keeps the link's inertia on
+        # the frame of the fixed joint, not on the body frame.
+        payload_mass=float(model.frames[model.getFrameId(PAYLOAD_JOINT)].inertia.mass),
         source=source,
     )
 
 
 def with_payload(arm: ArmModel, M: float) -> ArmModel:
-    """Return a copy of the arm carrying another point-mass payload.
+    """A copy of the arm carrying a point-mass payload of ``M`` [kg] instead (``arm`` is kept).
 
     The payload's inertia is swapped on joint ``d3``'s body by spatial-inertia arithmetic
     (subtract the old point mass, add the new one at the same place), so no file is edited.
-
-    Args:
-        arm: The loaded arm.
-        M: New payload mass [kg], >= 0.
-
-    Returns:
-        A new :class:`ArmModel`; ``arm`` is not modified.
 
     Raises:
         ParameterError: ``M`` is negative or not finite.
@@ -223,12 +208,7 @@ def unit_payload(arm: ArmModel) -> ArmModel:
     The dynamics are linear in the payload mass M, so this model's efforts (RNEA, gravity, ...)
     are the payload's regressor column: the arm with payload M is the payload-free arm plus M
     times this one. Only inverse dynamics make sense on it (its mass matrix is singular).
-
-    Args:
-        arm: The loaded arm.
-
-    Returns:
-        A new :class:`ArmModel` (``payload_mass`` 1.0); ``arm`` is not modified.
+    ``arm`` is not modified.
     """
     model = arm.model.copy()
     frame_id = model.getFrameId(PAYLOAD_JOINT)
