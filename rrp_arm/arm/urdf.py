@@ -56,46 +56,32 @@ def payload_display_radius(params: ArmParameters) -> float:
     r"""Radius of the sphere that displays the payload [m].
 
     The payload is a point mass in the dynamics; for display only, it is drawn as a sphere of the
-    rods' material holding the same mass.
-
-    Args:
-        params: The arm's parameters.
-
-    Returns:
-        :math:`(3M / (4 \pi \rho))^{1/3}` [m] (0 for a massless payload).
+    rods' material holding the same mass: :math:`(3M / (4 \pi \rho))^{1/3}` (0 for M = 0).
     """
     return (3.0 * params.M / (4.0 * math.pi * params.rho)) ** (1.0 / 3.0)
 
 
-def _inertial(
-    link: ET.Element, mass: float, com: tuple[float, float, float], diag: tuple[float, float, float]
+def _link(
+    robot: ET.Element,
+    name: str,
+    mass: float,
+    com: tuple[float, float, float],
+    diag: tuple[float, float, float],
+    shape: str | None = None,
+    rpy: tuple[float, float, float] = (0.0, 0.0, 0.0),
+    **dims: float,
 ) -> None:
+    """A link with its inertia (diagonal at ``com``) and, given a shape, a visual there."""
+    link = ET.SubElement(robot, "link", name=name)
     inertial = ET.SubElement(link, "inertial")
     ET.SubElement(inertial, "origin", xyz=_xyz(*com), rpy="0 0 0")
     ET.SubElement(inertial, "mass", value=_num(mass))
-    ixx, iyy, izz = diag
-    ET.SubElement(
-        inertial,
-        "inertia",
-        ixx=_num(ixx),
-        ixy="0",
-        ixz="0",
-        iyy=_num(iyy),
-        iyz="0",
-        izz=_num(izz),
-    )
-
-
-def _visual(
-    link: ET.Element,
-    name: str,
-    xyz: tuple[float, float, float],
-    rpy: tuple[float, float, float],
-    shape: str,
-    **dims: float,
-) -> None:
+    ixx, iyy, izz = (_num(i) for i in diag)
+    ET.SubElement(inertial, "inertia", ixx=ixx, ixy="0", ixz="0", iyy=iyy, iyz="0", izz=izz)
+    if shape is None:
+        return
     visual = ET.SubElement(link, "visual", name=f"{name}_visual")
-    ET.SubElement(visual, "origin", xyz=_xyz(*xyz), rpy=_xyz(*rpy))
+    ET.SubElement(visual, "origin", xyz=_xyz(*com), rpy=_xyz(*rpy))
     geometry = ET.SubElement(visual, "geometry")
     ET.SubElement(geometry, shape, {k: _num(v) for k, v in dims.items()})
     ET.SubElement(visual, "material", name=f"{name}_color")
@@ -109,33 +95,27 @@ def _joint(
     child: str,
     xyz: tuple[float, float, float],
     axis: tuple[float, float, float] | None = None,
-    index: int | None = None,
 ) -> None:
+    """A joint; a moving one (given an ``axis``) with its limits from the parameters."""
     joint = ET.SubElement(robot, "joint", name=name, type=kind)
     ET.SubElement(joint, "parent", link=parent)
     ET.SubElement(joint, "child", link=child)
     ET.SubElement(joint, "origin", xyz=_xyz(*xyz), rpy="0 0 0")
-    if axis is not None and index is not None:
+    if axis is not None:
+        i = JOINT_NAMES.index(name)
         ET.SubElement(joint, "axis", xyz=_xyz(*axis))
         ET.SubElement(
             joint,
             "limit",
-            lower=_num(Q_LOWER[index]),
-            upper=_num(Q_UPPER[index]),
-            effort=_num(EFFORT_LIMIT[index]),
-            velocity=_num(VELOCITY_LIMIT[index]),
+            lower=_num(Q_LOWER[i]),
+            upper=_num(Q_UPPER[i]),
+            effort=_num(EFFORT_LIMIT[i]),
+            velocity=_num(VELOCITY_LIMIT[i]),
         )
 
 
 def render_urdf(params: ArmParameters | None = None) -> str:
-    """Render the URDF of the arm.
-
-    Args:
-        params: The arm's parameters (defaults if omitted).
-
-    Returns:
-        The URDF document as text, ending with a newline.
-    """
+    """The URDF document of the arm with ``params`` (defaults if omitted), ending in a newline."""
     p = params if params is not None else ArmParameters()
     radius = p.d / 2.0
     robot = ET.Element("robot", name=ROBOT_NAME)
@@ -151,61 +131,30 @@ def render_urdf(params: ArmParameters | None = None) -> str:
         ET.SubElement(material, "color", rgba=_xyz(*rgba))
 
     ET.SubElement(robot, "link", name=BASE_LINK)
-
+    theta1, theta2, d3 = JOINT_NAMES
     # Thin rods: m·len²/12 about both axes across the rod, nothing about the rod's own axis.
-    link1 = ET.SubElement(robot, "link", name="link1")
     i1 = p.m1 * p.l1**2 / 12.0
-    _inertial(link1, p.m1, (0.0, 0.0, p.l1 / 2), (i1, i1, 0.0))
-    _visual(
-        link1,
-        "link1",
-        (0.0, 0.0, p.l1 / 2),
-        (0.0, 0.0, 0.0),
-        "cylinder",
-        radius=radius,
-        length=p.l1,
-    )
-    _joint(
-        robot, JOINT_NAMES[0], "revolute", BASE_LINK, "link1", (0.0, 0.0, 0.0), (0.0, 0.0, 1.0), 0
-    )
+    centre1 = (0.0, 0.0, p.l1 / 2)
+    _link(robot, "link1", p.m1, centre1, (i1, i1, 0.0), "cylinder", radius=radius, length=p.l1)
+    _joint(robot, theta1, "revolute", BASE_LINK, "link1", (0.0, 0.0, 0.0), (0.0, 0.0, 1.0))
 
-    link2 = ET.SubElement(robot, "link", name="link2")
     i2 = p.m2 * p.l2**2 / 12.0
-    _inertial(link2, p.m2, (p.l2 / 2, 0.0, 0.0), (0.0, i2, i2))
     # A URDF cylinder runs along its own z: pitch it by +π/2 to lie along link 2's x.
-    _visual(
-        link2,
-        "link2",
-        (p.l2 / 2, 0.0, 0.0),
-        (0.0, math.pi / 2, 0.0),
-        "cylinder",
-        radius=radius,
-        length=p.l2,
+    pitch = (0.0, math.pi / 2, 0.0)
+    centre2 = (p.l2 / 2, 0.0, 0.0)
+    _link(
+        robot, "link2", p.m2, centre2, (0.0, i2, i2), "cylinder", pitch, radius=radius, length=p.l2
     )
-    _joint(
-        robot, JOINT_NAMES[1], "revolute", "link1", "link2", (0.0, 0.0, p.l1), (0.0, -1.0, 0.0), 1
-    )
+    _joint(robot, theta2, "revolute", "link1", "link2", (0.0, 0.0, p.l1), (0.0, -1.0, 0.0))
 
-    link3 = ET.SubElement(robot, "link", name="link3")
     i3 = p.m3 * p.l**2 / 12.0
-    com3 = (0.0, 0.0, p.l4 - p.l / 2)
-    _inertial(link3, p.m3, com3, (i3, i3, 0.0))
-    _visual(link3, "link3", com3, (0.0, 0.0, 0.0), "cylinder", radius=radius, length=p.l)
-    _joint(
-        robot, JOINT_NAMES[2], "prismatic", "link2", "link3", (p.l2, 0.0, 0.0), (0.0, 0.0, 1.0), 2
-    )
+    centre3 = (0.0, 0.0, p.l4 - p.l / 2)
+    _link(robot, "link3", p.m3, centre3, (i3, i3, 0.0), "cylinder", radius=radius, length=p.l)
+    _joint(robot, d3, "prismatic", "link2", "link3", (p.l2, 0.0, 0.0), (0.0, 0.0, 1.0))
 
-    payload = ET.SubElement(robot, "link", name=PAYLOAD_LINK)
-    _inertial(payload, p.M, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
-    if p.M > 0:
-        _visual(
-            payload,
-            "payload",
-            (0.0, 0.0, 0.0),
-            (0.0, 0.0, 0.0),
-            "sphere",
-            radius=payload_display_radius(p),
-        )
+    origin = (0.0, 0.0, 0.0)
+    sphere = "sphere" if p.M > 0 else None
+    _link(robot, PAYLOAD_LINK, p.M, origin, origin, sphere, radius=payload_display_radius(p))
     _joint(robot, "payload_joint", "fixed", "link3", PAYLOAD_LINK, (0.0, 0.0, p.l4))
 
     ET.SubElement(robot, "link", name=EE_FRAME)
