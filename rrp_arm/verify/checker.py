@@ -17,6 +17,7 @@ Errors per state are norm-wise: ``abs = ‖x_pin − x_cf‖`` (2-norm, Frobeniu
 
 from __future__ import annotations
 
+import itertools
 import math
 import os
 from dataclasses import dataclass, field
@@ -87,26 +88,19 @@ def sample_states(samples: int, seed: int) -> States:
     The edge states put θ2 at −π/2, 0 and π/2 and d3 at both limits, each at rest and moving
     (12 states), with θ1 at its limits on alternate states.
 
-    Args:
-        samples: Number of random states, >= 1.
-        seed: Seed of ``numpy.random.default_rng``, >= 0.
-
-    Returns:
-        ``samples + 12`` states.
+    Returns ``samples + 12`` states; ``seed`` seeds ``numpy.random.default_rng``.
     """
     rng = np.random.default_rng(seed)
-    n = samples
-    q = rng.uniform(Q_LOWER, Q_UPPER, size=(n, 3))
-    qd = rng.uniform(-QD_RANGE, QD_RANGE, size=(n, 3))
-    edges = []
-    for theta2 in (-math.pi / 2, 0.0, math.pi / 2):
-        for d3 in (Q_LOWER[2], Q_UPPER[2]):
-            for moving in (False, True):
-                theta1 = Q_UPPER[0] if moving else Q_LOWER[0]
-                edges.append(([theta1, theta2, d3], moving))
-    q_edge = np.array([e[0] for e in edges])
-    qd_edge = rng.uniform(-QD_RANGE, QD_RANGE, size=(len(edges), 3))
-    qd_edge[[not e[1] for e in edges]] = 0.0
+    q = rng.uniform(Q_LOWER, Q_UPPER, size=(samples, 3))
+    qd = rng.uniform(-QD_RANGE, QD_RANGE, size=(samples, 3))
+    q_edge = [
+        [Q_UPPER[0] if moving else Q_LOWER[0], theta2, d3]
+        for theta2, d3, moving in itertools.product(
+            (-math.pi / 2, 0.0, math.pi / 2), (Q_LOWER[2], Q_UPPER[2]), (False, True)
+        )
+    ]
+    qd_edge = rng.uniform(-QD_RANGE, QD_RANGE, size=(len(q_edge), 3))
+    qd_edge[::2] = 0.0  # the states at rest
     q = np.vstack([q, q_edge])
     qd = np.vstack([qd, qd_edge])
     total = len(q)
@@ -222,23 +216,25 @@ def _finite_or_none(x: float) -> float | None:
     return float(x) if math.isfinite(x) else None
 
 
-def _norm_errors(pin_values: np.ndarray, cf_values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    axes = tuple(range(1, pin_values.ndim))
-    diff = np.sqrt(np.sum((pin_values - cf_values) ** 2, axis=axes))
-    ref = np.sqrt(np.sum(cf_values**2, axis=axes))
+def _norms(x: np.ndarray) -> np.ndarray:
+    """The 2-norm (Frobenius for matrices) of each state's value."""
+    return np.sqrt(np.sum(x**2, axis=tuple(range(1, x.ndim))))
+
+
+def _relative(diff: np.ndarray, ref: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(diff, diff / ref)``, the ratio 0 where both are 0 and infinite where only ref is."""
     with np.errstate(divide="ignore", invalid="ignore"):
-        rel = np.where(ref > 0, diff / ref, np.where(diff == 0, 0.0, np.inf))
-    return diff, rel
+        return diff, np.where(ref > 0, diff / ref, np.where(diff == 0, 0.0, np.inf))
+
+
+def _norm_errors(pin_values: np.ndarray, cf_values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    return _relative(_norms(pin_values - cf_values), _norms(cf_values))
 
 
 def _skew_residuals(Hdot: np.ndarray, C: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """‖S + Sᵀ‖ for S = Ḣ − 2C, absolute and relative to ‖Ḣ‖ + 2‖C‖."""
     S = Hdot - 2.0 * C
-    residual = np.sqrt(np.sum((S + np.swapaxes(S, 1, 2)) ** 2, axis=(1, 2)))
-    scale = np.sqrt(np.sum(Hdot**2, axis=(1, 2))) + 2.0 * np.sqrt(np.sum(C**2, axis=(1, 2)))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        rel = np.where(scale > 0, residual / scale, np.where(residual == 0, 0.0, np.inf))
-    return residual, rel
+    return _relative(_norms(S + np.swapaxes(S, 1, 2)), _norms(Hdot) + 2.0 * _norms(C))
 
 
 def run_check(
@@ -251,15 +247,12 @@ def run_check(
     """Compare Pinocchio with the closed form.
 
     Args:
-        params: Parameters of the closed form (defaults if omitted). When ``urdf`` is omitted the
-            URDF is rendered from them too.
+        params: Parameters of the closed form (defaults if omitted), and of the URDF rendered
+            when ``urdf`` is omitted.
         urdf: URDF file for Pinocchio; it should describe the arm of ``params``.
-        samples: Number of random states, >= 1.
+        samples: Number of random states, >= 1 (see :func:`sample_states`).
         seed: Seed of the random states, >= 0.
         rtol: Relative tolerance of every check, in (0, 1).
-
-    Returns:
-        The report.
 
     Raises:
         ParameterError: ``params`` is not an :class:`ArmParameters`, or ``samples``, ``seed``
