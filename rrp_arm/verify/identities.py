@@ -59,15 +59,13 @@ class IdentityReport:
 
     def failures(self) -> list[str]:
         """The identities that do not hold, one line each (empty if all hold)."""
-        out = []
-        for name in ("symmetry", "aba_inverts_rnea", "nle_equals_rnea"):
-            value = getattr(self, name)
-            if not value <= EXACT_RTOL:
-                out.append(f"{name}: {value:.3e} > {EXACT_RTOL:.0e}")
-        for name in ("skew", "energy_balance"):
-            value = getattr(self, name)
-            if not value <= FD_RTOL:
-                out.append(f"{name}: {value:.3e} > {FD_RTOL:.0e}")
+        tolerances = dict.fromkeys(("symmetry", "aba_inverts_rnea", "nle_equals_rnea"), EXACT_RTOL)
+        tolerances |= dict.fromkeys(("skew", "energy_balance"), FD_RTOL)
+        out = [
+            f"{name}: {getattr(self, name):.3e} > {tol:.0e}"
+            for name, tol in tolerances.items()
+            if not getattr(self, name) <= tol  # NaN fails
+        ]
         if not self.min_eigenvalue > 0:
             out.append(f"min_eigenvalue: {self.min_eigenvalue:.3e} <= 0 (H not positive definite)")
         return out
@@ -109,9 +107,6 @@ def check_identities(model: pin.Model, *, samples: int = 20, seed: int = 0) -> I
         model: Any Pinocchio model (fixed or floating base).
         samples: Number of random states, >= 1.
         seed: Seed of ``numpy.random.default_rng``.
-
-    Returns:
-        The worst residual of each identity; see :meth:`IdentityReport.failures`.
 
     Raises:
         ParameterError: ``samples`` is not a positive integer.
