@@ -9,10 +9,8 @@ torque regressor (10 parameters per body: m, m c, the inertia at the joint frame
   inverse variance of its residual (N·m and N do not mix), and the standard error is
   Newey–West's: the smoothing differentiator correlates neighbouring samples, over about one
   window, which a plain least-squares error would ignore.
-- **Base parameters.** The full regressor has 30 columns, of which the motion sees only some
-  combinations: a QR factorisation with column pivoting finds its rank, the identifiable
-  combinations (each named after its leading parameter, with what it absorbs) and the
-  parameters the data cannot see (zero columns): :mod:`rrp_arm.study.base_parameters`.
+- **Base parameters.** The combinations of the 30 columns the motion identifies, and the
+  parameters it cannot see: :mod:`rrp_arm.study.base_parameters`.
 
 Velocities and accelerations, when not recorded, come from a Savitzky–Golay filter (uniform
 samples) or a smoothing spline (any samples), both SciPy's; their settings are ``[identify]``'s.
@@ -78,10 +76,9 @@ class Recording:
             raise ShapeError("t", (-1,), t.shape)
         object.__setattr__(self, "t", t)
         for name in ("q", "tau", "qd", "qdd"):
-            value = getattr(self, name)
-            if value is None and name in ("qd", "qdd"):
+            if getattr(self, name) is None and name in ("qd", "qdd"):
                 continue
-            value = _real(name, value)
+            value = _real(name, getattr(self, name))
             if value.shape != (len(t), 3):
                 raise ShapeError(name, (len(t), 3), value.shape)
             object.__setattr__(self, name, value)
@@ -89,22 +86,22 @@ class Recording:
             value = getattr(self, name)
             if value is not None and not np.all(np.isfinite(value)):
                 raise NonFiniteError(name, "NaN or infinite entries")
-        if np.any(np.diff(t) <= 0.0):
-            raise DataError("recording", "t does not increase: expected strictly increasing times")
         steps = np.diff(t)
+        if np.any(steps <= 0.0):
+            raise DataError("recording", "t does not increase: expected strictly increasing times")
         if len(steps) and (steps.min() < MIN_STEP or t[-1] - t[0] > MAX_SPAN):
-            raise DataError("recording", f"time steps from {steps.min():.3g} s over "
-                            f"{t[-1] - t[0]:.3g} s: expected steps of at least {MIN_STEP:g} s "
-                            f"over at most {MAX_SPAN:g} s (times in seconds)")  # fmt: skip
+            span = f"time steps from {steps.min():.3g} s over {t[-1] - t[0]:.3g} s"
+            expected = f"steps of at least {MIN_STEP:g} s over at most {MAX_SPAN:g} s"
+            raise DataError("recording", f"{span}: expected {expected} (times in seconds)")
         # Not the joint limits: a simulated arm may run past them (nothing stops it there).
         outside = np.abs(self.q) > MAX_POSITION
         if outside.any():
             k, j = np.argwhere(outside)[0]
-            raise DataError("recording", f"sample {k}: q{j + 1} = {self.q[k, j]:.6g}: expected "
-                            f"at most {MAX_POSITION:g} rad or m")  # fmt: skip
+            where = f"sample {k}: q{j + 1} = {self.q[k, j]:.6g}"
+            raise DataError("recording", f"{where}: expected at most {MAX_POSITION:g} rad or m")
         if np.abs(self.tau).max(initial=0.0) > MAX_EFFORT:
-            raise DataError("recording", f"efforts up to {np.abs(self.tau).max():.3g}: expected "
-                            f"at most {MAX_EFFORT:g} N·m or N")  # fmt: skip
+            peak = f"efforts up to {np.abs(self.tau).max():.3g}"
+            raise DataError("recording", f"{peak}: expected at most {MAX_EFFORT:g} N·m or N")
 
 
 def _real(name: str, value: npt.ArrayLike) -> np.ndarray:
@@ -174,8 +171,11 @@ def derivatives(rec: Recording, config: IdentifyConfig) -> tuple[np.ndarray, np.
     method = config.method if config.method != "auto" else ("savgol" if uniform else "spline")
     if method == "savgol":
         if not uniform:
-            raise DataError("recording", "samples not uniform in time: expected uniform ones for "
-                            "[identify] method = \"savgol\" (or \"spline\", \"auto\")")  # fmt: skip
+            raise DataError(
+                "recording",
+                "samples not uniform in time: expected uniform ones for "
+                '[identify] method = "savgol" (or "spline", "auto")',
+            )
         w, p, h = config.window, config.polyorder, float(dt.mean())
         qd = savgol_filter(rec.q, w, p, deriv=1, delta=h, axis=0)
         qdd = savgol_filter(rec.q, w, p, deriv=2, delta=h, axis=0)
@@ -187,17 +187,19 @@ def derivatives(rec: Recording, config: IdentifyConfig) -> tuple[np.ndarray, np.
             try:
                 splines = [make_smoothing_spline(rec.t, rec.q[:, j], lam=lam) for j in range(3)]
             except (ValueError, np.linalg.LinAlgError) as exc:
-                raise DataError("recording", f"the smoothing spline fails ({exc}): expected "
-                                "another [identify] spline_lam (a smaller one, or 0 to choose "
-                                "it by generalised cross-validation)") from None  # fmt: skip
+                raise DataError(
+                    "recording",
+                    f"the smoothing spline fails ({exc}): expected another [identify] spline_lam "
+                    "(a smaller one, or 0 to choose it by generalised cross-validation)",
+                ) from None
             qd = np.column_stack([s.derivative(1)(rec.t) for s in splines])
             qdd = np.column_stack([s.derivative(2)(rec.t) for s in splines])
-        how = (
-            f"smoothing spline, lambda {'by generalised cross-validation' if lam is None else lam}"
-        )
+        how = f"smoothing spline, lambda {lam or 'by generalised cross-validation'}"
     if not (np.all(np.isfinite(qd)) and np.all(np.isfinite(qdd))):
-        raise DataError("recording", "the rates it differentiates are not finite: expected "
-                        "physical values (SI units)")  # fmt: skip
+        raise DataError(
+            "recording",
+            "the rates it differentiates are not finite: expected physical values (SI units)",
+        )
     if rec.qd is not None:  # a run folder records velocities: only accelerations are derived
         return rec.qd, qdd, f"velocities recorded, accelerations by {how}"
     return qd, (rec.qdd if rec.qdd is not None else qdd), how
@@ -206,10 +208,12 @@ def derivatives(rec: Recording, config: IdentifyConfig) -> tuple[np.ndarray, np.
 def _regressor(model: pin.Model, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
     """Pinocchio's joint torque regressor of every sample, stacked: shape (N, 3, 30)."""
     data = model.createData()
-    return np.stack([
-        pin.computeJointTorqueRegressor(model, data, q[k], qd[k], qdd[k]).copy()
-        for k in range(len(q))
-    ])  # fmt: skip
+    return np.stack(
+        [
+            pin.computeJointTorqueRegressor(model, data, *x).copy()
+            for x in zip(q, qd, qdd, strict=True)
+        ]
+    )
 
 
 def _newey_west(score: np.ndarray, lags: int) -> float:
@@ -228,9 +232,6 @@ def identify(arm: ArmModel, rec: Recording, config: IdentifyConfig | None = None
         arm: The arm whose links are known (its payload is what is estimated).
         rec: The recorded motion and efforts.
         config: The differentiator's settings.
-
-    Returns:
-        The identification.
     """
     config = config or IdentifyConfig()
     Y, tau, how = _regression(arm, rec, config)
@@ -283,15 +284,6 @@ def _regression(
     return Y, tau, how
 
 
-def _fit_payload(
-    arm: ArmModel, Y: np.ndarray, tau: np.ndarray, config: IdentifyConfig
-) -> tuple[float, float, np.ndarray]:
-    """The payload fit on the links' known parameters: M, its error, the residual (N, 3)."""
-    pi_free = _parameters(with_payload(arm, 0.0).model)
-    y_M = Y @ _parameters(unit_payload(arm).model)  # (N, 3)
-    return _payload_fit(y_M, tau - Y @ pi_free, lags=max(config.window, 1))
-
-
 def _parameters(model: pin.Model) -> np.ndarray:
     return np.concatenate(
         [model.inertias[j].toDynamicParameters() for j in range(1, model.njoints)]
@@ -299,15 +291,27 @@ def _parameters(model: pin.Model) -> np.ndarray:
 
 
 @np.errstate(all="ignore")  # overflow is checked: a DataError, never a NaN passed on
-def _payload_fit(y: np.ndarray, r: np.ndarray, lags: int) -> tuple[float, float, np.ndarray]:
-    """Weighted least squares of r ≈ M y, (N, 3) each: M, its Newey–West error, the residual."""
+def _fit_payload(
+    arm: ArmModel, Y: np.ndarray, tau: np.ndarray, config: IdentifyConfig
+) -> tuple[float, float, np.ndarray]:
+    """Weighted least squares of r ≈ M y_M on the links' known parameters, (N, 3) each.
+
+    Returns M, its Newey–West error and the residual.
+    """
+    y = Y @ _parameters(unit_payload(arm).model)
+    r = tau - Y @ _parameters(with_payload(arm, 0.0).model)
     excitation = float(np.sum(y * y))
     if not np.isfinite(excitation) or not np.all(np.isfinite(r)):
-        raise DataError("recording", "the efforts or the motion overflow the model: expected "
-                        "physical values (SI units)")  # fmt: skip
+        raise DataError(
+            "recording",
+            "the efforts or the motion overflow the model: expected physical values (SI units)",
+        )
     if np.abs(y).max(initial=0.0) <= MIN_EXCITATION:
-        raise DataError("recording", "the motion does not move the payload against gravity or "
-                        "accelerate it: expected a motion that excites it")  # fmt: skip
+        raise DataError(
+            "recording",
+            "the motion does not move the payload against gravity or accelerate it: "
+            "expected a motion that excites it",
+        )
     M = float(np.sum(y * r) / excitation)
     sigma = np.sqrt(np.mean((r - M * y) ** 2, axis=0))  # first pass: each joint's noise
     w = 1.0 / np.maximum(sigma, 1e-12 * np.abs(r).max(initial=1.0)) ** 2
@@ -315,8 +319,9 @@ def _payload_fit(y: np.ndarray, r: np.ndarray, lags: int) -> tuple[float, float,
     M = float(np.sum(w * y * r) / information)
     residual = r - M * y
     score = np.sum(w * y * residual, axis=1)  # one per sample
-    stderr = float(np.sqrt(_newey_west(score, lags)) / information)
+    stderr = float(np.sqrt(_newey_west(score, max(config.window, 1))) / information)
     if not (np.isfinite(M) and np.isfinite(stderr)):
-        raise DataError("recording", "the least-squares fit is not finite: expected physical "
-                        "values (SI units)")  # fmt: skip
+        raise DataError(
+            "recording", "the least-squares fit is not finite: expected physical values (SI units)"
+        )
     return M, stderr, residual
