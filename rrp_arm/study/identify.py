@@ -208,12 +208,8 @@ def derivatives(rec: Recording, config: IdentifyConfig) -> tuple[np.ndarray, np.
 def _regressor(model: pin.Model, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
     """Pinocchio's joint torque regressor of every sample, stacked: shape (N, 3, 30)."""
     data = model.createData()
-    return np.stack(
-        [
-            pin.computeJointTorqueRegressor(model, data, *x).copy()
-            for x in zip(q, qd, qdd, strict=True)
-        ]
-    )
+    regressor = pin.computeJointTorqueRegressor
+    return np.stack([regressor(model, data, *x).copy() for x in zip(q, qd, qdd, strict=True)])
 
 
 def _newey_west(score: np.ndarray, lags: int) -> float:
