@@ -65,14 +65,10 @@ F_RANGE = 20.0
 
 
 class States(NamedTuple):
-    """A batch of states to compare at; every field has shape (n, 3).
+    """A batch of states to compare at, each field of shape (n, 3).
 
-    Attributes:
-        q: Joint positions [rad, rad, m].
-        qd: Joint velocities.
-        qdd: Joint accelerations (for ``tau``).
-        tau: Joint efforts (for ``qdd``).
-        f_world_ee: World-frame tip forces [N].
+    ``qdd`` is the motion ``tau`` (RNEA) is compared at, ``tau`` the efforts ``qdd`` (ABA) is;
+    ``f_world_ee`` are tip forces in world axes [N].
     """
 
     q: np.ndarray
@@ -271,31 +267,23 @@ def run_check(
     arm = load_arm(urdf, params=p)
     dyn = ArmDynamics(arm)
     states = sample_states(samples, seed)
-    n = len(states.q)
 
-    pin_out: dict[str, list[np.ndarray]] = {name: [] for name in (*CHECK_NAMES, "C", "Hdot")}
-    cf_out: dict[str, list[np.ndarray]] = {name: [] for name in (*CHECK_NAMES, "C", "Hdot")}
-    for q, qd, qdd, tau, f in zip(*states, strict=True):
-        C_pin = dyn.coriolis_matrix(q, qd)
-        C_cf = cf.coriolis_matrix(p, q, qd)
-        pin_out["H"].append(dyn.mass_matrix(q))
-        cf_out["H"].append(cf.mass_matrix(p, q))
-        pin_out["C"].append(C_pin)
-        cf_out["C"].append(C_cf)
-        pin_out["C_qd"].append(C_pin @ qd)
-        cf_out["C_qd"].append(C_cf @ qd)
-        pin_out["Hdot"].append(dyn.mass_matrix_derivative(q, qd))
-        cf_out["Hdot"].append(cf.mass_matrix_derivative(p, q, qd))
-        pin_out["G"].append(dyn.gravity(q))
-        cf_out["G"].append(cf.gravity_vector(p, q))
-        pin_out["tau"].append(dyn.inverse_dynamics(q, qd, qdd, f))
-        cf_out["tau"].append(cf.inverse_dynamics(p, q, qd, qdd, f))
-        pin_out["qdd"].append(dyn.forward_dynamics(q, qd, tau, f))
-        cf_out["qdd"].append(cf.forward_dynamics(p, q, qd, tau, f))
-        pin_out["J"].append(dyn.ee_jacobian(q))
-        cf_out["J"].append(cf.ee_jacobian(p, q))
-    pin_arr = {k: np.asarray(v) for k, v in pin_out.items()}
-    cf_arr = {k: np.asarray(v) for k, v in cf_out.items()}
+    def compare(q, qd, qdd, tau, f):  # (Pinocchio's, the closed form's) at one state
+        C = (dyn.coriolis_matrix(q, qd), cf.coriolis_matrix(p, q, qd))
+        return {
+            "H": (dyn.mass_matrix(q), cf.mass_matrix(p, q)),
+            "C_qd": (C[0] @ qd, C[1] @ qd),
+            "G": (dyn.gravity(q), cf.gravity_vector(p, q)),
+            "tau": (dyn.inverse_dynamics(q, qd, qdd, f), cf.inverse_dynamics(p, q, qd, qdd, f)),
+            "qdd": (dyn.forward_dynamics(q, qd, tau, f), cf.forward_dynamics(p, q, qd, tau, f)),
+            "J": (dyn.ee_jacobian(q), cf.ee_jacobian(p, q)),
+            "C": C,
+            "Hdot": (dyn.mass_matrix_derivative(q, qd), cf.mass_matrix_derivative(p, q, qd)),
+        }
+
+    rows = [compare(*state) for state in zip(*states, strict=True)]
+    pin_arr = {name: np.array([row[name][0] for row in rows]) for name in rows[0]}
+    cf_arr = {name: np.array([row[name][1] for row in rows]) for name in rows[0]}
 
     checks = []
     for name in CHECK_NAMES:
@@ -309,7 +297,7 @@ def run_check(
     return CheckReport(
         samples=samples,
         seed=seed,
-        n_states=n,
+        n_states=len(rows),
         checks=tuple(checks),
         skew=tuple(skew),
         max_coriolis_matrix_diff=float(c_diff.max()),
