@@ -43,12 +43,16 @@ def _table(path: Path, needed: tuple[str, ...]) -> dict[str, np.ndarray]:
         header = [name.strip() for name in next(rows, [])]
         twice = sorted({name for name in header if name and header.count(name) > 1})
         if twice:
-            raise DataError(str(path), f"column(s) {', '.join(twice)} more than once: expected "
-                            "each column once")  # fmt: skip
+            raise DataError(
+                str(path), f"column(s) {', '.join(twice)} more than once: expected each column once"
+            )
         missing = [name for name in needed if name not in header]
         if missing:
-            raise DataError(str(path), f"missing column(s) {', '.join(missing)}: expected "
-                            f"a header with {', '.join(needed)}")  # fmt: skip
+            raise DataError(
+                str(path),
+                f"missing column(s) {', '.join(missing)}: "
+                f"expected a header with {', '.join(needed)}",
+            )
         optional = [name for group in OPTIONAL for name in group if name in header]
         index = {name: header.index(name) for name in (*needed, *optional)}
         columns: dict[str, list[float]] = {name: [] for name in index}
@@ -86,8 +90,11 @@ def _optional(path: Path, table: dict[str, np.ndarray], names: tuple[str, ...]):
     if not present:
         return None
     if len(present) != len(names):
-        raise DataError(str(path), f"columns {', '.join(present)} without the others: expected "
-                        f"{', '.join(names)} together")  # fmt: skip
+        raise DataError(
+            str(path),
+            f"columns {', '.join(present)} without the others: "
+            f"expected {', '.join(names)} together",
+        )
     return _stack(table, names)
 
 
@@ -112,13 +119,19 @@ def read_recording(source: str | Path, min_samples: int) -> Recording:
     if path.is_dir():
         missing = [name for name in RUN_FILES if not (path / name).is_file()]
         if missing:
-            raise DataError(str(path), f"no {' or '.join(missing)} in it: expected a run folder "
-                            "(<scenario>/<controller>/ of rrp-arm run or report)")  # fmt: skip
+            raise DataError(
+                str(path),
+                f"no {' or '.join(missing)} in it: expected a run folder "
+                "(<scenario>/<controller>/ of rrp-arm run or report)",
+            )
         motion = _table(path / "simulation.csv", ("t", "q1", "q2", "q3", "dq1", "dq2", "dq3"))
         efforts = _table(path / "efforts.csv", ("t", "tau1", "tau2", "tau3"))
-        if motion["t"].shape != efforts["t"].shape or np.any(motion["t"] != efforts["t"]):
-            raise DataError(str(path), "simulation.csv and efforts.csv have different times: "
-                            "expected the two files of one run")  # fmt: skip
+        if not np.array_equal(motion["t"], efforts["t"]):
+            raise DataError(
+                str(path),
+                "simulation.csv and efforts.csv have different times: "
+                "expected the two files of one run",
+            )
         table = {**motion, **efforts}
         qd, qdd = _stack(table, OPTIONAL[0]), None
     else:
@@ -126,12 +139,15 @@ def read_recording(source: str | Path, min_samples: int) -> Recording:
         qd, qdd = (_optional(path, table, names) for names in OPTIONAL)
     t = table["t"]
     if len(t) < min_samples:
-        raise DataError(str(path), f"{len(t)} samples: expected at least {min_samples} (the "
-                        "differentiator's window, and its edges left out)")  # fmt: skip
+        raise DataError(
+            str(path),
+            f"{len(t)} samples: expected at least {min_samples} "
+            "(the differentiator's window, and its edges left out)",
+        )
     steps = np.diff(t)
     if np.any(steps <= 0):
         k = int(np.argmax(steps <= 0))
-        raise DataError(str(path), f"t does not increase at row {k + 3} ({float(t[k + 1])!r} "
-                        f"after {float(t[k])!r}): expected strictly increasing times")  # fmt: skip
-    return Recording(t=t, q=_stack(table, REQUIRED[1:4]), tau=_stack(table, REQUIRED[4:]),
-                     qd=qd, qdd=qdd)  # fmt: skip
+        where = f"t does not increase at row {k + 3} ({float(t[k + 1])!r} after {float(t[k])!r})"
+        raise DataError(str(path), f"{where}: expected strictly increasing times")
+    q, tau = _stack(table, REQUIRED[1:4]), _stack(table, REQUIRED[4:])
+    return Recording(t=t, q=q, tau=tau, qd=qd, qdd=qdd)
