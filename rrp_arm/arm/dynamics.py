@@ -25,13 +25,10 @@ NV = 3
 
 
 class JointWrench(NamedTuple):
-    """Spatial force that a joint transmits from the parent body to the child body.
+    """Spatial force a joint transmits from the parent body to the child body.
 
-    Both parts are expressed in the child's joint frame, about the joint's origin.
-
-    Attributes:
-        force: Linear part [N], shape (3,).
-        torque: Angular part [N·m], shape (3,).
+    ``force`` [N] and ``torque`` [N·m], shape (3,) each, in the child's joint frame, about the
+    joint's origin.
     """
 
     force: np.ndarray
@@ -54,8 +51,9 @@ class ArmDynamics:
         ee = self.model.frames[arm.ee_frame_id]
         self._ee_joint: int = int(ee.parentJoint)
         self._joint_M_ee: pin.SE3 = ee.placement
-        self._model_no_gravity: pin.Model | None = None
-        self._data_no_gravity: pin.Data | None = None
+        self._model_no_gravity = arm.model.copy()
+        self._model_no_gravity.gravity = pin.Motion.Zero()
+        self._data_no_gravity = self._model_no_gravity.createData()
 
     def _q(self, q: npt.ArrayLike) -> np.ndarray:
         return as_vector(q, NV, "q")
@@ -75,10 +73,6 @@ class ArmDynamics:
         """
         q = self._q(q)
         qd = as_vector(qd, NV, "qd")
-        if self._model_no_gravity is None:
-            self._model_no_gravity = self.model.copy()
-            self._model_no_gravity.gravity = pin.Motion.Zero()
-            self._data_no_gravity = self._model_no_gravity.createData()
         Hdot = np.empty((NV, NV))
         zero = np.zeros(NV)
         for j in range(NV):
@@ -210,10 +204,7 @@ def check_consistent(arm: ArmModel, params: ArmParameters, payload: bool = True)
     The plan's inverse kinematics uses the parameters; a URDF that disagrees with them would
     be driven along another path than the one planned.
 
-    Args:
-        arm: The arm loaded from the URDF.
-        params: The ``[arm]`` parameters it must agree with.
-        payload: Compare the payloads too (identification estimates it: it does not).
+    ``payload=False`` skips the payload (identification estimates it).
 
     Raises:
         ModelError: The tip positions or the payload differ.
