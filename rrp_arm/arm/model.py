@@ -7,6 +7,7 @@ mass. Only gravity, which a URDF does not carry, comes from the caller.
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import math
 import os
 import sys
@@ -224,13 +225,5 @@ def _variant(
     arm: ArmModel, model: pin.Model, frame_id: int, payload: pin.Inertia, source: str
 ) -> ArmModel:
     """The arm on an edited model copy, its payload frame carrying ``payload``."""
-    frame = model.frames[frame_id]
-    frame.inertia = payload
-    model.frames[frame_id] = frame
-    return ArmModel(
-        model=model,
-        visual_model=arm.visual_model,
-        ee_frame_id=arm.ee_frame_id,
-        payload_mass=float(payload.mass),
-        source=source,
-    )
+    model.frames[frame_id].inertia = payload
+    return dataclasses.replace(arm, model=model, payload_mass=float(payload.mass), source=source)
