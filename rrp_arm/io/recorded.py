@@ -21,10 +21,8 @@ from rrp_arm.study.identify import Recording
 
 REQUIRED = ("t", "q1", "q2", "q3", "tau1", "tau2", "tau3")
 OPTIONAL = (("dq1", "dq2", "dq3"), ("ddq1", "ddq2", "ddq3"))
-MAX_ROWS = 1_000_000
-"""Most samples a recording may hold (1000 s at 1 kHz): a bound on memory and time."""
-MAX_BYTES = 128 * 2**20
-"""Largest recording read [bytes] (a million rows of the seven columns fit)."""
+MAX_ROWS = 1_000_000  # samples (1000 s at 1 kHz): a bound on memory and time
+MAX_BYTES = 128 * 2**20  # largest recording read [bytes] (a million rows of the seven columns fit)
 
 
 def _table(path: Path, needed: tuple[str, ...]) -> dict[str, np.ndarray]:

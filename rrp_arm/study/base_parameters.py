@@ -19,8 +19,7 @@ from rrp_arm.exceptions import DataError
 PARAMETER_NAMES = ("m", "mx", "my", "mz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
 """Pinocchio's dynamic parameters of one body, in order (inertia at the joint frame)."""
 
-RANK_TOL = 1e-8
-"""Relative tolerance of the pivoted QR (of the column-scaled regressor) on the rank."""
+RANK_TOL = 1e-8  # relative tolerance of the pivoted QR (of the column-scaled regressor) on the rank
 
 
 def base_parameters(W: np.ndarray, tau: np.ndarray) -> dict[str, Any]:

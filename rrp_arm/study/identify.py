@@ -33,16 +33,11 @@ from rrp_arm.exceptions import DataError, NonFiniteError, ShapeError
 from rrp_arm.study.base_parameters import base_parameters
 from rrp_arm.study.schema import IdentifyConfig
 
-MIN_STEP = 1e-7
-"""Shortest time step of a recording [s] (10 MHz): below it, times are not in seconds."""
-MAX_SPAN = 1e6
-"""Longest recording [s]."""
-MAX_POSITION = 1e3
-"""Largest joint position of a recording [rad, m]: beyond it, not this arm's."""
-MAX_EFFORT = 1e6
-"""Largest effort of a recording [N·m, N]: far beyond any arm of this size."""
-MIN_EXCITATION = 1e-6
-"""Smallest peak of the payload's regressor y_M [N·m/kg, N/kg] that says anything about M."""
+MIN_STEP = 1e-7  # [s] (10 MHz): a shorter step means the times are not in seconds
+MAX_SPAN = 1e6  # longest recording [s]
+MAX_POSITION = 1e3  # largest joint position of a recording [rad, m]: beyond it, not this arm's
+MAX_EFFORT = 1e6  # largest effort of a recording [N·m, N]: far beyond any arm of this size
+MIN_EXCITATION = 1e-6  # [N·m/kg, N/kg]: a smaller peak of y_M says nothing about M
 
 
 @dataclass(frozen=True)

@@ -39,8 +39,7 @@ DEFAULT_RTOL = 1e-10
 CHECK_NAMES: tuple[str, ...] = ("H", "C_qd", "G", "tau", "qdd", "J")
 """The compared quantities, in the order of the table and of the JSON."""
 
-MAX_SAMPLES = 1_000_000
-"""Most random states one check compares (about a minute and 1 GB)."""
+MAX_SAMPLES = 1_000_000  # most random states one check compares (about a minute and 1 GB)
 
 SKEW_NAMES: tuple[str, ...] = ("skew_cf", "skew_pin")
 """The skew-symmetry checks of Ḣ − 2C, closed form and Pinocchio."""

@@ -20,11 +20,9 @@ import pinocchio as pin
 
 from rrp_arm._validation import as_count
 
-EXACT_RTOL = 1e-10
-"""Relative tolerance of the identities computed without finite differences."""
+EXACT_RTOL = 1e-10  # relative tolerance of the identities computed without finite differences
 
-FD_RTOL = 1e-6
-"""Relative tolerance of the two identities that use central differences."""
+FD_RTOL = 1e-6  # relative tolerance of the two identities that use central differences
 
 # Steps of the central differences: truncation error ~ step², round-off ~ 1e-16 / step.
 HDOT_STEP = 1e-5  # [s]
