@@ -217,7 +217,7 @@ def _norms(x: np.ndarray) -> np.ndarray:
 
 
 def _relative(diff: np.ndarray, ref: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``(diff, diff / ref)``, the ratio 0 where both are 0 and infinite where only ref is."""
+    """``(diff, diff / ref)``, the ratio 0 where both are 0 and infinite where only ref is 0."""
     with np.errstate(divide="ignore", invalid="ignore"):
         return diff, np.where(ref > 0, diff / ref, np.where(diff == 0, 0.0, np.inf))
 

@@ -112,26 +112,21 @@ def check_identities(model: pin.Model, *, samples: int = 20, seed: int = 0) -> I
     as_count("samples", samples, 1)
     rng = np.random.default_rng(seed)
     data = model.createData()
-    worst = dict.fromkeys(("symmetry", "aba", "nle", "skew", "energy"), 0.0)
+    worst = dict.fromkeys(
+        ("symmetry", "aba_inverts_rnea", "nle_equals_rnea", "skew", "energy_balance"), 0.0
+    )
     min_eig = np.inf
     for _ in range(samples):
         q = _random_configuration(model, rng)
         v = rng.uniform(-1.0, 1.0, model.nv)
         a = rng.uniform(-1.0, 1.0, model.nv)
-
         # The matrix as the binding returns it: symmetry is part of what is checked.
         H = pin.crba(model, data, q).copy()
-        worst["symmetry"] = max(worst["symmetry"], _ratio(_norm(H - H.T), _norm(H)))
         min_eig = min(min_eig, float(np.linalg.eigvalsh(0.5 * (H + H.T))[0]))
-
         tau = pin.rnea(model, data, q, v, a).copy()
         a_back = pin.aba(model, data, q, v, tau).copy()
-        worst["aba"] = max(worst["aba"], _ratio(_norm(a_back - a), _norm(a)))
-
         nle = pin.nonLinearEffects(model, data, q, v).copy()
         rnea0 = pin.rnea(model, data, q, v, np.zeros(model.nv)).copy()
-        worst["nle"] = max(worst["nle"], _ratio(_norm(nle - rnea0), _norm(rnea0)))
-
         C = pin.computeCoriolisMatrix(model, data, q, v).copy()
         h = HDOT_STEP
         Hdot = (
@@ -139,31 +134,24 @@ def check_identities(model: pin.Model, *, samples: int = 20, seed: int = 0) -> I
             - pin.crba(model, data, pin.integrate(model, q, -h * v)).copy()
         ) / (2 * h)
         S = Hdot - 2 * C
-        worst["skew"] = max(worst["skew"], _ratio(_norm(S + S.T), _norm(Hdot) + 2 * _norm(C)))
-
         # Along the motion that τ produces: q(t) = q ⊕ (t v + t²/2 q̈), v(t) = v + t q̈ match the
         # true motion to O(t³) and O(t²), and the symmetric errors cancel in the central difference.
         tau_any = rng.uniform(-1.0, 1.0, model.nv)
         qdd = pin.aba(model, data, q, v, tau_any).copy()
         k = ENERGY_STEP
-        e_plus = _energy(
-            model, data, pin.integrate(model, q, k * v + 0.5 * k**2 * qdd), v + k * qdd
+        e_plus, e_minus = (
+            _energy(
+                model, data, pin.integrate(model, q, s * k * v + 0.5 * k**2 * qdd), v + s * k * qdd
+            )
+            for s in (1.0, -1.0)
         )
-        e_minus = _energy(
-            model, data, pin.integrate(model, q, -k * v + 0.5 * k**2 * qdd), v - k * qdd
-        )
-        power = float(v @ tau_any)
-        worst["energy"] = max(
-            worst["energy"],
-            _ratio(abs((e_plus - e_minus) / (2 * k) - power), _norm(v) * _norm(tau_any)),
-        )
-    return IdentityReport(
-        model_name=model.name,
-        states=samples,
-        symmetry=worst["symmetry"],
-        min_eigenvalue=min_eig,
-        aba_inverts_rnea=worst["aba"],
-        nle_equals_rnea=worst["nle"],
-        skew=worst["skew"],
-        energy_balance=worst["energy"],
-    )
+        dE_dt_error = abs((e_plus - e_minus) / (2 * k) - float(v @ tau_any))
+        residuals = {
+            "symmetry": _ratio(_norm(H - H.T), _norm(H)),
+            "aba_inverts_rnea": _ratio(_norm(a_back - a), _norm(a)),
+            "nle_equals_rnea": _ratio(_norm(nle - rnea0), _norm(rnea0)),
+            "skew": _ratio(_norm(S + S.T), _norm(Hdot) + 2 * _norm(C)),
+            "energy_balance": _ratio(dE_dt_error, _norm(v) * _norm(tau_any)),
+        }
+        worst = {name: max(worst[name], r) for name, r in residuals.items()}
+    return IdentityReport(model_name=model.name, states=samples, min_eigenvalue=min_eig, **worst)
