@@ -59,13 +59,7 @@ class Recording:
     qdd: np.ndarray | None = None
 
     def __post_init__(self) -> None:
-        """Refuse arrays of the wrong shape, non-finite values and times that do not increase.
-
-        Raises:
-            ShapeError: An array is not (N,) or (N, 3).
-            NonFiniteError: An array holds NaN or infinite values.
-            DataError: The times do not increase.
-        """
+        """Refuse bad shapes (ShapeError), NaN (NonFiniteError) and implausible data (DataError)."""
         t = _real("t", self.t)
         if t.ndim != 1:
             raise ShapeError("t", (-1,), t.shape)
@@ -103,10 +97,9 @@ def _real(name: str, value: npt.ArrayLike) -> np.ndarray:
     try:
         if np.iscomplexobj(value):
             raise TypeError("complex")
-        array = np.asarray(value, dtype=float)
+        return np.asarray(value, dtype=float)
     except (TypeError, ValueError):
         raise DataError("recording", f"{name}: expected an array of real numbers") from None
-    return array
 
 
 @dataclass(frozen=True)
