@@ -20,8 +20,10 @@ from rrp_arm._validation import as_vector
 from rrp_arm.arm.parameters import ArmParameters
 
 
-def _trig(q: np.ndarray) -> tuple[float, float, float, float]:
-    return np.cos(q[0]), np.sin(q[0]), np.cos(q[1]), np.sin(q[1])
+def _trig(q: npt.ArrayLike) -> tuple[float, float, float, float, float]:
+    """``(c1, s1, c2, s2, d3)`` of a checked q."""
+    q = as_vector(q, 3, "q")
+    return np.cos(q[0]), np.sin(q[0]), np.cos(q[1]), np.sin(q[1]), q[2]
 
 
 def ee_position_entries(p: ArmParameters, c1, s1, c2, s2, d3) -> list:
@@ -32,8 +34,7 @@ def ee_position_entries(p: ArmParameters, c1, s1, c2, s2, d3) -> list:
 
 def ee_position(p: ArmParameters, q: npt.ArrayLike) -> np.ndarray:
     """End-effector position ``p_world_ee`` [m] (report, section 1a), shape (3,)."""
-    q = as_vector(q, 3, "q")
-    return np.array(ee_position_entries(p, *_trig(q), q[2]), dtype=float)
+    return np.array(ee_position_entries(p, *_trig(q)), dtype=float)
 
 
 def ee_jacobian_entries(p: ArmParameters, c1, s1, c2, s2, d3) -> list[list]:
@@ -50,8 +51,7 @@ def ee_jacobian_entries(p: ArmParameters, c1, s1, c2, s2, d3) -> list[list]:
 
 def ee_jacobian(p: ArmParameters, q: npt.ArrayLike) -> np.ndarray:
     """Linear Jacobian of the end effector in world axes, :math:`J_L^{World}`, shape (3, 3)."""
-    q = as_vector(q, 3, "q")
-    return np.array(ee_jacobian_entries(p, *_trig(q), q[2]), dtype=float)
+    return np.array(ee_jacobian_entries(p, *_trig(q)), dtype=float)
 
 
 def mass_matrix_entries(p: ArmParameters, c2, s2, d3) -> list[list]:
@@ -70,9 +70,7 @@ def mass_matrix_entries(p: ArmParameters, c2, s2, d3) -> list[list]:
 
 def mass_matrix(p: ArmParameters, q: npt.ArrayLike) -> np.ndarray:
     """Inertia matrix H(q), the report's boxed result, shape (3, 3)."""
-    q = as_vector(q, 3, "q")
-    _, _, c2, s2 = _trig(q)
-    return np.array(mass_matrix_entries(p, c2, s2, q[2]), dtype=float)
+    return np.array(mass_matrix_entries(p, *_trig(q)[2:]), dtype=float)
 
 
 def mass_matrix_partials(p: ArmParameters, c2, s2, d3) -> tuple:
@@ -93,9 +91,7 @@ def mass_matrix_partials(p: ArmParameters, c2, s2, d3) -> tuple:
 def mass_matrix_derivative(p: ArmParameters, q: npt.ArrayLike, qd: npt.ArrayLike) -> np.ndarray:
     """Time derivative Ḣ = Σ_k ∂H/∂q_k q̇_k along a motion, shape (3, 3)."""
     qd = as_vector(qd, 3, "qd")
-    q = as_vector(q, 3, "q")
-    _, _, c2, s2 = _trig(q)
-    dH11_dq2, dH11_dq3, dH22_dq3 = mass_matrix_partials(p, c2, s2, q[2])
+    dH11_dq2, dH11_dq3, dH22_dq3 = mass_matrix_partials(p, *_trig(q)[2:])
     Hdot = np.zeros((3, 3))
     Hdot[0, 0] = dH11_dq2 * qd[1] + dH11_dq3 * qd[2]
     Hdot[1, 1] = dH22_dq3 * qd[2]
@@ -116,10 +112,8 @@ def coriolis_matrix_entries(p: ArmParameters, c2, s2, d3, qd) -> list[list]:
 
 def coriolis_matrix(p: ArmParameters, q: npt.ArrayLike, qd: npt.ArrayLike) -> np.ndarray:
     """Coriolis matrix C(q, q̇) in the report's Christoffel form, shape (3, 3)."""
-    q = as_vector(q, 3, "q")
-    qd = as_vector(qd, 3, "qd")
-    _, _, c2, s2 = _trig(q)
-    return np.array(coriolis_matrix_entries(p, c2, s2, q[2], qd), dtype=float)
+    c2, s2, d3 = _trig(q)[2:]
+    return np.array(coriolis_matrix_entries(p, c2, s2, d3, as_vector(qd, 3, "qd")), dtype=float)
 
 
 def gravity_entries(p: ArmParameters, c2, s2, d3) -> list:
@@ -132,9 +126,7 @@ def gravity_entries(p: ArmParameters, c2, s2, d3) -> list:
 
 def gravity_vector(p: ArmParameters, q: npt.ArrayLike) -> np.ndarray:
     """Generalised gravity G(q) [N·m, N·m, N], the report's boxed result, shape (3,)."""
-    q = as_vector(q, 3, "q")
-    _, _, c2, s2 = _trig(q)
-    return np.array(gravity_entries(p, c2, s2, q[2]), dtype=float)
+    return np.array(gravity_entries(p, *_trig(q)[2:]), dtype=float)
 
 
 def external_torque(p: ArmParameters, q: npt.ArrayLike, f_world_ee: npt.ArrayLike) -> np.ndarray:
