@@ -26,11 +26,7 @@ from rrp_arm.exceptions import ModelError
 
 PAYLOAD_JOINT = "payload_joint"
 
-_EXPECTED_JOINTS = (
-    (JOINT_NAMES[0], "JointModelRZ"),
-    (JOINT_NAMES[1], "JointModelRevoluteUnaligned"),
-    (JOINT_NAMES[2], "JointModelPZ"),
-)
+_JOINT_KINDS = ("JointModelRZ", "JointModelRevoluteUnaligned", "JointModelPZ")  # Pinocchio's
 
 
 @dataclass(frozen=True)
@@ -65,7 +61,7 @@ def _validate(model: pin.Model, source: str) -> None:
             source,
             f"expected the joints {', '.join(JOINT_NAMES)} (nq = 3), got {got} (nq = {model.nq})",
         )
-    for (name, kind), joint in zip(_EXPECTED_JOINTS, list(model.joints)[1:], strict=True):
+    for name, kind, joint in zip(JOINT_NAMES, _JOINT_KINDS, list(model.joints)[1:], strict=True):
         if joint.shortname() != kind:
             raise ModelError(source, f"joint {name!r} is a {joint.shortname()}, expected a {kind}")
     for frame in (EE_FRAME, PAYLOAD_LINK, PAYLOAD_JOINT):

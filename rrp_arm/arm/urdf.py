@@ -33,6 +33,7 @@ ROBOT_NAME = "rrp_arm"
 BASE_LINK = "base_link"
 EE_FRAME = "ee"
 PAYLOAD_LINK = "payload"
+_LIMITS = {"lower": Q_LOWER, "upper": Q_UPPER, "effort": EFFORT_LIMIT, "velocity": VELOCITY_LIMIT}
 
 # Display colours (RGBA); the viewer and the browser tests look for these.
 COLORS: dict[str, tuple[float, float, float, float]] = {
@@ -104,14 +105,7 @@ def _joint(
     if axis is not None:
         i = JOINT_NAMES.index(name)
         ET.SubElement(joint, "axis", xyz=_xyz(*axis))
-        ET.SubElement(
-            joint,
-            "limit",
-            lower=_num(Q_LOWER[i]),
-            upper=_num(Q_UPPER[i]),
-            effort=_num(EFFORT_LIMIT[i]),
-            velocity=_num(VELOCITY_LIMIT[i]),
-        )
+        ET.SubElement(joint, "limit", {key: _num(limit[i]) for key, limit in _LIMITS.items()})
 
 
 def render_urdf(params: ArmParameters | None = None) -> str:
