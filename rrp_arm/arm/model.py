@@ -6,7 +6,6 @@ mass. Only gravity, which a URDF does not carry, comes from the caller.
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 import math
 import os
@@ -105,26 +104,22 @@ def _read_urdf(path: Path) -> str:
     return xml
 
 
-@contextlib.contextmanager
-def _quiet_stderr():
-    """Silence what the C++ URDF parser prints on file descriptor 2 (it also raises)."""
+def _parse(source: str, build, *args):
+    """Call a Pinocchio URDF builder, its errors as a ModelError.
+
+    File descriptor 2 is silenced meanwhile: the C++ parser prints what it also raises.
+    """
     sys.stderr.flush()
     saved = os.dup(2)
     try:
         with Path(os.devnull).open("w") as devnull:
             os.dup2(devnull.fileno(), 2)
-            yield
-    finally:
-        os.dup2(saved, 2)
-        os.close(saved)
-
-
-def _parse(source: str, build, *args):
-    try:
-        with _quiet_stderr():
             return build(*args)
     except (ValueError, RuntimeError) as exc:
         raise ModelError(source, f"not a valid URDF: {_reason(str(exc))}") from None
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
 
 
 def _reason(message: str) -> str:

@@ -96,8 +96,7 @@ def _optional(path: Path, table: dict[str, np.ndarray], names: tuple[str, ...]):
     return _stack(table, names)
 
 
-RUN_FILES = ("simulation.csv", "efforts.csv")
-"""What a run folder holds that a recording is read from."""
+RUN_FILES = ("simulation.csv", "efforts.csv")  # what a recording is read from in a run folder
 
 
 def read_recording(source: str | Path, min_samples: int) -> Recording:
