@@ -6,12 +6,11 @@ mass. Only gravity, which a URDF does not carry, comes from the caller.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import os
 import sys
 import xml.etree.ElementTree as ET
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -217,4 +216,4 @@ def _variant(
 ) -> ArmModel:
     """The arm on an edited model copy, its payload frame carrying ``payload``."""
     model.frames[frame_id].inertia = payload
-    return dataclasses.replace(arm, model=model, payload_mass=float(payload.mass), source=source)
+    return replace(arm, model=model, payload_mass=float(payload.mass), source=source)

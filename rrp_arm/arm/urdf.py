@@ -33,7 +33,6 @@ ROBOT_NAME = "rrp_arm"
 BASE_LINK = "base_link"
 EE_FRAME = "ee"
 PAYLOAD_LINK = "payload"
-_LIMITS = {"lower": Q_LOWER, "upper": Q_UPPER, "effort": EFFORT_LIMIT, "velocity": VELOCITY_LIMIT}
 
 # Display colours (RGBA); the viewer and the browser tests look for these.
 COLORS: dict[str, tuple[float, float, float, float]] = {
@@ -105,7 +104,9 @@ def _joint(
     if axis is not None:
         i = JOINT_NAMES.index(name)
         ET.SubElement(joint, "axis", xyz=_xyz(*axis))
-        ET.SubElement(joint, "limit", {key: _num(limit[i]) for key, limit in _LIMITS.items()})
+        keys = ("lower", "upper", "effort", "velocity")
+        limits = (Q_LOWER[i], Q_UPPER[i], EFFORT_LIMIT[i], VELOCITY_LIMIT[i])
+        ET.SubElement(joint, "limit", {k: _num(v) for k, v in zip(keys, limits, strict=True)})
 
 
 def render_urdf(params: ArmParameters | None = None) -> str:

@@ -284,14 +284,14 @@ def run_check(
     pin_arr = {name: np.array([row[name][0] for row in rows]) for name in rows[0]}
     cf_arr = {name: np.array([row[name][1] for row in rows]) for name in rows[0]}
 
-    checks = []
-    for name in CHECK_NAMES:
-        diff, rel = _norm_errors(pin_arr[name], cf_arr[name])
-        checks.append(CheckResult(name, float(diff.max()), float(rel.max()), rtol))
-    skew = []
-    for name, source in zip(SKEW_NAMES, (cf_arr, pin_arr), strict=True):
-        residual, rel = _skew_residuals(source["Hdot"], source["C"])
-        skew.append(CheckResult(name, float(residual.max()), float(rel.max()), rtol))
+    def worst(name: str, errors: tuple[np.ndarray, np.ndarray]) -> CheckResult:
+        return CheckResult(name, float(errors[0].max()), float(errors[1].max()), rtol)
+
+    checks = [worst(name, _norm_errors(pin_arr[name], cf_arr[name])) for name in CHECK_NAMES]
+    skew = [
+        worst(name, _skew_residuals(arrays["Hdot"], arrays["C"]))
+        for name, arrays in zip(SKEW_NAMES, (cf_arr, pin_arr), strict=True)
+    ]
     c_diff, _ = _norm_errors(pin_arr["C"], cf_arr["C"])
     return CheckReport(
         samples=samples,
