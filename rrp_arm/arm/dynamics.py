@@ -1,7 +1,8 @@
 r"""Rigid-body dynamics of the arm with Pinocchio.
 
-Conventions: ``q = (θ1 [rad], θ2 [rad], d3 [m])``; efforts ``τ = (τ1 [N·m], τ2 [N·m], f3 [N])``;
-end-effector forces are given in the world frame and act at the ``ee`` point, so that
+Conventions: ``q = (θ1 [rad], θ2 [rad], d3 [m])`` and its rates, shape (3,) each; efforts
+``τ = (τ1 [N·m], τ2 [N·m], f3 [N])``; an end-effector force ``f_world_ee`` [N] is given in world
+axes and acts at the ``ee`` point, so that
 
 .. math:: H(q)\ddot q + C(q, \dot q)\dot q + G(q) = \tau + J_L(q)^T F_e .
 """
@@ -98,11 +99,9 @@ class ArmDynamics:
     def external_forces(
         self, q: npt.ArrayLike, f_world_ee: npt.ArrayLike | None
     ) -> list[pin.Force]:
-        """A world-frame force [N] at the ``ee`` point (None for none) as Pinocchio's ``fext``.
+        """A world-frame force [N] at the ``ee`` point (or None) as ``rnea``'s and ``aba``'s fext.
 
-        Returns:
-            One ``pinocchio.Force`` per joint (universe included), each in its joint's frame,
-            as ``rnea`` and ``aba`` take them (LOCAL convention).
+        That is one ``pinocchio.Force`` per joint, universe included, in the joint's frame.
         """
         q = self._q(q)
         fext = [pin.Force.Zero() for _ in range(self.model.njoints)]
@@ -127,14 +126,7 @@ class ArmDynamics:
         qdd: npt.ArrayLike,
         f_world_ee: npt.ArrayLike | None = None,
     ) -> np.ndarray:
-        """Efforts τ = Hq̈ + Cq̇ + G − J_Lᵀ F_e [N·m, N·m, N] by RNEA.
-
-        Args:
-            q: Joint positions [rad, rad, m], shape (3,).
-            qd: Joint velocities [rad/s, rad/s, m/s], shape (3,).
-            qdd: Joint accelerations [rad/s², rad/s², m/s²], shape (3,).
-            f_world_ee: Optional world-frame force at the end effector [N], shape (3,).
-        """
+        """Efforts τ = Hq̈ + Cq̇ + G − J_Lᵀ F_e by RNEA, with an optional tip force [N]."""
         q = self._q(q)
         qd = as_vector(qd, NV, "qd")
         qdd = as_vector(qdd, NV, "qdd")
@@ -147,10 +139,7 @@ class ArmDynamics:
         tau: npt.ArrayLike,
         f_world_ee: npt.ArrayLike | None = None,
     ) -> np.ndarray:
-        """Accelerations q̈ [rad/s², rad/s², m/s²] under efforts τ [N·m, N·m, N], by ABA.
-
-        Arguments as for :meth:`inverse_dynamics`, with ``tau`` in place of ``qdd``.
-        """
+        """Accelerations q̈ under efforts τ by ABA, with an optional tip force [N]."""
         q = self._q(q)
         qd = as_vector(qd, NV, "qd")
         tau = as_vector(tau, NV, "tau")
@@ -186,8 +175,7 @@ class ArmDynamics:
         ``data.f[i]`` after RNEA is the spatial force that body ``parent(i)`` exerts on body
         ``i`` through joint ``i``: the inertial forces and weight of everything beyond the joint
         minus the external forces there. It is exactly the joint's reaction, in the joint's frame,
-        so no separate supported-force computation is needed. Arguments as for
-        :meth:`inverse_dynamics`.
+        so no separate supported-force computation is needed.
         """
         self.inverse_dynamics(q, qd, qdd, f_world_ee)
         return {
