@@ -57,8 +57,7 @@ def limit_violation(q: npt.ArrayLike) -> str | None:
     For example ``"d3 = 0.52 m is above its upper limit 0.5 m"``.
     """
     q = np.asarray(q, dtype=float)
-    for i, name in enumerate(JOINT_NAMES):
-        unit = UNITS[i]
+    for i, (name, unit) in enumerate(zip(JOINT_NAMES, UNITS, strict=True)):
         if q[i] < Q_LOWER[i] - LIMIT_TOL:
             return f"{name} = {q[i]:.6g} {unit} is below its lower limit {Q_LOWER[i]:.6g} {unit}"
         if q[i] > Q_UPPER[i] + LIMIT_TOL:
@@ -78,12 +77,10 @@ def inverse_kinematics(p: ArmParameters, p_world_ee: npt.ArrayLike) -> np.ndarra
     point = np.asarray(p_world_ee, dtype=float)
     if point.shape != (3,) or not np.all(np.isfinite(point)):
         raise ReachError(np.resize(point, 3), "expected three finite coordinates [m]")
-    reason = singularity(p, point)
-    if reason is not None:
+    if (reason := singularity(p, point)) is not None:
         raise ReachError(point, reason)
     q = inverse_kinematics_unchecked(p, point)
-    reason = limit_violation(q)
-    if reason is not None:
+    if (reason := limit_violation(q)) is not None:
         raise ReachError(point, reason)
     return np.clip(q, Q_LOWER, Q_UPPER)  # within LIMIT_TOL outside: onto the limit
 
