@@ -100,14 +100,7 @@ RUN_FILES = ("simulation.csv", "efforts.csv")  # what a recording is read from i
 
 
 def read_recording(source: str | Path, min_samples: int) -> Recording:
-    """Read a recording from a CSV file or a run folder.
-
-    Args:
-        source: A CSV file, or a folder holding ``simulation.csv`` and ``efforts.csv``.
-        min_samples: Fewest samples accepted.
-
-    Returns:
-        The recording.
+    """Read a recording of at least ``min_samples`` samples from a CSV file or a run folder.
 
     Raises:
         DataError: The file or folder cannot be used (the message says why and where).

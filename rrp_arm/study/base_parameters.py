@@ -25,13 +25,10 @@ RANK_TOL = 1e-8  # relative tolerance of the pivoted QR (of the column-scaled re
 def base_parameters(W: np.ndarray, tau: np.ndarray) -> dict[str, Any]:
     """Rank, base combinations and their least-squares values, unseen parameters.
 
-    Args:
-        W: The regressor of every sample and joint, stacked, shape (3N, 30).
-        tau: The efforts, stacked the same way, shape (3N,).
-
-    Returns:
-        ``rank``, ``condition_number`` (of the column-scaled base regressor),
-        ``base_parameters`` (name: (value, standard error, combination)) and ``unidentifiable``.
+    ``W`` is the regressor of every sample and joint stacked, shape (3N, 30), ``tau`` the efforts
+    stacked the same way, (3N,). Returns ``rank``, ``condition_number`` (of the column-scaled base
+    regressor), ``base_parameters`` (name: (value, standard error, combination)) and
+    ``unidentifiable``.
     """
     names = [f"{p}_{joint}" for joint in JOINT_NAMES for p in PARAMETER_NAMES]
     norms = np.linalg.norm(W, axis=0)

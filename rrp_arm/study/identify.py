@@ -212,10 +212,11 @@ def _newey_west(score: np.ndarray, lags: int) -> float:
 def identify(arm: ArmModel, rec: Recording, config: IdentifyConfig | None = None) -> Identification:
     """Identify the payload mass and the base parameters from a recording.
 
-    Args:
-        arm: The arm whose links are known (its payload is what is estimated).
-        rec: The recorded motion and efforts.
-        config: The differentiator's settings.
+    The links of ``arm`` are known; its payload is what is estimated. A UserWarning says when M
+    comes out negative beyond its error bar.
+
+    Raises:
+        DataError: The recording is too short, overflows the model or does not excite the payload.
     """
     config = config or IdentifyConfig()
     Y, tau, how = _regression(arm, rec, config)

@@ -99,12 +99,7 @@ def _energy(model: pin.Model, data: pin.Data, q: np.ndarray, v: np.ndarray) -> f
 
 
 def check_identities(model: pin.Model, *, samples: int = 20, seed: int = 0) -> IdentityReport:
-    """Check the rigid-body identities on a model at seeded random states.
-
-    Args:
-        model: Any Pinocchio model (fixed or floating base).
-        samples: Number of random states, >= 1.
-        seed: Seed of ``numpy.random.default_rng``.
+    """Check the identities on any Pinocchio model at ``samples`` random states of ``seed``.
 
     Raises:
         ParameterError: ``samples`` is not a positive integer.
