@@ -68,17 +68,13 @@ def _validate(model: pin.Model, source: str) -> None:
     # A negative or non-finite inertia makes ABA meaningless (and can make it run away).
     for name, inertia in zip(JOINT_NAMES, list(model.inertias)[1:], strict=True):
         mass, rotational = float(inertia.mass), np.asarray(inertia.inertia)
+        body = f"the body of joint {name!r}"
         if not (math.isfinite(mass) and mass > 0 and np.all(np.isfinite(rotational))):
-            raise ModelError(
-                source,
-                f"the body of joint {name!r} has mass {mass:g} kg: "
-                "expected a finite mass > 0 and a finite inertia",
-            )
+            expected = "expected a finite mass > 0 and a finite inertia"
+            raise ModelError(source, f"{body} has mass {mass:g} kg: {expected}")
         if np.linalg.eigvalsh(0.5 * (rotational + rotational.T))[0] < -1e-12 * max(mass, 1.0):
             raise ModelError(
-                source,
-                f"the body of joint {name!r} has a rotational inertia that "
-                "is not positive semi-definite",
+                source, f"{body} has a rotational inertia that is not positive semi-definite"
             )
 
 

@@ -149,7 +149,7 @@ class CheckReport:
         n_states: Number of states compared in all.
         checks: One result per quantity, in the order of :data:`CHECK_NAMES`.
         skew: The two skew-symmetry results, in the order of :data:`SKEW_NAMES`.
-        max_coriolis_matrix_diff: Largest ‖C_cf − C_pin‖_F (information only) .
+        max_coriolis_matrix_diff: Largest ‖C_cf − C_pin‖_F (information only).
         source: Where the Pinocchio model came from.
     """
 
@@ -212,12 +212,10 @@ def _finite_or_none(x: float) -> float | None:
 
 
 def _norms(x: np.ndarray) -> np.ndarray:
-    """The 2-norm (Frobenius for matrices) of each state's value."""
     return np.sqrt(np.sum(x**2, axis=tuple(range(1, x.ndim))))
 
 
 def _relative(diff: np.ndarray, ref: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``(diff, diff / ref)``, the ratio 0 where both are 0 and infinite where only ref is 0."""
     with np.errstate(divide="ignore", invalid="ignore"):
         return diff, np.where(ref > 0, diff / ref, np.where(diff == 0, 0.0, np.inf))
 
