@@ -187,24 +187,22 @@ class CheckReport:
         header = (
             f"{'quantity':<26} {'max abs error':>14} {'max rel error':>14} {'tolerance':>10}  pass"
         )
-        lines = [
-            f"Pinocchio ({self.source}) vs closed form: {self.samples} random states "
-            f"(seed {self.seed}) + {self.n_states - self.samples} edge states",
-            header,
-            "-" * len(header),
+        rule = "-" * len(header)
+        rows = [
+            f"{LABELS[c.name]:<26} {c.max_abs:>14.3e} {c.max_rel:>14.3e} {c.tol:>10.0e}  "
+            f"{'yes' if c.passed else 'NO'}"
+            for c in (*self.checks, *self.skew)
         ]
-        for c in (*self.checks, *self.skew):
-            lines.append(
-                f"{LABELS[c.name]:<26} {c.max_abs:>14.3e} {c.max_rel:>14.3e} {c.tol:>10.0e}  "
-                f"{'yes' if c.passed else 'NO'}"
-            )
-        lines.append("-" * len(header))
-        lines.append(
+        title = (
+            f"Pinocchio ({self.source}) vs closed form: {self.samples} random states "
+            f"(seed {self.seed}) + {self.n_states - self.samples} edge states"
+        )
+        information = (
             f"information: max |C_cf - C_pin|_F = {self.max_coriolis_matrix_diff:.3e} "
             "(C is not unique; C(q,qd) qd is what must agree)"
         )
-        lines.append("all checks passed" if self.passed else "SOME CHECKS FAILED")
-        return "\n".join(lines)
+        verdict = "all checks passed" if self.passed else "SOME CHECKS FAILED"
+        return "\n".join([title, header, rule, *rows, rule, information, verdict])
 
 
 def _finite_or_none(x: float) -> float | None:
