@@ -81,12 +81,11 @@ def _validate(model: pin.Model, source: str) -> None:
 def _read_urdf(path: Path) -> str:
     try:
         xml = read_input_text(path)
-    except OSError as exc:
-        raise ModelError(str(path), f"cannot read the URDF: {exc.strerror or exc}") from None
     except UnicodeDecodeError:
         raise ModelError(str(path), "not a URDF: the file is not UTF-8 text") from None
-    except ValueError as exc:
-        raise ModelError(str(path), f"cannot read the URDF: {exc}") from None
+    except (OSError, ValueError) as exc:  # ValueError: a folder, or too large
+        reason = getattr(exc, "strerror", None) or exc
+        raise ModelError(str(path), f"cannot read the URDF: {reason}") from None
     # Check the XML here: urdfdom would print its own multi-line parse errors on stderr.
     try:
         root = ET.fromstring(xml)

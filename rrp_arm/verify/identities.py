@@ -94,8 +94,11 @@ def _ratio(num: float, den: float) -> float:
     return 0.0 if num == 0 else float("inf")
 
 
-def _energy(model: pin.Model, data: pin.Data, q: np.ndarray, v: np.ndarray) -> float:
-    return pin.computeKineticEnergy(model, data, q, v) + pin.computePotentialEnergy(model, data, q)
+def _energy_along(model: pin.Model, data: pin.Data, q, v, qdd, t: float) -> float:
+    """Energy at time t on q(t) = q ⊕ (t v + t²/2 q̈), v(t) = v + t q̈."""
+    q_t = pin.integrate(model, q, t * v + 0.5 * t**2 * qdd)
+    kinetic = pin.computeKineticEnergy(model, data, q_t, v + t * qdd)
+    return kinetic + pin.computePotentialEnergy(model, data, q_t)
 
 
 def check_identities(model: pin.Model, *, samples: int = 20, seed: int = 0) -> IdentityReport:
@@ -129,17 +132,12 @@ def check_identities(model: pin.Model, *, samples: int = 20, seed: int = 0) -> I
             - pin.crba(model, data, pin.integrate(model, q, -h * v)).copy()
         ) / (2 * h)
         S = Hdot - 2 * C
-        # Along the motion that τ produces: q(t) = q ⊕ (t v + t²/2 q̈), v(t) = v + t q̈ match the
-        # true motion to O(t³) and O(t²), and the symmetric errors cancel in the central difference.
+        # Along the motion that τ produces: q(t) and v(t) match the true motion to O(t³) and
+        # O(t²), and the symmetric errors cancel in the central difference.
         tau_any = rng.uniform(-1.0, 1.0, model.nv)
         qdd = pin.aba(model, data, q, v, tau_any).copy()
         k = ENERGY_STEP
-        e_plus, e_minus = (
-            _energy(
-                model, data, pin.integrate(model, q, s * k * v + 0.5 * k**2 * qdd), v + s * k * qdd
-            )
-            for s in (1.0, -1.0)
-        )
+        e_plus, e_minus = (_energy_along(model, data, q, v, qdd, t) for t in (k, -k))
         dE_dt_error = abs((e_plus - e_minus) / (2 * k) - float(v @ tau_any))
         residuals = {
             "symmetry": _ratio(_norm(H - H.T), _norm(H)),
