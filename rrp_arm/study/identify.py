@@ -270,9 +270,7 @@ def _regression(
 
 
 def _parameters(model: pin.Model) -> np.ndarray:
-    return np.concatenate(
-        [model.inertias[j].toDynamicParameters() for j in range(1, model.njoints)]
-    )
+    return np.concatenate([inertia.toDynamicParameters() for inertia in list(model.inertias)[1:]])
 
 
 @np.errstate(all="ignore")  # overflow is checked: a DataError, never a NaN passed on

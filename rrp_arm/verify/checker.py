@@ -96,12 +96,10 @@ def sample_states(samples: int, seed: int) -> States:
     ]
     qd_edge = rng.uniform(-QD_RANGE, QD_RANGE, size=(len(q_edge), 3))
     qd_edge[::2] = 0.0  # the states at rest
-    q = np.vstack([q, q_edge])
-    qd = np.vstack([qd, qd_edge])
-    total = len(q)
+    total = samples + len(q_edge)
     return States(
-        q=q,
-        qd=qd,
+        q=np.vstack([q, q_edge]),
+        qd=np.vstack([qd, qd_edge]),
         qdd=rng.uniform(-QDD_RANGE, QDD_RANGE, size=(total, 3)),
         tau=rng.uniform(-TAU_RANGE, TAU_RANGE, size=(total, 3)),
         f_world_ee=rng.uniform(-F_RANGE, F_RANGE, size=(total, 3)),
