@@ -178,21 +178,17 @@ class ArmDynamics:
         so no separate supported-force computation is needed.
         """
         self.inverse_dynamics(q, qd, qdd, f_world_ee)
-        return {
-            self.model.names[i]: JointWrench(
-                self.data.f[i].linear.copy(), self.data.f[i].angular.copy()
-            )
-            for i in range(1, self.model.njoints)
-        }
+        # Joint 0 is the universe.
+        joints = zip(list(self.model.names)[1:], list(self.data.f)[1:], strict=True)
+        return {name: JointWrench(f.linear.copy(), f.angular.copy()) for name, f in joints}
 
 
 def check_consistent(arm: ArmModel, params: ArmParameters, payload: bool = True) -> None:
     """Refuse a URDF whose kinematics or payload differ from the ``[arm]`` parameters.
 
     The plan's inverse kinematics uses the parameters; a URDF that disagrees with them would
-    be driven along another path than the one planned.
-
-    ``payload=False`` skips the payload (identification estimates it).
+    be driven along another path than the one planned. ``payload=False`` skips the payload
+    (identification estimates it).
 
     Raises:
         ModelError: The tip positions or the payload differ.

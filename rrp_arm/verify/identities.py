@@ -21,7 +21,6 @@ import pinocchio as pin
 from rrp_arm._validation import as_count
 
 EXACT_RTOL = 1e-10  # relative tolerance of the identities computed without finite differences
-
 FD_RTOL = 1e-6  # relative tolerance of the two identities that use central differences
 
 # Steps of the central differences: truncation error ~ step², round-off ~ 1e-16 / step.
@@ -31,9 +30,7 @@ ENERGY_STEP = 1e-5  # [s]
 
 @dataclass(frozen=True)
 class IdentityReport:
-    """Worst cases of the identities over the sampled states.
-
-    Every residual is relative (dimensionless) and the worst over all states.
+    """Worst cases of the identities over the sampled states, each residual relative.
 
     Attributes:
         model_name: Name of the model checked.
