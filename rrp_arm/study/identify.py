@@ -193,13 +193,6 @@ def derivatives(rec: Recording, config: IdentifyConfig) -> tuple[np.ndarray, np.
     return qd, (rec.qdd if rec.qdd is not None else qdd), how
 
 
-def _regressor(model: pin.Model, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
-    """Pinocchio's joint torque regressor of every sample, stacked: shape (N, 3, 30)."""
-    data = model.createData()
-    regressor = pin.computeJointTorqueRegressor
-    return np.stack([regressor(model, data, *x).copy() for x in zip(q, qd, qdd, strict=True)])
-
-
 def _newey_west(score: np.ndarray, lags: int) -> float:
     """Long-run variance of a series of scores (Bartlett weights over ``lags``)."""
     score = score - score.mean()
@@ -241,11 +234,7 @@ def identify(arm: ArmModel, rec: Recording, config: IdentifyConfig | None = None
 def identify_payload(
     arm: ArmModel, rec: Recording, config: IdentifyConfig | None = None
 ) -> tuple[float, float]:
-    """The payload mass alone, as :func:`identify` finds it: (M [kg], its standard error [kg]).
-
-    Without the base parameters' decomposition, which costs twice the payload's fit (the noise
-    study needs the payload only).
-    """
+    """The payload mass alone, as :func:`identify` finds it: (M [kg], its standard error [kg])."""
     config = config or IdentifyConfig()
     M, stderr, _ = _fit_payload(arm, *_regression(arm, rec, config)[:2], config)
     return M, stderr
@@ -262,8 +251,10 @@ def _regression(
     edge = 0 if how == "recorded" else config.window // 2  # the filters' edges are least sure
     keep = slice(edge, len(rec.t) - edge)
     q, qd, qdd, tau = rec.q[keep], qd[keep], qdd[keep], rec.tau[keep]
+    data = arm.model.createData()
+    regressor = pin.computeJointTorqueRegressor  # of each sample, stacked: (N, 3, 30)
     with np.errstate(all="ignore"):
-        Y = _regressor(arm.model, q, qd, qdd)
+        Y = np.stack([regressor(arm.model, data, *x).copy() for x in zip(q, qd, qdd, strict=True)])
     if not np.all(np.isfinite(Y)):
         raise DataError("recording", "the regressor overflows: expected physical rates")
     return Y, tau, how
