@@ -62,8 +62,7 @@ class ArmDynamics:
     def mass_matrix(self, q: npt.ArrayLike) -> np.ndarray:
         """Joint-space inertia matrix H(q) [kg·m², kg·m, kg] by CRBA, shape (3, 3), symmetric."""
         H = pin.crba(self.model, self.data, self._q(q)).copy()
-        # The C++ CRBA fills only the upper triangle: mirror it here rather than rely on the
-        # binding to do so.
+        # The C++ CRBA fills only the upper triangle: mirror it rather than rely on the binding.
         return np.triu(H) + np.triu(H, 1).T
 
     def mass_matrix_derivative(self, q: npt.ArrayLike, qd: npt.ArrayLike) -> np.ndarray:

@@ -35,12 +35,10 @@ from rrp_arm.exceptions import ParameterError
 DEFAULT_SAMPLES = 1000
 DEFAULT_SEED = 0
 DEFAULT_RTOL = 1e-10
+MAX_SAMPLES = 1_000_000  # most random states one check compares (about a minute and 1 GB)
 
 CHECK_NAMES: tuple[str, ...] = ("H", "C_qd", "G", "tau", "qdd", "J")
 """The compared quantities, in the order of the table and of the JSON."""
-
-MAX_SAMPLES = 1_000_000  # most random states one check compares (about a minute and 1 GB)
-
 SKEW_NAMES: tuple[str, ...] = ("skew_cf", "skew_pin")
 """The skew-symmetry checks of Ḣ − 2C, closed form and Pinocchio."""
 
