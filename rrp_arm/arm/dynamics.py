@@ -9,6 +9,7 @@ axes and acts at the ``ee`` point, so that
 
 from __future__ import annotations
 
+import functools
 from typing import NamedTuple
 
 import numpy as np
@@ -28,8 +29,7 @@ NV = 3
 class JointWrench(NamedTuple):
     """Spatial force a joint transmits from the parent body to the child body.
 
-    ``force`` [N] and ``torque`` [N·m], shape (3,) each, in the child's joint frame, about the
-    joint's origin.
+    ``force`` [N] and ``torque`` [N·m], (3,) each, in the child's joint frame, about its origin.
     """
 
     force: np.ndarray
@@ -52,9 +52,13 @@ class ArmDynamics:
         ee = self.model.frames[arm.ee_frame_id]
         self._ee_joint: int = int(ee.parentJoint)
         self._joint_M_ee: pin.SE3 = ee.placement
-        self._model_no_gravity = arm.model.copy()
-        self._model_no_gravity.gravity = pin.Motion.Zero()
-        self._data_no_gravity = self._model_no_gravity.createData()
+
+    @functools.cached_property
+    def _no_gravity(self) -> tuple[pin.Model, pin.Data]:
+        # Made on first use: only the checker's Ḣ needs it, and controllers make an instance each.
+        model = self.model.copy()
+        model.gravity = pin.Motion.Zero()
+        return model, model.createData()
 
     def _q(self, q: npt.ArrayLike) -> np.ndarray:
         return as_vector(q, NV, "q")
@@ -76,9 +80,7 @@ class ArmDynamics:
         Hdot = np.empty((NV, NV))
         zero = np.zeros(NV)
         for j in range(NV):
-            dtau_dq, _, _ = pin.computeRNEADerivatives(
-                self._model_no_gravity, self._data_no_gravity, q, zero, np.eye(NV)[j]
-            )
+            dtau_dq, _, _ = pin.computeRNEADerivatives(*self._no_gravity, q, zero, np.eye(NV)[j])
             Hdot[:, j] = dtau_dq @ qd
         return Hdot
 

@@ -64,7 +64,7 @@ F_RANGE = 20.0
 class States(NamedTuple):
     """A batch of states to compare at, each field of shape (n, 3).
 
-    ``qdd`` is the motion ``tau`` (RNEA) is compared at, ``tau`` the efforts ``qdd`` (ABA) is;
+    ``tau`` (RNEA) is compared at the motion ``qdd``, ``qdd`` (ABA) at the efforts ``tau``;
     ``f_world_ee`` are tip forces in world axes [N].
     """
 

@@ -123,11 +123,10 @@ def check_identities(model: pin.Model, *, samples: int = 20, seed: int = 0) -> I
         nle = pin.nonLinearEffects(model, data, q, v).copy()
         rnea0 = pin.rnea(model, data, q, v, np.zeros(model.nv)).copy()
         C = pin.computeCoriolisMatrix(model, data, q, v).copy()
-        h = HDOT_STEP
         Hdot = (
-            pin.crba(model, data, pin.integrate(model, q, h * v)).copy()
-            - pin.crba(model, data, pin.integrate(model, q, -h * v)).copy()
-        ) / (2 * h)
+            pin.crba(model, data, pin.integrate(model, q, HDOT_STEP * v)).copy()
+            - pin.crba(model, data, pin.integrate(model, q, -HDOT_STEP * v)).copy()
+        ) / (2 * HDOT_STEP)
         S = Hdot - 2 * C
         # Along the motion that τ produces: q(t) and v(t) match the true motion to O(t³) and
         # O(t²), and the symmetric errors cancel in the central difference.
