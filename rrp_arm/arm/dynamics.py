@@ -117,7 +117,7 @@ class ArmDynamics:
         return fext
 
     def _fext(self, q: np.ndarray, f_world_ee: npt.ArrayLike | None) -> tuple:
-        # Without a force, call rnea/aba without fext, as the library's fast path.
+        # Without a force, rnea and aba run without fext (and without the kinematics it needs).
         return () if f_world_ee is None else (self.external_forces(q, f_world_ee),)
 
     def inverse_dynamics(

@@ -23,7 +23,7 @@ from rrp_arm.arm.urdf import EE_FRAME, PAYLOAD_LINK, render_urdf
 from rrp_arm.exceptions import ModelError
 
 PAYLOAD_JOINT = "payload_joint"
-_JOINT_KINDS = ("JointModelRZ", "JointModelRevoluteUnaligned", "JointModelPZ")  # Pinocchio's
+_JOINT_KINDS = ("JointModelRZ", "JointModelRevoluteUnaligned", "JointModelPZ")  # of JOINT_NAMES
 
 
 @dataclass(frozen=True)
