@@ -1,13 +1,15 @@
 r"""Rigid-body dynamics of the arm with Pinocchio.
 
-Conventions: ``q = (θ1 [rad], θ2 [rad], d3 [m])``; efforts ``τ = (τ1 [N·m], τ2 [N·m], f3 [N])``;
-end-effector forces are given in the world frame and act at the ``ee`` point, so that
+Conventions: ``q = (θ1 [rad], θ2 [rad], d3 [m])`` and its rates, shape (3,) each; efforts
+``τ = (τ1 [N·m], τ2 [N·m], f3 [N])``; an end-effector force ``f_world_ee`` [N] is given in world
+axes and acts at the ``ee`` point, so that
 
 .. math:: H(q)\ddot q + C(q, \dot q)\dot q + G(q) = \tau + J_L(q)^T F_e .
 """
 
 from __future__ import annotations
 
+import functools
 from typing import NamedTuple
 
 import numpy as np
@@ -25,13 +27,9 @@ NV = 3
 
 
 class JointWrench(NamedTuple):
-    """Spatial force that a joint transmits from the parent body to the child body.
+    """Spatial force a joint transmits from the parent body to the child body.
 
-    Both parts are expressed in the child's joint frame, about the joint's origin.
-
-    Attributes:
-        force: Linear part [N], shape (3,).
-        torque: Angular part [N·m], shape (3,).
+    ``force`` [N] and ``torque`` [N·m], (3,) each, in the child's joint frame, about its origin.
     """
 
     force: np.ndarray
@@ -54,91 +52,57 @@ class ArmDynamics:
         ee = self.model.frames[arm.ee_frame_id]
         self._ee_joint: int = int(ee.parentJoint)
         self._joint_M_ee: pin.SE3 = ee.placement
-        self._model_no_gravity: pin.Model | None = None
-        self._data_no_gravity: pin.Data | None = None
+
+    @functools.cached_property
+    def _no_gravity(self) -> tuple[pin.Model, pin.Data]:
+        # Made on first use: only the checker's Ḣ needs it, and controllers make an instance each.
+        model = self.model.copy()
+        model.gravity = pin.Motion.Zero()
+        return model, model.createData()
 
     def _q(self, q: npt.ArrayLike) -> np.ndarray:
         return as_vector(q, NV, "q")
 
     def mass_matrix(self, q: npt.ArrayLike) -> np.ndarray:
-        """Joint-space inertia matrix H(q) by CRBA.
-
-        Args:
-            q: Joint positions [rad, rad, m], shape (3,).
-
-        Returns:
-            H [kg·m², kg·m, kg], shape (3, 3), symmetric.
-        """
+        """Joint-space inertia matrix H(q) [kg·m², kg·m, kg] by CRBA, shape (3, 3), symmetric."""
         H = pin.crba(self.model, self.data, self._q(q)).copy()
-        # The C++ CRBA fills only the upper triangle: mirror it here rather than rely on the
-        # binding to do so.
+        # The C++ CRBA fills only the upper triangle: mirror it rather than rely on the binding.
         return np.triu(H) + np.triu(H, 1).T
 
     def mass_matrix_derivative(self, q: npt.ArrayLike, qd: npt.ArrayLike) -> np.ndarray:
-        """Time derivative Ḣ(q, q̇) = Σ_k ∂H/∂q_k q̇_k, exact (no finite differences).
+        """Time derivative Ḣ(q, q̇) = Σ_k ∂H/∂q_k q̇_k, exact (no finite differences), (3, 3).
 
         At zero velocity RNEA is ``τ = H(q) a + G(q)``, so with gravity removed its
         q-derivative at ``a = e_j`` is ``∂(H e_j)/∂q``; applying it to q̇ gives column j of Ḣ.
-
-        Args:
-            q: Joint positions, shape (3,).
-            qd: Joint velocities, shape (3,).
-
-        Returns:
-            Ḣ, shape (3, 3).
         """
         q = self._q(q)
         qd = as_vector(qd, NV, "qd")
-        if self._model_no_gravity is None:
-            self._model_no_gravity = self.model.copy()
-            self._model_no_gravity.gravity = pin.Motion.Zero()
-            self._data_no_gravity = self._model_no_gravity.createData()
         Hdot = np.empty((NV, NV))
         zero = np.zeros(NV)
         for j in range(NV):
-            dtau_dq, _, _ = pin.computeRNEADerivatives(
-                self._model_no_gravity, self._data_no_gravity, q, zero, np.eye(NV)[j]
-            )
+            dtau_dq, _, _ = pin.computeRNEADerivatives(*self._no_gravity, q, zero, np.eye(NV)[j])
             Hdot[:, j] = dtau_dq @ qd
         return Hdot
 
     def coriolis_matrix(self, q: npt.ArrayLike, qd: npt.ArrayLike) -> np.ndarray:
-        """Coriolis matrix C(q, q̇) (Pinocchio's choice, for which Ḣ − 2C is skew-symmetric).
+        """Pinocchio's C(q, q̇), for which Ḣ − 2C is skew-symmetric, shape (3, 3).
 
-        Args:
-            q: Joint positions, shape (3,).
-            qd: Joint velocities [rad/s, rad/s, m/s], shape (3,).
-
-        Returns:
-            C, shape (3, 3); ``C @ qd`` is the Coriolis and centrifugal effort.
+        ``C @ qd`` is the Coriolis and centrifugal effort; ``qd`` in [rad/s, rad/s, m/s].
         """
         return pin.computeCoriolisMatrix(
             self.model, self.data, self._q(q), as_vector(qd, NV, "qd")
         ).copy()
 
     def gravity(self, q: npt.ArrayLike) -> np.ndarray:
-        """Generalised gravity G(q).
-
-        Args:
-            q: Joint positions, shape (3,).
-
-        Returns:
-            G [N·m, N·m, N], shape (3,).
-        """
+        """Generalised gravity G(q) [N·m, N·m, N], shape (3,)."""
         return pin.computeGeneralizedGravity(self.model, self.data, self._q(q)).copy()
 
     def external_forces(
         self, q: npt.ArrayLike, f_world_ee: npt.ArrayLike | None
     ) -> list[pin.Force]:
-        """Express a world-frame force at the end effector as Pinocchio's per-joint forces.
+        """A world-frame force [N] at the ``ee`` point (or None) as ``rnea``'s and ``aba``'s fext.
 
-        Args:
-            q: Joint positions, shape (3,).
-            f_world_ee: Force at the ``ee`` point, world axes [N], shape (3,); None for none.
-
-        Returns:
-            One ``pinocchio.Force`` per joint (universe included), each in its joint's frame,
-            as ``rnea`` and ``aba`` take them (LOCAL convention).
+        That is one ``pinocchio.Force`` per joint, universe included, in the joint's frame.
         """
         q = self._q(q)
         fext = [pin.Force.Zero() for _ in range(self.model.njoints)]
@@ -152,6 +116,10 @@ class ArmDynamics:
         fext[self._ee_joint] = self._joint_M_ee.act(pin.Force(R_world_ee.T @ f_world, np.zeros(3)))
         return fext
 
+    def _fext(self, q: np.ndarray, f_world_ee: npt.ArrayLike | None) -> tuple:
+        # Without a force, rnea and aba run without fext (and without the kinematics it needs).
+        return () if f_world_ee is None else (self.external_forces(q, f_world_ee),)
+
     def inverse_dynamics(
         self,
         q: npt.ArrayLike,
@@ -159,24 +127,11 @@ class ArmDynamics:
         qdd: npt.ArrayLike,
         f_world_ee: npt.ArrayLike | None = None,
     ) -> np.ndarray:
-        """Joint efforts for a motion, by RNEA: τ = Hq̈ + Cq̇ + G − J_Lᵀ F_e.
-
-        Args:
-            q: Joint positions, shape (3,).
-            qd: Joint velocities, shape (3,).
-            qdd: Joint accelerations [rad/s², rad/s², m/s²], shape (3,).
-            f_world_ee: Optional world-frame force at the end effector [N], shape (3,).
-
-        Returns:
-            τ [N·m, N·m, N], shape (3,).
-        """
+        """Efforts τ = Hq̈ + Cq̇ + G − J_Lᵀ F_e by RNEA, with an optional tip force [N]."""
         q = self._q(q)
         qd = as_vector(qd, NV, "qd")
         qdd = as_vector(qdd, NV, "qdd")
-        if f_world_ee is None:
-            return pin.rnea(self.model, self.data, q, qd, qdd).copy()
-        fext = self.external_forces(q, f_world_ee)
-        return pin.rnea(self.model, self.data, q, qd, qdd, fext).copy()
+        return pin.rnea(self.model, self.data, q, qd, qdd, *self._fext(q, f_world_ee)).copy()
 
     def forward_dynamics(
         self,
@@ -185,24 +140,11 @@ class ArmDynamics:
         tau: npt.ArrayLike,
         f_world_ee: npt.ArrayLike | None = None,
     ) -> np.ndarray:
-        """Joint accelerations under given efforts, by ABA.
-
-        Args:
-            q: Joint positions, shape (3,).
-            qd: Joint velocities, shape (3,).
-            tau: Joint efforts [N·m, N·m, N], shape (3,).
-            f_world_ee: Optional world-frame force at the end effector [N], shape (3,).
-
-        Returns:
-            q̈ [rad/s², rad/s², m/s²], shape (3,).
-        """
+        """Accelerations q̈ under efforts τ by ABA, with an optional tip force [N]."""
         q = self._q(q)
         qd = as_vector(qd, NV, "qd")
         tau = as_vector(tau, NV, "tau")
-        if f_world_ee is None:
-            return pin.aba(self.model, self.data, q, qd, tau).copy()
-        fext = self.external_forces(q, f_world_ee)
-        return pin.aba(self.model, self.data, q, qd, tau, fext).copy()
+        return pin.aba(self.model, self.data, q, qd, tau, *self._fext(q, f_world_ee)).copy()
 
     def ee_position(self, q: npt.ArrayLike) -> np.ndarray:
         """Position of the end effector in the world, ``p_world_ee`` [m], shape (3,)."""
@@ -229,41 +171,25 @@ class ArmDynamics:
         qdd: npt.ArrayLike,
         f_world_ee: npt.ArrayLike | None = None,
     ) -> dict[str, JointWrench]:
-        """Reaction wrenches in the joints for a motion, from RNEA's backward pass.
+        """Reaction wrench in each joint (``theta1``, ``theta2``, ``d3``) for a motion.
 
         ``data.f[i]`` after RNEA is the spatial force that body ``parent(i)`` exerts on body
         ``i`` through joint ``i``: the inertial forces and weight of everything beyond the joint
         minus the external forces there. It is exactly the joint's reaction, in the joint's frame,
         so no separate supported-force computation is needed.
-
-        Args:
-            q: Joint positions, shape (3,).
-            qd: Joint velocities, shape (3,).
-            qdd: Joint accelerations, shape (3,).
-            f_world_ee: Optional world-frame force at the end effector [N], shape (3,).
-
-        Returns:
-            For each joint name (``theta1``, ``theta2``, ``d3``), its :class:`JointWrench`.
         """
         self.inverse_dynamics(q, qd, qdd, f_world_ee)
-        return {
-            self.model.names[i]: JointWrench(
-                self.data.f[i].linear.copy(), self.data.f[i].angular.copy()
-            )
-            for i in range(1, self.model.njoints)
-        }
+        # Joint 0 is the universe.
+        joints = zip(list(self.model.names)[1:], list(self.data.f)[1:], strict=True)
+        return {name: JointWrench(f.linear.copy(), f.angular.copy()) for name, f in joints}
 
 
 def check_consistent(arm: ArmModel, params: ArmParameters, payload: bool = True) -> None:
     """Refuse a URDF whose kinematics or payload differ from the ``[arm]`` parameters.
 
     The plan's inverse kinematics uses the parameters; a URDF that disagrees with them would
-    be driven along another path than the one planned.
-
-    Args:
-        arm: The arm loaded from the URDF.
-        params: The ``[arm]`` parameters it must agree with.
-        payload: Compare the payloads too (identification estimates it: it does not).
+    be driven along another path than the one planned. ``payload=False`` skips the payload
+    (identification estimates it).
 
     Raises:
         ModelError: The tip positions or the payload differ.

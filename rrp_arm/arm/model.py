@@ -6,12 +6,11 @@ mass. Only gravity, which a URDF does not carry, comes from the caller.
 
 from __future__ import annotations
 
-import contextlib
 import math
 import os
 import sys
 import xml.etree.ElementTree as ET
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -24,12 +23,7 @@ from rrp_arm.arm.urdf import EE_FRAME, PAYLOAD_LINK, render_urdf
 from rrp_arm.exceptions import ModelError
 
 PAYLOAD_JOINT = "payload_joint"
-
-_EXPECTED_JOINTS = (
-    (JOINT_NAMES[0], "JointModelRZ"),
-    (JOINT_NAMES[1], "JointModelRevoluteUnaligned"),
-    (JOINT_NAMES[2], "JointModelPZ"),
-)
+_JOINT_KINDS = ("JointModelRZ", "JointModelRevoluteUnaligned", "JointModelPZ")  # of JOINT_NAMES
 
 
 @dataclass(frozen=True)
@@ -56,14 +50,6 @@ class ArmModel:
         return float(-self.model.gravity.linear[2])
 
 
-def _payload_frame(model: pin.Model) -> pin.Frame:
-    # Pinocchio merges the fixed payload link into joint d3 and keeps the link's inertia on the
-    # frame of the fixed joint, not on the body frame.
-    if not model.existFrame(PAYLOAD_JOINT):
-        raise ModelError("model", f"no fixed joint {PAYLOAD_JOINT!r} carrying the payload")
-    return model.frames[model.getFrameId(PAYLOAD_JOINT)]
-
-
 def _validate(model: pin.Model, source: str) -> None:
     names = tuple(model.names)[1:]
     if model.nq != 3 or model.nv != 3 or names != JOINT_NAMES:
@@ -72,7 +58,7 @@ def _validate(model: pin.Model, source: str) -> None:
             source,
             f"expected the joints {', '.join(JOINT_NAMES)} (nq = 3), got {got} (nq = {model.nq})",
         )
-    for (name, kind), joint in zip(_EXPECTED_JOINTS, list(model.joints)[1:], strict=True):
+    for name, kind, joint in zip(JOINT_NAMES, _JOINT_KINDS, list(model.joints)[1:], strict=True):
         if joint.shortname() != kind:
             raise ModelError(source, f"joint {name!r} is a {joint.shortname()}, expected a {kind}")
     for frame in (EE_FRAME, PAYLOAD_LINK, PAYLOAD_JOINT):
@@ -81,23 +67,24 @@ def _validate(model: pin.Model, source: str) -> None:
     # A negative or non-finite inertia makes ABA meaningless (and can make it run away).
     for name, inertia in zip(JOINT_NAMES, list(model.inertias)[1:], strict=True):
         mass, rotational = float(inertia.mass), np.asarray(inertia.inertia)
+        body = f"the body of joint {name!r}"
         if not (math.isfinite(mass) and mass > 0 and np.all(np.isfinite(rotational))):
-            raise ModelError(source, f"the body of joint {name!r} has mass {mass:g} kg: "
-                             "expected a finite mass > 0 and a finite inertia")  # fmt: skip
+            expected = "expected a finite mass > 0 and a finite inertia"
+            raise ModelError(source, f"{body} has mass {mass:g} kg: {expected}")
         if np.linalg.eigvalsh(0.5 * (rotational + rotational.T))[0] < -1e-12 * max(mass, 1.0):
-            raise ModelError(source, f"the body of joint {name!r} has a rotational inertia that "
-                             "is not positive semi-definite")  # fmt: skip
+            raise ModelError(
+                source, f"{body} has a rotational inertia that is not positive semi-definite"
+            )
 
 
 def _read_urdf(path: Path) -> str:
     try:
         xml = read_input_text(path)
-    except OSError as exc:
-        raise ModelError(str(path), f"cannot read the URDF: {exc.strerror or exc}") from None
     except UnicodeDecodeError:
         raise ModelError(str(path), "not a URDF: the file is not UTF-8 text") from None
-    except ValueError as exc:
-        raise ModelError(str(path), f"cannot read the URDF: {exc}") from None
+    except (OSError, ValueError) as exc:  # ValueError: a folder, or too large
+        reason = getattr(exc, "strerror", None) or exc
+        raise ModelError(str(path), f"cannot read the URDF: {reason}") from None
     # Check the XML here: urdfdom would print its own multi-line parse errors on stderr.
     try:
         root = ET.fromstring(xml)
@@ -110,26 +97,22 @@ def _read_urdf(path: Path) -> str:
     return xml
 
 
-@contextlib.contextmanager
-def _quiet_stderr():
-    """Silence what the C++ URDF parser prints on file descriptor 2 (it also raises)."""
+def _parse(source: str, build, *args):
+    """Call a Pinocchio URDF builder, its errors as a ModelError.
+
+    File descriptor 2 is silenced meanwhile: the C++ parser prints what it also raises.
+    """
     sys.stderr.flush()
     saved = os.dup(2)
     try:
         with Path(os.devnull).open("w") as devnull:
             os.dup2(devnull.fileno(), 2)
-            yield
-    finally:
-        os.dup2(saved, 2)
-        os.close(saved)
-
-
-def _parse(source: str, build, *args):
-    try:
-        with _quiet_stderr():
             return build(*args)
     except (ValueError, RuntimeError) as exc:
         raise ModelError(source, f"not a valid URDF: {_reason(str(exc))}") from None
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
 
 
 def _reason(message: str) -> str:
@@ -153,26 +136,18 @@ def load_arm(
     """Load the arm into Pinocchio.
 
     Args:
-        urdf: Path of a URDF file. If omitted, the URDF is rendered from ``params`` in memory.
+        urdf: Path of a URDF file; if omitted, the URDF is rendered from ``params`` in memory.
         params: Parameters to render when ``urdf`` is omitted (defaults if omitted too).
-        gravity: Magnitude of gravity along −z [m/s²]; defaults to ``params.g`` (9.81).
-
-    Returns:
-        The model, its visual geometry and the end-effector frame.
+        gravity: Magnitude of gravity along −z [m/s²]; defaults to ``params.g``.
 
     Raises:
         ModelError: The file is missing, is not a URDF, or is not this arm.
         ParameterError: ``gravity`` is negative or not finite.
     """
     p = params if params is not None else ArmParameters()
-    g = p.g if gravity is None else gravity
-    g = as_real("g", g, "a gravity magnitude >= 0 [m/s²]", ge=0.0)
-    if urdf is None:
-        source = "<rendered>"
-        xml = render_urdf(p)
-    else:
-        source = str(urdf)
-        xml = _read_urdf(Path(urdf))
+    g = as_real("g", p.g if gravity is None else gravity, "a gravity magnitude >= 0 [m/s²]", ge=0)
+    source = "<rendered>" if urdf is None else str(urdf)
+    xml = render_urdf(p) if urdf is None else _read_urdf(Path(urdf))
     model = _parse(source, pin.buildModelFromXML, xml)
     # Check the joints before the geometry, whose meshes another robot's URDF may not resolve.
     _validate(model, source)
@@ -182,23 +157,18 @@ def load_arm(
         model=model,
         visual_model=visual_model,
         ee_frame_id=int(model.getFrameId(EE_FRAME)),
-        payload_mass=float(_payload_frame(model).inertia.mass),
+        # Pinocchio merges the fixed payload link into joint d3 and keeps the link's inertia on
+        # the frame of the fixed joint, not on the body frame.
+        payload_mass=float(model.frames[model.getFrameId(PAYLOAD_JOINT)].inertia.mass),
         source=source,
     )
 
 
 def with_payload(arm: ArmModel, M: float) -> ArmModel:
-    """Return a copy of the arm carrying another point-mass payload.
+    """A copy of the arm carrying a point-mass payload of ``M`` [kg] instead (``arm`` is kept).
 
     The payload's inertia is swapped on joint ``d3``'s body by spatial-inertia arithmetic
     (subtract the old point mass, add the new one at the same place), so no file is edited.
-
-    Args:
-        arm: The loaded arm.
-        M: New payload mass [kg], >= 0.
-
-    Returns:
-        A new :class:`ArmModel`; ``arm`` is not modified.
 
     Raises:
         ParameterError: ``M`` is negative or not finite.
@@ -223,12 +193,7 @@ def unit_payload(arm: ArmModel) -> ArmModel:
     The dynamics are linear in the payload mass M, so this model's efforts (RNEA, gravity, ...)
     are the payload's regressor column: the arm with payload M is the payload-free arm plus M
     times this one. Only inverse dynamics make sense on it (its mass matrix is singular).
-
-    Args:
-        arm: The loaded arm.
-
-    Returns:
-        A new :class:`ArmModel` (``payload_mass`` 1.0); ``arm`` is not modified.
+    ``arm`` is not modified.
     """
     model = arm.model.copy()
     frame_id = model.getFrameId(PAYLOAD_JOINT)
@@ -244,13 +209,5 @@ def _variant(
     arm: ArmModel, model: pin.Model, frame_id: int, payload: pin.Inertia, source: str
 ) -> ArmModel:
     """The arm on an edited model copy, its payload frame carrying ``payload``."""
-    frame = model.frames[frame_id]
-    frame.inertia = payload
-    model.frames[frame_id] = frame
-    return ArmModel(
-        model=model,
-        visual_model=arm.visual_model,
-        ee_frame_id=arm.ee_frame_id,
-        payload_mass=float(payload.mass),
-        source=source,
-    )
+    model.frames[frame_id].inertia = payload
+    return replace(arm, model=model, payload_mass=float(payload.mass), source=source)

@@ -19,20 +19,16 @@ from rrp_arm.exceptions import DataError
 PARAMETER_NAMES = ("m", "mx", "my", "mz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
 """Pinocchio's dynamic parameters of one body, in order (inertia at the joint frame)."""
 
-RANK_TOL = 1e-8
-"""Relative tolerance of the pivoted QR (of the column-scaled regressor) on the rank."""
+RANK_TOL = 1e-8  # relative tolerance of the pivoted QR (of the column-scaled regressor) on the rank
 
 
 def base_parameters(W: np.ndarray, tau: np.ndarray) -> dict[str, Any]:
     """Rank, base combinations and their least-squares values, unseen parameters.
 
-    Args:
-        W: The regressor of every sample and joint, stacked, shape (3N, 30).
-        tau: The efforts, stacked the same way, shape (3N,).
-
-    Returns:
-        ``rank``, ``condition_number`` (of the column-scaled base regressor),
-        ``base_parameters`` (name: (value, standard error, combination)) and ``unidentifiable``.
+    ``W`` is the regressor of every sample and joint stacked, shape (3N, 30), ``tau`` the efforts
+    stacked the same way, (3N,). Returns ``rank``, ``condition_number`` (of the column-scaled base
+    regressor), ``base_parameters`` (name: (value, standard error, combination)) and
+    ``unidentifiable``.
     """
     names = [f"{p}_{joint}" for joint in JOINT_NAMES for p in PARAMETER_NAMES]
     norms = np.linalg.norm(W, axis=0)

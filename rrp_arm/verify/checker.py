@@ -17,6 +17,7 @@ Errors per state are norm-wise: ``abs = ‖x_pin − x_cf‖`` (2-norm, Frobeniu
 
 from __future__ import annotations
 
+import itertools
 import math
 import os
 from dataclasses import dataclass, field
@@ -34,13 +35,10 @@ from rrp_arm.exceptions import ParameterError
 DEFAULT_SAMPLES = 1000
 DEFAULT_SEED = 0
 DEFAULT_RTOL = 1e-10
+MAX_SAMPLES = 1_000_000  # most random states one check compares (about a minute and 1 GB)
 
 CHECK_NAMES: tuple[str, ...] = ("H", "C_qd", "G", "tau", "qdd", "J")
 """The compared quantities, in the order of the table and of the JSON."""
-
-MAX_SAMPLES = 1_000_000
-"""Most random states one check compares (about a minute and 1 GB)."""
-
 SKEW_NAMES: tuple[str, ...] = ("skew_cf", "skew_pin")
 """The skew-symmetry checks of Ḣ − 2C, closed form and Pinocchio."""
 
@@ -64,14 +62,10 @@ F_RANGE = 20.0
 
 
 class States(NamedTuple):
-    """A batch of states to compare at; every field has shape (n, 3).
+    """A batch of states to compare at, each field of shape (n, 3).
 
-    Attributes:
-        q: Joint positions [rad, rad, m].
-        qd: Joint velocities.
-        qdd: Joint accelerations (for ``tau``).
-        tau: Joint efforts (for ``qdd``).
-        f_world_ee: World-frame tip forces [N].
+    ``tau`` (RNEA) is compared at the motion ``qdd``, ``qdd`` (ABA) at the efforts ``tau``;
+    ``f_world_ee`` are tip forces in world axes [N].
     """
 
     q: np.ndarray
@@ -87,32 +81,23 @@ def sample_states(samples: int, seed: int) -> States:
     The edge states put θ2 at −π/2, 0 and π/2 and d3 at both limits, each at rest and moving
     (12 states), with θ1 at its limits on alternate states.
 
-    Args:
-        samples: Number of random states, >= 1.
-        seed: Seed of ``numpy.random.default_rng``, >= 0.
-
-    Returns:
-        ``samples + 12`` states.
+    Returns ``samples + 12`` states; ``seed`` seeds ``numpy.random.default_rng``.
     """
     rng = np.random.default_rng(seed)
-    n = samples
-    q = rng.uniform(Q_LOWER, Q_UPPER, size=(n, 3))
-    qd = rng.uniform(-QD_RANGE, QD_RANGE, size=(n, 3))
-    edges = []
-    for theta2 in (-math.pi / 2, 0.0, math.pi / 2):
-        for d3 in (Q_LOWER[2], Q_UPPER[2]):
-            for moving in (False, True):
-                theta1 = Q_UPPER[0] if moving else Q_LOWER[0]
-                edges.append(([theta1, theta2, d3], moving))
-    q_edge = np.array([e[0] for e in edges])
-    qd_edge = rng.uniform(-QD_RANGE, QD_RANGE, size=(len(edges), 3))
-    qd_edge[[not e[1] for e in edges]] = 0.0
-    q = np.vstack([q, q_edge])
-    qd = np.vstack([qd, qd_edge])
-    total = len(q)
+    q = rng.uniform(Q_LOWER, Q_UPPER, size=(samples, 3))
+    qd = rng.uniform(-QD_RANGE, QD_RANGE, size=(samples, 3))
+    q_edge = [
+        [Q_UPPER[0] if moving else Q_LOWER[0], theta2, d3]
+        for theta2, d3, moving in itertools.product(
+            (-math.pi / 2, 0.0, math.pi / 2), (Q_LOWER[2], Q_UPPER[2]), (False, True)
+        )
+    ]
+    qd_edge = rng.uniform(-QD_RANGE, QD_RANGE, size=(len(q_edge), 3))
+    qd_edge[::2] = 0.0  # the states at rest
+    total = samples + len(q_edge)
     return States(
-        q=q,
-        qd=qd,
+        q=np.vstack([q, q_edge]),
+        qd=np.vstack([qd, qd_edge]),
         qdd=rng.uniform(-QDD_RANGE, QDD_RANGE, size=(total, 3)),
         tau=rng.uniform(-TAU_RANGE, TAU_RANGE, size=(total, 3)),
         f_world_ee=rng.uniform(-F_RANGE, F_RANGE, size=(total, 3)),
@@ -160,7 +145,7 @@ class CheckReport:
         n_states: Number of states compared in all.
         checks: One result per quantity, in the order of :data:`CHECK_NAMES`.
         skew: The two skew-symmetry results, in the order of :data:`SKEW_NAMES`.
-        max_coriolis_matrix_diff: Largest ‖C_cf − C_pin‖_F (information only) .
+        max_coriolis_matrix_diff: Largest ‖C_cf − C_pin‖_F (information only).
         source: Where the Pinocchio model came from.
     """
 
@@ -198,47 +183,45 @@ class CheckReport:
         header = (
             f"{'quantity':<26} {'max abs error':>14} {'max rel error':>14} {'tolerance':>10}  pass"
         )
-        lines = [
-            f"Pinocchio ({self.source}) vs closed form: {self.samples} random states "
-            f"(seed {self.seed}) + {self.n_states - self.samples} edge states",
-            header,
-            "-" * len(header),
+        rule = "-" * len(header)
+        rows = [
+            f"{LABELS[c.name]:<26} {c.max_abs:>14.3e} {c.max_rel:>14.3e} {c.tol:>10.0e}  "
+            f"{'yes' if c.passed else 'NO'}"
+            for c in (*self.checks, *self.skew)
         ]
-        for c in (*self.checks, *self.skew):
-            lines.append(
-                f"{LABELS[c.name]:<26} {c.max_abs:>14.3e} {c.max_rel:>14.3e} {c.tol:>10.0e}  "
-                f"{'yes' if c.passed else 'NO'}"
-            )
-        lines.append("-" * len(header))
-        lines.append(
+        title = (
+            f"Pinocchio ({self.source}) vs closed form: {self.samples} random states "
+            f"(seed {self.seed}) + {self.n_states - self.samples} edge states"
+        )
+        information = (
             f"information: max |C_cf - C_pin|_F = {self.max_coriolis_matrix_diff:.3e} "
             "(C is not unique; C(q,qd) qd is what must agree)"
         )
-        lines.append("all checks passed" if self.passed else "SOME CHECKS FAILED")
-        return "\n".join(lines)
+        verdict = "all checks passed" if self.passed else "SOME CHECKS FAILED"
+        return "\n".join([title, header, rule, *rows, rule, information, verdict])
 
 
 def _finite_or_none(x: float) -> float | None:
     return float(x) if math.isfinite(x) else None
 
 
-def _norm_errors(pin_values: np.ndarray, cf_values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    axes = tuple(range(1, pin_values.ndim))
-    diff = np.sqrt(np.sum((pin_values - cf_values) ** 2, axis=axes))
-    ref = np.sqrt(np.sum(cf_values**2, axis=axes))
+def _norms(x: np.ndarray) -> np.ndarray:
+    return np.sqrt(np.sum(x**2, axis=tuple(range(1, x.ndim))))
+
+
+def _relative(diff: np.ndarray, ref: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     with np.errstate(divide="ignore", invalid="ignore"):
-        rel = np.where(ref > 0, diff / ref, np.where(diff == 0, 0.0, np.inf))
-    return diff, rel
+        return diff, np.where(ref > 0, diff / ref, np.where(diff == 0, 0.0, np.inf))
+
+
+def _norm_errors(pin_values: np.ndarray, cf_values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    return _relative(_norms(pin_values - cf_values), _norms(cf_values))
 
 
 def _skew_residuals(Hdot: np.ndarray, C: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """‖S + Sᵀ‖ for S = Ḣ − 2C, absolute and relative to ‖Ḣ‖ + 2‖C‖."""
     S = Hdot - 2.0 * C
-    residual = np.sqrt(np.sum((S + np.swapaxes(S, 1, 2)) ** 2, axis=(1, 2)))
-    scale = np.sqrt(np.sum(Hdot**2, axis=(1, 2))) + 2.0 * np.sqrt(np.sum(C**2, axis=(1, 2)))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        rel = np.where(scale > 0, residual / scale, np.where(residual == 0, 0.0, np.inf))
-    return residual, rel
+    return _relative(_norms(S + np.swapaxes(S, 1, 2)), _norms(Hdot) + 2.0 * _norms(C))
 
 
 def run_check(
@@ -251,15 +234,12 @@ def run_check(
     """Compare Pinocchio with the closed form.
 
     Args:
-        params: Parameters of the closed form (defaults if omitted). When ``urdf`` is omitted the
-            URDF is rendered from them too.
+        params: Parameters of the closed form (defaults if omitted), and of the URDF rendered
+            when ``urdf`` is omitted.
         urdf: URDF file for Pinocchio; it should describe the arm of ``params``.
-        samples: Number of random states, >= 1.
+        samples: Number of random states, >= 1 (see :func:`sample_states`).
         seed: Seed of the random states, >= 0.
         rtol: Relative tolerance of every check, in (0, 1).
-
-    Returns:
-        The report.
 
     Raises:
         ParameterError: ``params`` is not an :class:`ArmParameters`, or ``samples``, ``seed``
@@ -278,45 +258,37 @@ def run_check(
     arm = load_arm(urdf, params=p)
     dyn = ArmDynamics(arm)
     states = sample_states(samples, seed)
-    n = len(states.q)
 
-    pin_out: dict[str, list[np.ndarray]] = {name: [] for name in (*CHECK_NAMES, "C", "Hdot")}
-    cf_out: dict[str, list[np.ndarray]] = {name: [] for name in (*CHECK_NAMES, "C", "Hdot")}
-    for q, qd, qdd, tau, f in zip(*states, strict=True):
-        C_pin = dyn.coriolis_matrix(q, qd)
-        C_cf = cf.coriolis_matrix(p, q, qd)
-        pin_out["H"].append(dyn.mass_matrix(q))
-        cf_out["H"].append(cf.mass_matrix(p, q))
-        pin_out["C"].append(C_pin)
-        cf_out["C"].append(C_cf)
-        pin_out["C_qd"].append(C_pin @ qd)
-        cf_out["C_qd"].append(C_cf @ qd)
-        pin_out["Hdot"].append(dyn.mass_matrix_derivative(q, qd))
-        cf_out["Hdot"].append(cf.mass_matrix_derivative(p, q, qd))
-        pin_out["G"].append(dyn.gravity(q))
-        cf_out["G"].append(cf.gravity_vector(p, q))
-        pin_out["tau"].append(dyn.inverse_dynamics(q, qd, qdd, f))
-        cf_out["tau"].append(cf.inverse_dynamics(p, q, qd, qdd, f))
-        pin_out["qdd"].append(dyn.forward_dynamics(q, qd, tau, f))
-        cf_out["qdd"].append(cf.forward_dynamics(p, q, qd, tau, f))
-        pin_out["J"].append(dyn.ee_jacobian(q))
-        cf_out["J"].append(cf.ee_jacobian(p, q))
-    pin_arr = {k: np.asarray(v) for k, v in pin_out.items()}
-    cf_arr = {k: np.asarray(v) for k, v in cf_out.items()}
+    def compare(q, qd, qdd, tau, f):  # (Pinocchio's, the closed form's) at one state
+        C = (dyn.coriolis_matrix(q, qd), cf.coriolis_matrix(p, q, qd))
+        return {
+            "H": (dyn.mass_matrix(q), cf.mass_matrix(p, q)),
+            "C_qd": (C[0] @ qd, C[1] @ qd),
+            "G": (dyn.gravity(q), cf.gravity_vector(p, q)),
+            "tau": (dyn.inverse_dynamics(q, qd, qdd, f), cf.inverse_dynamics(p, q, qd, qdd, f)),
+            "qdd": (dyn.forward_dynamics(q, qd, tau, f), cf.forward_dynamics(p, q, qd, tau, f)),
+            "J": (dyn.ee_jacobian(q), cf.ee_jacobian(p, q)),
+            "C": C,
+            "Hdot": (dyn.mass_matrix_derivative(q, qd), cf.mass_matrix_derivative(p, q, qd)),
+        }
 
-    checks = []
-    for name in CHECK_NAMES:
-        diff, rel = _norm_errors(pin_arr[name], cf_arr[name])
-        checks.append(CheckResult(name, float(diff.max()), float(rel.max()), rtol))
-    skew = []
-    for name, source in zip(SKEW_NAMES, (cf_arr, pin_arr), strict=True):
-        residual, rel = _skew_residuals(source["Hdot"], source["C"])
-        skew.append(CheckResult(name, float(residual.max()), float(rel.max()), rtol))
+    rows = [compare(*state) for state in zip(*states, strict=True)]
+    pin_arr = {name: np.array([row[name][0] for row in rows]) for name in rows[0]}
+    cf_arr = {name: np.array([row[name][1] for row in rows]) for name in rows[0]}
+
+    def worst(name: str, errors: tuple[np.ndarray, np.ndarray]) -> CheckResult:
+        return CheckResult(name, float(errors[0].max()), float(errors[1].max()), rtol)
+
+    checks = [worst(name, _norm_errors(pin_arr[name], cf_arr[name])) for name in CHECK_NAMES]
+    skew = [
+        worst(name, _skew_residuals(arrays["Hdot"], arrays["C"]))
+        for name, arrays in zip(SKEW_NAMES, (cf_arr, pin_arr), strict=True)
+    ]
     c_diff, _ = _norm_errors(pin_arr["C"], cf_arr["C"])
     return CheckReport(
         samples=samples,
         seed=seed,
-        n_states=n,
+        n_states=len(rows),
         checks=tuple(checks),
         skew=tuple(skew),
         max_coriolis_matrix_diff=float(c_diff.max()),

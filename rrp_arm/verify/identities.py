@@ -20,11 +20,8 @@ import pinocchio as pin
 
 from rrp_arm._validation import as_count
 
-EXACT_RTOL = 1e-10
-"""Relative tolerance of the identities computed without finite differences."""
-
-FD_RTOL = 1e-6
-"""Relative tolerance of the two identities that use central differences."""
+EXACT_RTOL = 1e-10  # relative tolerance of the identities computed without finite differences
+FD_RTOL = 1e-6  # relative tolerance of the two identities that use central differences
 
 # Steps of the central differences: truncation error ~ step², round-off ~ 1e-16 / step.
 HDOT_STEP = 1e-5  # [s]
@@ -33,9 +30,7 @@ ENERGY_STEP = 1e-5  # [s]
 
 @dataclass(frozen=True)
 class IdentityReport:
-    """Worst cases of the identities over the sampled states.
-
-    Every residual is relative (dimensionless) and the worst over all states.
+    """Worst cases of the identities over the sampled states, each residual relative.
 
     Attributes:
         model_name: Name of the model checked.
@@ -59,15 +54,13 @@ class IdentityReport:
 
     def failures(self) -> list[str]:
         """The identities that do not hold, one line each (empty if all hold)."""
-        out = []
-        for name in ("symmetry", "aba_inverts_rnea", "nle_equals_rnea"):
-            value = getattr(self, name)
-            if not value <= EXACT_RTOL:
-                out.append(f"{name}: {value:.3e} > {EXACT_RTOL:.0e}")
-        for name in ("skew", "energy_balance"):
-            value = getattr(self, name)
-            if not value <= FD_RTOL:
-                out.append(f"{name}: {value:.3e} > {FD_RTOL:.0e}")
+        tolerances = dict.fromkeys(("symmetry", "aba_inverts_rnea", "nle_equals_rnea"), EXACT_RTOL)
+        tolerances |= dict.fromkeys(("skew", "energy_balance"), FD_RTOL)
+        out = [
+            f"{name}: {getattr(self, name):.3e} > {tol:.0e}"
+            for name, tol in tolerances.items()
+            if not getattr(self, name) <= tol  # NaN fails
+        ]
         if not self.min_eigenvalue > 0:
             out.append(f"min_eigenvalue: {self.min_eigenvalue:.3e} <= 0 (H not positive definite)")
         return out
@@ -98,20 +91,15 @@ def _ratio(num: float, den: float) -> float:
     return 0.0 if num == 0 else float("inf")
 
 
-def _energy(model: pin.Model, data: pin.Data, q: np.ndarray, v: np.ndarray) -> float:
-    return pin.computeKineticEnergy(model, data, q, v) + pin.computePotentialEnergy(model, data, q)
+def _energy_along(model: pin.Model, data: pin.Data, q, v, qdd, t: float) -> float:
+    """Energy at time t on q(t) = q ⊕ (t v + t²/2 q̈), v(t) = v + t q̈."""
+    q_t = pin.integrate(model, q, t * v + 0.5 * t**2 * qdd)
+    kinetic = pin.computeKineticEnergy(model, data, q_t, v + t * qdd)
+    return kinetic + pin.computePotentialEnergy(model, data, q_t)
 
 
 def check_identities(model: pin.Model, *, samples: int = 20, seed: int = 0) -> IdentityReport:
-    """Check the rigid-body identities on a model at seeded random states.
-
-    Args:
-        model: Any Pinocchio model (fixed or floating base).
-        samples: Number of random states, >= 1.
-        seed: Seed of ``numpy.random.default_rng``.
-
-    Returns:
-        The worst residual of each identity; see :meth:`IdentityReport.failures`.
+    """Check the identities on any Pinocchio model at ``samples`` random states of ``seed``.
 
     Raises:
         ParameterError: ``samples`` is not a positive integer.
@@ -119,58 +107,40 @@ def check_identities(model: pin.Model, *, samples: int = 20, seed: int = 0) -> I
     as_count("samples", samples, 1)
     rng = np.random.default_rng(seed)
     data = model.createData()
-    worst = dict.fromkeys(("symmetry", "aba", "nle", "skew", "energy"), 0.0)
+    worst = dict.fromkeys(
+        ("symmetry", "aba_inverts_rnea", "nle_equals_rnea", "skew", "energy_balance"), 0.0
+    )
     min_eig = np.inf
     for _ in range(samples):
         q = _random_configuration(model, rng)
         v = rng.uniform(-1.0, 1.0, model.nv)
         a = rng.uniform(-1.0, 1.0, model.nv)
-
         # The matrix as the binding returns it: symmetry is part of what is checked.
         H = pin.crba(model, data, q).copy()
-        worst["symmetry"] = max(worst["symmetry"], _ratio(_norm(H - H.T), _norm(H)))
         min_eig = min(min_eig, float(np.linalg.eigvalsh(0.5 * (H + H.T))[0]))
-
         tau = pin.rnea(model, data, q, v, a).copy()
         a_back = pin.aba(model, data, q, v, tau).copy()
-        worst["aba"] = max(worst["aba"], _ratio(_norm(a_back - a), _norm(a)))
-
         nle = pin.nonLinearEffects(model, data, q, v).copy()
         rnea0 = pin.rnea(model, data, q, v, np.zeros(model.nv)).copy()
-        worst["nle"] = max(worst["nle"], _ratio(_norm(nle - rnea0), _norm(rnea0)))
-
         C = pin.computeCoriolisMatrix(model, data, q, v).copy()
-        h = HDOT_STEP
         Hdot = (
-            pin.crba(model, data, pin.integrate(model, q, h * v)).copy()
-            - pin.crba(model, data, pin.integrate(model, q, -h * v)).copy()
-        ) / (2 * h)
+            pin.crba(model, data, pin.integrate(model, q, HDOT_STEP * v)).copy()
+            - pin.crba(model, data, pin.integrate(model, q, -HDOT_STEP * v)).copy()
+        ) / (2 * HDOT_STEP)
         S = Hdot - 2 * C
-        worst["skew"] = max(worst["skew"], _ratio(_norm(S + S.T), _norm(Hdot) + 2 * _norm(C)))
-
-        # Along the motion that τ produces: q(t) = q ⊕ (t v + t²/2 q̈), v(t) = v + t q̈ match the
-        # true motion to O(t³) and O(t²), and the symmetric errors cancel in the central difference.
+        # Along the motion that τ produces: q(t) and v(t) match the true motion to O(t³) and
+        # O(t²), and the symmetric errors cancel in the central difference.
         tau_any = rng.uniform(-1.0, 1.0, model.nv)
         qdd = pin.aba(model, data, q, v, tau_any).copy()
         k = ENERGY_STEP
-        e_plus = _energy(
-            model, data, pin.integrate(model, q, k * v + 0.5 * k**2 * qdd), v + k * qdd
-        )
-        e_minus = _energy(
-            model, data, pin.integrate(model, q, -k * v + 0.5 * k**2 * qdd), v - k * qdd
-        )
-        power = float(v @ tau_any)
-        worst["energy"] = max(
-            worst["energy"],
-            _ratio(abs((e_plus - e_minus) / (2 * k) - power), _norm(v) * _norm(tau_any)),
-        )
-    return IdentityReport(
-        model_name=model.name,
-        states=samples,
-        symmetry=worst["symmetry"],
-        min_eigenvalue=min_eig,
-        aba_inverts_rnea=worst["aba"],
-        nle_equals_rnea=worst["nle"],
-        skew=worst["skew"],
-        energy_balance=worst["energy"],
-    )
+        e_plus, e_minus = (_energy_along(model, data, q, v, qdd, t) for t in (k, -k))
+        dE_dt_error = abs((e_plus - e_minus) / (2 * k) - float(v @ tau_any))
+        residuals = {
+            "symmetry": _ratio(_norm(H - H.T), _norm(H)),
+            "aba_inverts_rnea": _ratio(_norm(a_back - a), _norm(a)),
+            "nle_equals_rnea": _ratio(_norm(nle - rnea0), _norm(rnea0)),
+            "skew": _ratio(_norm(S + S.T), _norm(Hdot) + 2 * _norm(C)),
+            "energy_balance": _ratio(dE_dt_error, _norm(v) * _norm(tau_any)),
+        }
+        worst = {name: max(worst[name], r) for name, r in residuals.items()}
+    return IdentityReport(model_name=model.name, states=samples, min_eigenvalue=min_eig, **worst)
