@@ -5,9 +5,10 @@ import pytest
 
 from rrp_arm.arm import closed_form as cf
 from rrp_arm.arm.parallel import ParallelDynamics
-from rrp_arm.control import OpenLoop, make_controller
+from rrp_arm.control import make_controller
 from rrp_arm.motion.feedforward import joint_axis, plan_dynamics
 from rrp_arm.motion.plan import StraightLinePlan
+from rrp_arm.sim.simulate import interpolated_efforts
 
 sp = pytest.importorskip("sympy")
 
@@ -50,16 +51,14 @@ def test_exact_feed_forward_is_the_sampled_rnea(arm, plan, samples, along_plan):
 
 
 def test_interpolated_feed_forward_is_exact_on_the_samples_only(samples, along_plan, arm, plan):
-    nominal = ParallelDynamics(arm)
-    interp = OpenLoop.interpolated(nominal, plan, samples.t, along_plan.tau)
-    tau = feed_forward(interp, plan, samples.t[500])
-    np.testing.assert_allclose(tau, along_plan.tau[500], rtol=1e-15)
+    interp = interpolated_efforts(samples.t, along_plan.tau)
+    np.testing.assert_allclose(interp(samples.t[500]), along_plan.tau[500], rtol=1e-15)
     between = 0.5 * (samples.t[500] + samples.t[501])
-    exact = feed_forward(make_controller("open-loop", nominal, plan), plan, between)
-    gap = np.abs(feed_forward(interp, plan, between) - exact).max()
+    exact = feed_forward(make_controller("open-loop", ParallelDynamics(arm), plan), plan, between)
+    gap = np.abs(interp(between) - exact).max()
     assert 0 < gap < 1e-5  # linear interpolation error, O(dt²)
     # Held at the ends outside the samples.
-    np.testing.assert_array_equal(feed_forward(interp, plan, 5.0), along_plan.tau[-1])
+    np.testing.assert_array_equal(interp(5.0), along_plan.tau[-1])
 
 
 def test_joint_2_axis_is_the_declared_one(arm):

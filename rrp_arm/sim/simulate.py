@@ -69,6 +69,17 @@ Efforts = Callable[[float, np.ndarray, np.ndarray], np.ndarray]
 """Efforts [N·m, N·m, N] as a function of time [s] and measured state (q, q̇), each (3,)."""
 
 
+def interpolated_efforts(t: np.ndarray, tau: np.ndarray) -> Efforts:
+    """The report's feed-forward: efforts sampled at times t, linearly interpolated.
+
+    Args:
+        t: Sample times [s], increasing, shape (m,).
+        tau: Efforts at those times [N·m, N·m, N], shape (m, 3); held outside the samples.
+    """
+    columns = [np.asarray(tau[:, j], dtype=float) for j in range(3)]
+    return lambda time, *_state: np.array([np.interp(time, t, c) for c in columns])
+
+
 def simulate(
     arm: ArmModel,
     tau: Efforts,

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
@@ -18,7 +17,7 @@ from rrp_arm.arm import closed_form as cf
 from rrp_arm.arm.kinematics import limit_violation
 from rrp_arm.arm.model import with_payload
 from rrp_arm.arm.parallel import ParallelDynamics, PayloadPlant
-from rrp_arm.control import OpenLoop, make_controller
+from rrp_arm.control import make_controller
 from rrp_arm.exceptions import ParameterError
 from rrp_arm.sim.fixed_step import FixedStepResult, checked_efforts, integrate, step_counts
 from rrp_arm.sim.result import (
@@ -28,7 +27,7 @@ from rrp_arm.sim.result import (
     failure_status,
     motion,
 )
-from rrp_arm.sim.simulate import REPORT_METHOD, simulate
+from rrp_arm.sim.simulate import REPORT_METHOD, interpolated_efforts, simulate
 from rrp_arm.study.setup import Setup
 
 
@@ -249,14 +248,14 @@ def _continuous(setup: Setup, spec: Spec, q0: np.ndarray, qd0: np.ndarray) -> Si
             f"false for controller {spec.controller!r} (it updates an estimate at every sample)",
         )
     solver = config.solver
-    options: dict[str, Any] = {"rtol": solver.rtol, "atol": solver.atol}
-    if not controller.feedback and solver.torque_interp == "linear":
-        controller = OpenLoop.interpolated(nominal, plan, setup.samples.t, setup.dynamics.tau)
-        options = {"atol": solver.atol, **REPORT_METHOD}
     arm = setup.arm if spec.M == setup.arm.payload_mass else with_payload(setup.arm, spec.M)
+    t = setup.samples.t
+    if not controller.feedback and solver.torque_interp == "linear":
+        tau = interpolated_efforts(t, setup.dynamics.tau)
+        return simulate(arm, tau, q0, qd0, t, atol=solver.atol, **REPORT_METHOD)
 
-    def tau(t: float, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
-        ref = plan.reference(t)
-        return checked_efforts(controller, t, q[:, None], qd[:, None], ref)[:, 0]
+    def efforts(time: float, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        ref = plan.reference(time)
+        return checked_efforts(controller, time, q[:, None], qd[:, None], ref)[:, 0]
 
-    return simulate(arm, tau, q0, qd0, setup.samples.t, **options)
+    return simulate(arm, efforts, q0, qd0, t, rtol=solver.rtol, atol=solver.atol)
