@@ -111,3 +111,13 @@ def test_reaction_is_not_trivially_zero(along_plan):
     # Along the axis it is a few tenths of a newton; the full force carries the weight.
     assert 0.3 < np.abs(along_plan.f2_axis).max() < 1.0
     assert np.linalg.norm(along_plan.wrench2[:, :3], axis=1).min() > 10.0
+
+
+def test_interpolated_efforts_are_np_interp_per_joint():
+    rng = np.random.default_rng(5)
+    t = np.sort(rng.uniform(0.0, 2.0, 300))
+    tau = rng.normal(0.0, 3.0, (300, 3))
+    feed = interpolated_efforts(t, tau)
+    times = np.concatenate([rng.uniform(-0.5, 2.5, 2000), t])  # outside, inside, on the knots
+    expected = np.array([[np.interp(x, t, tau[:, k]) for k in range(3)] for x in times])
+    np.testing.assert_allclose(np.array([feed(x) for x in times]), expected, rtol=0, atol=1e-14)

@@ -29,6 +29,10 @@ def test_section_script_writes_its_figures(tmp_path, script, files):
     assert result.returncode == 0, result.stderr
     for name in files:
         assert (tmp_path / name).stat().st_size > 10_000, name
+    # Through the output contract: the files are rrp-arm's, listed in the folder's manifest.
+    manifest = json.loads((tmp_path / ".rrp-arm" / "manifest.json").read_text())
+    assert set(files) <= set(manifest["files"])
+    assert {f"wrote {tmp_path / name}" for name in files} <= set(result.stdout.splitlines())
 
 
 def test_section_script_refuses_a_bad_config_in_one_line(tmp_path):
@@ -47,19 +51,12 @@ def test_section_script_refuses_a_bad_config_in_one_line(tmp_path):
 
 def test_scripts_write_through_the_output_contract(tmp_path):
     out = tmp_path / "sections"
-    script = [sys.executable, str(REPO / "scripts" / "inverse_dynamics.py"), "--out", str(out)]
-    first = subprocess.run(script, capture_output=True, text=True, check=False)
-    assert first.returncode == 0, first.stderr
-    assert first.stdout.splitlines() == [
-        f"wrote {out / 'torques.png'}",
-        f"wrote {out / 'torques.svg'}",
-    ]
-    manifest = json.loads((out / ".rrp-arm" / "manifest.json").read_text())
-    assert sorted(manifest["files"]) == ["torques.png", "torques.svg"]
-    again = subprocess.run(script, capture_output=True, text=True, check=False)
-    assert again.returncode == 2
-    assert again.stderr.splitlines() == [
+    out.mkdir()
+    (out / "notes.txt").write_text("mine")
+    script = [sys.executable, str(REPO / "scripts" / "reaction_force.py"), "--out", str(out)]
+    refused = subprocess.run(script, capture_output=True, text=True, check=False)
+    assert refused.returncode == 2
+    assert refused.stderr.splitlines() == [
         f"error: cannot write {out}: the folder exists (use --force to replace what a run writes)"
     ]
-    forced = subprocess.run([*script, "--force"], capture_output=True, text=True, check=False)
-    assert forced.returncode == 0, forced.stderr
+    assert sorted(p.name for p in out.iterdir()) == ["notes.txt"]

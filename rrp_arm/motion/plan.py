@@ -11,7 +11,8 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import NamedTuple
+from types import SimpleNamespace
+from typing import Any, NamedTuple
 
 import numpy as np
 import numpy.typing as npt
@@ -36,6 +37,12 @@ inverse dynamics take seconds."""
 
 # The path is checked against the joint limits at this many points, finer than any output grid.
 PATH_CHECK_POINTS = 20001
+
+
+_MATH = SimpleNamespace(
+    hypot=math.hypot, sqrt=math.sqrt, atan2=math.atan2, cos=math.cos, sin=math.sin
+)
+_NUMPY = SimpleNamespace(hypot=np.hypot, sqrt=np.sqrt, atan2=np.arctan2, cos=np.cos, sin=np.sin)
 
 
 class PlanSamples(NamedTuple):
@@ -200,11 +207,8 @@ class StraightLinePlan:
         Raises:
             NonFiniteError: A time is NaN or infinite.
         """
-        t = np.asarray(t, dtype=float)
-        if not np.all(np.isfinite(t)):
-            raise NonFiniteError("t", t)
-        q, qd, qdd = self._joint_state(*time_scaling(self.profile, t / self.T))
-        return np.stack(q, axis=-1), np.stack(qd, axis=-1), np.stack(qdd, axis=-1)
+        q, qd, qdd = (np.moveaxis(x, 0, -1) for x in self._states(t))
+        return q, qd, qdd
 
     def reference(self, t: npt.ArrayLike) -> np.ndarray:
         """The plan's (q_d, q̇_d, q̈_d) at times t as controllers take it, read-only.
@@ -215,11 +219,24 @@ class StraightLinePlan:
         Returns:
             Shape ``t.shape + (3, 3, 1)``: per time, the three states as (3, 1) columns.
         """
-        states = np.stack(self.joint(t), axis=-2)[..., None]
+        states = self._states(t)
+        if states.ndim > 2:  # times first, then the three states as (3, 1) columns
+            states = np.ascontiguousarray(np.moveaxis(states, (0, 1), (-2, -1)))
+        states = states[..., None]
         states.setflags(write=False)
         return states
 
-    def _joint_state(self, s: np.ndarray, ds: np.ndarray, dds: np.ndarray) -> tuple[tuple, ...]:
+    def _states(self, t: npt.ArrayLike) -> np.ndarray:
+        """(q, q̇, q̈) at times t, shape ``(3, 3) + t.shape``."""
+        t = np.asarray(t, dtype=float)
+        # One time in plain floats and math (the continuous integrators' hot path), many in numpy.
+        one = t.ndim == 0
+        if not (math.isfinite(t) if one else np.isfinite(t).all()):
+            raise NonFiniteError("t", t)
+        scaling = time_scaling(self.profile, float(t) / self.T if one else t / self.T)
+        return np.array(self._joint_state(*scaling, _MATH if one else _NUMPY))
+
+    def _joint_state(self, s: Any, ds: Any, dds: Any, f: SimpleNamespace) -> tuple[tuple, ...]:
         # The closed-form inverse kinematics and its rates: J_L = Rz(θ1) K with
         # K = [[0, −b, −s2], [a, 0, 0], [0, a, c2]], det K = a r, where a is the tip's reach,
         # b = z − l1 its height above joint 2 and r = d3 + l4.
@@ -230,15 +247,15 @@ class StraightLinePlan:
         x, y, z = ax + s * dx, ay + s * dy, az + s * dz
         k1, k2 = ds / T, dds / T**2
         # Inverse kinematics (the report's branch: reach a > 0, r > 0).
-        a = np.hypot(x, y)
+        a = f.hypot(x, y)
         b = z - p.l1
-        r = np.sqrt(a * a + b * b - p.l2 * p.l2)
-        theta1 = math.atan2(ay, ax) + np.arctan2(ax * y - ay * x, ax * x + ay * y)
-        theta2 = np.arctan2(b, a) - np.arctan2(r, p.l2)
+        r = f.sqrt(a * a + b * b - p.l2 * p.l2)
+        theta1 = math.atan2(ay, ax) + f.atan2(ax * y - ay * x, ax * x + ay * y)
+        theta2 = f.atan2(b, a) - f.atan2(r, p.l2)
         c1, s1 = x / a, y / a
-        c2, s2 = np.cos(theta2), np.sin(theta2)
+        c2, s2 = f.cos(theta2), f.sin(theta2)
 
-        def solve(v1: np.ndarray, v2: np.ndarray, v3: np.ndarray) -> tuple:
+        def solve(v1: Any, v2: Any, v3: Any) -> tuple:
             u1 = c1 * v1 + s1 * v2  # R_z(θ1)ᵀ v
             u2 = -s1 * v1 + c1 * v2
             return u2 / a, -(c2 * u1 + s2 * v3) / r, (a * u1 + b * v3) / r

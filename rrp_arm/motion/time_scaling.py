@@ -6,6 +6,8 @@ the cubic ``s(τ) = 3τ² − 2τ³`` with zero velocity only. Outside [0, 1] th
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import numpy.typing as npt
 
@@ -14,14 +16,14 @@ from rrp_arm.exceptions import UnknownNameError
 PROFILES: tuple[str, ...] = ("quintic", "cubic")
 
 
-def time_scaling(profile: str, tau: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def time_scaling(profile: str, tau: npt.ArrayLike) -> tuple[Any, Any, Any]:
     """Path parameter and its derivatives with respect to normalised time, elementwise.
 
     Args:
         profile: ``"quintic"`` or ``"cubic"``.
-        tau: Normalised times t/T, any shape. On [0, 1] (ends included, so that the cubic's
-            acceleration at the ends is its one-sided value) the polynomial; outside, the plan
-            holds still. NaN stays NaN.
+        tau: Normalised times t/T: a number (the results are floats) or an array. On [0, 1]
+            (ends included, so that the cubic's acceleration at the ends is its one-sided
+            value) the polynomial; outside, the plan holds still. NaN stays NaN.
 
     Returns:
         (s, ds/dτ, d²s/dτ²), each of the shape of ``tau``.
@@ -31,14 +33,23 @@ def time_scaling(profile: str, tau: npt.ArrayLike) -> tuple[np.ndarray, np.ndarr
     """
     if profile not in PROFILES:
         raise UnknownNameError("profile", profile, PROFILES)
+    if np.ndim(tau) == 0:  # one time in plain floats: the continuous integrators' hot path
+        x = float(tau)  # type: ignore[arg-type]
+        s, ds, dds = _polynomial(profile, min(max(x, 0.0), 1.0))
+        return (s, 0.0, 0.0) if x < 0.0 or x > 1.0 else (s, ds, dds)
     tau = np.asarray(tau, dtype=float)
     held = (tau < 0.0) | (tau > 1.0)
     # s(0) = 0 and s(1) = 1 exactly, so clipping holds s still outside; its rates are zero there.
-    x = np.clip(tau, 0.0, 1.0)
-    if profile == "quintic":
-        s = x**3 * (10.0 - 15.0 * x + 6.0 * x**2)
-        ds = 30.0 * x**2 * (1.0 - x) ** 2
-        dds = 60.0 * x * (1.0 - x) * (1.0 - 2.0 * x)
-    else:
-        s, ds, dds = x**2 * (3.0 - 2.0 * x), 6.0 * x * (1.0 - x), 6.0 - 12.0 * x
+    s, ds, dds = _polynomial(profile, np.clip(tau, 0.0, 1.0))
     return s, np.where(held, 0.0, ds), np.where(held, 0.0, dds)
+
+
+def _polynomial(profile: str, x: Any) -> tuple[Any, Any, Any]:
+    # Arithmetic only: the same operations on a float and on each element of an array.
+    if profile == "quintic":
+        return (
+            x**3 * (10.0 - 15.0 * x + 6.0 * x**2),
+            30.0 * x**2 * (1.0 - x) ** 2,
+            60.0 * x * (1.0 - x) * (1.0 - 2.0 * x),
+        )
+    return x**2 * (3.0 - 2.0 * x), 6.0 * x * (1.0 - x), 6.0 - 12.0 * x

@@ -11,6 +11,7 @@ blow-up guard or the solver fails; the outputs never hold NaN.
 
 from __future__ import annotations
 
+import bisect
 import math
 import time
 from collections.abc import Callable
@@ -72,12 +73,22 @@ Efforts = Callable[[float, np.ndarray, np.ndarray], np.ndarray]
 def interpolated_efforts(t: np.ndarray, tau: np.ndarray) -> Efforts:
     """The report's feed-forward: efforts sampled at times t, linearly interpolated.
 
+    ``np.interp``'s formula for the three joints at once (the report's RK45 asks 10⁵ times).
+
     Args:
         t: Sample times [s], increasing, shape (m,).
         tau: Efforts at those times [N·m, N·m, N], shape (m, 3); held outside the samples.
     """
-    columns = [np.asarray(tau[:, j], dtype=float) for j in range(3)]
-    return lambda time, *_state: np.array([np.interp(time, t, c) for c in columns])
+    times, tau = np.asarray(t, dtype=float).tolist(), np.asarray(tau, dtype=float)
+    slopes = np.diff(tau, axis=0) / np.diff(times)[:, None]
+
+    def efforts(time: float, *_state: np.ndarray) -> np.ndarray:
+        if not times[0] < time < times[-1]:
+            return tau[0 if time <= times[0] else -1].copy()
+        j = bisect.bisect_right(times, time) - 1
+        return slopes[j] * (time - times[j]) + tau[j]
+
+    return efforts
 
 
 def simulate(
