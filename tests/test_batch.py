@@ -310,3 +310,20 @@ def test_scenarios_run_together_move_as_each_alone(changes):
         _same_run(result, run_scenario(setup, name, controller))
     if "control" in changes:
         assert all(r.status.startswith("blow-up") for r in together if r.controller == "pd")
+
+
+@pytest.mark.parametrize(
+    ("changes", "message"),
+    [
+        ({"offset": np.nan}, "expected finite values in offset"),
+        ({"offset": (0.1, 0.2)}, r"expected offset of shape \(3,\), got \(2,\)"),
+        ({"M": -1.0}, "invalid parameter M=-1.0: expected a payload mass >= 0"),
+        ({"M": np.inf}, "invalid parameter M=inf"),
+        ({"gamma": np.nan}, "invalid parameter gamma=nan: expected an adaptation gain >= 0"),
+    ],
+)
+def test_a_spec_is_checked_where_it_is_made(changes, message):
+    from rrp_arm.exceptions import RRPArmError
+
+    with pytest.raises(RRPArmError, match=message):
+        Spec(**({"controller": "pd", "offset": 0.0, "M": 0.5} | changes))

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from rrp_arm._validation import as_real, as_vector
 from rrp_arm.arm import closed_form as cf
 from rrp_arm.arm.kinematics import limit_violation
 from rrp_arm.arm.model import with_payload
@@ -54,11 +55,21 @@ class Spec:
     name: str = ""
 
     def __post_init__(self) -> None:
-        """Store the offset as three floats."""
-        offset = np.broadcast_to(np.asarray(self.offset, dtype=float), (3,)).copy()
+        """Refuse what no simulation can be; store the offset as three floats.
+
+        Raises:
+            ParameterError: The payload or γ is negative or not finite.
+            ShapeError: The offset is not one number or three.
+            NonFiniteError: It holds NaN or infinite values.
+        """
         if np.ndim(self.offset) == 0:
-            offset[:2] = 0.0
+            offset = as_vector([0.0, 0.0, self.offset], 3, "offset")
+        else:
+            offset = as_vector(self.offset, 3, "offset")
         object.__setattr__(self, "offset", tuple(float(c) for c in offset))
+        object.__setattr__(self, "M", as_real("M", self.M, "a payload mass >= 0 [kg]", ge=0.0))
+        if self.gamma is not None:
+            as_real("gamma", self.gamma, "an adaptation gain >= 0 [kg²/J]", ge=0.0)
 
     @property
     def dz(self) -> float:
