@@ -223,6 +223,8 @@ def test_singular_mass_matrix_is_a_status_not_a_crash():
         ({"t_grid": np.array([0.0, 0.2, 0.1])}, "expected strictly increasing times [s]"),
         ({"rtol": 0.0}, "invalid parameter rtol=0.0: expected a tolerance in (0, 1)"),
         ({"atol": 2.0}, "invalid parameter atol=2.0: expected a tolerance in (0, 1)"),
+        ({"max_step": float("nan")}, "invalid parameter max_step=nan: expected a largest step"),
+        ({"method": "XYZ"}, "unknown method 'XYZ': expected one of RK45, RK23, DOP853"),
     ],
 )
 def test_simulate_checks_its_arguments(kwargs, message):

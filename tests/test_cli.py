@@ -130,6 +130,12 @@ def test_an_existing_file_is_replaced_only_with_force_as_a_folder_is(tmp_path, c
     assert target.read_text() == "mine"
     assert in_process(capsys, [*argv, str(target), "--force"])[0] == 0
     assert target.read_text() != "mine"
+    # A link to nothing is an entry too: refused without --force, nothing made at its target.
+    dangling = tmp_path / "link.out"
+    dangling.symlink_to(tmp_path / "elsewhere.txt")
+    code, _, err = in_process(capsys, [*argv, str(dangling)])
+    assert code == 2 and "a symbolic link stands there (use --force" in err
+    assert not (tmp_path / "elsewhere.txt").exists()
 
 
 NOISY = """

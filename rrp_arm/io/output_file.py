@@ -119,6 +119,8 @@ def check_output_file(path: str | os.PathLike[str], *, force: bool = False) -> P
         raise output_error(dest, exc) from None
     if st is not None and stat.S_ISDIR(st.st_mode):
         raise OutputError(dest, "it is a folder")
+    if st is None and dest.is_symlink() and not force:  # a link to nothing is an entry too
+        raise OutputError(dest, "a symbolic link stands there (use --force to write through it)")
     if st is not None and stat.S_ISREG(st.st_mode) and not force:
         raise OutputError(dest, "the file exists (use --force to replace it)")
     if st is not None and not stat.S_ISREG(st.st_mode):

@@ -26,7 +26,7 @@ from rrp_arm._validation import as_real, as_vector
 from rrp_arm.arm.kinematics import limit_violation
 from rrp_arm.arm.model import ArmModel
 from rrp_arm.arm.parameters import Q_LOWER, Q_UPPER
-from rrp_arm.exceptions import ParameterError, ShapeError
+from rrp_arm.exceptions import ParameterError, ShapeError, UnknownNameError
 from rrp_arm.sim.result import (
     QD_BLOWUP,
     SimulationResult,
@@ -35,6 +35,9 @@ from rrp_arm.sim.result import (
     failure_status,
     motion,
 )
+
+METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
+"""The ``solve_ivp`` methods :func:`simulate` takes."""
 
 REPORT_METHOD: dict[str, Any] = {"method": "RK45", "rtol": 1e-8, "max_step": 1e-4}
 """The report's integration: ode45 (RK45) at rtol 1e-8 with steps of at most 0.1 ms."""
@@ -132,6 +135,10 @@ def simulate(
         raise ParameterError("t_grid", "not increasing", "strictly increasing times [s]")
     for name, value in (("rtol", rtol), ("atol", atol)):
         as_real(name, value, "a tolerance in (0, 1)", gt=0.0, lt=1.0)
+    if method not in METHODS:
+        raise UnknownNameError("method", method, METHODS)
+    if not max_step > 0.0:  # NaN fails too; inf is solve_ivp's "no bound"
+        raise ParameterError("max_step", max_step, "a largest step > 0 [s]")
     model = arm.model
     data = model.createData()
     options = {"method": method, "rtol": rtol, "atol": atol, "max_step": max_step}
