@@ -1,10 +1,7 @@
 """Pinocchio's dynamics on batches of states: one column per state, shape (3, n).
 
-Controllers and integrators work on batches so that a single simulation (n = 1) and a sweep of
-hundreds share one code path. A batch of one goes through the serial algorithms (no thread pool
-to wake for three joints); larger ones through ``rneaInParallel`` / ``abaInParallel`` on a
-``ModelPool``, which holds one model copy per thread, not per column. The simulated arms of a
-batch may carry different payloads: :class:`PayloadPlant` keeps one model per payload.
+A single simulation (n = 1) and a sweep of hundreds share one code path: a batch of one goes
+through the serial algorithms, larger ones through ``rneaInParallel`` / ``abaInParallel``.
 """
 
 from __future__ import annotations
@@ -31,10 +28,7 @@ def machine_threads() -> int:
 
 
 def resolve_threads(*choices: int | None) -> int:
-    """The first of ``choices`` that is set and not 0, else :func:`machine_threads`.
-
-    Example: ``resolve_threads(args.threads, config.sweep.threads)``.
-    """
+    """The first of ``choices`` that is set and not 0, else :func:`machine_threads`."""
     for threads in choices:
         if threads:
             return check_threads(threads)
@@ -53,11 +47,7 @@ def check_threads(threads: object) -> int:
 
 
 class _Batched:
-    """One Pinocchio model on batches of states.
-
-    It keeps a ``Data`` for the serial algorithms, and a ``ModelPool`` built on first use
-    (a single run never needs one).
-    """
+    """One Pinocchio model on batches of states (its ``ModelPool`` built on first use)."""
 
     def __init__(self, model: pin.Model, threads: int) -> None:
         self.model, self.data, self.threads = model, model.createData(), threads
@@ -85,6 +75,9 @@ class _Batched:
 class ParallelDynamics:
     """RNEA, ABA and gravity of one arm on batches of states, each checked at the call.
 
+    Every method takes arrays of shape (3, n) and raises ``ShapeError`` for another shape (n the
+    columns of q) and ``NonFiniteError`` for NaN or infinite values.
+
     Args:
         arm: The arm (its payload is part of the model).
         threads: Threads of Pinocchio's parallel algorithms, in [1, :data:`MAX_THREADS`].
@@ -100,21 +93,11 @@ class ParallelDynamics:
         self._twice_gravity: _Batched | None = None  # for passivity_terms, built on first use
 
     def rnea(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
-        """Inverse dynamics τ = H(q) a + C(q, v) v + G(q) [N·m, N·m, N], shape (3, n).
-
-        Raises:
-            ShapeError: An argument is not of shape (3, n), n the columns of q.
-            NonFiniteError: An argument holds NaN or infinite values.
-        """
+        """Inverse dynamics τ = H(q) a + C(q, v) v + G(q) [N·m, N·m, N], shape (3, n)."""
         return self._arm.rnea(*batches(q=q, v=v, a=a))
 
     def aba(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
-        """Forward dynamics q̈ = H(q)⁻¹ (τ − C(q, v) v − G(q)), shape (3, n).
-
-        Raises:
-            ShapeError: An argument is not of shape (3, n), n the columns of q.
-            NonFiniteError: An argument holds NaN or infinite values.
-        """
+        """Forward dynamics q̈ = H(q)⁻¹ (τ − C(q, v) v − G(q)), shape (3, n)."""
         q, v, tau = batches(q=q, v=v, tau=tau)
         qdd = np.empty(q.shape, order="F")
         self._arm.aba(q, v, tau, qdd)
@@ -125,22 +108,15 @@ class ParallelDynamics:
     ) -> np.ndarray:
         """H(q) a_ref + C(q, v) v_ref + G(q), C with Christoffel symbols, shape (3, n).
 
-        RNEA gives the quadratic form Q(x) = C(q, x) x only; with Christoffel symbols C(q, x) y
-        is symmetric in x and y, so polarisation recovers the product:
-        C(q, v) v_ref = Q((v + v_ref) / 2) − Q((v − v_ref) / 2). Two RNEA calls give the whole
-        sum, the first on the arm under twice the gravity, so that one G remains:
-        RNEA_2g(q, (v + v_ref) / 2, a_ref) − RNEA(q, (v − v_ref) / 2, 0).
-        This C makes Ḣ − 2C skew-symmetric, which passivity-based control needs.
+        RNEA gives only Q(x) = C(q, x) x; C(q, x) y is symmetric in x and y, so
+        C(q, v) v_ref = Q((v + v_ref) / 2) − Q((v − v_ref) / 2): two RNEA calls, the first under
+        twice the gravity so that one G remains. This C makes Ḣ − 2C skew-symmetric.
 
         Args:
-            q: Joint positions, shape (3, n).
-            v: Joint velocities (those C is taken at), shape (3, n).
-            v_ref: Velocities C multiplies, shape (3, n).
-            a_ref: Accelerations H multiplies, shape (3, n).
-
-        Raises:
-            ShapeError: An argument is not of shape (3, n).
-            NonFiniteError: An argument holds NaN or infinite values.
+            q: Joint positions.
+            v: Joint velocities (those C is taken at).
+            v_ref: Velocities C multiplies.
+            a_ref: Accelerations H multiplies.
         """
         q, v, v_ref, a_ref = batches(q=q, v=v, v_ref=v_ref, a_ref=a_ref)
         if self._twice_gravity is None:
@@ -179,12 +155,13 @@ def batches(**arrays: np.ndarray) -> list[np.ndarray]:
 
 
 class PayloadPlant:
-    """ABA on a (3, n) batch whose columns carry their own payloads: one model per payload.
+    """ABA on a (3, n) batch whose columns carry their own payloads.
 
-    Each column gets the same bits whatever batch it is in: its payload's model computes it,
-    through the serial ABA in the world convention when alone (what ``abaInParallel`` runs).
-    The columns are taken in payload order, so that each payload is one call on a contiguous
-    block, which Pinocchio writes in place.
+    Payloads with equally many columns share one call: their arms stand side by side as the
+    trees of one Pinocchio model (a forest), and each column of that model holds one column of
+    every payload. Each arm's joints see only their own tree, so a column gets the same bits
+    whatever batch it is in: those of its payload's model alone, through the serial ABA in the
+    world convention when it is alone (what ``abaInParallel`` runs).
 
     Args:
         arm: The arm (its geometry and rods; each payload replaces its payload).
@@ -195,20 +172,41 @@ class PayloadPlant:
     def __init__(self, arm: ArmModel, payloads: np.ndarray | list[float], threads: int = 1):
         masses = np.asarray(payloads, dtype=float)
         self.n = len(masses)
-        self._order = np.argsort(masses, kind="stable")
-        self._sorted = bool(np.all(np.diff(masses) >= 0))
-        self._back = np.argsort(self._order)
-        values, starts = np.unique(masses[self._order], return_index=True)
-        self._qdd = np.empty((self.n, 3))  # in payload order; its blocks are (3, k) column-major
-        self._blocks = [
-            (slice(int(a), int(b)), _Batched(with_payload(arm, M).model, threads))
-            for M, a, b in zip(values, starts, [*starts[1:], self.n], strict=True)
-        ]
+        values, payload_of, counts = np.unique(masses, return_inverse=True, return_counts=True)
+        self._groups = []
+        for k in np.unique(counts):
+            members = np.flatnonzero(counts == k)
+            columns = np.concatenate([np.flatnonzero(payload_of == p) for p in members])
+            trees = [with_payload(arm, values[p]).model for p in members]
+            self._groups.append((columns, len(members), _Batched(_forest(trees), threads)))
 
     def aba(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """Accelerations q̈ of every column [rad/s², rad/s², m/s²], shape (3, n) (unchecked)."""
-        if not self._sorted:
-            q, v, tau = (x.take(self._order, axis=1) for x in (q, v, tau))
-        for block, model in self._blocks:
-            model.aba(q[:, block], v[:, block], tau[:, block], self._qdd[block].T)
-        return self._qdd.T.copy() if self._sorted else self._qdd.take(self._back, axis=0).T
+        qdd = np.empty((3, self.n))
+        for columns, trees, model in self._groups:
+            k = len(columns) // trees
+            # (3, trees·k) → (3·trees, k): column c of the forest holds column c of each payload
+            q_f, v_f, tau_f = (
+                x[:, columns].reshape(3, trees, k).transpose(1, 0, 2).reshape(-1, k)
+                for x in (q, v, tau)
+            )
+            out = np.empty((3 * trees, k), order="F")
+            model.aba(q_f, v_f, tau_f, out)
+            qdd[:, columns] = out.reshape(trees, 3, k).transpose(1, 0, 2).reshape(3, -1)
+        return qdd
+
+
+def _forest(trees: list[pin.Model]) -> pin.Model:
+    """One model holding each of ``trees`` (chains of the same arm) as a tree of its own."""
+    if len(trees) == 1:
+        return trees[0]
+    forest = pin.Model()
+    forest.gravity = trees[0].gravity
+    for j, tree in enumerate(trees):
+        offset = forest.njoints - 1
+        for i in range(1, tree.njoints):
+            parent = tree.parents[i] + offset if tree.parents[i] else 0
+            name = f"{j}/{tree.names[i]}"
+            joint = forest.addJoint(parent, tree.joints[i], tree.jointPlacements[i], name)
+            forest.inertias[joint] = tree.inertias[i]  # as it is: no sum to round
+    return forest

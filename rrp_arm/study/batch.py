@@ -1,10 +1,4 @@
-"""Many simulations at once: specs in, whole trajectories or tip errors out.
-
-Every simulation — a scenario, a sweep column, the γ sweep, the viewer's motion — is a
-:class:`~rrp_arm.study.engine.Spec` handed to :func:`run_batch`, which shares the columns among
-forked processes (:mod:`rrp_arm.study.engine` runs each share). It keeps either each
-simulation's whole motion (scenarios, the viewer) or only its tip error (sweeps).
-"""
+"""Many simulations at once: specs in, whole motions or only tip errors out."""
 
 from __future__ import annotations
 
@@ -177,9 +171,8 @@ def run_batch(
 def process_shares(specs: Sequence[Spec], processes: int) -> list[np.ndarray]:
     """The columns each process integrates, as index arrays into ``specs``.
 
-    Columns are sorted by payload, then cut in one share per process, so that a payload's
-    columns stay together in one process. Within a share, each controller's columns stand side
-    by side, so that it reads views of the state, not copies.
+    Sorted by payload, cut in one share per process; within a share, each controller's columns
+    stand side by side (it reads views of the state, not copies).
     """
     order = np.argsort([s.M for s in specs], kind="stable")
     split = np.array_split(order, max(1, min(processes, len(specs))))

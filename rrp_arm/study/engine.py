@@ -1,10 +1,4 @@
-"""One process's share of a batch: its columns on the two integrators, tip errors, motions.
-
-The fixed-step columns are integrated together (:func:`rrp_arm.sim.fixed_step.integrate`: each
-column moves as it would alone, to the bit); the continuous ones each with ``solve_ivp``
-(:func:`rrp_arm.sim.simulate.simulate`). :func:`tip_positions` is the one place tip positions
-come from, and :func:`rrp_arm.sim.result.motion` assembles every kept motion.
-"""
+"""One process's share of a batch: its fixed-step columns together, its continuous ones alone."""
 
 from __future__ import annotations
 
@@ -55,18 +49,15 @@ class Spec:
     name: str = ""
 
     def __post_init__(self) -> None:
-        """Refuse what no simulation can be; store the offset as three floats.
+        """Store the offset as three floats.
 
         Raises:
             ParameterError: The payload or γ is negative or not finite.
             ShapeError: The offset is not one number or three.
             NonFiniteError: It holds NaN or infinite values.
         """
-        if np.ndim(self.offset) == 0:
-            offset = as_vector([0.0, 0.0, self.offset], 3, "offset")
-        else:
-            offset = as_vector(self.offset, 3, "offset")
-        object.__setattr__(self, "offset", tuple(float(c) for c in offset))
+        offset = [0.0, 0.0, self.offset] if np.ndim(self.offset) == 0 else self.offset
+        object.__setattr__(self, "offset", tuple(map(float, as_vector(offset, 3, "offset"))))
         object.__setattr__(self, "M", as_real("M", self.M, "a payload mass >= 0 [kg]", ge=0.0))
         if self.gamma is not None:
             as_real("gamma", self.gamma, "an adaptation gain >= 0 [kg²/J]", ge=0.0)
@@ -112,7 +103,7 @@ def run_share(
 
 
 class _Share:
-    """What one process computes for its k columns: errors (T, k), stop times (k,), ..."""
+    """What one process computes for its k columns: errors (T, k), stop times (k,), runs."""
 
     def __init__(self, setup: Setup, trajectories: bool, n: int) -> None:
         self.setup, self.trajectories = setup, trajectories
@@ -123,7 +114,7 @@ class _Share:
         self.evaluations = 0
 
     def __getstate__(self) -> dict:
-        """Pickled back from a worker without the setup (the parent has it)."""
+        """Pickled without the setup (the parent has it)."""
         return {k: v for k, v in vars(self).items() if k != "setup"}
 
     def store(self, k: int, sim: SimulationResult) -> None:
@@ -152,7 +143,7 @@ def _fixed_step(
     share: _Share,
     progress: Callable[[int, int], None] | None,
 ) -> int:
-    """The share's fixed-step columns, integrated together; their results go to ``share``."""
+    """The share's fixed-step columns, integrated together, into ``share``."""
     nominal = ParallelDynamics(setup.arm)
     gains = setup.config.control.gains
     names = np.array([s.controller for s in specs])
