@@ -6,6 +6,7 @@ through the serial algorithms, larger ones through ``rneaInParallel`` / ``abaInP
 
 from __future__ import annotations
 
+import math
 import os
 
 import numpy as np
@@ -148,9 +149,11 @@ def batches(**arrays: np.ndarray) -> list[np.ndarray]:
         n = out[0].shape[1] if out else (x.shape[1] if x.ndim == 2 and x.shape[1] else 1)
         if x.shape != (3, n):
             raise ShapeError(name, (3, n), x.shape)
-        if not np.isfinite(x).all():
-            raise NonFiniteError(name, x)
         out.append(x)
+    if not math.isfinite(sum(x.sum() for x in out)):  # one cheap test; which one only then
+        for name, x in zip(arrays, out, strict=True):
+            if not np.isfinite(x).all():
+                raise NonFiniteError(name, x)
     return out
 
 
@@ -171,28 +174,26 @@ class PayloadPlant:
 
     def __init__(self, arm: ArmModel, payloads: np.ndarray | list[float], threads: int = 1):
         masses = np.asarray(payloads, dtype=float)
-        self.n = len(masses)
+        self.n = n = len(masses)
         values, payload_of, counts = np.unique(masses, return_inverse=True, return_counts=True)
         self._groups = []
         for k in np.unique(counts):
             members = np.flatnonzero(counts == k)
-            columns = np.concatenate([np.flatnonzero(payload_of == p) for p in members])
+            columns = np.array([np.flatnonzero(payload_of == p) for p in members])
+            # Entry (3 j + i, c) of the forest's batch is joint i of payload j's c-th column.
+            flat = (np.arange(3)[None, :, None] * n + columns[:, None, :]).reshape(-1, k)
             trees = [with_payload(arm, values[p]).model for p in members]
-            self._groups.append((columns, len(members), _Batched(_forest(trees), threads)))
+            self._groups.append(
+                (flat, np.ascontiguousarray(flat.T), _Batched(_forest(trees), threads))
+            )
 
     def aba(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """Accelerations q̈ of every column [rad/s², rad/s², m/s²], shape (3, n) (unchecked)."""
         qdd = np.empty((3, self.n))
-        for columns, trees, model in self._groups:
-            k = len(columns) // trees
-            # (3, trees·k) → (3·trees, k): column c of the forest holds column c of each payload
-            q_f, v_f, tau_f = (
-                x[:, columns].reshape(3, trees, k).transpose(1, 0, 2).reshape(-1, k)
-                for x in (q, v, tau)
-            )
-            out = np.empty((3 * trees, k), order="F")
-            model.aba(q_f, v_f, tau_f, out)
-            qdd[:, columns] = out.reshape(trees, 3, k).transpose(1, 0, 2).reshape(3, -1)
+        for flat, flat_t, model in self._groups:
+            out = np.empty(flat.shape, order="F")
+            model.aba(q.take(flat_t).T, v.take(flat_t).T, tau.take(flat_t).T, out)
+            qdd.put(flat, out)
         return qdd
 
 

@@ -192,24 +192,23 @@ def _fixed_step(
     for controller, cols in controllers:
         for c in cols:
             estimates = {name: history[name][:, c] for name in controller.estimates()}
-            motion = (kept[0, :, c], kept[1, :, c], kept[2, :, c], estimates)
-            share.store(int(columns[c]), _stepped_run(setup, specs[c], result, int(c), h, *motion))
+            run = _stepped_run(setup, specs[c].M, result, int(c), h, kept[:, :, c], estimates)
+            share.store(int(columns[c]), run)
     return result.evaluations
 
 
 def _stepped_run(
     setup: Setup,
-    spec: Spec,
+    M: float,
     result: FixedStepResult,
     c: int,
     h: float,
-    q: np.ndarray,
-    qd: np.ndarray,
-    tau: np.ndarray,
+    kept: np.ndarray,
     estimates: dict[str, np.ndarray],
 ) -> SimulationResult:
-    """Column c of a fixed-step batch as one motion, up to where it stopped."""
+    """Column c of a fixed-step batch as one motion (``kept``: its q, q̇, τ), until it stopped."""
     t = setup.samples.t
+    q, qd, tau = kept
     end, stop, end_time = len(t), None, float(t[-1])
     nfev = result.evaluations
     t_stop = float(result.blowup_time[c])
@@ -218,7 +217,7 @@ def _stepped_run(
         end, end_time = max(int(np.searchsorted(t, t_stop - 1e-12)), 1), t_stop
         stop = blowup_status(t_stop)
         if bool(result.nonfinite[c]):
-            stop = failure_status(with_payload(setup.arm, spec.M).model, t_stop, q[end - 1])
+            stop = failure_status(with_payload(setup.arm, M).model, t_stop, q[end - 1])
     crossing = None
     if not np.isnan(result.limit_violation_time[c]):
         time_out = float(result.limit_violation_time[c])
