@@ -1,10 +1,8 @@
 r"""Rigid-body dynamics of the arm with Pinocchio.
 
-Conventions: ``q = (θ1 [rad], θ2 [rad], d3 [m])`` and its rates, shape (3,) each; efforts
-``τ = (τ1 [N·m], τ2 [N·m], f3 [N])``; an end-effector force ``f_world_ee`` [N] is given in world
-axes and acts at the ``ee`` point, so that
-
-.. math:: H(q)\ddot q + C(q, \dot q)\dot q + G(q) = \tau + J_L(q)^T F_e .
+``q = (θ1 [rad], θ2 [rad], d3 [m])``, efforts ``τ = (τ1 [N·m], τ2 [N·m], f3 [N])``; a tip force
+``f_world_ee`` [N] in world axes acts at the ``ee`` point: :math:`H\ddot q + C\dot q + G = \tau +
+J_L^T F_e`.
 """
 
 from __future__ import annotations
@@ -24,6 +22,11 @@ from rrp_arm.arm.parameters import ArmParameters
 from rrp_arm.exceptions import ModelError
 
 NV = 3
+
+
+def _checked(**vectors: npt.ArrayLike) -> list[np.ndarray]:
+    """Each argument as a finite float vector of shape (3,), in order (errors name it)."""
+    return [as_vector(value, NV, name) for name, value in vectors.items()]
 
 
 class JointWrench(NamedTuple):
@@ -55,32 +58,24 @@ class ArmDynamics:
 
     @functools.cached_property
     def _no_gravity(self) -> tuple[pin.Model, pin.Data]:
-        # Made on first use: only the checker's Ḣ needs it, and controllers make an instance each.
+        # Made on first use: only Ḣ needs it, and controllers make an instance each.
         model = self.model.copy()
         model.gravity = pin.Motion.Zero()
         return model, model.createData()
 
-    def _q(self, q: npt.ArrayLike) -> np.ndarray:
-        return as_vector(q, NV, "q")
-
     def mass_matrix(self, q: npt.ArrayLike) -> np.ndarray:
         """Joint-space inertia matrix H(q) [kg·m², kg·m, kg] by CRBA, shape (3, 3), symmetric."""
-        H = pin.crba(self.model, self.data, self._q(q)).copy()
+        H = pin.crba(self.model, self.data, as_vector(q, NV, "q"))
         # The C++ CRBA fills only the upper triangle: mirror it rather than rely on the binding.
         return np.triu(H) + np.triu(H, 1).T
 
     def mass_matrix_derivative(self, q: npt.ArrayLike, qd: npt.ArrayLike) -> np.ndarray:
-        """Time derivative Ḣ(q, q̇) = Σ_k ∂H/∂q_k q̇_k, exact (no finite differences), (3, 3).
-
-        At zero velocity RNEA is ``τ = H(q) a + G(q)``, so with gravity removed its
-        q-derivative at ``a = e_j`` is ``∂(H e_j)/∂q``; applying it to q̇ gives column j of Ḣ.
-        """
-        q = self._q(q)
-        qd = as_vector(qd, NV, "qd")
+        """Time derivative Ḣ(q, q̇) = Σ_k ∂H/∂q_k q̇_k, exact (no finite differences), (3, 3)."""
+        q, qd = _checked(q=q, qd=qd)
         Hdot = np.empty((NV, NV))
-        zero = np.zeros(NV)
-        for j in range(NV):
-            dtau_dq, _, _ = pin.computeRNEADerivatives(*self._no_gravity, q, zero, np.eye(NV)[j])
+        for j, e_j in enumerate(np.eye(NV)):
+            # Without gravity and at rest, RNEA is H(q) a: at a = e_j its q-derivative is ∂H e_j/∂q.
+            dtau_dq, _, _ = pin.computeRNEADerivatives(*self._no_gravity, q, np.zeros(NV), e_j)
             Hdot[:, j] = dtau_dq @ qd
         return Hdot
 
@@ -89,36 +84,23 @@ class ArmDynamics:
 
         ``C @ qd`` is the Coriolis and centrifugal effort; ``qd`` in [rad/s, rad/s, m/s].
         """
-        return pin.computeCoriolisMatrix(
-            self.model, self.data, self._q(q), as_vector(qd, NV, "qd")
-        ).copy()
+        return pin.computeCoriolisMatrix(self.model, self.data, *_checked(q=q, qd=qd)).copy()
 
     def gravity(self, q: npt.ArrayLike) -> np.ndarray:
         """Generalised gravity G(q) [N·m, N·m, N], shape (3,)."""
-        return pin.computeGeneralizedGravity(self.model, self.data, self._q(q)).copy()
+        return pin.computeGeneralizedGravity(self.model, self.data, as_vector(q, NV, "q")).copy()
 
-    def external_forces(
-        self, q: npt.ArrayLike, f_world_ee: npt.ArrayLike | None
-    ) -> list[pin.Force]:
-        """A world-frame force [N] at the ``ee`` point (or None) as ``rnea``'s and ``aba``'s fext.
-
-        That is one ``pinocchio.Force`` per joint, universe included, in the joint's frame.
-        """
-        q = self._q(q)
-        fext = [pin.Force.Zero() for _ in range(self.model.njoints)]
+    def _fext(self, q: np.ndarray, f_world_ee: npt.ArrayLike | None) -> tuple:
+        """``rnea``'s and ``aba``'s fext (none if None) for a world-frame tip force [N]."""
         if f_world_ee is None:
-            return fext
+            return ()
         f_world = as_vector(f_world_ee, 3, "f_world_ee")
         pin.forwardKinematics(self.model, self.data, q)
         R_world_ee = self.data.oMi[self._ee_joint].rotation @ self._joint_M_ee.rotation
-        # A pure force at the ee point is a wrench with no moment there; moving it to the joint
-        # origin adds the moment arm, which is what SE3.act does for forces.
+        fext = [pin.Force.Zero() for _ in range(self.model.njoints)]
+        # A pure force at the ee point, moved to the joint origin, gains its moment arm there.
         fext[self._ee_joint] = self._joint_M_ee.act(pin.Force(R_world_ee.T @ f_world, np.zeros(3)))
-        return fext
-
-    def _fext(self, q: np.ndarray, f_world_ee: npt.ArrayLike | None) -> tuple:
-        # Without a force, rnea and aba run without fext (and without the kinematics it needs).
-        return () if f_world_ee is None else (self.external_forces(q, f_world_ee),)
+        return (fext,)
 
     def inverse_dynamics(
         self,
@@ -128,9 +110,7 @@ class ArmDynamics:
         f_world_ee: npt.ArrayLike | None = None,
     ) -> np.ndarray:
         """Efforts τ = Hq̈ + Cq̇ + G − J_Lᵀ F_e by RNEA, with an optional tip force [N]."""
-        q = self._q(q)
-        qd = as_vector(qd, NV, "qd")
-        qdd = as_vector(qdd, NV, "qdd")
+        q, qd, qdd = _checked(q=q, qd=qd, qdd=qdd)
         return pin.rnea(self.model, self.data, q, qd, qdd, *self._fext(q, f_world_ee)).copy()
 
     def forward_dynamics(
@@ -141,26 +121,23 @@ class ArmDynamics:
         f_world_ee: npt.ArrayLike | None = None,
     ) -> np.ndarray:
         """Accelerations q̈ under efforts τ by ABA, with an optional tip force [N]."""
-        q = self._q(q)
-        qd = as_vector(qd, NV, "qd")
-        tau = as_vector(tau, NV, "tau")
+        q, qd, tau = _checked(q=q, qd=qd, tau=tau)
         return pin.aba(self.model, self.data, q, qd, tau, *self._fext(q, f_world_ee)).copy()
 
     def ee_position(self, q: npt.ArrayLike) -> np.ndarray:
         """Position of the end effector in the world, ``p_world_ee`` [m], shape (3,)."""
-        pin.framesForwardKinematics(self.model, self.data, self._q(q))
+        pin.framesForwardKinematics(self.model, self.data, as_vector(q, NV, "q"))
         return self.data.oMf[self.arm.ee_frame_id].translation.copy()
 
     def ee_jacobian(self, q: npt.ArrayLike) -> np.ndarray:
-        """Linear Jacobian of the end-effector point in world axes, J_L(q), shape (3, 3).
-
-        LOCAL_WORLD_ALIGNED is the frame whose origin is the ee point and whose axes are the
-        world's: its linear rows map q̇ to the world velocity of that point, which is what the
-        report's :math:`J_L^{World}` is (WORLD would give the velocity of the point at the
-        world origin).
-        """
+        """Linear Jacobian of the end-effector point in world axes, J_L(q), shape (3, 3)."""
+        # LOCAL_WORLD_ALIGNED: the velocity of the ee point itself (WORLD's is the world origin's).
         J = pin.computeFrameJacobian(
-            self.model, self.data, self._q(q), self.arm.ee_frame_id, pin.LOCAL_WORLD_ALIGNED
+            self.model,
+            self.data,
+            as_vector(q, NV, "q"),
+            self.arm.ee_frame_id,
+            pin.LOCAL_WORLD_ALIGNED,
         )
         return J[:3, :].copy()
 
@@ -171,25 +148,18 @@ class ArmDynamics:
         qdd: npt.ArrayLike,
         f_world_ee: npt.ArrayLike | None = None,
     ) -> dict[str, JointWrench]:
-        """Reaction wrench in each joint (``theta1``, ``theta2``, ``d3``) for a motion.
-
-        ``data.f[i]`` after RNEA is the spatial force that body ``parent(i)`` exerts on body
-        ``i`` through joint ``i``: the inertial forces and weight of everything beyond the joint
-        minus the external forces there. It is exactly the joint's reaction, in the joint's frame,
-        so no separate supported-force computation is needed.
-        """
+        """Reaction wrench in each joint (``theta1``, ``theta2``, ``d3``) for a motion."""
         self.inverse_dynamics(q, qd, qdd, f_world_ee)
-        # Joint 0 is the universe.
+        # After RNEA, data.f[i] is the force that body parent(i) exerts on body i (0: the universe).
         joints = zip(list(self.model.names)[1:], list(self.data.f)[1:], strict=True)
         return {name: JointWrench(f.linear.copy(), f.angular.copy()) for name, f in joints}
 
 
 def check_consistent(arm: ArmModel, params: ArmParameters, payload: bool = True) -> None:
-    """Refuse a URDF whose kinematics or payload differ from the ``[arm]`` parameters.
+    """Refuse a URDF whose kinematics or payload (unless ``payload=False``) differ from ``params``.
 
-    The plan's inverse kinematics uses the parameters; a URDF that disagrees with them would
-    be driven along another path than the one planned. ``payload=False`` skips the payload
-    (identification estimates it).
+    The plan's inverse kinematics uses the parameters: a URDF that disagrees would be driven along
+    another path than the one planned.
 
     Raises:
         ModelError: The tip positions or the payload differ.

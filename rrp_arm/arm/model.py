@@ -1,7 +1,6 @@
 """Load the arm's URDF into Pinocchio and make payload variants of it.
 
-The URDF is the single description of the arm for Pinocchio: nothing here knows a length or a
-mass. Only gravity, which a URDF does not carry, comes from the caller.
+Nothing here knows a length or a mass; only gravity, which a URDF does not carry, is given.
 """
 
 from __future__ import annotations
@@ -51,6 +50,7 @@ class ArmModel:
 
 
 def _validate(model: pin.Model, source: str) -> None:
+    """Refuse a model that is not this arm: its joints, frames and inertias."""
     names = tuple(model.names)[1:]
     if model.nq != 3 or model.nv != 3 or names != JOINT_NAMES:
         got = ", ".join(names) or "none"
@@ -78,6 +78,7 @@ def _validate(model: pin.Model, source: str) -> None:
 
 
 def _read_urdf(path: Path) -> str:
+    """The text of a URDF file, refused unless it is an XML document rooted at ``<robot>``."""
     try:
         xml = read_input_text(path)
     except UnicodeDecodeError:
@@ -98,10 +99,8 @@ def _read_urdf(path: Path) -> str:
 
 
 def _parse(source: str, build, *args):
-    """Call a Pinocchio URDF builder, its errors as a ModelError.
-
-    File descriptor 2 is silenced meanwhile: the C++ parser prints what it also raises.
-    """
+    """Call a Pinocchio URDF builder, its errors as a ModelError."""
+    # Silence file descriptor 2 meanwhile: the C++ parser prints what it also raises.
     sys.stderr.flush()
     saved = os.dup(2)
     try:
@@ -109,22 +108,17 @@ def _parse(source: str, build, *args):
             os.dup2(devnull.fileno(), 2)
             return build(*args)
     except (ValueError, RuntimeError) as exc:
-        raise ModelError(source, f"not a valid URDF: {_reason(str(exc))}") from None
+        # Pinocchio's and coal's messages say where they were thrown, then "message:" the reason.
+        where = ("From file:", "in function:", "at line:")
+        lines = [line.strip() for line in str(exc).splitlines() if line.strip()]
+        kept = [
+            line.removeprefix("message:").strip() for line in lines if not line.startswith(where)
+        ]
+        reason = " ".join(kept) or "rejected by the parser"
+        raise ModelError(source, f"not a valid URDF: {reason}") from None
     finally:
         os.dup2(saved, 2)
         os.close(saved)
-
-
-def _reason(message: str) -> str:
-    """The reason in a C++ exception's text, on one line.
-
-    Pinocchio's and coal's messages start with where they were thrown ("From file:",
-    "in function:", "at line:") and give the reason after ``message:``; keep the reason.
-    """
-    lines = [line.strip() for line in message.strip().splitlines() if line.strip()]
-    where = ("From file:", "in function:", "at line:")
-    kept = [line.removeprefix("message:").strip() for line in lines if not line.startswith(where)]
-    return " ".join(kept) or "rejected by the parser"
 
 
 def load_arm(
@@ -167,47 +161,41 @@ def load_arm(
 def with_payload(arm: ArmModel, M: float) -> ArmModel:
     """A copy of the arm carrying a point-mass payload of ``M`` [kg] instead (``arm`` is kept).
 
-    The payload's inertia is swapped on joint ``d3``'s body by spatial-inertia arithmetic
-    (subtract the old point mass, add the new one at the same place), so no file is edited.
+    The point mass is swapped on joint ``d3``'s body by spatial-inertia arithmetic, not in a file.
 
     Raises:
         ParameterError: ``M`` is negative or not finite.
     """
     M = as_real("M", M, "a payload mass >= 0 [kg]", ge=0.0)
+    return _payload_variant(arm, M, f"{arm.source} (payload {M!r} kg)")
+
+
+def unit_payload(arm: ArmModel) -> ArmModel:
+    """A copy of the arm with every body massless but a 1 kg payload at the tip.
+
+    The dynamics are linear in the payload mass, so this model's efforts are the payload's
+    regressor column. Only inverse dynamics make sense on it (its mass matrix is singular).
+    """
+    return _payload_variant(arm, 1.0, f"{arm.source} (1 kg payload alone)", alone=True)
+
+
+def _payload_variant(arm: ArmModel, mass: float, source: str, alone: bool = False) -> ArmModel:
+    """A copy of the arm with a tip point mass of ``mass`` [kg], the only mass if ``alone``."""
     model = arm.model.copy()
     frame_id = model.getFrameId(PAYLOAD_JOINT)
     frame = model.frames[frame_id]
     joint_id = frame.parentJoint
-    old_local = frame.inertia
-    new_local = pin.Inertia(float(M), old_local.lever.copy(), np.zeros((3, 3)))
+    payload = pin.Inertia(mass, frame.inertia.lever.copy(), np.zeros((3, 3)))
     # Frame inertias are expressed in the frame; the joint's inertia in the joint frame.
-    model.inertias[joint_id] = (
-        model.inertias[joint_id] - frame.placement.act(old_local) + frame.placement.act(new_local)
-    )
-    return _variant(arm, model, frame_id, new_local, f"{arm.source} (payload {float(M)!r} kg)")
-
-
-def unit_payload(arm: ArmModel) -> ArmModel:
-    """The arm's kinematics with every body massless but a 1 kg payload at the tip.
-
-    The dynamics are linear in the payload mass M, so this model's efforts (RNEA, gravity, ...)
-    are the payload's regressor column: the arm with payload M is the payload-free arm plus M
-    times this one. Only inverse dynamics make sense on it (its mass matrix is singular).
-    ``arm`` is not modified.
-    """
-    model = arm.model.copy()
-    frame_id = model.getFrameId(PAYLOAD_JOINT)
-    frame = model.frames[frame_id]
-    for joint_id in range(1, model.njoints):
-        model.inertias[joint_id] = pin.Inertia.Zero()
-    unit = pin.Inertia(1.0, frame.inertia.lever.copy(), np.zeros((3, 3)))
-    model.inertias[frame.parentJoint] = frame.placement.act(unit)
-    return _variant(arm, model, frame_id, unit, f"{arm.source} (1 kg payload alone)")
-
-
-def _variant(
-    arm: ArmModel, model: pin.Model, frame_id: int, payload: pin.Inertia, source: str
-) -> ArmModel:
-    """The arm on an edited model copy, its payload frame carrying ``payload``."""
+    if alone:
+        for body in range(1, model.njoints):
+            model.inertias[body] = pin.Inertia.Zero()
+        model.inertias[joint_id] = frame.placement.act(payload)
+    else:
+        model.inertias[joint_id] = (
+            model.inertias[joint_id]
+            - frame.placement.act(frame.inertia)
+            + frame.placement.act(payload)
+        )
     model.frames[frame_id].inertia = payload
-    return replace(arm, model=model, payload_mass=float(payload.mass), source=source)
+    return replace(arm, model=model, payload_mass=mass, source=source)

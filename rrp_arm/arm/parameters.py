@@ -1,7 +1,6 @@
-"""The one parameter set of the arm: every physical number comes from here.
+"""The one parameter set of the arm, where every physical number comes from, and its joint limits.
 
-The defaults are those of the report (section 2), plus ``l4``, which the report does not give: we
-assume the end effector sits ``l4 = 0.10 m`` beyond joint 3's slider along its axis.
+The defaults are the report's (section 2), plus an assumed ``l4 = 0.10 m`` the report does not give.
 """
 
 from __future__ import annotations
@@ -35,26 +34,9 @@ Q_UPPER: np.ndarray = np.array([math.pi, math.pi / 2, 0.5])
 for _limits in (Q_LOWER, Q_UPPER):
     _limits.setflags(write=False)
 
-# The URDF spec requires effort and velocity limits on actuated joints. The arm has no actuator
-# model, so these are generous bounds that no scenario approaches, not design values.
-EFFORT_LIMIT: tuple[float, float, float] = (1000.0, 1000.0, 1000.0)
-"""Declared effort limits [N·m, N·m, N] (not modelled)."""
-
-VELOCITY_LIMIT: tuple[float, float, float] = (100.0, 100.0, 100.0)
-"""Declared velocity limits [rad/s, rad/s, m/s] (not modelled)."""
-
 
 def rod_mass(length: float, d: float, rho: float) -> float:
-    r"""Mass of a solid round rod.
-
-    Args:
-        length: Rod length [m].
-        d: Rod diameter [m].
-        rho: Density [kg/m³].
-
-    Returns:
-        :math:`\rho \, \mathrm{length} \, \pi d^2 / 4` [kg].
-    """
+    """Mass [kg] of a solid round rod of ``length`` [m], diameter ``d`` [m], density ``rho``."""
     return rho * length * math.pi * (d * d) / 4.0  # d * d: inf on overflow, not an exception
 
 
@@ -79,12 +61,10 @@ def _raising_parameter_errors(cls: type[_T]) -> type[_T]:
 @_raising_parameter_errors
 @dataclass(frozen=True, config=ConfigDict(extra="forbid", allow_inf_nan=False))
 class ArmParameters:
-    """Geometry, materials and payload of the RRP arm.
+    """Geometry, materials and payload of the RRP arm: the ``[arm]`` table of a configuration.
 
-    Each field is declared once, below, with its meaning, unit and bounds: the ``[arm]`` table of
-    a configuration validates into this class, and its errors and documentation read those
-    declarations. Lengths and the diameter in [m], the rods' density in [kg/m³] (steel), the
-    point-mass payload held at the tip in [kg], gravity, along −z of the world, in [m/s²].
+    Each field is declared once, below, with its meaning, unit and bounds, which the errors and
+    the documentation read.
 
     Raises:
         ParameterError: A value is not a finite real number, a length, diameter or density is not
@@ -127,8 +107,7 @@ class ArmParameters:
 
     def __post_init__(self) -> None:
         """Check what no single field's bounds say: the rods' masses and the weight's moment."""
-        # Each rod's mass and inertia m·length²/12 must be normal, finite floats: an overflow
-        # makes the dynamics NaN, an underflow to zero makes H singular (a massless arm).
+        # An overflow makes the dynamics NaN, an underflow to zero makes H singular.
         for name, mass in (("l1", self.m1), ("l2", self.m2), ("l", self.m3)):
             length = getattr(self, name)
             inertia = mass * (length * length) / 12.0

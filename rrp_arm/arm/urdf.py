@@ -1,18 +1,7 @@
-"""Render the arm's URDF from a parameter set.
+"""Render the arm's URDF from a parameter set; its frames are tabled in docs/model.md.
 
-The URDF is the only way the geometry and the inertias reach Pinocchio (and any other URDF tool),
-so the numbers are written with ``repr``: the shortest decimal that parses back to the same double,
-which keeps the URDF-loaded model bit-compatible with the closed form computed from the parameters.
-
-Frames (each link's frame is its parent joint's frame, as URDF defines it):
-
-- ``link1``: joint ``theta1`` at the base origin, axis +z; rod along +z, centre at ``l1/2``.
-- ``link2``: joint ``theta2`` at ``(0, 0, l1)`` in ``link1``, axis ``(0, -1, 0)``; rod along +x,
-  centre at ``l2/2``.
-- ``link3``: prismatic joint ``d3`` at ``(l2, 0, 0)`` in ``link2``, axis +z; the rod of links 3+4
-  along +z with its centre at ``l4 - l/2``.
-- ``payload``: a point mass ``M`` at ``(0, 0, l4)`` in ``link3`` (fixed joint).
-- ``ee``: a massless frame at the same point (fixed joint).
+Numbers are written with ``repr``, the shortest decimal that parses back to the same double, so
+that the model loaded from the URDF is bit-compatible with the closed form of the parameters.
 """
 
 from __future__ import annotations
@@ -20,19 +9,17 @@ from __future__ import annotations
 import math
 import xml.etree.ElementTree as ET
 
-from rrp_arm.arm.parameters import (
-    EFFORT_LIMIT,
-    JOINT_NAMES,
-    Q_LOWER,
-    Q_UPPER,
-    VELOCITY_LIMIT,
-    ArmParameters,
-)
+from rrp_arm.arm.parameters import JOINT_NAMES, Q_LOWER, Q_UPPER, ArmParameters
 
 ROBOT_NAME = "rrp_arm"
 BASE_LINK = "base_link"
 EE_FRAME = "ee"
 PAYLOAD_LINK = "payload"
+
+# The URDF spec requires effort [N·m, N·m, N] and velocity [rad/s, rad/s, m/s] limits on actuated
+# joints. The arm has no actuator model: these are generous bounds that no scenario approaches.
+EFFORT_LIMIT = (1000.0, 1000.0, 1000.0)
+VELOCITY_LIMIT = (100.0, 100.0, 100.0)
 
 # Display colours (RGBA); the viewer and the browser tests look for these.
 COLORS: dict[str, tuple[float, float, float, float]] = {
@@ -53,11 +40,7 @@ def _xyz(*v: float) -> str:
 
 
 def payload_display_radius(params: ArmParameters) -> float:
-    r"""Radius of the sphere that displays the payload [m].
-
-    The payload is a point mass in the dynamics; for display only, it is drawn as a sphere of the
-    rods' material holding the same mass: :math:`(3M / (4 \pi \rho))^{1/3}` (0 for M = 0).
-    """
+    """Radius [m] of the sphere of the rods' material and mass M that displays the point mass."""
     return (3.0 * params.M / (4.0 * math.pi * params.rho)) ** (1.0 / 3.0)
 
 
