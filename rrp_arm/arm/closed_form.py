@@ -1,14 +1,8 @@
-r"""The report's closed-form dynamics (section 1b), typeset from the report in numpy.
+"""The report's closed-form dynamics (section 1b) in numpy, which the checker holds Pinocchio to.
 
-These functions know nothing of Pinocchio: they are the hand derivation the checker holds
-Pinocchio against. Notation follows the report: ``c2 = cos θ2``, ``s2 = sin θ2``, the tip at
-``d3 + l4`` along joint 3's axis, the centre of the rod of links 3+4 at ``d3 + l4 − l/2``.
-
-The ``*_entries`` functions take the cosines, sines and ``d3`` [m] and any ``p`` with the named
-attributes (an :class:`ArmParameters`, or sympy symbols for the symbolic tests), and return nested
-lists of plain arithmetic. The others take ``q = (θ1 [rad], θ2 [rad], d3 [m])`` and return arrays.
-
-.. math:: H(q)\ddot q + C(q, \dot q)\dot q + G(q) = \tau + J_L^{World}(q)^T F_e
+The ``*_entries`` functions take cosines, sines and ``d3`` [m] and any ``p`` with the named
+attributes (an :class:`ArmParameters`, or sympy symbols) and return nested lists of plain
+arithmetic; the others take ``q = (θ1 [rad], θ2 [rad], d3 [m])`` and return arrays.
 """
 
 from __future__ import annotations
@@ -74,7 +68,7 @@ def mass_matrix(p: ArmParameters, q: npt.ArrayLike) -> np.ndarray:
 
 
 def mass_matrix_partials(p: ArmParameters, c2, s2, d3) -> tuple:
-    """The non-zero partials of H as the report gives them: (∂H11/∂θ2, ∂H11/∂d3, ∂H22/∂d3)."""
+    """The non-zero partials of H: (∂H11/∂θ2, ∂H11/∂d3, ∂H22/∂d3)."""
     r = d3 + p.l4
     rc = r - p.l / 2
     dH11_dq2 = (

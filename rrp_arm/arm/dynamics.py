@@ -1,8 +1,7 @@
-r"""Rigid-body dynamics of the arm with Pinocchio.
+"""Rigid-body dynamics of the arm with Pinocchio: H q̈ + C q̇ + G = τ + J_Lᵀ F_e.
 
-``q = (θ1 [rad], θ2 [rad], d3 [m])``, efforts ``τ = (τ1 [N·m], τ2 [N·m], f3 [N])``; a tip force
-``f_world_ee`` [N] in world axes acts at the ``ee`` point: :math:`H\ddot q + C\dot q + G = \tau +
-J_L^T F_e`.
+``q = (θ1 [rad], θ2 [rad], d3 [m])``, ``τ = (τ1 [N·m], τ2 [N·m], f3 [N])``; a tip force
+``f_world_ee`` [N] is in world axes, at the ``ee`` point.
 """
 
 from __future__ import annotations
@@ -30,10 +29,7 @@ def _checked(**vectors: npt.ArrayLike) -> list[np.ndarray]:
 
 
 class JointWrench(NamedTuple):
-    """Spatial force a joint transmits from the parent body to the child body.
-
-    ``force`` [N] and ``torque`` [N·m], (3,) each, in the child's joint frame, about its origin.
-    """
+    """Force [N] and torque [N·m] a parent body exerts on its child, in the child's joint frame."""
 
     force: np.ndarray
     torque: np.ndarray
@@ -80,10 +76,7 @@ class ArmDynamics:
         return Hdot
 
     def coriolis_matrix(self, q: npt.ArrayLike, qd: npt.ArrayLike) -> np.ndarray:
-        """Pinocchio's C(q, q̇), for which Ḣ − 2C is skew-symmetric, shape (3, 3).
-
-        ``C @ qd`` is the Coriolis and centrifugal effort; ``qd`` in [rad/s, rad/s, m/s].
-        """
+        """Pinocchio's C(q, q̇), for which Ḣ − 2C is skew-symmetric; C q̇ is the Coriolis effort."""
         return pin.computeCoriolisMatrix(self.model, self.data, *_checked(q=q, qd=qd)).copy()
 
     def gravity(self, q: npt.ArrayLike) -> np.ndarray:

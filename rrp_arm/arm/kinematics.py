@@ -1,13 +1,8 @@
 """Closed-form inverse kinematics and its refusals (singular points, joint limits).
 
-In the vertical plane of the arm, with ``a`` the horizontal reach of the tip from the base axis and
-``h = z − l1`` its height above joint 2, the tip is link 2 (``l2``) followed at a right angle by
-the slider (``r = d3 + l4``), turned by θ2::
-
-    (a, h) = R(θ2) · (l2, r),   so   a² + h² = l2² + r².
-
-The branch is the report's: the tip in front of link 2 (``a > 0``, θ1 = atan2(y, x)) and the
-slider pointing out (``r > 0``). Everything works on arrays of points, shape (..., 3).
+In the arm's vertical plane the tip is link 2 then, at a right angle, the slider ``r = d3 + l4``,
+turned by θ2: ``a² + h² = l2² + r²`` for the tip's reach ``a`` from the base axis and height
+``h = z − l1``. The branch is the report's (``a > 0``, ``r > 0``); points are arrays (..., 3).
 """
 
 from __future__ import annotations
@@ -22,14 +17,9 @@ from rrp_arm.exceptions import ReachError
 
 UNITS = ("rad", "rad", "m")
 FAR_AWAY = 1e6  # [m]: a point this far from joint 2 is refused before its squares are taken
+SINGULAR_TOL = 1e-9  # [m]: a point this close to where J is singular (base axis, r = 0) is refused
 
-# Closer than this to a singular set (the base axis, r = 0) a point is refused: J is singular
-# there and q̇ = J⁻¹ṗ is not defined.
-SINGULAR_TOL = 1e-9  # [m]
-
-# Round-off allowance at the joint limits: a point computed from q on a limit comes back a few
-# ulps outside it, and is still the limit.
-LIMIT_TOL = 1e-12  # [rad] or [m]
+LIMIT_TOL = 1e-12  # [rad] or [m]: q computed back from a point on a limit may be ulps outside it
 
 
 def format_point(p: npt.ArrayLike) -> str:
@@ -52,10 +42,7 @@ def inverse_kinematics_unchecked(p: ArmParameters, p_world_ee: npt.ArrayLike) ->
 
 
 def limit_violation(q: npt.ArrayLike) -> str | None:
-    """The first joint limit ``q`` (3,) violates, or None.
-
-    For example ``"d3 = 0.52 m is above its upper limit 0.5 m"``.
-    """
+    """The first joint limit ``q`` (3,) violates, as ``"d3 = 0.52 m is above ..."``, or None."""
     q = np.asarray(q, dtype=float)
     for i, (name, unit) in enumerate(zip(JOINT_NAMES, UNITS, strict=True)):
         if q[i] < Q_LOWER[i] - LIMIT_TOL:

@@ -63,13 +63,11 @@ def _raising_parameter_errors(cls: type[_T]) -> type[_T]:
 class ArmParameters:
     """Geometry, materials and payload of the RRP arm: the ``[arm]`` table of a configuration.
 
-    Each field is declared once, below, with its meaning, unit and bounds, which the errors and
-    the documentation read.
+    Each field below declares its meaning, unit and bounds, which the errors and docs read.
 
     Raises:
-        ParameterError: A value is not a finite real number, a length, diameter or density is not
-            positive, ``M`` or ``g`` is negative, ``l4`` lies outside ``[0, l]``, or a rod's mass
-            or inertia, or the weight's moment on the arm, is not a normal finite float.
+        ParameterError: A value is not a finite real number or is out of its bounds (``l4`` in
+            ``[0, l]``), or a rod's mass or inertia, or the weight's moment, is not a normal float.
     """
 
     l1: Number = key(

@@ -1,5 +1,1 @@
-"""Checks of the model: Pinocchio against the report's closed form, rigid-body identities.
-
-- ``checker``: ``rrp-arm check``, the comparison at random and edge states;
-- ``identities``: generic identities (energy balance, skew-symmetry, ABA ∘ RNEA) on any model.
-"""
+"""Checks of the model: Pinocchio against the report's closed form, and rigid-body identities."""

@@ -1,18 +1,8 @@
-"""Hold Pinocchio (from the URDF) against the report's closed form (from the parameters).
+"""``rrp-arm check``: Pinocchio (from the URDF) against the closed form (from the parameters).
 
-At seeded random states inside the joint limits, plus edge states, compare:
-
-- ``H``: CRBA against the boxed H(q);
-- ``C_qd``: Pinocchio's C(q, q̇)q̇ against the Christoffel form's. C itself is not unique (any C
-  with the same C·q̇ and a skew-symmetric Ḣ − 2C is valid), so the matrices are compared only
-  for information, and Ḣ − 2C is checked to be skew-symmetric for both;
-- ``G``: generalised gravity;
-- ``tau``: RNEA with a world-frame tip force against Hq̈ + Cq̇ + G − J_Lᵀ F_e;
-- ``qdd``: ABA with that force against a linear solve of the closed form;
-- ``J``: the ee Jacobian (LOCAL_WORLD_ALIGNED, linear rows) against :math:`J_L^{World}`.
-
-Errors per state are norm-wise: ``abs = ‖x_pin − x_cf‖`` (2-norm, Frobenius for matrices) and
-``rel = abs / ‖x_cf‖`` (0 when both are exactly zero, as C·q̇ is at rest).
+At seeded random states and edge states, each quantity's error is ``abs = ‖x_pin − x_cf‖`` (2-norm,
+Frobenius for matrices) and ``rel = abs / ‖x_cf‖`` (0 when both are zero); docs/model.md says why C
+is compared through C q̇.
 """
 
 from __future__ import annotations
@@ -20,7 +10,7 @@ from __future__ import annotations
 import itertools
 import math
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
@@ -35,7 +25,7 @@ from rrp_arm.exceptions import ParameterError
 DEFAULT_SAMPLES = 1000
 DEFAULT_SEED = 0
 DEFAULT_RTOL = 1e-10
-MAX_SAMPLES = 1_000_000  # most random states one check compares (about a minute and 1 GB)
+MAX_SAMPLES = 1_000_000  # most random states one check compares (all are held in memory)
 
 CHECK_NAMES: tuple[str, ...] = ("H", "C_qd", "G", "tau", "qdd", "J")
 """The compared quantities, in the order of the table and of the JSON."""
@@ -62,11 +52,7 @@ F_RANGE = 20.0
 
 
 class States(NamedTuple):
-    """A batch of states to compare at, each field of shape (n, 3).
-
-    ``tau`` (RNEA) is compared at the motion ``qdd``, ``qdd`` (ABA) at the efforts ``tau``;
-    ``f_world_ee`` are tip forces in world axes [N].
-    """
+    """States, (n, 3) each: RNEA is compared at ``qdd``, ABA at ``tau``, with tip forces [N]."""
 
     q: np.ndarray
     qd: np.ndarray
@@ -76,12 +62,10 @@ class States(NamedTuple):
 
 
 def sample_states(samples: int, seed: int) -> States:
-    """Seeded random states inside the joint limits, followed by the edge states.
+    """``samples`` seeded random states inside the joint limits, then 12 edge states.
 
-    The edge states put θ2 at −π/2, 0 and π/2 and d3 at both limits, each at rest and moving
-    (12 states), with θ1 at its limits on alternate states.
-
-    Returns ``samples + 12`` states; ``seed`` seeds ``numpy.random.default_rng``.
+    The edge states put θ2 at −π/2, 0 and π/2 and d3 at both limits, each at rest and moving,
+    with θ1 at its limits on alternate states.
     """
     rng = np.random.default_rng(seed)
     q = rng.uniform(Q_LOWER, Q_UPPER, size=(samples, 3))
@@ -155,7 +139,7 @@ class CheckReport:
     checks: tuple[CheckResult, ...]
     skew: tuple[CheckResult, ...]
     max_coriolis_matrix_diff: float
-    source: str = field(default="<rendered>")
+    source: str = "<rendered>"
 
     @property
     def passed(self) -> bool:
@@ -163,11 +147,7 @@ class CheckReport:
         return all(c.passed for c in (*self.checks, *self.skew))
 
     def to_document(self) -> dict:
-        """Plain data, as ``check.json`` holds it (strict: no NaN, None instead).
-
-        Keys: samples, seed, edge_states, source, checks (H, C_qd, G, tau, qdd, J), skew (the
-        two skew-symmetry rows, which ``passed`` includes), passed.
-        """
+        """Plain data, as ``check.json`` holds it (strict: no NaN, None instead)."""
         return {
             "samples": self.samples,
             "seed": self.seed,
@@ -209,19 +189,11 @@ def _norms(x: np.ndarray) -> np.ndarray:
     return np.sqrt(np.sum(x**2, axis=tuple(range(1, x.ndim))))
 
 
-def _relative(diff: np.ndarray, ref: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _worst(name: str, diff: np.ndarray, ref: np.ndarray, tol: float) -> CheckResult:
+    """The largest of the norms ``diff`` (n,), and of their ratios to the norms ``ref`` (n,)."""
     with np.errstate(divide="ignore", invalid="ignore"):
-        return diff, np.where(ref > 0, diff / ref, np.where(diff == 0, 0.0, np.inf))
-
-
-def _norm_errors(pin_values: np.ndarray, cf_values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    return _relative(_norms(pin_values - cf_values), _norms(cf_values))
-
-
-def _skew_residuals(Hdot: np.ndarray, C: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """‖S + Sᵀ‖ for S = Ḣ − 2C, absolute and relative to ‖Ḣ‖ + 2‖C‖."""
-    S = Hdot - 2.0 * C
-    return _relative(_norms(S + np.swapaxes(S, 1, 2)), _norms(Hdot) + 2.0 * _norms(C))
+        rel = np.where(ref > 0, diff / ref, np.where(diff == 0, 0.0, np.inf))
+    return CheckResult(name, float(diff.max()), float(rel.max()), tol)
 
 
 def run_check(
@@ -276,21 +248,23 @@ def run_check(
     pin_arr = {name: np.array([row[name][0] for row in rows]) for name in rows[0]}
     cf_arr = {name: np.array([row[name][1] for row in rows]) for name in rows[0]}
 
-    def worst(name: str, errors: tuple[np.ndarray, np.ndarray]) -> CheckResult:
-        return CheckResult(name, float(errors[0].max()), float(errors[1].max()), rtol)
-
-    checks = [worst(name, _norm_errors(pin_arr[name], cf_arr[name])) for name in CHECK_NAMES]
-    skew = [
-        worst(name, _skew_residuals(arrays["Hdot"], arrays["C"]))
-        for name, arrays in zip(SKEW_NAMES, (cf_arr, pin_arr), strict=True)
+    checks = [
+        _worst(name, _norms(pin_arr[name] - cf_arr[name]), _norms(cf_arr[name]), rtol)
+        for name in CHECK_NAMES
     ]
-    c_diff, _ = _norm_errors(pin_arr["C"], cf_arr["C"])
+    skew = []
+    for name, arrays in zip(SKEW_NAMES, (cf_arr, pin_arr), strict=True):
+        # ‖S + Sᵀ‖ for S = Ḣ − 2C, relative to ‖Ḣ‖ + 2‖C‖.
+        Hdot, C = arrays["Hdot"], arrays["C"]
+        S = Hdot - 2.0 * C
+        residual = _norms(S + np.swapaxes(S, 1, 2))
+        skew.append(_worst(name, residual, _norms(Hdot) + 2.0 * _norms(C), rtol))
     return CheckReport(
         samples=samples,
         seed=seed,
         n_states=len(rows),
         checks=tuple(checks),
         skew=tuple(skew),
-        max_coriolis_matrix_diff=float(c_diff.max()),
+        max_coriolis_matrix_diff=float(_norms(pin_arr["C"] - cf_arr["C"]).max()),
         source=arm.source,
     )

@@ -1,14 +1,7 @@
-"""Identities that any rigid-body model must satisfy, checked with Pinocchio on any model.
+"""Identities that any rigid-body model satisfies, checked with Pinocchio on any model.
 
-They hold whatever the robot, so a failure means a broken model (or a broken algorithm), not a
-wrong hand derivation:
-
-- H(q) is symmetric positive definite;
-- ABA inverts RNEA: ``aba(q, v, rnea(q, v, a)) = a``;
-- ``nonLinearEffects(q, v) = rnea(q, v, 0)``;
-- Ḣ − 2C is skew-symmetric, with Ḣ by central differences along q̇;
-- energy balance without external forces: dE/dt = q̇ᵀτ, with dE/dt by central differences in
-  time along the motion that ABA gives for τ.
+They hold whatever the robot, so a failure means a broken model or algorithm, not a wrong hand
+derivation. Ḣ and dE/dt are central differences, along q̇ and along the motion ABA gives for τ.
 """
 
 from __future__ import annotations
@@ -22,6 +15,8 @@ from rrp_arm._validation import as_count
 
 EXACT_RTOL = 1e-10  # relative tolerance of the identities computed without finite differences
 FD_RTOL = 1e-6  # relative tolerance of the two identities that use central differences
+_TOLERANCES = dict.fromkeys(("symmetry", "aba_inverts_rnea", "nle_equals_rnea"), EXACT_RTOL)
+_TOLERANCES |= dict.fromkeys(("skew", "energy_balance"), FD_RTOL)
 
 # Steps of the central differences: truncation error ~ step², round-off ~ 1e-16 / step.
 HDOT_STEP = 1e-5  # [s]
@@ -54,11 +49,9 @@ class IdentityReport:
 
     def failures(self) -> list[str]:
         """The identities that do not hold, one line each (empty if all hold)."""
-        tolerances = dict.fromkeys(("symmetry", "aba_inverts_rnea", "nle_equals_rnea"), EXACT_RTOL)
-        tolerances |= dict.fromkeys(("skew", "energy_balance"), FD_RTOL)
         out = [
             f"{name}: {getattr(self, name):.3e} > {tol:.0e}"
-            for name, tol in tolerances.items()
+            for name, tol in _TOLERANCES.items()
             if not getattr(self, name) <= tol  # NaN fails
         ]
         if not self.min_eigenvalue > 0:
@@ -107,9 +100,7 @@ def check_identities(model: pin.Model, *, samples: int = 20, seed: int = 0) -> I
     as_count("samples", samples, 1)
     rng = np.random.default_rng(seed)
     data = model.createData()
-    worst = dict.fromkeys(
-        ("symmetry", "aba_inverts_rnea", "nle_equals_rnea", "skew", "energy_balance"), 0.0
-    )
+    worst = dict.fromkeys(_TOLERANCES, 0.0)
     min_eig = np.inf
     for _ in range(samples):
         q = _random_configuration(model, rng)
