@@ -9,6 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 import pinocchio as pin
 
 from rrp_arm._validation import as_count
@@ -74,11 +75,9 @@ def _random_configuration(model: pin.Model, rng: np.random.Generator) -> np.ndar
     return pin.integrate(model, pin.neutral(model), rng.uniform(-1.0, 1.0, model.nv))
 
 
-def _norm(x: np.ndarray) -> float:
-    return float(np.linalg.norm(x))
-
-
-def _ratio(num: float, den: float) -> float:
+def _relative(residual: npt.ArrayLike, reference: npt.ArrayLike) -> float:
+    """‖residual‖ / ‖reference‖, 0 when both are 0."""
+    num, den = float(np.linalg.norm(residual)), float(np.linalg.norm(reference))
     if den > 0:
         return num / den
     return 0.0 if num == 0 else float("inf")
@@ -127,11 +126,11 @@ def check_identities(model: pin.Model, *, samples: int = 20, seed: int = 0) -> I
         e_plus, e_minus = (_energy_along(model, data, q, v, qdd, t) for t in (k, -k))
         dE_dt_error = abs((e_plus - e_minus) / (2 * k) - float(v @ tau_any))
         residuals = {
-            "symmetry": _ratio(_norm(H - H.T), _norm(H)),
-            "aba_inverts_rnea": _ratio(_norm(a_back - a), _norm(a)),
-            "nle_equals_rnea": _ratio(_norm(nle - rnea0), _norm(rnea0)),
-            "skew": _ratio(_norm(S + S.T), _norm(Hdot) + 2 * _norm(C)),
-            "energy_balance": _ratio(dE_dt_error, _norm(v) * _norm(tau_any)),
+            "symmetry": _relative(H - H.T, H),
+            "aba_inverts_rnea": _relative(a_back - a, a),
+            "nle_equals_rnea": _relative(nle - rnea0, rnea0),
+            "skew": _relative(S + S.T, np.linalg.norm(Hdot) + 2 * np.linalg.norm(C)),
+            "energy_balance": _relative(dE_dt_error, np.linalg.norm(v) * np.linalg.norm(tau_any)),
         }
         worst = {name: max(worst[name], r) for name, r in residuals.items()}
     return IdentityReport(model_name=model.name, states=samples, min_eigenvalue=min_eig, **worst)
