@@ -86,10 +86,8 @@ def mass_matrix_derivative(p: ArmParameters, q: npt.ArrayLike, qd: npt.ArrayLike
     """Time derivative Ḣ = Σ_k ∂H/∂q_k q̇_k along a motion, shape (3, 3)."""
     qd = as_vector(qd, 3, "qd")
     dH11_dq2, dH11_dq3, dH22_dq3 = mass_matrix_partials(p, *_trig(q)[2:])
-    Hdot = np.zeros((3, 3))
-    Hdot[0, 0] = dH11_dq2 * qd[1] + dH11_dq3 * qd[2]
-    Hdot[1, 1] = dH22_dq3 * qd[2]
-    return Hdot
+    H11_dot = dH11_dq2 * qd[1] + dH11_dq3 * qd[2]
+    return np.array([[H11_dot, 0, 0], [0, dH22_dq3 * qd[2], 0], [0, 0, 0]], dtype=float)
 
 
 def coriolis_matrix_entries(p: ArmParameters, c2, s2, d3, qd) -> list[list]:

@@ -36,12 +36,9 @@ class JointWrench(NamedTuple):
 
 
 class ArmDynamics:
-    """Pinocchio's algorithms on the arm, with checked inputs and world-frame tip forces.
+    """Pinocchio's algorithms on a loaded arm, with checked inputs and world-frame tip forces.
 
     One instance owns one ``pinocchio.Data``: it is not thread-safe; make one per thread.
-
-    Args:
-        arm: The loaded arm (see :func:`rrp_arm.arm.model.load_arm`).
     """
 
     def __init__(self, arm: ArmModel) -> None:
