@@ -161,8 +161,6 @@ def load_arm(
 def with_payload(arm: ArmModel, M: float) -> ArmModel:
     """A copy of the arm carrying a point-mass payload of ``M`` [kg] instead (``arm`` is kept).
 
-    The point mass is swapped on joint ``d3``'s body by spatial-inertia arithmetic, not in a file.
-
     Raises:
         ParameterError: ``M`` is negative or not finite.
     """

@@ -63,8 +63,6 @@ def _raising_parameter_errors(cls: type[_T]) -> type[_T]:
 class ArmParameters:
     """Geometry, materials and payload of the RRP arm: the ``[arm]`` table of a configuration.
 
-    Each field below declares its meaning, unit and bounds, which the errors and docs read.
-
     Raises:
         ParameterError: A value is not a finite real number or is out of its bounds (``l4`` in
             ``[0, l]``), or a rod's mass or inertia, or the weight's moment, is not a normal float.
