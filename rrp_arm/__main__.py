@@ -1,9 +1,4 @@
-"""``python -m rrp_arm`` and the ``rrp-arm`` console script: the command line, Ctrl-C included.
-
-Loading the libraries (Pinocchio, SciPy) takes about half a second before the command line's
-signal handlers exist. A Ctrl-C then is only noted, not raised: raised inside an extension's
-import it would come out as that library's ImportError with Python's traceback.
-"""
+"""``python -m rrp_arm`` and the ``rrp-arm`` console script: the command line, Ctrl-C included."""
 
 import signal
 import sys
@@ -11,6 +6,8 @@ import sys
 
 def main() -> int:
     """Run ``rrp_arm.app.cli.main``; a Ctrl-C while it loads ends in one line, exit 130."""
+    # A Ctrl-C raised inside an extension's import would come out as that library's ImportError
+    # with a traceback: while the libraries load, it is only noted.
     received: list[int] = []
     previous = signal.signal(signal.SIGINT, lambda signum, frame: received.append(signum))
     try:

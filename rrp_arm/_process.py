@@ -1,11 +1,7 @@
 """Forked worker processes that die with their parent, and the signals that stop a run.
 
-Whole processes, each integrating its own share with single-threaded Pinocchio, never wait for
-one another until the end (Pinocchio's parallel calls synchronise their threads at every call).
-They are forked (nothing pickled on the way in), ask the kernel to kill them when their parent
-dies (even by SIGKILL), and are killed and reaped when the call that started them ends or
-fails. A worker's result, or its exception (its traceback in a note), comes back pickled, so an
-error reads the same whichever process raised it.
+A worker's result, or its exception (its traceback in a note), comes back pickled, so an error
+reads the same whichever process raised it.
 """
 
 from __future__ import annotations
@@ -26,7 +22,6 @@ from rrp_arm.exceptions import Interrupted, RRPArmError
 HANDLED = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
 WORKER_NOTE = "in the worker process:\n"
-"""How the note that carries a worker's traceback starts."""
 
 T = TypeVar("T")
 R = TypeVar("R")
@@ -51,10 +46,8 @@ def pending_signal() -> int | None:
 def signals_raise() -> Iterator[None]:
     """Turn SIGINT, SIGTERM and SIGHUP into :class:`~rrp_arm.exceptions.Interrupted`.
 
-    The exception unwinds the stack, so every ``with`` block cleans up (staging folders, worker
-    processes, servers). One whose exception Python swallowed (in a weakref callback or a
-    ``__del__``, which it would print as "Exception ignored") is recorded instead, stops the run
-    at its next check, and is raised when the block ends.
+    The exception unwinds the stack, so every ``with`` block cleans up. A signal whose exception
+    Python swallowed (in a weakref callback or a ``__del__``) is raised when the block ends.
 
     Raises:
         Interrupted: A signal arrived (its number in ``signum``).
@@ -84,9 +77,8 @@ def signals_raise() -> Iterator[None]:
 def die_with_parent(parent_pid: int) -> None:
     """In a child process: ask the kernel for SIGKILL when the parent dies (Linux).
 
-    Call it first thing in the child. The signals the parent handles get their default action
-    back (the parent cleans up; a forked child just ends, without a traceback). If the parent is
-    already gone (it died between the fork and this call), exit at once.
+    Call it first thing in the child: the handled signals get their default action back (the
+    parent cleans up), and if the parent is already gone, the child exits at once.
     """
     for s in HANDLED:
         signal.signal(s, signal.SIG_DFL)
@@ -98,9 +90,7 @@ def die_with_parent(parent_pid: int) -> None:
 
 
 class Worker:
-    """``function(item)`` in a forked child that dies with this process.
-
-    Use as a context manager (the child is killed and reaped on leaving), or call :meth:`stop`.
+    """``function(item)`` in a forked child that dies with this process; killed and reaped on exit.
 
     Args:
         function: What to run; its result must pickle.
@@ -141,11 +131,9 @@ class Worker:
         self._receive.close()
 
     def __enter__(self) -> Worker:
-        """The worker, running."""
         return self
 
     def __exit__(self, *exc: object) -> None:
-        """Kill and reap the child."""
         self.stop()
 
 
@@ -171,10 +159,8 @@ def fork_map(
 ) -> list[R]:
     """``[function(item) for item in items]`` on forked processes, this one among them.
 
-    By default each item has a process of its own (the first item this one). With
-    ``processes``, each of them takes the next item when it is free, so that processes given
-    long and short items end together (put the longest first). Once an item fails, no process
-    takes a new one; the children are killed and reaped before the error goes on.
+    By default each item has a process of its own. With ``processes``, each takes the next item
+    when it is free (put the longest first). Once an item fails, no process takes a new one.
 
     Args:
         function: Applied to each item; its results must pickle.

@@ -1,8 +1,6 @@
-"""Argument checks at the boundary, and the declaration of a validated field.
+"""Checks of a public function's arguments, and the declaration of a validated pydantic field.
 
-``as_vector``, ``as_real`` and ``as_count`` check one argument of a public function. ``key``
-declares a field of a pydantic model (the arm's parameters, the configuration's tables) once,
-and ``expected`` words what it takes from that declaration, for every error and the docs.
+:func:`key` declares a field once; :func:`expected` words what it takes, for errors and the docs.
 """
 
 from __future__ import annotations
@@ -26,9 +24,6 @@ def as_vector(value: npt.ArrayLike, size: int, name: str) -> np.ndarray:
         value: Anything numpy can turn into an array.
         size: Required length.
         name: Argument name, for the error message.
-
-    Returns:
-        A float64 array of shape ``(size,)`` (a copy when a conversion was needed).
 
     Raises:
         ShapeError: The shape is not ``(size,)``.
@@ -54,18 +49,15 @@ def as_real(
     ge: float | None = None,
     lt: float | None = None,
 ) -> float:
-    """Return ``value`` as a float if it is a finite real number within the bounds.
+    """Return ``value`` as a float if it is a finite real number (not a bool) within the bounds.
 
     Args:
         name: Argument name, for the error message.
-        value: The value (a bool is not a number here).
+        value: The value.
         expected: What is allowed, in words, e.g. ``"a duration > 0 [s]"``.
         gt: Exclusive lower bound.
         ge: Inclusive lower bound.
         lt: Exclusive upper bound.
-
-    Returns:
-        The value as a float.
 
     Raises:
         ParameterError: Not a real number, not finite, or out of bounds (naming ``expected``).
@@ -76,9 +68,8 @@ def as_real(
         x = float(value)
     except OverflowError:  # an int beyond floats
         x = math.inf
-    ok = math.isfinite(x)
-    ok = ok and (gt is None or x > gt) and (ge is None or x >= ge) and (lt is None or x < lt)
-    if not ok:
+    in_bounds = (gt is None or x > gt) and (ge is None or x >= ge) and (lt is None or x < lt)
+    if not (math.isfinite(x) and in_bounds):
         raise ParameterError(name, value, expected)
     return x
 
@@ -110,8 +101,7 @@ def key(
 
 def declared(model: Any) -> dict[str, FieldInfo]:
     """The fields a pydantic model or pydantic dataclass declares, by name, in order."""
-    fields: dict[str, FieldInfo] = model.__pydantic_fields__
-    return fields
+    return model.__pydantic_fields__
 
 
 _BOUNDS = {"gt": ">", "ge": ">=", "lt": "<", "le": "<="}

@@ -1,9 +1,7 @@
-"""Exceptions raised by rrp_arm.
+"""Exceptions raised by rrp_arm: all derive from :class:`RRPArmError`, one line each.
 
-Every error the package raises on purpose derives from :class:`RRPArmError`, so a caller (and the
-CLI) can catch them all in one place. Each subclass keeps the offending value and what was
-expected as attributes, and its message fits on one line. Every error pickles with its message
-and attributes, so one raised in a worker process reaches the caller as it was.
+Each keeps the offending value and what was expected as attributes, and pickles with them, so an
+error raised in a worker process reaches the caller as it was.
 """
 
 from __future__ import annotations
@@ -28,6 +26,17 @@ def _rebuild(cls: type[RRPArmError], args: tuple[Any, ...], state: dict[str, Any
     return error
 
 
+class _SourceReason:
+    """The constructor of an error about an input: ``source`` (a file, ...) and ``reason``."""
+
+    args: tuple[Any, ...]
+
+    def __init__(self, source: str, reason: str) -> None:
+        self.source = source
+        self.reason = reason
+        self.args = (f"{source}: {reason}",)
+
+
 class ParameterError(RRPArmError, ValueError):
     """A physical parameter is outside its valid range.
 
@@ -45,13 +54,7 @@ class ParameterError(RRPArmError, ValueError):
 
 
 class ShapeError(RRPArmError, ValueError):
-    """An array argument has the wrong shape.
-
-    Attributes:
-        name: Name of the argument, e.g. ``"q"``.
-        expected: Expected shape, e.g. ``(3,)``.
-        got: Shape received.
-    """
+    """An array argument ``name`` has the shape ``got`` instead of ``expected``, e.g. ``(3,)``."""
 
     def __init__(self, name: str, expected: tuple[int, ...], got: tuple[int, ...] | str) -> None:
         self.name = name
@@ -61,12 +64,7 @@ class ShapeError(RRPArmError, ValueError):
 
 
 class NonFiniteError(RRPArmError, ValueError):
-    """An array argument holds NaN or infinite entries.
-
-    Attributes:
-        name: Name of the argument, e.g. ``"tau"``.
-        value: The rejected array.
-    """
+    """An array argument ``name`` holds NaN or infinite entries (``value``, the array)."""
 
     def __init__(self, name: str, value: Any) -> None:
         self.name = name
@@ -74,18 +72,8 @@ class NonFiniteError(RRPArmError, ValueError):
         super().__init__(f"expected finite values in {name}, got {value}")
 
 
-class ModelError(RRPArmError, ValueError):
-    """A robot description cannot be used as the RRP arm.
-
-    Attributes:
-        source: Where the description came from (a path, or ``"<rendered>"``).
-        reason: What is wrong with it.
-    """
-
-    def __init__(self, source: str, reason: str) -> None:
-        self.source = source
-        self.reason = reason
-        super().__init__(f"{source}: {reason}")
+class ModelError(_SourceReason, RRPArmError, ValueError):
+    """A robot description (``source``: a path, or ``"<rendered>"``) cannot be the RRP arm."""
 
 
 class UnknownNameError(RRPArmError, KeyError):
@@ -129,32 +117,12 @@ class OutputError(RRPArmError, OSError):
         return f"cannot write {self.path}: {self.reason}"
 
 
-class ConfigError(RRPArmError, ValueError):
-    """A configuration file cannot be used.
-
-    Attributes:
-        source: The file.
-        reason: What is wrong, naming the table and key.
-    """
-
-    def __init__(self, source: str, reason: str) -> None:
-        self.source = source
-        self.reason = reason
-        super().__init__(f"{source}: {reason}")
+class ConfigError(_SourceReason, RRPArmError, ValueError):
+    """A configuration file (``source``) cannot be used; ``reason`` names the table and key."""
 
 
-class DataError(RRPArmError, ValueError):
-    """A recorded data file cannot be used (missing columns, non-numbers, time going back...).
-
-    Attributes:
-        source: The file or folder.
-        reason: What is wrong and what was expected.
-    """
-
-    def __init__(self, source: str, reason: str) -> None:
-        self.source = source
-        self.reason = reason
-        super().__init__(f"{source}: {reason}")
+class DataError(_SourceReason, RRPArmError, ValueError):
+    """A recorded data file or folder (``source``) cannot be used (missing columns, ...)."""
 
 
 class PlanError(RRPArmError, ValueError):
@@ -189,13 +157,10 @@ class ViewerError(RRPArmError):
 
 
 class Interrupted(KeyboardInterrupt):
-    """A signal (SIGINT, SIGTERM, SIGHUP) asked the run to stop.
+    """A signal (SIGINT, SIGTERM, SIGHUP, its number in ``signum``) asked the run to stop.
 
-    Not an :class:`RRPArmError`: like ``KeyboardInterrupt`` it must pass through every
-    ``except Exception`` and reach the command line, which exits with 128 + the signal number.
-
-    Attributes:
-        signum: The signal's number.
+    Not an :class:`RRPArmError`: like ``KeyboardInterrupt`` it passes through every
+    ``except Exception`` to the command line, which exits with 128 + the signal number.
     """
 
     def __init__(self, signum: int) -> None:

@@ -1,10 +1,4 @@
-"""The ``rrp-arm`` command line: thin wrappers that parse, call the library and write files.
-
-Every failure the user can cause ends with one line on stderr and exit code 2; a failed check
-ends with exit code 1; a storage that refuses the data (a full disk, a file-size limit) with
-exit code 4; anything else (a bug) with one line and exit code 3; a signal with 128 + its
-number, after cleanup.
-"""
+"""The ``rrp-arm`` command line: argument parsing, and every error as one line and an exit code."""
 
 from __future__ import annotations
 
@@ -27,17 +21,12 @@ from rrp_arm.exceptions import Interrupted, OutputError, RRPArmError
 from rrp_arm.study.schema import DEFAULT_SCENARIOS, MAX_THREADS, SolverConfig
 from rrp_arm.verify.checker import DEFAULT_SAMPLES, DEFAULT_SEED
 
-RUN_OUT = "out-run"
-SWEEP_OUT = "out-sweep"
-"""Default folders of ``run`` and ``sweep``: beside the report's ``out/``, never inside it."""
-
 
 class _Parser(argparse.ArgumentParser):
     """An argparse parser whose errors are one line (argparse prints the usage too)."""
 
     def error(self, message: str) -> NoReturn:
         """Print ``rrp-arm: error: [SUBCOMMAND: ]...`` on one line and exit 2."""
-        # "rrp-arm: error: ..." like every other error, the subcommand named after it.
         command = self.prog.removeprefix("rrp-arm").strip()
         where = f"{command}: " if command else ""
         self.exit(EXIT_USAGE, f"rrp-arm: error: {where}{one_line(message)}\n")
@@ -69,26 +58,19 @@ def _build_parser() -> argparse.ArgumentParser:
         "--seed", type=int_at_least(0), default=DEFAULT_SEED, help="random seed (default 0)"
     )
     check.add_argument("--json", action="store_true", help="print the results as JSON")
-    check.add_argument(
-        "--json-out", type=Path, metavar="FILE", help="also write the JSON results to FILE"
-    )
+    _add_file(check, "--json-out", "also write the JSON results to FILE")
     _add_force(check, "FILE")
-    check.add_argument(
-        "--urdf", type=Path, metavar="FILE", help="URDF for Pinocchio (default: rendered)"
-    )
+    _add_file(check, "--urdf", "URDF for Pinocchio (default: rendered)")
+    _add_file(check, "--config", "TOML file whose [arm] is checked")
     check.set_defaults(handler=commands.cmd_check)
-
-    check.add_argument(
-        "--config", type=Path, metavar="FILE", help="TOML file whose [arm] is checked"
-    )
 
     urdf = sub.add_parser(
         "urdf",
         help="render the arm's URDF",
         description="Render the URDF of the arm from the default parameters (or a config's [arm]).",
     )
-    urdf.add_argument("--out", type=Path, metavar="FILE", help="write to FILE (default: stdout)")
-    urdf.add_argument("--config", type=Path, metavar="FILE", help="TOML file with an [arm] table")
+    _add_file(urdf, "--out", "write to FILE (default: stdout)")
+    _add_file(urdf, "--config", "TOML file with an [arm] table")
     _add_force(urdf, "FILE")
     urdf.set_defaults(handler=commands.cmd_urdf)
 
@@ -106,7 +88,7 @@ def _build_parser() -> argparse.ArgumentParser:
         help=f"scenarios of the configuration (default: all; built in: {scenarios}; more "
         "from [scenarios.NAME] tables)",
     )
-    _add_run_options(run, default_out=RUN_OUT)
+    _add_run_options(run, default_out="out-run")
     run.add_argument(
         "--controller",
         choices=(*controllers, "all"),
@@ -158,7 +140,7 @@ def _build_parser() -> argparse.ArgumentParser:
         "values from 0.1 to 1e4 kg²/J, when [sweep] controllers has adaptive), and linearise the "
         "open loop along the plan. Writes CSV files, figures and summary.json into DIR.",
     )
-    _add_output(sweep, SWEEP_OUT)
+    _add_output(sweep, "out-sweep")
     _add_threads(sweep)
     _add_tables_only(sweep, "figures")
     sweep.set_defaults(handler=commands.cmd_sweep, torque_interp=None)
@@ -178,12 +160,9 @@ def _build_parser() -> argparse.ArgumentParser:
         help="a CSV recording, or a run folder <scenario>/<controller>/ of rrp-arm run",
     )
     identify.add_argument("--json", action="store_true", help="print the results as JSON")
-    identify.add_argument("--config", type=Path, metavar="FILE", help="TOML file over the defaults")
-    identify.add_argument(
-        "--urdf",
-        type=Path,
-        metavar="FILE",
-        help="URDF of the arm whose links are known (default: rendered from [arm]; with "
+    _add_inputs(
+        identify,
+        urdf="URDF of the arm whose links are known (default: rendered from [arm]; with "
         "--config, its [arm] must agree with the URDF's kinematics)",
     )
     identify.set_defaults(handler=commands.cmd_identify)
@@ -194,16 +173,20 @@ def _build_parser() -> argparse.ArgumentParser:
         description="Print the complete configuration (the defaults, or FILE applied to them) as "
         "TOML, every key with its unit.",
     )
-    config.add_argument("--config", type=Path, metavar="FILE", help="apply FILE to the defaults")
+    _add_file(config, "--config", "apply FILE to the defaults")
     config.set_defaults(handler=commands.cmd_config)
     return parser
 
 
-def _add_inputs(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--config", type=Path, metavar="FILE", help="TOML file over the defaults")
-    parser.add_argument(
-        "--urdf", type=Path, metavar="FILE", help="URDF to use (default: rendered from [arm])"
-    )
+def _add_file(parser: argparse.ArgumentParser, flag: str, text: str) -> None:
+    parser.add_argument(flag, type=Path, metavar="FILE", help=text)
+
+
+def _add_inputs(
+    parser: argparse.ArgumentParser, urdf: str = "URDF to use (default: rendered from [arm])"
+) -> None:
+    _add_file(parser, "--config", "TOML file over the defaults")
+    _add_file(parser, "--urdf", urdf)
 
 
 def _add_output(parser: argparse.ArgumentParser, default_out: str) -> None:
@@ -285,12 +268,10 @@ def main(argv: list[str] | None = None) -> int:
         print(f"rrp-arm: error: {one_line(str(exc))}", file=sys.stderr)
         storage = isinstance(exc, OutputError) and exc.storage
         return EXIT_STORAGE if storage else EXIT_USAGE
-    except Interrupted as exc:
-        print(f"rrp-arm: interrupted by {signal.Signals(exc.signum).name}", file=sys.stderr)
-        return 128 + exc.signum
-    except KeyboardInterrupt:
-        print("rrp-arm: interrupted by SIGINT", file=sys.stderr)
-        return 128 + signal.SIGINT
+    except KeyboardInterrupt as exc:
+        signum = exc.signum if isinstance(exc, Interrupted) else signal.SIGINT
+        print(f"rrp-arm: interrupted by {signal.Signals(signum).name}", file=sys.stderr)
+        return 128 + signum
     except BrokenPipeError:
         # The reader of stdout went away (``| head``): like any Unix tool, end quietly; point
         # stdout at /dev/null so that the interpreter's last flush does not fail again.

@@ -1,8 +1,7 @@
-"""What each ``rrp-arm`` subcommand does, once :mod:`rrp_arm.app.cli` has parsed its arguments.
+"""What each ``rrp-arm`` subcommand does with its parsed arguments; each returns the exit code.
 
-Each handler takes the parsed arguments, calls the library, writes files and prints a summary;
-it returns the exit code. Errors are raised as :class:`~rrp_arm.exceptions.RRPArmError` and
-turned into one line by :func:`rrp_arm.app.cli.main`.
+Errors are raised as :class:`~rrp_arm.exceptions.RRPArmError`; :func:`rrp_arm.app.cli.main` prints
+them in one line.
 """
 
 from __future__ import annotations
@@ -11,11 +10,13 @@ import argparse
 import sys
 import time
 import webbrowser
+from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from tqdm import tqdm
+
 from rrp_arm._process import Worker
-from rrp_arm.app.progress import terminal_progress
 from rrp_arm.arm.parallel import resolve_threads
 from rrp_arm.arm.urdf import render_urdf
 from rrp_arm.exceptions import DataError
@@ -30,9 +31,8 @@ from rrp_arm.verify.checker import run_check
 if TYPE_CHECKING:
     from rrp_arm.study.sweep import SweepResults
 
-# The simulating commands import the simulation, the figures and the sweeps when they run (SciPy's
-# integrators and Matplotlib take a second to load): --help, check, config, urdf and bad input
-# answer without them.
+# The simulating commands import SciPy's integrators and Matplotlib when they run (a second to
+# load): --help, check, config, urdf and bad input answer without them.
 
 EXIT_OK = 0
 EXIT_FAILED = 1
@@ -48,28 +48,40 @@ def _load_run_config(args: argparse.Namespace) -> RunConfig:
     return config
 
 
+def terminal_progress() -> Callable[[str, int, int], None] | None:
+    """A ``progress(label, done, total)`` callback drawing tqdm bars on stderr.
+
+    Returns:
+        The callback, or None when stderr is not a terminal (CI logs and pipes stay clean).
+    """
+    if not sys.stderr.isatty():
+        return None
+    bars: dict[str, tqdm] = {}
+
+    def show(label: str, done: int, total: int) -> None:
+        bar = bars.get(label)
+        if bar is None:
+            bar = bars[label] = tqdm(total=total, desc=f"{label:<13}", unit="step", leave=True)
+        bar.update(done - bar.n)
+        if done >= total:
+            bar.close()
+
+    return show
+
+
 def _print_results(summary: dict, out: Path) -> None:
     """One line per run, from the ``summary.json`` document that was written."""
     for name, scenario in summary["scenarios"].items():
         for controller, s in scenario["controllers"].items():
-            _print_run(name, controller, s)
+            violation = s["limit_violation_time"]
+            print(
+                f"{name:<16} {controller:<16} {s['status']:<10} "
+                f"max error ratio {s['max_ee_error_ratio']:.3e}  "
+                f"final {s['final_ee_error_ratio']:.3e}  "
+                f"limits left at {'-' if violation is None else f'{violation:.3f} s'}  "
+                f"simulation {s['wall_s']:.3f} s ({s['nfev']} evaluations)"
+            )
     print(f"wrote {out}")
-
-
-def _print_run(name: str, controller: str, s: dict) -> None:
-    violation = s["limit_violation_time"]
-    print(
-        f"{name:<16} {controller:<16} {s['status']:<10} "
-        f"max error ratio {s['max_ee_error_ratio']:.3e}  "
-        f"final {s['final_ee_error_ratio']:.3e}  "
-        f"limits left at {'-' if violation is None else f'{violation:.3f} s'}  "
-        f"simulation {s['wall_s']:.3f} s ({s['nfev']} evaluations)"
-    )
-
-
-def _threads(args: argparse.Namespace, config: RunConfig) -> int:
-    """``--threads``, else ``[sweep] threads``, else the cores this process may run on."""
-    return resolve_threads(args.threads, config.sweep.threads)
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -88,10 +100,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     ]
     with OutputFolder(args.out, force=args.force, expected=expected) as output:  # fail fast
         results = run_study(config, names, controllers, urdf=args.urdf)
-        tables_only = args.tables_only
-        summary = write_study(
-            results, output.stage, plots=not tables_only, animations=not tables_only
-        )
+        draw = not args.tables_only
+        summary = write_study(results, output.stage, plots=draw, animations=draw)
         output.commit()
     _print_results(summary, args.out)
     return EXIT_OK
@@ -104,7 +114,7 @@ def cmd_report(args: argparse.Namespace) -> int:
     from rrp_arm.study.run import resolve_controllers, run_study
 
     config = _load_run_config(args)
-    threads = _threads(args, config)
+    threads = resolve_threads(args.threads, config.sweep.threads)
     expected = [SUMMARY_FILE, CHECK_FILE, REPORT_FILE, f"{SWEEP_FOLDER}/{SUMMARY_FILE}"]
     with (
         OutputFolder(args.out, force=args.force, expected=expected) as output,
@@ -165,18 +175,11 @@ def cmd_view(args: argparse.Namespace) -> int:
                 "Enter replays, Ctrl-C quits",
                 flush=True,
             )
-            if not _wait_for_enter():
+            try:
+                input()
+            except EOFError:  # no terminal to read Enter from
                 _wait_forever()
     return EXIT_OK
-
-
-def _wait_for_enter() -> bool:
-    """Wait for Enter on stdin; False when there is no terminal to read (EOF)."""
-    try:
-        input()
-    except EOFError:
-        return False
-    return True
 
 
 def _wait_forever() -> None:
@@ -211,7 +214,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     config = _load_run_config(args)
     with OutputFolder(args.out, force=args.force, expected=[SUMMARY_FILE]) as output:
         setup = prepare(config, args.urdf)
-        threads = _threads(args, config)
+        threads = resolve_threads(args.threads, config.sweep.threads)
         results = run_sweeps(setup, terminal_progress(), threads=threads)
         summary = write_sweeps(results, output.stage, plots=not args.tables_only, processes=threads)
         output.commit()

@@ -1,12 +1,4 @@
-"""The live meshcat viewer: a server on loopback, the arm and the plan's ghost in the browser.
-
->>> from rrp_arm.app.live import LiveViewer            # doctest: +SKIP
->>> from rrp_arm.arm.model import load_arm             # doctest: +SKIP
->>> viewer = LiveViewer(load_arm())                # starts a meshcat server   # doctest: +SKIP
->>> print(viewer.url)                              # open it in a browser      # doctest: +SKIP
->>> viewer.display([0.3, -0.5, 0.2])               # doctest: +SKIP
->>> viewer.close()                                 # doctest: +SKIP
-"""
+"""The live meshcat viewer: a server on loopback, the arm and the plan's ghost in the browser."""
 
 from __future__ import annotations
 
@@ -27,7 +19,9 @@ from rrp_arm.io.animation import ANIMATION_FPS, ArmScene
 from rrp_arm.study.scenarios import ScenarioResult
 
 SERVER_TIMEOUT = 3.0
-"""Seconds to wait for a meshcat server to answer (or to start)."""
+"""Seconds to wait for a meshcat server to answer [s]."""
+START_TIMEOUT = 10.0
+"""Seconds to wait for the server this process starts [s]."""
 
 
 def check_port_free(port: int) -> None:
@@ -61,20 +55,11 @@ def check_zmq_url(zmq_url: str) -> None:
         raise ViewerError(f"invalid --zmq-url {zmq_url!r}: expected tcp://HOST:PORT")
 
 
-def check_server(zmq_url: str, timeout: float = SERVER_TIMEOUT) -> str:
-    """Ask a meshcat server for its web address, giving up after ``timeout`` seconds.
-
-    meshcat's own client would wait forever for an answer; this asks first, with a deadline.
-
-    Args:
-        zmq_url: The server's ZeroMQ address, e.g. ``tcp://127.0.0.1:6000``.
-        timeout: Seconds to wait [s].
-
-    Returns:
-        The server's web URL.
+def check_server(zmq_url: str) -> str:
+    """Return the web URL of the meshcat server at ``zmq_url`` (meshcat's client would hang).
 
     Raises:
-        ViewerError: The address is malformed or nothing answers in time.
+        ViewerError: The address is malformed or nothing answers within :data:`SERVER_TIMEOUT`.
     """
     import zmq
 
@@ -85,8 +70,8 @@ def check_server(zmq_url: str, timeout: float = SERVER_TIMEOUT) -> str:
     try:
         sock.connect(zmq_url)
         sock.send(b"url")
-        if not sock.poll(int(timeout * 1000)):
-            raise ViewerError(f"no meshcat server answers at {zmq_url} within {timeout:g} s")
+        if not sock.poll(int(SERVER_TIMEOUT * 1000)):
+            raise ViewerError(f"no meshcat server answers at {zmq_url} within {SERVER_TIMEOUT:g} s")
         return sock.recv().decode("utf-8")
     except zmq.ZMQError as exc:
         raise ViewerError(f"cannot reach a meshcat server at {zmq_url}: {exc}") from None
@@ -94,12 +79,11 @@ def check_server(zmq_url: str, timeout: float = SERVER_TIMEOUT) -> str:
         sock.close()
 
 
-def start_server(port: int | None = None, timeout: float = 10.0):
+def start_server(port: int | None = None) -> tuple[subprocess.Popen[str], str, str]:
     """Start ``rrp_arm.app.meshcat_server`` as a child process and wait for its addresses.
 
     Args:
         port: Web port (default: the first free one from 7000).
-        timeout: Seconds to wait for the server to start [s].
 
     Returns:
         (process, zmq_url, web_url).
@@ -107,16 +91,15 @@ def start_server(port: int | None = None, timeout: float = 10.0):
     Raises:
         ViewerError: The port is busy, or the server did not start.
     """
-    if port is not None:
-        check_port_free(port)
     args = [sys.executable, "-u", "-m", "rrp_arm.app.meshcat_server", "--parent", str(os.getpid())]
     if port is not None:
+        check_port_free(port)
         args += ["--port", str(port)]
     proc = subprocess.Popen(
         args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True
     )
     urls: dict[str, str] = {}
-    deadline = time.monotonic() + timeout
+    deadline = time.monotonic() + START_TIMEOUT
     assert proc.stdout is not None and proc.stderr is not None  # both are pipes
     while len(urls) < 2:
         line = proc.stdout.readline()
@@ -131,7 +114,7 @@ def start_server(port: int | None = None, timeout: float = 10.0):
             urls[key] = value
         if time.monotonic() > deadline:
             proc.kill()
-            raise ViewerError(f"the meshcat server did not start within {timeout:g} s")
+            raise ViewerError(f"the meshcat server did not start within {START_TIMEOUT:g} s")
     return proc, urls["zmq_url"], urls["web_url"]
 
 

@@ -1,10 +1,7 @@
 """Start meshcat's server (the ZeroMQ-to-WebSocket bridge) on loopback, on a chosen web port.
 
-``python -m rrp_arm.app.meshcat_server [--port PORT]`` is meshcat's own ``meshcat-server`` with two
-differences: the web port can be chosen (meshcat's command line takes the first free one from
-7000), and the web server listens on loopback only. It prints ``zmq_url=...`` and
-``web_url=...`` as meshcat's does. With ``--parent PID`` it dies with that process, even if the
-parent is killed with SIGKILL, so no server outlives the viewer that started it.
+Unlike ``meshcat-server``, its web server listens on loopback only, and with ``--parent PID`` it
+dies with that process. It prints ``zmq_url=...`` and ``web_url=...`` as meshcat's does.
 """
 
 from __future__ import annotations
