@@ -18,11 +18,8 @@ The names a user touches are importable from here; each is loaded on first use, 
 import importlib
 import os
 
-# Pinocchio's parallel algorithms run on OpenMP, whose idle threads spin by default: on a machine
-# whose cores are busy, every small parallel call then waits for a time slice. rrp_arm's own
-# batches run single-threaded Pinocchio in worker processes; for a caller's parallel calls,
-# threads wait passively. GNU OpenMP reads this once, when it loads, so it is set before
-# anything imports Pinocchio; a user's own setting wins.
+# OpenMP's idle threads spin by default: on busy cores, each of Pinocchio's small parallel calls
+# then waits for a time slice. GNU OpenMP reads this once, when it loads: before Pinocchio.
 os.environ.setdefault("OMP_WAIT_POLICY", "passive")
 
 _PUBLIC = {

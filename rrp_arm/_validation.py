@@ -18,12 +18,7 @@ from rrp_arm.exceptions import NonFiniteError, ParameterError, ShapeError
 
 
 def as_vector(value: npt.ArrayLike, size: int, name: str) -> np.ndarray:
-    """Return ``value`` as a finite float vector of shape ``(size,)``.
-
-    Args:
-        value: Anything numpy can turn into an array.
-        size: Required length.
-        name: Argument name, for the error message.
+    """Return ``value`` as a finite float vector of shape ``(size,)`` (``name`` for the errors).
 
     Raises:
         ShapeError: The shape is not ``(size,)``.

@@ -27,7 +27,7 @@ def _rebuild(cls: type[RRPArmError], args: tuple[Any, ...], state: dict[str, Any
 
 
 class _SourceReason:
-    """The constructor of an error about an input: ``source`` (a file, ...) and ``reason``."""
+    """The constructor of an error about an input: its ``source`` (a file, ...) and ``reason``."""
 
     args: tuple[Any, ...]
 
@@ -38,13 +38,7 @@ class _SourceReason:
 
 
 class ParameterError(RRPArmError, ValueError):
-    """A physical parameter is outside its valid range.
-
-    Attributes:
-        field: Name of the parameter, e.g. ``"l1"``.
-        value: The rejected value.
-        expected: What the parameter must be, e.g. ``"a finite length > 0 [m]"``.
-    """
+    """A physical parameter ``field`` (e.g. ``"l1"``) has a ``value`` that is not ``expected``."""
 
     def __init__(self, field: str, value: Any, expected: str) -> None:
         self.field = field
@@ -77,13 +71,7 @@ class ModelError(_SourceReason, RRPArmError, ValueError):
 
 
 class UnknownNameError(RRPArmError, KeyError):
-    """A name (frame, scenario, config key, ...) is not one of the valid ones.
-
-    Attributes:
-        kind: What was being looked up, e.g. ``"frame"``.
-        name: The unknown name.
-        valid: The names that would have been accepted.
-    """
+    """A ``name`` of a ``kind`` (frame, scenario, config key, ...) is not one of ``valid``."""
 
     def __init__(self, kind: str, name: str, valid: list[str] | tuple[str, ...]) -> None:
         self.kind = kind
@@ -97,13 +85,10 @@ class UnknownNameError(RRPArmError, KeyError):
 
 
 class OutputError(RRPArmError, OSError):
-    """An output file or folder cannot be written.
+    """An output file or folder ``path`` cannot be written, for ``reason``.
 
-    Attributes:
-        path: The output location.
-        reason: Why it cannot be written.
-        storage: Whether the storage refused the data (a full disk or quota, a file-size
-            limit, a read-only file system) rather than the location being wrong.
+    ``storage`` is true when the storage refused the data (a full disk or quota, a file-size
+    limit, a read-only file system) rather than the location being wrong.
     """
 
     def __init__(self, path: Any, reason: str, *, storage: bool = False) -> None:
@@ -126,11 +111,7 @@ class DataError(_SourceReason, RRPArmError, ValueError):
 
 
 class PlanError(RRPArmError, ValueError):
-    """A plan cannot be followed: an end is unreachable or the path crosses a joint limit.
-
-    Attributes:
-        reason: What is wrong, naming the point or the time and the limit.
-    """
+    """A plan cannot be followed: ``reason`` names the unreachable end, or the limit crossed."""
 
     def __init__(self, reason: str) -> None:
         self.reason = reason
@@ -138,12 +119,7 @@ class PlanError(RRPArmError, ValueError):
 
 
 class ReachError(RRPArmError, ValueError):
-    """A task-space point cannot be reached within the joint limits.
-
-    Attributes:
-        point: The point [m].
-        reason: What is violated (which limit, or why no solution exists).
-    """
+    """A task-space ``point`` [m] cannot be reached within the joint limits, for ``reason``."""
 
     def __init__(self, point: Any, reason: str) -> None:
         self.point = tuple(float(c) for c in np.asarray(point, dtype=float).ravel())

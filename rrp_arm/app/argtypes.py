@@ -1,16 +1,12 @@
-"""Arguments of the command line: bounded numbers, schema choices, flags that do not apply.
+"""Arguments of the command line: bounded numbers, and flags that do not apply.
 
-Each type parses one argument or raises ``argparse.ArgumentTypeError`` with the words of the
-one-line error (``expected ..., got ...``).
+Each type parses one argument or raises ``argparse.ArgumentTypeError`` (``expected ..., got ...``).
 """
 
 from __future__ import annotations
 
 import argparse
 import math
-import typing
-
-from pydantic import BaseModel
 
 
 def int_at_least(minimum: int, maximum: int | None = None):
@@ -40,11 +36,6 @@ def positive_float(text: str) -> float:
     if not (math.isfinite(value) and value > 0):
         raise argparse.ArgumentTypeError(f"expected a number > 0, got {text}")
     return value
-
-
-def choices(table: type[BaseModel], key: str) -> tuple[str, ...]:
-    """The values a ``Literal`` key of the schema takes."""
-    return typing.get_args(table.model_fields[key].annotation)
 
 
 def not_applying(args: argparse.Namespace) -> str | None:

@@ -9,12 +9,12 @@ import sys
 import traceback
 import warnings
 from pathlib import Path
-from typing import NoReturn
+from typing import NoReturn, get_args
 
 from rrp_arm._process import signals_raise
 from rrp_arm._version import __version__
 from rrp_arm.app import commands
-from rrp_arm.app.argtypes import choices, int_at_least, not_applying, positive_float
+from rrp_arm.app.argtypes import int_at_least, not_applying, positive_float
 from rrp_arm.app.commands import EXIT_INTERNAL, EXIT_STORAGE, EXIT_USAGE
 from rrp_arm.control import controller_names
 from rrp_arm.exceptions import Interrupted, OutputError, RRPArmError
@@ -200,7 +200,7 @@ def _add_run_options(parser: argparse.ArgumentParser, default_out: str) -> None:
     _add_output(parser, default_out)
     parser.add_argument(
         "--torque-interp",
-        choices=choices(SolverConfig, "torque_interp"),
+        choices=get_args(SolverConfig.model_fields["torque_interp"].annotation),
         help="override [solver] torque_interp: exact, or linear (the report's method)",
     )
 

@@ -1,8 +1,4 @@
-"""What each ``rrp-arm`` subcommand does with its parsed arguments; each returns the exit code.
-
-Errors are raised as :class:`~rrp_arm.exceptions.RRPArmError`; :func:`rrp_arm.app.cli.main` prints
-them in one line.
-"""
+"""What each ``rrp-arm`` subcommand does with its parsed arguments; each returns the exit code."""
 
 from __future__ import annotations
 
@@ -12,7 +8,7 @@ import time
 import webbrowser
 from collections.abc import Callable
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NoReturn
 
 from tqdm import tqdm
 
@@ -145,13 +141,11 @@ def cmd_view(args: argparse.Namespace) -> int:
     """``rrp-arm view``: the live meshcat viewer, until Ctrl-C."""
     from rrp_arm.app.live import LiveViewer, ViewerError, check_zmq_url
     from rrp_arm.io.animation import meshcat_available
-    from rrp_arm.study.run import resolve_controllers
     from rrp_arm.study.scenarios import check_scenarios, prepare, run_scenario
 
     config = _load_run_config(args)
     if args.scenario is not None:
         check_scenarios(config, [args.scenario])
-    resolve_controllers(args.controller)
     if args.zmq_url is not None:
         check_zmq_url(args.zmq_url)
     if not meshcat_available():
@@ -168,7 +162,7 @@ def cmd_view(args: argparse.Namespace) -> int:
             viewer.display(setup.samples.q[0])
             print("showing the arm at the plan's start; Ctrl-C quits", flush=True)
             _wait_forever()
-        while result is not None:
+        while True:
             seconds = viewer.play(result, speed=args.speed)
             print(
                 f"playing {result.name} ({result.status}, {seconds:.1f} s); "
@@ -179,16 +173,23 @@ def cmd_view(args: argparse.Namespace) -> int:
                 input()
             except EOFError:  # no terminal to read Enter from
                 _wait_forever()
-    return EXIT_OK
 
 
-def _wait_forever() -> None:
+def _wait_forever() -> NoReturn:
     while True:  # until Ctrl-C (or SIGINT from a parent process)
         time.sleep(3600)
 
 
-def _print_sweep(s: dict, out: Path) -> None:
-    """The sweeps' counts and the linearisation, from ``sweep/summary.json``'s document."""
+def cmd_sweep(args: argparse.Namespace) -> int:
+    """``rrp-arm sweep``: the sensitivity sweeps and the linearisation; write DIR."""
+    from rrp_arm.io.writers import write_sweeps
+
+    config = _load_run_config(args)
+    threads = resolve_threads(args.threads, config.sweep.threads)
+    with OutputFolder(args.out, force=args.force, expected=[SUMMARY_FILE]) as output:
+        results = _sweeps((config, args.urdf, threads))
+        s = write_sweeps(results, output.stage, plots=not args.tables_only, processes=threads)
+        output.commit()
     lin = s["linearisation"]
     sims = s["simulations"]
     print(
@@ -202,23 +203,7 @@ def _print_sweep(s: dict, out: Path) -> None:
         f"linearised open loop: largest singular value of Phi_qq(T) {sigma:.4g}, "
         f"tip amplification {lin['sigma_max_tip']:.4g} m/m"
     )
-    print(f"wrote {out}")
-
-
-def cmd_sweep(args: argparse.Namespace) -> int:
-    """``rrp-arm sweep``: the sensitivity sweeps and the linearisation; write DIR."""
-    from rrp_arm.io.writers import write_sweeps
-    from rrp_arm.study.scenarios import prepare
-    from rrp_arm.study.sweep import run_sweeps
-
-    config = _load_run_config(args)
-    with OutputFolder(args.out, force=args.force, expected=[SUMMARY_FILE]) as output:
-        setup = prepare(config, args.urdf)
-        threads = resolve_threads(args.threads, config.sweep.threads)
-        results = run_sweeps(setup, terminal_progress(), threads=threads)
-        summary = write_sweeps(results, output.stage, plots=not args.tables_only, processes=threads)
-        output.commit()
-    _print_sweep(summary, args.out)
+    print(f"wrote {args.out}")
     return EXIT_OK
 
 

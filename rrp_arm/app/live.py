@@ -151,14 +151,10 @@ class LiveViewer:
         self.scene.display(q, q_plan)
 
     def play(self, result: ScenarioResult, speed: float = 1.0) -> float:
-        """Play a scenario: the simulated arm, the plan's ghost and both tip paths.
-
-        Args:
-            result: The scenario's results.
-            speed: Playback speed, 1 for real time.
+        """Play a scenario (the simulated arm, the plan's ghost, both tip paths) at ``speed``.
 
         Returns:
-            How long the playback lasts [s].
+            How long the playback lasts [s] (``speed`` 1 is real time).
         """
         dt = float(result.samples.t[1] - result.samples.t[0])
         stride = max(1, round(1.0 / (ANIMATION_FPS * dt)))
