@@ -70,11 +70,7 @@ def as_real(
 
 
 def as_count(name: str, value: object, minimum: int) -> int:
-    """Return ``value`` if it is an integer (not a bool) of at least ``minimum``.
-
-    Raises:
-        ParameterError: It is not (``"an integer >= minimum"``).
-    """
+    """Return ``value`` if it is an integer (not a bool) >= ``minimum``; else ParameterError."""
     if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
         raise ParameterError(name, value, f"an integer >= {minimum}")
     return value

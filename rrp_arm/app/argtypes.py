@@ -40,8 +40,7 @@ def positive_float(text: str) -> float:
 
 def not_applying(args: argparse.Namespace) -> str | None:
     """Why a flag given means nothing with the rest of the command line, if it does not."""
-    closed_loop = getattr(args, "controller", None) not in ("open-loop", "all")
-    if args.command == "run" and args.torque_interp and closed_loop:
+    if args.command == "run" and args.torque_interp and args.controller not in ("open-loop", "all"):
         return "argument --torque-interp: applies to the open loop only, not to --controller " + (
             args.controller
         )

@@ -45,10 +45,9 @@ def _load_run_config(args: argparse.Namespace) -> RunConfig:
 
 
 def terminal_progress() -> Callable[[str, int, int], None] | None:
-    """A ``progress(label, done, total)`` callback drawing tqdm bars on stderr.
+    """A ``progress(label, done, total)`` callback drawing tqdm bars on stderr, if a terminal.
 
-    Returns:
-        The callback, or None when stderr is not a terminal (CI logs and pipes stay clean).
+    Returns None when stderr is not a terminal: CI logs and pipes stay clean.
     """
     if not sys.stderr.isatty():
         return None

@@ -25,11 +25,7 @@ START_TIMEOUT = 10.0
 
 
 def check_port_free(port: int) -> None:
-    """Refuse a web port that is out of range or already in use on loopback.
-
-    Raises:
-        ViewerError: The port is not in 1..65535, or something listens on it.
-    """
+    """Raise :class:`ViewerError` if ``port`` is not in 1..65535 or is in use on loopback."""
     if not 1 <= port <= 65535:
         raise ViewerError(f"invalid port {port}: expected 1 to 65535")
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as probe:
@@ -40,10 +36,9 @@ def check_port_free(port: int) -> None:
 
 
 def check_zmq_url(zmq_url: str) -> None:
-    """Refuse a malformed ZeroMQ address at once (ZeroMQ would only fail to connect, later).
+    """Raise :class:`ViewerError` unless ``zmq_url`` is ``tcp://HOST:PORT`` (or ``ipc://PATH``).
 
-    Raises:
-        ViewerError: It is not ``tcp://HOST:PORT`` (or ``ipc://PATH``).
+    ZeroMQ itself would only fail to connect, later.
     """
     try:
         parts = urlsplit(zmq_url)
