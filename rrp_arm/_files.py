@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import os
-import stat
 from pathlib import Path
 
 MAX_INPUT_BYTES = 16 * 2**20
@@ -22,7 +21,7 @@ def read_input_text(path: str | os.PathLike[str], limit: int = MAX_INPUT_BYTES) 
         ValueError: It is a folder, or too large; the message says which.
     """
     path = Path(path)
-    if stat.S_ISDIR(path.stat().st_mode):
+    if path.is_dir():
         raise ValueError("it is a folder")
     with path.open("rb") as fh:
         data = fh.read(limit + 1)

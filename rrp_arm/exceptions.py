@@ -34,7 +34,7 @@ class _SourceReason:
     def __init__(self, source: str, reason: str) -> None:
         self.source = source
         self.reason = reason
-        self.args = (f"{source}: {reason}",)
+        self.args = (f"{source}: {reason}",)  # the message, as Exception.__init__ stores it
 
 
 class ParameterError(RRPArmError, ValueError):
