@@ -1,8 +1,6 @@
-"""Argument checks at the boundary, and the declaration of a validated field.
+"""Checks of a public function's arguments, and the declaration of a validated pydantic field.
 
-``as_vector``, ``as_real`` and ``as_count`` check one argument of a public function. ``key``
-declares a field of a pydantic model (the arm's parameters, the configuration's tables) once,
-and ``expected`` words what it takes from that declaration, for every error and the docs.
+:func:`key` declares a field once; :func:`expected` words what it takes, for errors and the docs.
 """
 
 from __future__ import annotations
@@ -20,15 +18,7 @@ from rrp_arm.exceptions import NonFiniteError, ParameterError, ShapeError
 
 
 def as_vector(value: npt.ArrayLike, size: int, name: str) -> np.ndarray:
-    """Return ``value`` as a finite float vector of shape ``(size,)``.
-
-    Args:
-        value: Anything numpy can turn into an array.
-        size: Required length.
-        name: Argument name, for the error message.
-
-    Returns:
-        A float64 array of shape ``(size,)`` (a copy when a conversion was needed).
+    """Return ``value`` as a finite float vector of shape ``(size,)`` (``name`` for the errors).
 
     Raises:
         ShapeError: The shape is not ``(size,)``.
@@ -54,18 +44,15 @@ def as_real(
     ge: float | None = None,
     lt: float | None = None,
 ) -> float:
-    """Return ``value`` as a float if it is a finite real number within the bounds.
+    """Return ``value`` as a float if it is a finite real number (not a bool) within the bounds.
 
     Args:
         name: Argument name, for the error message.
-        value: The value (a bool is not a number here).
+        value: The value.
         expected: What is allowed, in words, e.g. ``"a duration > 0 [s]"``.
         gt: Exclusive lower bound.
         ge: Inclusive lower bound.
         lt: Exclusive upper bound.
-
-    Returns:
-        The value as a float.
 
     Raises:
         ParameterError: Not a real number, not finite, or out of bounds (naming ``expected``).
@@ -76,19 +63,14 @@ def as_real(
         x = float(value)
     except OverflowError:  # an int beyond floats
         x = math.inf
-    ok = math.isfinite(x)
-    ok = ok and (gt is None or x > gt) and (ge is None or x >= ge) and (lt is None or x < lt)
-    if not ok:
+    in_bounds = (gt is None or x > gt) and (ge is None or x >= ge) and (lt is None or x < lt)
+    if not (math.isfinite(x) and in_bounds):
         raise ParameterError(name, value, expected)
     return x
 
 
 def as_count(name: str, value: object, minimum: int) -> int:
-    """Return ``value`` if it is an integer (not a bool) of at least ``minimum``.
-
-    Raises:
-        ParameterError: It is not (``"an integer >= minimum"``).
-    """
+    """Return ``value`` if it is an integer (not a bool) >= ``minimum``; else ParameterError."""
     if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
         raise ParameterError(name, value, f"an integer >= {minimum}")
     return value
@@ -110,8 +92,7 @@ def key(
 
 def declared(model: Any) -> dict[str, FieldInfo]:
     """The fields a pydantic model or pydantic dataclass declares, by name, in order."""
-    fields: dict[str, FieldInfo] = model.__pydantic_fields__
-    return fields
+    return model.__pydantic_fields__
 
 
 _BOUNDS = {"gt": ">", "ge": ">=", "lt": "<", "le": "<="}

@@ -1,16 +1,12 @@
-"""Arguments of the command line: bounded numbers, schema choices, flags that do not apply.
+"""Arguments of the command line: bounded numbers, and flags that do not apply.
 
-Each type parses one argument or raises ``argparse.ArgumentTypeError`` with the words of the
-one-line error (``expected ..., got ...``).
+Each type parses one argument or raises ``argparse.ArgumentTypeError`` (``expected ..., got ...``).
 """
 
 from __future__ import annotations
 
 import argparse
 import math
-import typing
-
-from pydantic import BaseModel
 
 
 def int_at_least(minimum: int, maximum: int | None = None):
@@ -42,15 +38,9 @@ def positive_float(text: str) -> float:
     return value
 
 
-def choices(table: type[BaseModel], key: str) -> tuple[str, ...]:
-    """The values a ``Literal`` key of the schema takes."""
-    return typing.get_args(table.model_fields[key].annotation)
-
-
 def not_applying(args: argparse.Namespace) -> str | None:
     """Why a flag given means nothing with the rest of the command line, if it does not."""
-    closed_loop = getattr(args, "controller", None) not in ("open-loop", "all")
-    if args.command == "run" and args.torque_interp and closed_loop:
+    if args.command == "run" and args.torque_interp and args.controller not in ("open-loop", "all"):
         return "argument --torque-interp: applies to the open loop only, not to --controller " + (
             args.controller
         )

@@ -1,9 +1,4 @@
-"""What each ``rrp-arm`` subcommand does, once :mod:`rrp_arm.app.cli` has parsed its arguments.
-
-Each handler takes the parsed arguments, calls the library, writes files and prints a summary;
-it returns the exit code. Errors are raised as :class:`~rrp_arm.exceptions.RRPArmError` and
-turned into one line by :func:`rrp_arm.app.cli.main`.
-"""
+"""What each ``rrp-arm`` subcommand does with its parsed arguments; each returns the exit code."""
 
 from __future__ import annotations
 
@@ -11,11 +6,13 @@ import argparse
 import sys
 import time
 import webbrowser
+from collections.abc import Callable
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NoReturn
+
+from tqdm import tqdm
 
 from rrp_arm._process import Worker
-from rrp_arm.app.progress import terminal_progress
 from rrp_arm.arm.parallel import resolve_threads
 from rrp_arm.arm.urdf import render_urdf
 from rrp_arm.exceptions import DataError
@@ -30,9 +27,8 @@ from rrp_arm.verify.checker import run_check
 if TYPE_CHECKING:
     from rrp_arm.study.sweep import SweepResults
 
-# The simulating commands import the simulation, the figures and the sweeps when they run (SciPy's
-# integrators and Matplotlib take a second to load): --help, check, config, urdf and bad input
-# answer without them.
+# The simulating commands import SciPy's integrators and Matplotlib when they run (a second to
+# load): --help, check, config, urdf and bad input answer without them.
 
 EXIT_OK = 0
 EXIT_FAILED = 1
@@ -48,28 +44,39 @@ def _load_run_config(args: argparse.Namespace) -> RunConfig:
     return config
 
 
+def terminal_progress() -> Callable[[str, int, int], None] | None:
+    """A ``progress(label, done, total)`` callback drawing tqdm bars on stderr, if a terminal.
+
+    Returns None when stderr is not a terminal: CI logs and pipes stay clean.
+    """
+    if not sys.stderr.isatty():
+        return None
+    bars: dict[str, tqdm] = {}
+
+    def show(label: str, done: int, total: int) -> None:
+        bar = bars.get(label)
+        if bar is None:
+            bar = bars[label] = tqdm(total=total, desc=f"{label:<13}", unit="step", leave=True)
+        bar.update(done - bar.n)
+        if done >= total:
+            bar.close()
+
+    return show
+
+
 def _print_results(summary: dict, out: Path) -> None:
     """One line per run, from the ``summary.json`` document that was written."""
     for name, scenario in summary["scenarios"].items():
         for controller, s in scenario["controllers"].items():
-            _print_run(name, controller, s)
+            violation = s["limit_violation_time"]
+            print(
+                f"{name:<16} {controller:<16} {s['status']:<10} "
+                f"max error ratio {s['max_ee_error_ratio']:.3e}  "
+                f"final {s['final_ee_error_ratio']:.3e}  "
+                f"limits left at {'-' if violation is None else f'{violation:.3f} s'}  "
+                f"simulation {s['wall_s']:.3f} s ({s['nfev']} evaluations)"
+            )
     print(f"wrote {out}")
-
-
-def _print_run(name: str, controller: str, s: dict) -> None:
-    violation = s["limit_violation_time"]
-    print(
-        f"{name:<16} {controller:<16} {s['status']:<10} "
-        f"max error ratio {s['max_ee_error_ratio']:.3e}  "
-        f"final {s['final_ee_error_ratio']:.3e}  "
-        f"limits left at {'-' if violation is None else f'{violation:.3f} s'}  "
-        f"simulation {s['wall_s']:.3f} s ({s['nfev']} evaluations)"
-    )
-
-
-def _threads(args: argparse.Namespace, config: RunConfig) -> int:
-    """``--threads``, else ``[sweep] threads``, else the cores this process may run on."""
-    return resolve_threads(args.threads, config.sweep.threads)
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -88,10 +95,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     ]
     with OutputFolder(args.out, force=args.force, expected=expected) as output:  # fail fast
         results = run_study(config, names, controllers, urdf=args.urdf)
-        tables_only = args.tables_only
-        summary = write_study(
-            results, output.stage, plots=not tables_only, animations=not tables_only
-        )
+        draw = not args.tables_only
+        summary = write_study(results, output.stage, plots=draw, animations=draw)
         output.commit()
     _print_results(summary, args.out)
     return EXIT_OK
@@ -104,7 +109,7 @@ def cmd_report(args: argparse.Namespace) -> int:
     from rrp_arm.study.run import resolve_controllers, run_study
 
     config = _load_run_config(args)
-    threads = _threads(args, config)
+    threads = resolve_threads(args.threads, config.sweep.threads)
     expected = [SUMMARY_FILE, CHECK_FILE, REPORT_FILE, f"{SWEEP_FOLDER}/{SUMMARY_FILE}"]
     with (
         OutputFolder(args.out, force=args.force, expected=expected) as output,
@@ -135,13 +140,11 @@ def cmd_view(args: argparse.Namespace) -> int:
     """``rrp-arm view``: the live meshcat viewer, until Ctrl-C."""
     from rrp_arm.app.live import LiveViewer, ViewerError, check_zmq_url
     from rrp_arm.io.animation import meshcat_available
-    from rrp_arm.study.run import resolve_controllers
     from rrp_arm.study.scenarios import check_scenarios, prepare, run_scenario
 
     config = _load_run_config(args)
     if args.scenario is not None:
         check_scenarios(config, [args.scenario])
-    resolve_controllers(args.controller)
     if args.zmq_url is not None:
         check_zmq_url(args.zmq_url)
     if not meshcat_available():
@@ -158,34 +161,34 @@ def cmd_view(args: argparse.Namespace) -> int:
             viewer.display(setup.samples.q[0])
             print("showing the arm at the plan's start; Ctrl-C quits", flush=True)
             _wait_forever()
-        while result is not None:
+        while True:
             seconds = viewer.play(result, speed=args.speed)
             print(
                 f"playing {result.name} ({result.status}, {seconds:.1f} s); "
                 "Enter replays, Ctrl-C quits",
                 flush=True,
             )
-            if not _wait_for_enter():
+            try:
+                input()
+            except EOFError:  # no terminal to read Enter from
                 _wait_forever()
-    return EXIT_OK
 
 
-def _wait_for_enter() -> bool:
-    """Wait for Enter on stdin; False when there is no terminal to read (EOF)."""
-    try:
-        input()
-    except EOFError:
-        return False
-    return True
-
-
-def _wait_forever() -> None:
+def _wait_forever() -> NoReturn:
     while True:  # until Ctrl-C (or SIGINT from a parent process)
         time.sleep(3600)
 
 
-def _print_sweep(s: dict, out: Path) -> None:
-    """The sweeps' counts and the linearisation, from ``sweep/summary.json``'s document."""
+def cmd_sweep(args: argparse.Namespace) -> int:
+    """``rrp-arm sweep``: the sensitivity sweeps and the linearisation; write DIR."""
+    from rrp_arm.io.writers import write_sweeps
+
+    config = _load_run_config(args)
+    threads = resolve_threads(args.threads, config.sweep.threads)
+    with OutputFolder(args.out, force=args.force, expected=[SUMMARY_FILE]) as output:
+        results = _sweeps((config, args.urdf, threads))
+        s = write_sweeps(results, output.stage, plots=not args.tables_only, processes=threads)
+        output.commit()
     lin = s["linearisation"]
     sims = s["simulations"]
     print(
@@ -199,23 +202,7 @@ def _print_sweep(s: dict, out: Path) -> None:
         f"linearised open loop: largest singular value of Phi_qq(T) {sigma:.4g}, "
         f"tip amplification {lin['sigma_max_tip']:.4g} m/m"
     )
-    print(f"wrote {out}")
-
-
-def cmd_sweep(args: argparse.Namespace) -> int:
-    """``rrp-arm sweep``: the sensitivity sweeps and the linearisation; write DIR."""
-    from rrp_arm.io.writers import write_sweeps
-    from rrp_arm.study.scenarios import prepare
-    from rrp_arm.study.sweep import run_sweeps
-
-    config = _load_run_config(args)
-    with OutputFolder(args.out, force=args.force, expected=[SUMMARY_FILE]) as output:
-        setup = prepare(config, args.urdf)
-        threads = _threads(args, config)
-        results = run_sweeps(setup, terminal_progress(), threads=threads)
-        summary = write_sweeps(results, output.stage, plots=not args.tables_only, processes=threads)
-        output.commit()
-    _print_sweep(summary, args.out)
+    print(f"wrote {args.out}")
     return EXIT_OK
 
 

@@ -1,14 +1,7 @@
-"""Identities that any rigid-body model must satisfy, checked with Pinocchio on any model.
+"""Identities that any rigid-body model satisfies, checked with Pinocchio on any model.
 
-They hold whatever the robot, so a failure means a broken model (or a broken algorithm), not a
-wrong hand derivation:
-
-- H(q) is symmetric positive definite;
-- ABA inverts RNEA: ``aba(q, v, rnea(q, v, a)) = a``;
-- ``nonLinearEffects(q, v) = rnea(q, v, 0)``;
-- Ḣ − 2C is skew-symmetric, with Ḣ by central differences along q̇;
-- energy balance without external forces: dE/dt = q̇ᵀτ, with dE/dt by central differences in
-  time along the motion that ABA gives for τ.
+They hold whatever the robot, so a failure means a broken model or algorithm, not a wrong hand
+derivation. Ḣ and dE/dt are central differences, along q̇ and along the motion ABA gives for τ.
 """
 
 from __future__ import annotations
@@ -16,12 +9,15 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 import pinocchio as pin
 
 from rrp_arm._validation import as_count
 
 EXACT_RTOL = 1e-10  # relative tolerance of the identities computed without finite differences
 FD_RTOL = 1e-6  # relative tolerance of the two identities that use central differences
+_TOLERANCES = dict.fromkeys(("symmetry", "aba_inverts_rnea", "nle_equals_rnea"), EXACT_RTOL)
+_TOLERANCES |= dict.fromkeys(("skew", "energy_balance"), FD_RTOL)
 
 # Steps of the central differences: truncation error ~ step², round-off ~ 1e-16 / step.
 HDOT_STEP = 1e-5  # [s]
@@ -54,11 +50,9 @@ class IdentityReport:
 
     def failures(self) -> list[str]:
         """The identities that do not hold, one line each (empty if all hold)."""
-        tolerances = dict.fromkeys(("symmetry", "aba_inverts_rnea", "nle_equals_rnea"), EXACT_RTOL)
-        tolerances |= dict.fromkeys(("skew", "energy_balance"), FD_RTOL)
         out = [
             f"{name}: {getattr(self, name):.3e} > {tol:.0e}"
-            for name, tol in tolerances.items()
+            for name, tol in _TOLERANCES.items()
             if not getattr(self, name) <= tol  # NaN fails
         ]
         if not self.min_eigenvalue > 0:
@@ -81,11 +75,9 @@ def _random_configuration(model: pin.Model, rng: np.random.Generator) -> np.ndar
     return pin.integrate(model, pin.neutral(model), rng.uniform(-1.0, 1.0, model.nv))
 
 
-def _norm(x: np.ndarray) -> float:
-    return float(np.linalg.norm(x))
-
-
-def _ratio(num: float, den: float) -> float:
+def _relative(residual: npt.ArrayLike, reference: npt.ArrayLike) -> float:
+    """‖residual‖ / ‖reference‖, 0 when both are 0."""
+    num, den = float(np.linalg.norm(residual)), float(np.linalg.norm(reference))
     if den > 0:
         return num / den
     return 0.0 if num == 0 else float("inf")
@@ -107,9 +99,7 @@ def check_identities(model: pin.Model, *, samples: int = 20, seed: int = 0) -> I
     as_count("samples", samples, 1)
     rng = np.random.default_rng(seed)
     data = model.createData()
-    worst = dict.fromkeys(
-        ("symmetry", "aba_inverts_rnea", "nle_equals_rnea", "skew", "energy_balance"), 0.0
-    )
+    worst = dict.fromkeys(_TOLERANCES, 0.0)
     min_eig = np.inf
     for _ in range(samples):
         q = _random_configuration(model, rng)
@@ -136,11 +126,11 @@ def check_identities(model: pin.Model, *, samples: int = 20, seed: int = 0) -> I
         e_plus, e_minus = (_energy_along(model, data, q, v, qdd, t) for t in (k, -k))
         dE_dt_error = abs((e_plus - e_minus) / (2 * k) - float(v @ tau_any))
         residuals = {
-            "symmetry": _ratio(_norm(H - H.T), _norm(H)),
-            "aba_inverts_rnea": _ratio(_norm(a_back - a), _norm(a)),
-            "nle_equals_rnea": _ratio(_norm(nle - rnea0), _norm(rnea0)),
-            "skew": _ratio(_norm(S + S.T), _norm(Hdot) + 2 * _norm(C)),
-            "energy_balance": _ratio(dE_dt_error, _norm(v) * _norm(tau_any)),
+            "symmetry": _relative(H - H.T, H),
+            "aba_inverts_rnea": _relative(a_back - a, a),
+            "nle_equals_rnea": _relative(nle - rnea0, rnea0),
+            "skew": _relative(S + S.T, np.linalg.norm(Hdot) + 2 * np.linalg.norm(C)),
+            "energy_balance": _relative(dE_dt_error, np.linalg.norm(v) * np.linalg.norm(tau_any)),
         }
         worst = {name: max(worst[name], r) for name, r in residuals.items()}
     return IdentityReport(model_name=model.name, states=samples, min_eigenvalue=min_eig, **worst)
