@@ -1,23 +1,11 @@
-r"""Adaptive control (Slotine–Li): the nominal model, but the payload mass is learnt on line.
-
-With :math:`\tilde q = q - q_d`, :math:`\dot q_r = \dot q_d - \Lambda\tilde q` and
-:math:`s = \dot q - \dot q_r`:
+r"""Adaptive control (Slotine–Li): the nominal model, with the payload mass M learnt on line.
 
 .. math::
-    \tau = \hat H \ddot q_r + \hat C(q, \dot q)\dot q_r + \hat G - K_D s
-         = Y_0 + \hat M\, y_M - K_D s,
-    \qquad \dot{\hat M} = -\gamma\, y_M^\top s,
+    \tau = Y_0 + \hat M\, y_M - K_D s, \qquad \dot{\hat M} = -\gamma\, y_M^\top s,
 
-where :math:`Y_0` is the payload-free arm's :math:`H\ddot q_r + C\dot q_r + G` and
-:math:`y_M` the same for a 1 kg payload alone (the dynamics are linear in M): both from
-Pinocchio's RNEA (:meth:`~rrp_arm.arm.parallel.ParallelDynamics.passivity_terms`), C with
-Christoffel symbols. :math:`\Lambda = \omega_n I`; :math:`K_D` is PD's derivative gain,
-:math:`2\zeta\omega_n H_{ii}` at the plan's start, so that s decays at about
-:math:`2\zeta\omega_n` on each joint. With :math:`V = \tfrac12 s^\top H s + \tilde M^2 / (2\gamma)`,
-:math:`\dot V = -s^\top K_D s \le 0` (docs/adaptive.md).
-
-The estimate starts at the nominal payload, is updated at every sample with the integrand held
-over the period (the zero-order hold of the efforts), and is projected onto M̂ ≥ 0.
+with :math:`s = \dot q - \dot q_d + \Lambda (q - q_d)`, :math:`Y_0` the payload-free arm's
+:math:`H\ddot q_r + C\dot q_r + G` and :math:`y_M` the same for a 1 kg payload alone
+(docs/adaptive.md). M̂ is advanced at every sample, held over the period, and kept ≥ 0.
 """
 
 from __future__ import annotations
@@ -60,7 +48,6 @@ class Adaptive(Controller):
         H_diag = np.diag(ArmDynamics(arm).mass_matrix(plan.joint(0.0)[0]))
         self.lam = gains.omega_n
         self.kd = gains.kd * H_diag
-        self._kd_column = self.kd[:, None]
         self.gamma: float | np.ndarray = gains.gamma
         self.reset(1)
 
@@ -98,4 +85,4 @@ class Adaptive(Controller):
         tau = self.free.passivity_terms(q, qd, qd_ref, qdd_ref) + self.M_hat * y_M
         self._t_last = t
         self._rate = (y_M * s).sum(axis=0)
-        return tau - self._kd_column * s
+        return tau - self.kd[:, None] * s

@@ -1,13 +1,7 @@
-"""What every controller is: efforts for a batch of states, from the nominal model and the plan.
+"""Controllers: efforts (3, n) [N·m, N·m, N] from time, a batch of states (3, n) and the plan.
 
-A controller maps time, a batch of measured states, each of shape (3, n), and the plan's state at
-that time to efforts of shape (3, n) [N·m, N·m, N]; a single simulation is n = 1. The integrators
-own the times at which efforts are needed: they evaluate the plan there and hand the reference
-in, so a control law is written once and keeps no tables.
-
-``feedback = False`` marks a controller whose efforts do not depend on the state (the
-feed-forward), evaluated at every stage of an integrator. A feedback controller is sampled every
-``[control] period`` and held in between (zero-order hold), unless ``[control] continuous``.
+``feedback = False`` marks efforts that do not depend on the state (the feed-forward), evaluated
+at every integrator stage; a feedback controller is sampled every ``[control] period`` and held.
 """
 
 from __future__ import annotations

@@ -1,9 +1,4 @@
-"""Controllers by name: the registry that ``--controller``, ``[sweep]`` and the sweeps read.
-
-A controller module registers its class with :func:`register`; importing :mod:`rrp_arm.control`
-registers the built-in ones in order (open loop, PD, computed torque). A name that is not
-registered is an error wherever it is used, never τ = 0.
-"""
+"""Controllers by name, as ``--controller`` and ``[sweep]`` take them: unknown names are errors."""
 
 from __future__ import annotations
 
@@ -45,7 +40,7 @@ def controller_names() -> tuple[str, ...]:
 
 
 def controller_class(name: str) -> type[Controller]:
-    """The class registered under ``name`` (its ``feedback`` and ``stateful`` flags).
+    """The class registered under ``name``.
 
     Raises:
         UnknownNameError: It is not registered.
@@ -67,16 +62,7 @@ def check_controller(name: str) -> str:
 def make_controller(
     name: str, nominal: ParallelDynamics, plan: StraightLinePlan, gains: Gains | None = None
 ) -> Controller:
-    """Build a registered controller.
-
-    Args:
-        name: A registered controller name.
-        nominal: The controller's model (the nominal arm) on batches.
-        plan: The plan to track.
-        gains: The feedback design (defaults if omitted).
-
-    Returns:
-        The controller.
+    """The controller registered as ``name`` for the nominal arm and the plan (default gains).
 
     Raises:
         UnknownNameError: The name is not registered.

@@ -1,8 +1,4 @@
-"""Inverse dynamics along the plan: feed-forward efforts and the reaction at joint 2.
-
-Section 2 of the report (τ = H q̈ + C q̇ + G along the plan) and section 3 (the force that link 1
-exerts on link 2 at joint 2), both from one RNEA pass per sample.
-"""
+"""Inverse dynamics along the plan: the feed-forward efforts and the reaction at joint 2."""
 
 from __future__ import annotations
 
@@ -19,16 +15,7 @@ JOINT2 = JOINT_NAMES[1]
 
 
 def joint_axis(arm: ArmModel, name: str) -> np.ndarray:
-    """Unit axis of a joint in its own frame, as the URDF declares it.
-
-    Args:
-        arm: The loaded arm.
-        name: Joint name.
-
-    Returns:
-        The axis, shape (3,): the angular part of a revolute joint's motion subspace, the linear
-        part of a prismatic one's.
-    """
+    """Unit axis (3,) of the joint ``name`` in its own frame, as the URDF declares it."""
     model = arm.model
     joint_id = model.getJointId(name)
     data = model.createData()
@@ -55,19 +42,7 @@ class PlanDynamics(NamedTuple):
 
 
 def plan_dynamics(arm: ArmModel, samples: PlanSamples) -> PlanDynamics:
-    """RNEA at every plan sample, keeping the efforts and the joint-2 wrench.
-
-    ``data.f[i]`` after RNEA is the spatial force that joint i's parent body exerts on its child
-    through the joint, in the joint's frame: with RNEA's gravity-as-base-acceleration trick it
-    already holds the weight and the inertial forces of everything beyond the joint.
-
-    Args:
-        arm: The arm whose efforts are computed (the nominal payload).
-        samples: The plan on its grid.
-
-    Returns:
-        The efforts and the joint-2 reaction.
-    """
+    """RNEA at every plan sample of ``arm`` (the nominal payload): efforts and joint-2 wrench."""
     model = arm.model
     data = model.createData()
     j2 = model.getJointId(JOINT2)
@@ -76,6 +51,7 @@ def plan_dynamics(arm: ArmModel, samples: PlanSamples) -> PlanDynamics:
     wrench2 = np.empty((n, 6))
     for k in range(n):
         tau[k] = pin.rnea(model, data, samples.q[k], samples.qd[k], samples.qdd[k])
+        # The force through joint 2 on its child, weight and inertia of all beyond included.
         wrench2[k] = data.f[j2].vector  # (linear, angular)
     f2_axis = wrench2[:, :3] @ joint_axis(arm, JOINT2)
     return PlanDynamics(tau=tau, wrench2=wrench2, f2_axis=f2_axis)

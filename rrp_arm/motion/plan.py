@@ -1,10 +1,7 @@
-r"""Straight-line task-space plan with a polynomial time scaling, mapped to the joints.
+r"""Straight line ``p_d(t) = A + s(t/T) (B − A)`` in task space, mapped to the joints.
 
-``p_d(t) = A + s(t/T) (B − A)``, with the quintic ``s(τ) = 10τ³ − 15τ⁴ + 6τ⁵`` (zero velocity and
-acceleration at both ends) or the cubic ``s(τ) = 3τ² − 2τ³`` (zero velocity only). The joints
-follow from the closed-form inverse kinematics; the joint rates are exact, not finite differences:
-
-.. math:: \dot q = J_L^{-1} \dot p, \qquad \ddot q = J_L^{-1} (\ddot p - \dot J_L \dot q)
+The joint rates are exact: :math:`\dot q = J_L^{-1} \dot p`,
+:math:`\ddot q = J_L^{-1} (\ddot p - \dot J_L \dot q)`.
 """
 
 from __future__ import annotations
@@ -23,7 +20,6 @@ from rrp_arm.arm.kinematics import (
     ReachError,
     format_point,
     inverse_kinematics,
-    inverse_kinematics_unchecked,
     limit_violation,
     singularity,
 )
@@ -32,8 +28,7 @@ from rrp_arm.exceptions import NonFiniteError, ParameterError, PlanError, Unknow
 from rrp_arm.motion.time_scaling import PROFILES, time_scaling
 
 MAX_GRID_STEPS = 100_000
-"""Most output steps a plan is sampled at (100 s at 1 ms): its arrays stay under 20 MB and its
-inverse dynamics take seconds."""
+"""Most output steps a plan is sampled at (100 s at 1 ms)."""
 
 # The path is checked against the joint limits at this many points, finer than any output grid.
 PATH_CHECK_POINTS = 20001
@@ -136,22 +131,23 @@ class StraightLinePlan:
                 raise PlanError(
                     f"{name} = {format_point(point)} is not reachable: {exc.reason}"
                 ) from None
-        self._check_path(A, B)
+        self._check_path()
 
     @property
     def length(self) -> float:
         """Length of the path ‖B − A‖ [m]."""
         return float(np.linalg.norm(np.subtract(self.B, self.A)))
 
-    def _check_path(self, A: np.ndarray, B: np.ndarray) -> None:
+    def _check_path(self) -> None:
         s = np.linspace(0.0, 1.0, PATH_CHECK_POINTS)
-        points = A + s[:, None] * (B - A)
-        q = self._inverse_kinematics(points)
+        points = np.asarray(self.A) + s[:, None] * np.subtract(self.B, self.A)
+        with np.errstate(divide="ignore", invalid="ignore"):  # unreachable: NaN
+            q = np.stack(self._joint_state(s, 0.0, 0.0, _NUMPY)[0], axis=-1)
         outside = (q < Q_LOWER - LIMIT_TOL) | (q > Q_UPPER + LIMIT_TOL)
-        bad = ~np.all(np.isfinite(q), axis=1) | np.any(outside, axis=1)
-        xy = np.hypot(points[:, 0], points[:, 1])
-        if np.any(bad) or np.any(xy < 1e-9):
-            k = int(np.argmax(bad | (xy < 1e-9)))
+        on_axis = np.hypot(points[:, 0], points[:, 1]) < 1e-9
+        bad = ~np.all(np.isfinite(q), axis=1) | np.any(outside, axis=1) | on_axis
+        if bad.any():
+            k = int(np.argmax(bad))
             t = self._time_of_path_parameter(s[k])
             reason = singularity(self.params, points[k]) or limit_violation(q[k])
             raise PlanError(
@@ -170,23 +166,10 @@ class StraightLinePlan:
                 hi = mid
         return hi * self.T
 
-    def _inverse_kinematics(self, points: np.ndarray) -> np.ndarray:
-        q = inverse_kinematics_unchecked(self.params, points)
-        # θ1 as the angle swept from A's direction, not atan2's wrapped value: a path that passes
-        # behind the base then leaves [−π, π] instead of jumping by 2π.
-        ax, ay = self.A[0], self.A[1]
-        x, y = points[..., 0], points[..., 1]
-        q[..., 0] = math.atan2(ay, ax) + np.arctan2(ax * y - ay * x, ax * x + ay * y)
-        return q
-
     def task(self, t: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Tip position, velocity and acceleration at times t (held still outside [0, T]).
+        """Tip (p [m], ṗ [m/s], p̈ [m/s²]) at times t [s], each ``t.shape + (3,)``.
 
-        Args:
-            t: Times [s], any shape.
-
-        Returns:
-            (p [m], ṗ [m/s], p̈ [m/s²]), each of shape ``t.shape + (3,)``.
+        The plan holds still outside [0, T].
         """
         s, ds, dds = time_scaling(self.profile, np.asarray(t, dtype=float) / self.T)
         delta = np.subtract(self.B, self.A)
@@ -196,13 +179,9 @@ class StraightLinePlan:
         return p, pd, pdd
 
     def joint(self, t: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Joint positions, velocities and accelerations at times t (held still outside [0, T]).
+        """Joint (q [rad, rad, m], q̇, q̈) at times t [s], each ``t.shape + (3,)``.
 
-        Args:
-            t: Times [s], any shape.
-
-        Returns:
-            (q [rad, rad, m], q̇, q̈), each of shape ``t.shape + (3,)``.
+        The plan holds still outside [0, T].
 
         Raises:
             NonFiniteError: A time is NaN or infinite.
@@ -211,16 +190,13 @@ class StraightLinePlan:
         return q, qd, qdd
 
     def reference(self, t: npt.ArrayLike) -> np.ndarray:
-        """The plan's (q_d, q̇_d, q̈_d) at times t as controllers take it, read-only.
-
-        Args:
-            t: Times [s], any shape.
+        """The plan's (q_d, q̇_d, q̈_d) at times t [s] as controllers take it, read-only.
 
         Returns:
             Shape ``t.shape + (3, 3, 1)``: per time, the three states as (3, 1) columns.
         """
         states = self._states(t)
-        if states.ndim > 2:  # times first, then the three states as (3, 1) columns
+        if states.ndim > 2:
             states = np.ascontiguousarray(np.moveaxis(states, (0, 1), (-2, -1)))
         states = states[..., None]
         states.setflags(write=False)
@@ -246,7 +222,8 @@ class StraightLinePlan:
         dx, dy, dz = self.B[0] - ax, self.B[1] - ay, self.B[2] - az
         x, y, z = ax + s * dx, ay + s * dy, az + s * dz
         k1, k2 = ds / T, dds / T**2
-        # Inverse kinematics (the report's branch: reach a > 0, r > 0).
+        # Inverse kinematics (the report's branch: reach a > 0, r > 0). θ1 is the angle swept
+        # from A's direction: a path behind the base leaves [−π, π] instead of jumping by 2π.
         a = f.hypot(x, y)
         b = z - p.l1
         r = f.sqrt(a * a + b * b - p.l2 * p.l2)
@@ -277,34 +254,19 @@ class StraightLinePlan:
         return (theta1, theta2, r - p.l4), (w1, w2, v3), qdd
 
     def time_grid(self, dt: float) -> np.ndarray:
-        """Times 0, dt, 2 dt, ..., T (both ends included).
-
-        Args:
-            dt: Step [s]; T must be a whole number of steps (to 1e-9 relative).
-
-        Returns:
-            The grid, shape (round(T / dt) + 1,).
+        """Times 0, dt, 2 dt, ..., T [s], both ends included.
 
         Raises:
-            ParameterError: dt is not positive, or T is not a multiple of it.
+            ParameterError: dt is not positive, or T is not a whole number of steps (to 1e-9).
         """
         n = grid_steps(self.T, dt)
         # Integer multiples, not cumulative sums: the grid times are exact to one rounding.
         return np.arange(n + 1) * (self.T / n)
 
     def sample(self, dt: float) -> PlanSamples:
-        """The plan on the grid 0, dt, ..., T.
-
-        Args:
-            dt: Step [s].
-
-        Returns:
-            The samples, read-only.
-        """
+        """The plan on the grid 0, dt, ..., T [s], read-only."""
         t = self.time_grid(dt)
-        p, pd, pdd = self.task(t)
-        q, qd, qdd = self.joint(t)
-        arrays = [t, p, pd, pdd, q, qd, qdd]
+        arrays = [t, *self.task(t), *self.joint(t)]
         for a in arrays:
             a.setflags(write=False)
         return PlanSamples(*arrays)

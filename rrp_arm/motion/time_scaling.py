@@ -1,7 +1,7 @@
-"""The plan's time scalings: the path parameter s(τ) of normalised time τ = t / T, and its rates.
+"""The path parameter s(τ) of normalised time τ = t / T, quintic or cubic, and its rates.
 
-The quintic ``s(τ) = 10τ³ − 15τ⁴ + 6τ⁵`` starts and stops with zero velocity and acceleration;
-the cubic ``s(τ) = 3τ² − 2τ³`` with zero velocity only. Outside [0, 1] the plan holds still.
+The quintic ``10τ³ − 15τ⁴ + 6τ⁵`` rests in velocity and acceleration at both ends, the cubic
+``3τ² − 2τ³`` in velocity only.
 """
 
 from __future__ import annotations
@@ -21,9 +21,8 @@ def time_scaling(profile: str, tau: npt.ArrayLike) -> tuple[Any, Any, Any]:
 
     Args:
         profile: ``"quintic"`` or ``"cubic"``.
-        tau: Normalised times t/T: a number (the results are floats) or an array. On [0, 1]
-            (ends included, so that the cubic's acceleration at the ends is its one-sided
-            value) the polynomial; outside, the plan holds still. NaN stays NaN.
+        tau: Normalised times t/T, a number (floats out) or an array. The polynomial on [0, 1],
+            ends included (the cubic's one-sided acceleration); held still outside; NaN stays.
 
     Returns:
         (s, ds/dτ, d²s/dτ²), each of the shape of ``tau``.
@@ -33,7 +32,7 @@ def time_scaling(profile: str, tau: npt.ArrayLike) -> tuple[Any, Any, Any]:
     """
     if profile not in PROFILES:
         raise UnknownNameError("profile", profile, PROFILES)
-    if np.ndim(tau) == 0:  # one time in plain floats: the continuous integrators' hot path
+    if np.ndim(tau) == 0:  # plain floats: the continuous integrators ask one time at a time
         x = float(tau)  # type: ignore[arg-type]
         s, ds, dds = _polynomial(profile, min(max(x, 0.0), 1.0))
         return (s, 0.0, 0.0) if x < 0.0 or x > 1.0 else (s, ds, dds)

@@ -1,15 +1,7 @@
-"""Fixed-step RK4 on a batch of simulations: sampled feedback, sweeps, and single runs (n = 1).
+"""Fixed-step RK4 on a batch of simulations, each a column of one (3, n) array of states.
 
-Every state is a column of one (3, n) array. The step h is the smaller of the output step and the
-feedback period, both whole multiples of it. The integrator owns the stage times: it evaluates
-the plan there, a chunk of steps at a time, and hands each controller the reference with the
-state. A feedback controller is sampled at the start of every period and its efforts held
-through the stages (zero-order hold); a controller without feedback (the feed-forward) is
-evaluated at every stage time. The simulated arms are a
-:class:`~rrp_arm.arm.parallel.PayloadPlant`: one ABA call per payload and stage.
-
-A column whose speed passes :data:`~rrp_arm.sim.result.QD_BLOWUP`, or whose accelerations are
-not finite, is frozen at its last state and its time recorded; the others go on undisturbed.
+Feedback is sampled every period and held between samples; a controller without feedback is
+evaluated at every stage time. A column that blows up is frozen; the others go on undisturbed.
 """
 
 from __future__ import annotations
@@ -63,12 +55,7 @@ class FixedStepResult:
 
 
 def step_counts(t: np.ndarray, period: float) -> tuple[float, int, int]:
-    """The RK4 step h [s] and how many steps make one output step and one sample period.
-
-    Raises:
-        ParameterError: The grid is not uniform, or the period and the output step are not
-            whole multiples of the smaller of them.
-    """
+    """:func:`sampling_steps` on the output grid t [s], refused unless it is uniform."""
     dt = float(t[1] - t[0])
     if not np.allclose(np.diff(t), dt, rtol=1e-9, atol=0.0):
         raise ParameterError("t_grid", "not uniform", "a uniform output grid [s]")
@@ -76,16 +63,11 @@ def step_counts(t: np.ndarray, period: float) -> tuple[float, int, int]:
 
 
 def sampling_steps(dt: float, period: float, duration: float = 0.0) -> tuple[float, int, int]:
-    """The step h = min(dt, period) [s], and the steps per output step and per sample period.
-
-    Args:
-        dt: Output step [s].
-        period: Sample period [s].
-        duration: Length of the motion [s], to bound the number of steps.
+    """The RK4 step h = min(dt, period) [s], the steps per output step and per sample period.
 
     Raises:
-        ParameterError: The period is not positive, it and dt are not whole multiples of h, or
-            the motion would take more than :data:`MAX_STEPS` steps.
+        ParameterError: The period is not positive or longer than the ``duration`` [s] of the
+            motion, it and dt are not whole multiples of h, or there are over MAX_STEPS steps.
     """
     period = as_real("period", period, "a sample period > 0 [s]", gt=0.0)
     h = min(dt, period)
@@ -131,9 +113,6 @@ def integrate(
         observe: Called at every output sample (see :data:`Observer`).
         progress: Called as ``progress(step, steps)`` now and then, and at the end.
 
-    Returns:
-        How each column ended.
-
     Raises:
         ShapeError: q0 or qd0 is not (3, n), the controllers do not cover each column once, or
             a controller's efforts are not of its states' shape.
@@ -166,13 +145,11 @@ def integrate(
     times: list[float] = []
     refs = np.empty((0, 3, 3, 1))
     first = 0  # the step whose start is times[0]
-
     held_stage = -1
 
     def efforts(stage: int, qs: np.ndarray, vs: np.ndarray) -> np.ndarray:
-        # Only the continuous controllers' columns change within a step (the rest is held), and
-        # they depend on time only: once per stage time (the two middle stages share one, and
-        # a step's end is the next step's start).
+        # Within a step only the controllers without feedback change, with time alone: once per
+        # stage time (the two middle stages share one; a step's end is the next one's start).
         nonlocal held_stage
         if stage != held_stage:
             for c, part in continuous:
@@ -263,8 +240,7 @@ def _record_crossings(
 ) -> None:
     """Record, for columns not yet out, the first crossing of a joint limit in this step.
 
-    The crossing time is interpolated linearly within the step; ``index`` is
-    ``2 * joint + upper``. At the start (h = 0) a column already outside is out at t_prev.
+    The time is interpolated linearly within the step (h = 0: out at t_prev already).
     """
     # Margins per bound, rows 2i (lower) and 2i + 1 (upper); negative is outside.
     margin = np.stack([q - _LOWER, _UPPER - q], axis=1).reshape(6, -1)

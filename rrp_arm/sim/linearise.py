@@ -1,17 +1,7 @@
-r"""Why a centimetre matters: the open loop linearised about the plan.
+"""The open loop linearised about the plan: the state-transition matrix Φ(t) of δx = (δq, δq̇).
 
-Along the nominal motion x*(t) = (q_d, q̇_d), under the feed-forward τ_ff(t), a small deviation
-δx = (δq, δq̇) obeys
-
-.. math:: \dot{\delta x} = A(t)\,\delta x, \qquad
-          A = \begin{pmatrix} 0 & I \\
-                              \partial \ddot q/\partial q & \partial \ddot q/\partial \dot q
-              \end{pmatrix},
-
-with the partial derivatives of ABA from ``pinocchio.computeABADerivatives``. Its
-state-transition matrix Φ(t) (Φ̇ = AΦ, Φ(0) = I) maps a start error to the error at t:
-δx(t) = Φ(t) δx(0). A start offset δz of the tip is δq(0) = J_L(q_A)⁻¹ (0, 0, δz), so the
-predicted tip error grows linearly in δz: δp(t) = J_L(q_d(t)) Φ_qq(t) δq(0).
+Φ̇ = A(t) Φ with A from Pinocchio's ABA derivatives under the feed-forward, Φ(0) = I; a start
+offset δz of the tip then predicts the tip error δp(t) = J_L(q_d(t)) Φ_qq(t) J_L(q_A)⁻¹ (0, 0, δz).
 """
 
 from __future__ import annotations
@@ -64,17 +54,6 @@ class Linearisation:
         return abs(dz) * np.linalg.norm(self.tip_per_dz, axis=1) / length
 
 
-def state_matrix(model: pin.Model, data: pin.Data, q, qd, tau) -> np.ndarray:
-    """A = [[0, I], [∂q̈/∂q, ∂q̈/∂q̇]] at one state, from Pinocchio's ABA derivatives."""
-    dqdd_dq, dqdd_dv, _ = pin.computeABADerivatives(model, data, q, qd, tau)
-    nv = model.nv
-    A = np.zeros((2 * nv, 2 * nv))
-    A[:nv, nv:] = np.eye(nv)
-    A[nv:, :nv] = dqdd_dq
-    A[nv:, nv:] = dqdd_dv
-    return A
-
-
 def linearise(
     nominal: ArmModel,
     plan: StraightLinePlan,
@@ -83,17 +62,9 @@ def linearise(
     rtol: float = 1e-10,
     atol: float = 1e-12,
 ) -> Linearisation:
-    """Integrate the variational equations along the nominal plan.
+    """Φ(t) of the ``nominal`` arm under its own feed-forward, on the plan's ``samples`` grid.
 
-    Args:
-        nominal: The nominal arm, driven by its own feed-forward.
-        plan: The plan.
-        samples: The plan on its output grid (Φ is returned there).
-        rtol: Relative tolerance of ``solve_ivp``.
-        atol: Absolute tolerance.
-
-    Returns:
-        Φ(t) on the plan's grid and its worst-case growth.
+    ``rtol`` and ``atol`` are the tolerances of ``solve_ivp`` (DOP853).
     """
     model = nominal.model
     data = model.createData()
@@ -101,7 +72,9 @@ def linearise(
 
     def rhs(t: float, flat: np.ndarray) -> np.ndarray:
         q, qd, qdd = plan.joint(t)
-        A = state_matrix(model, data, q, qd, pin.rnea(model, ff_data, q, qd, qdd))
+        tau = pin.rnea(model, ff_data, q, qd, qdd)
+        dqdd_dq, dqdd_dv, _ = pin.computeABADerivatives(model, data, q, qd, tau)
+        A = np.block([[np.zeros((3, 3)), np.eye(3)], [dqdd_dq, dqdd_dv]])
         return (A @ flat.reshape(6, 6)).ravel()
 
     t = samples.t
@@ -110,8 +83,7 @@ def linearise(
     )
     phi = sol.y.T.reshape(-1, 6, 6)
     params = plan.params
-    q_start = samples.q[0]
-    J_start_inv = np.linalg.inv(cf.ee_jacobian(params, q_start))
+    J_start_inv = np.linalg.inv(cf.ee_jacobian(params, samples.q[0]))
     dq0_per_dz = J_start_inv @ np.array([0.0, 0.0, 1.0])
     tip_per_dz = np.array(
         [

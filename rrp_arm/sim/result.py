@@ -11,8 +11,7 @@ from rrp_arm.arm.kinematics import UNITS
 from rrp_arm.arm.parameters import JOINT_NAMES, Q_LOWER, Q_UPPER
 
 QD_BLOWUP = 1e3
-"""Blow-up guard on ‖q̇‖ [rad/s, m/s mixed]: far above anything a 2 s motion of this arm reaches
-with bounded efforts; past it the run is reported as blown up rather than integrated on."""
+"""Blow-up guard on ‖q̇‖ [rad/s, m/s mixed]: a run past it has blown up and stops."""
 
 
 @dataclass(frozen=True)
@@ -31,8 +30,8 @@ class SimulationResult:
         limit_violation_time: First time the state left the joint limits [s], or None.
         limit_violation: Which limit, e.g. ``"theta2 went below its lower limit -1.5708 rad"``,
             or None.
-        estimates: What the controller estimated, at each sample from then on, each of shape
-            (n,): ``{"M_hat": ...}`` [kg] for the adaptive controller, else empty.
+        estimates: The controller's estimates at each sample, each of shape (n,):
+            ``{"M_hat": ...}`` [kg] for the adaptive controller, else empty.
     """
 
     t: np.ndarray
@@ -68,21 +67,9 @@ def motion(
 ) -> SimulationResult:
     """A simulation's result from its samples up to where it stopped, never holding NaN.
 
-    Both integrators' motions are made here: a sample whose state or effort is not finite
-    ends the motion there (with its status); the first time out of the joint limits is kept
-    if it falls within the samples kept.
-
-    Args:
-        t: Times of the samples before the stop [s], shape (n,).
-        q: Joint positions there, shape (n, 3).
-        qd: Joint velocities, shape (n, 3).
-        tau: Efforts applied from there on, shape (n, 3).
-        stop_reason: Why the integration stopped before the end of the grid, or None.
-        end_time: Time the integration reached [s].
-        nfev: State-derivative evaluations.
-        wall_s: Wall time [s].
-        crossing: First time out of the joint limits [s] and which limit, or None.
-        estimates: The controller's estimates per sample, each of shape (n,).
+    The arguments are :class:`SimulationResult`'s fields, ``crossing`` its limit-violation time
+    and limit (or None). A sample whose state or effort is not finite ends the motion there, with
+    its status; a crossing after the last sample kept is dropped.
     """
     n = len(t)
     finite = np.all(np.isfinite(np.concatenate([q, qd, tau], axis=1)), axis=1)
@@ -115,9 +102,9 @@ def blowup_status(t: float) -> str:
 
 
 def failure_status(model: pin.Model, t: float, q: np.ndarray) -> str:
-    """The status of a run whose accelerations became NaN or infinite at time t [s].
+    """The status of a run whose accelerations became NaN or infinite at time t [s] and q.
 
-    A singular (or indefinite) mass matrix is the usual cause, e.g. a massless link: say so.
+    It names a singular (or indefinite) mass matrix, the usual cause (a massless link).
     """
     H = pin.crba(model, model.createData(), np.asarray(q, dtype=float))
     eigenvalues = np.linalg.eigvalsh(0.5 * (H + H.T)) if np.all(np.isfinite(H)) else [np.nan]

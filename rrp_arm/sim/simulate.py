@@ -1,12 +1,7 @@
-"""Forward dynamics in continuous time: integrate ABA under given efforts with ``solve_ivp``.
+"""Forward dynamics in continuous time: ABA under given efforts, integrated with ``solve_ivp``.
 
-For the open loop (the feed-forward, evaluated exactly at every solver time) and for feedback
-evaluated continuously. Sampled feedback runs on the fixed-step engine instead
-(:mod:`rrp_arm.sim.fixed_step`).
-
-The arm has no joint stops: the simulation goes on through the joint limits and records the first
-time it leaves them. It ends early, cleanly and with a status, when the joint speed passes a
-blow-up guard or the solver fails; the outputs never hold NaN.
+The arm has no joint stops: a run records the first time it leaves the joint limits and goes on.
+It ends early, with a status, at a blow-up or a solver failure; the outputs never hold NaN.
 """
 
 from __future__ import annotations
@@ -43,21 +38,12 @@ REPORT_METHOD: dict[str, Any] = {"method": "RK45", "rtol": 1e-8, "max_step": 1e-
 """The report's integration: ode45 (RK45) at rtol 1e-8 with steps of at most 0.1 ms."""
 
 
-def _limit_events() -> list[Callable[..., float]]:
-    events: list[Callable[..., float]] = []
-    for i in range(3):
+def _limit_event(i: int, upper: bool) -> Callable[..., float]:
+    def event(t: float, x: np.ndarray) -> float:
+        return Q_UPPER[i] - x[i] if upper else x[i] - Q_LOWER[i]
 
-        def below(t: float, x: np.ndarray, i: int = i) -> float:
-            return x[i] - Q_LOWER[i]
-
-        def above(t: float, x: np.ndarray, i: int = i) -> float:
-            return Q_UPPER[i] - x[i]
-
-        for event in (below, above):
-            # solve_ivp reads the direction of an event function: only on the way out.
-            event.direction = -1.0  # type: ignore[attr-defined]
-            events.append(event)
-    return events
+    event.direction = -1.0  # type: ignore[attr-defined]  # solve_ivp: only on the way out
+    return event
 
 
 def _blowup(t: float, x: np.ndarray) -> float:
@@ -67,6 +53,8 @@ def _blowup(t: float, x: np.ndarray) -> float:
 # solve_ivp reads these attributes of an event function.
 _blowup.terminal = True  # type: ignore[attr-defined]
 _blowup.direction = -1.0  # type: ignore[attr-defined]
+# The guard, then a pair per joint (below lower, above upper): describe_limit's indices.
+_EVENTS = [_blowup, *(_limit_event(i, upper) for i in range(3) for upper in (False, True))]
 
 
 Efforts = Callable[[float, np.ndarray, np.ndarray], np.ndarray]
@@ -75,8 +63,6 @@ Efforts = Callable[[float, np.ndarray, np.ndarray], np.ndarray]
 
 def interpolated_efforts(t: np.ndarray, tau: np.ndarray) -> Efforts:
     """The report's feed-forward: efforts sampled at times t, linearly interpolated.
-
-    ``np.interp``'s formula for the three joints at once (the report's RK45 asks 10⁵ times).
 
     Args:
         t: Sample times [s], increasing, shape (m,).
@@ -116,7 +102,7 @@ def simulate(
         t_grid: Output times [s], increasing, starting at the initial time.
         rtol: Relative tolerance.
         atol: Absolute tolerance.
-        method: A ``solve_ivp`` method (DOP853: 8th order, the cheapest at tight tolerances).
+        method: One of :data:`METHODS`.
         max_step: Largest step [s].
 
     Returns:
@@ -125,7 +111,9 @@ def simulate(
     Raises:
         ShapeError: q0 or qd0 is not of shape (3,), or ``tau`` returns another shape.
         NonFiniteError: q0 or qd0 holds NaN or infinite values.
-        ParameterError: The grid is not increasing, or a tolerance is outside (0, 1).
+        ParameterError: The grid is not increasing, a tolerance is outside (0, 1), or the
+            largest step is not > 0.
+        UnknownNameError: The method is not one of :data:`METHODS`.
     """
     x0 = np.concatenate([as_vector(q0, 3, "q0"), as_vector(qd0, 3, "qd0")])
     t_grid = np.asarray(t_grid, dtype=float)
@@ -162,8 +150,9 @@ def simulate(
             # At extreme tolerances the solver's scaled error norms overflow: it then fails
             # with its own message, which becomes the status.
             with np.errstate(all="ignore"):
-                watch = [_blowup, *_limit_events()]
-                sol = solve_ivp(rhs, (grid[0], grid[-1]), x0, t_eval=grid, events=watch, **options)
+                sol = solve_ivp(
+                    rhs, (grid[0], grid[-1]), x0, t_eval=grid, events=_EVENTS, **options
+                )
             break
         except _NonFinite as exc:
             failure, sol = failure or exc, None
@@ -205,7 +194,7 @@ def simulate(
 
 
 class _NonFinite(Exception):
-    """ABA returned NaN or infinite accelerations (a singular mass matrix, or worse)."""
+    """ABA returned NaN or infinite accelerations at time t and state x."""
 
     def __init__(self, t: float, x: np.ndarray) -> None:
         super().__init__(t)
@@ -214,10 +203,8 @@ class _NonFinite(Exception):
 
 
 def _first_violation(x0: np.ndarray, t_events: list[np.ndarray]) -> tuple[float, str] | None:
-    already = limit_violation(x0[:3])
-    if already is not None:
+    if (already := limit_violation(x0[:3])) is not None:
         return 0.0, already
-    # Events come in pairs per joint, (below lower, above upper), as _limit_events makes them.
     crossings = [(float(times[0]), k) for k, times in enumerate(t_events) if times.size]
     if not crossings:
         return None
