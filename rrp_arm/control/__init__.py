@@ -1,9 +1,7 @@
 """Controllers: one interface on batches of states, one module per control law, one registry.
 
-Importing this package registers the built-in controllers, in this order: ``open-loop``,
-``pd``, ``computed-torque``, ``adaptive``. A new controller is one module defining a
-:class:`~rrp_arm.control.base.Controller` subclass decorated with
-:func:`~rrp_arm.control.registry.register`, imported here.
+A new controller is a :class:`~rrp_arm.control.base.Controller` subclass, decorated with
+:func:`~rrp_arm.control.registry.register`, in a module imported here.
 """
 
 # isort: off

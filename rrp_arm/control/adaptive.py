@@ -3,9 +3,9 @@ r"""Adaptive control (Slotine–Li): the nominal model, with the payload mass M 
 .. math::
     \tau = Y_0 + \hat M\, y_M - K_D s, \qquad \dot{\hat M} = -\gamma\, y_M^\top s,
 
-with :math:`s = \dot q - \dot q_d + \Lambda (q - q_d)`, :math:`Y_0` the payload-free arm's
-:math:`H\ddot q_r + C\dot q_r + G` and :math:`y_M` the same for a 1 kg payload alone
-(docs/adaptive.md). M̂ is advanced at every sample, held over the period, and kept ≥ 0.
+with :math:`\dot q_r = \dot q_d - \Lambda (q - q_d)`, :math:`s = \dot q - \dot q_r`, :math:`Y_0`
+the payload-free arm's :math:`H\ddot q_r + C\dot q_r + G` and :math:`y_M` the same for a 1 kg
+payload alone (docs/adaptive.md). M̂ is advanced at every sample, held over the period, ≥ 0.
 """
 
 from __future__ import annotations
@@ -14,23 +14,23 @@ from typing import ClassVar
 
 import numpy as np
 
-from rrp_arm.arm.dynamics import ArmDynamics
 from rrp_arm.arm.model import unit_payload, with_payload
 from rrp_arm.arm.parallel import ParallelDynamics
-from rrp_arm.control.base import Controller, Gains
+from rrp_arm.control.base import Gains
+from rrp_arm.control.pd import PD
 from rrp_arm.control.registry import register
 from rrp_arm.exceptions import ParameterError, ShapeError
 from rrp_arm.motion.plan import StraightLinePlan
 
 
 @register
-class Adaptive(Controller):
+class Adaptive(PD):
     """Slotine–Li adaptive control of the payload mass on the nominal model.
 
     Args:
         nominal: The nominal arm (its payload is the initial estimate M̂(0)).
         plan: The plan.
-        gains: ω_n (Λ), ζ (K_D, like PD's) and γ (the adaptation gain).
+        gains: ω_n (Λ), ζ (K_D, PD's derivative gain) and γ (the adaptation gain).
 
     Attributes:
         M_hat: The payload estimate of each column [kg], shape (n,).
@@ -45,14 +45,12 @@ class Adaptive(Controller):
         self.M_nominal = arm.payload_mass
         self.free = ParallelDynamics(with_payload(arm, 0.0), nominal.threads)
         self.unit = ParallelDynamics(unit_payload(arm), nominal.threads)
-        H_diag = np.diag(ArmDynamics(arm).mass_matrix(plan.joint(0.0)[0]))
         self.lam = gains.omega_n
-        self.kd = gains.kd * H_diag
         self.gamma: float | np.ndarray = gains.gamma
         self.reset(1)
 
     def column_gains(self, gamma: np.ndarray) -> None:
-        """Give each column its own γ [kg²/J], shape (n,); kept across :meth:`reset`."""
+        """Give each column its own γ [kg²/J], shape (n,), kept across :meth:`reset`."""
         self.gamma = np.asarray(gamma, dtype=float)
 
     def reset(self, n: int) -> None:

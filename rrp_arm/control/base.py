@@ -38,7 +38,6 @@ class Gains:
         for name in ("omega_n", "zeta"):
             as_real(name, getattr(self, name), "a finite number > 0", gt=0.0)
         as_real("gamma", self.gamma, "a finite number >= 0 [kg²/J]", ge=0.0)
-        # The gains are ω_n² and 2ζω_n: they must be finite too.
         if not (math.isfinite(self.kp) and math.isfinite(self.kd)):
             raise ParameterError(
                 "omega_n", self.omega_n, f"gains ω_n² and 2ζω_n that are finite (ζ = {self.zeta:g})"
@@ -56,7 +55,7 @@ class Gains:
 
 
 class Controller(ABC):
-    """Efforts from time, a batch of measured states and the plan's state.
+    """Efforts from time, a batch of measured states and the plan's state there.
 
     Subclasses set :attr:`name` (the registry key) and implement :meth:`efforts`.
 
@@ -69,8 +68,7 @@ class Controller(ABC):
     name: ClassVar[str]
     feedback: ClassVar[bool] = True
     stateful: ClassVar[bool] = False
-    """Whether its efforts depend on its past (an estimate updated at every sample): such a
-    controller runs sampled only, never under [control] continuous."""
+    """Whether its efforts depend on its past (an estimate): it then runs sampled only."""
 
     def __init__(self, nominal: ParallelDynamics, plan: StraightLinePlan, gains: Gains) -> None:
         self.nominal = nominal

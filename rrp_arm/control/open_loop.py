@@ -1,9 +1,6 @@
-r"""The open loop: the plan's feed-forward efforts :math:`\tau = \tau_{ff}(t)`, what the report did.
+r"""The open loop, what the report did: :math:`\tau = \tau_{ff}(t)`, the nominal RNEA on the plan.
 
-:math:`\tau_{ff}(t)` is the nominal model's RNEA at the plan's state at time t, which the
-integrator hands in at every time it asks (no interpolation). The report's own method, efforts
-sampled on the plan's grid and linearly interpolated, is
-:func:`rrp_arm.sim.simulate.interpolated_efforts`.
+The report's interpolated efforts are :func:`~rrp_arm.sim.simulate.interpolated_efforts`.
 """
 
 from __future__ import annotations
@@ -16,13 +13,7 @@ from rrp_arm.control.registry import register
 
 @register
 class OpenLoop(Controller):
-    """The feed-forward efforts, whatever the state.
-
-    Args:
-        nominal: The nominal arm (the one the efforts are computed for).
-        plan: The plan.
-        gains: Unused (no feedback).
-    """
+    """The feed-forward efforts of the nominal arm, whatever the state (the gains are unused)."""
 
     name = "open-loop"
     feedback = False

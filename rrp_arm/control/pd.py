@@ -1,9 +1,7 @@
 r"""PD with gravity compensation: :math:`\tau = K_p e + K_d \dot e + G(q)`, e = q_d − q.
 
-PD has no model inverse, so the error-dynamics gains ω_n², 2ζω_n are scaled by the diagonal of
-the nominal H at the plan's start: :math:`K_{p,i} = \omega_n^2 H_{ii}`,
-:math:`K_{d,i} = 2\zeta\omega_n H_{ii}` (N·m/rad, N/m, ...), the bandwidth each joint would have
-alone.
+With no model inverse, ω_n² and 2ζω_n are scaled by the diagonal of the nominal H at the plan's
+start (:math:`K_{p,i} = \omega_n^2 H_{ii}`): the bandwidth each joint would have alone.
 """
 
 from __future__ import annotations
@@ -19,13 +17,7 @@ from rrp_arm.motion.plan import StraightLinePlan
 
 @register
 class PD(Controller):
-    """PD on the joint error plus the nominal model's gravity.
-
-    Args:
-        nominal: The nominal arm.
-        plan: The plan.
-        gains: ω_n and ζ; the joint gains are scaled by the diagonal of H at the plan's start.
-    """
+    """PD on the joint error, gains scaled by H's diagonal at the start, plus gravity."""
 
     name = "pd"
 

@@ -28,8 +28,8 @@ CHUNK_STEPS = 1000
 """Steps whose stage times the plan is evaluated at together (bounded memory on long motions)."""
 
 Observer = Callable[[int, np.ndarray, np.ndarray, np.ndarray, np.ndarray], None]
-"""Called as ``observe(k, q, q̇, τ, alive)`` at every output sample k, arrays (3, n) and (n,);
-τ is the effort applied from that sample on. Frozen columns keep their last state."""
+"""``observe(k, q, q̇, τ, alive)`` at output sample k, arrays (3, n) and (n,); τ is applied from
+that sample on, and a frozen column keeps its last state."""
 
 
 @dataclass(frozen=True)
@@ -153,8 +153,8 @@ def integrate(
         nonlocal held_stage
         if stage != held_stage:
             for c, part in continuous:
-                ref = refs[stage]
-                held[:, part] = checked_efforts(c, times[stage], qs[:, part], vs[:, part], ref)
+                tau = checked_efforts(c, times[stage], qs[:, part], vs[:, part], refs[stage])
+                held[:, part] = tau
             held_stage = stage
         return held
 
@@ -180,7 +180,7 @@ def integrate(
         if j == steps:
             break
         with np.errstate(invalid="ignore", over="ignore"):
-            k1 = np.concatenate([v, plant.aba(q, v, tau1)])
+            k1 = derivative(x, i)
             k2 = derivative(x + 0.5 * h * k1, i + 1)
             k3 = derivative(x + 0.5 * h * k2, i + 1)
             k4 = derivative(x + h * k3, i + 2)

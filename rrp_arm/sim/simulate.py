@@ -10,6 +10,7 @@ import bisect
 import math
 import time
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -141,7 +142,7 @@ def simulate(
     def rhs(t: float, x: np.ndarray) -> np.ndarray:
         qdd = pin.aba(model, data, x[:3], x[3:], effort(t, x))
         if not np.isfinite(qdd).all():
-            raise _NonFinite(t, x)
+            raise _NonFinite(t, x.copy())
         return np.concatenate((x[3:], qdd))
 
     grid, failure, sol = t_grid, None, None
@@ -193,13 +194,12 @@ def simulate(
     )
 
 
+@dataclass
 class _NonFinite(Exception):
     """ABA returned NaN or infinite accelerations at time t and state x."""
 
-    def __init__(self, t: float, x: np.ndarray) -> None:
-        super().__init__(t)
-        self.t = t
-        self.x = x.copy()
+    t: float
+    x: np.ndarray
 
 
 def _first_violation(x0: np.ndarray, t_events: list[np.ndarray]) -> tuple[float, str] | None:
