@@ -7,8 +7,7 @@ import pytest
 from rrp_arm.arm import closed_form as cf
 from rrp_arm.arm.kinematics import inverse_kinematics_unchecked
 from rrp_arm.exceptions import NonFiniteError, ParameterError, UnknownNameError
-from rrp_arm.motion.plan import PlanError, StraightLinePlan, time_scaling
-from rrp_arm.motion.time_scaling import PROFILES
+from rrp_arm.motion.plan import PROFILES, PlanError, StraightLinePlan, time_scaling
 
 A = (0.35, 0.0, 0.50)
 B = (0.0, 0.35, 0.70)

@@ -1,7 +1,8 @@
 r"""Straight line ``p_d(t) = A + s(t/T) (B − A)`` in task space, mapped to the joints.
 
-The joint rates are exact: :math:`\dot q = J_L^{-1} \dot p`,
-:math:`\ddot q = J_L^{-1} (\ddot p - \dot J_L \dot q)`.
+The time scaling s(τ) is the quintic ``10τ³ − 15τ⁴ + 6τ⁵`` (at rest in velocity and acceleration
+at both ends) or the cubic ``3τ² − 2τ³`` (in velocity only). The joint rates are exact:
+:math:`\dot q = J_L^{-1} \dot p`, :math:`\ddot q = J_L^{-1} (\ddot p - \dot J_L \dot q)`.
 """
 
 from __future__ import annotations
@@ -25,7 +26,6 @@ from rrp_arm.arm.kinematics import (
 )
 from rrp_arm.arm.parameters import Q_LOWER, Q_UPPER, ArmParameters
 from rrp_arm.exceptions import NonFiniteError, ParameterError, PlanError, UnknownNameError
-from rrp_arm.motion.time_scaling import PROFILES, time_scaling
 
 MAX_GRID_STEPS = 100_000
 """Most output steps a plan is sampled at (100 s at 1 ms)."""
@@ -33,11 +33,51 @@ MAX_GRID_STEPS = 100_000
 # The path is checked against the joint limits at this many points, finer than any output grid.
 PATH_CHECK_POINTS = 20001
 
+PROFILES: tuple[str, ...] = ("quintic", "cubic")
+
 
 _MATH = SimpleNamespace(
     hypot=math.hypot, sqrt=math.sqrt, atan2=math.atan2, cos=math.cos, sin=math.sin
 )
 _NUMPY = SimpleNamespace(hypot=np.hypot, sqrt=np.sqrt, atan2=np.arctan2, cos=np.cos, sin=np.sin)
+
+
+def time_scaling(profile: str, tau: npt.ArrayLike) -> tuple[Any, Any, Any]:
+    """Path parameter s and its derivatives with respect to normalised time, elementwise.
+
+    Args:
+        profile: One of :data:`PROFILES`.
+        tau: Normalised times t/T, a number (floats out) or an array. The polynomial on [0, 1],
+            ends included (the cubic's one-sided acceleration); held still outside; NaN stays.
+
+    Returns:
+        (s, ds/dτ, d²s/dτ²), each of the shape of ``tau``.
+
+    Raises:
+        UnknownNameError: The profile is not one of :data:`PROFILES`.
+    """
+    if profile not in PROFILES:
+        raise UnknownNameError("profile", profile, PROFILES)
+    if np.ndim(tau) == 0:  # plain floats: the continuous integrators ask one time at a time
+        x = float(tau)  # type: ignore[arg-type]
+        s, ds, dds = _polynomial(profile, min(max(x, 0.0), 1.0))
+        return (s, 0.0, 0.0) if x < 0.0 or x > 1.0 else (s, ds, dds)
+    tau = np.asarray(tau, dtype=float)
+    held = (tau < 0.0) | (tau > 1.0)
+    # s(0) = 0 and s(1) = 1 exactly, so clipping holds s still outside; its rates are zero there.
+    s, ds, dds = _polynomial(profile, np.clip(tau, 0.0, 1.0))
+    return s, np.where(held, 0.0, ds), np.where(held, 0.0, dds)
+
+
+def _polynomial(profile: str, x: Any) -> tuple[Any, Any, Any]:
+    # Arithmetic only: the same operations on a float and on each element of an array.
+    if profile == "quintic":
+        return (
+            x**3 * (10.0 - 15.0 * x + 6.0 * x**2),
+            30.0 * x**2 * (1.0 - x) ** 2,
+            60.0 * x * (1.0 - x) * (1.0 - 2.0 * x),
+        )
+    return x**2 * (3.0 - 2.0 * x), 6.0 * x * (1.0 - x), 6.0 - 12.0 * x
 
 
 class PlanSamples(NamedTuple):
