@@ -148,8 +148,7 @@ def simulate(
     grid, failure, sol = t_grid, None, None
     for _ in range(3):  # after a failure, integrate again up to the last sample before it
         try:
-            # At extreme tolerances the solver's scaled error norms overflow: it then fails
-            # with its own message, which becomes the status.
+            # Its error norms overflow at extreme tolerances: it fails; its message is the status.
             with np.errstate(all="ignore"):
                 sol = solve_ivp(
                     rhs, (grid[0], grid[-1]), x0, t_eval=grid, events=_EVENTS, **options
@@ -178,7 +177,6 @@ def simulate(
         stop = blowup_status(end_time)
     elif sol is not None and sol.status == -1:
         stop = f"solver failure at t = {end_time:.4f} s: {sol.message}"
-    y = y.reshape(-1, 6)
     with np.errstate(all="ignore"):  # a state that overflowed is cut, not warned about
         applied = np.array([effort(t, x) for t, x in zip(t_out, y, strict=True)]).reshape(-1, 3)
     return motion(
