@@ -67,7 +67,7 @@ def sampling_steps(dt: float, period: float, duration: float = 0.0) -> tuple[flo
 
     Raises:
         ParameterError: The period is not positive or longer than the ``duration`` [s] of the
-            motion, it and dt are not whole multiples of h, or there are over MAX_STEPS steps.
+            motion, it and dt are not whole multiples of h, or the steps exceed :data:`MAX_STEPS`.
     """
     period = as_real("period", period, "a sample period > 0 [s]", gt=0.0)
     h = min(dt, period)
@@ -153,8 +153,8 @@ def integrate(
         nonlocal held_stage
         if stage != held_stage:
             for c, part in continuous:
-                tau = checked_efforts(c, times[stage], qs[:, part], vs[:, part], refs[stage])
-                held[:, part] = tau
+                ref = refs[stage]
+                held[:, part] = checked_efforts(c, times[stage], qs[:, part], vs[:, part], ref)
             held_stage = stage
         return held
 
