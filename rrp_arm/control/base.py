@@ -1,13 +1,7 @@
-"""What every controller is: efforts for a batch of states, from the nominal model and the plan.
+"""Controllers: efforts (3, n) [N·m, N·m, N] from time, a batch of states (3, n) and the plan.
 
-A controller maps time, a batch of measured states, each of shape (3, n), and the plan's state at
-that time to efforts of shape (3, n) [N·m, N·m, N]; a single simulation is n = 1. The integrators
-own the times at which efforts are needed: they evaluate the plan there and hand the reference
-in, so a control law is written once and keeps no tables.
-
-``feedback = False`` marks a controller whose efforts do not depend on the state (the
-feed-forward), evaluated at every stage of an integrator. A feedback controller is sampled every
-``[control] period`` and held in between (zero-order hold), unless ``[control] continuous``.
+``feedback = False`` marks efforts that do not depend on the state (the feed-forward), evaluated
+at every integrator stage; a feedback controller is sampled every ``[control] period`` and held.
 """
 
 from __future__ import annotations
@@ -44,7 +38,6 @@ class Gains:
         for name in ("omega_n", "zeta"):
             as_real(name, getattr(self, name), "a finite number > 0", gt=0.0)
         as_real("gamma", self.gamma, "a finite number >= 0 [kg²/J]", ge=0.0)
-        # The gains are ω_n² and 2ζω_n: they must be finite too.
         if not (math.isfinite(self.kp) and math.isfinite(self.kd)):
             raise ParameterError(
                 "omega_n", self.omega_n, f"gains ω_n² and 2ζω_n that are finite (ζ = {self.zeta:g})"
@@ -62,7 +55,7 @@ class Gains:
 
 
 class Controller(ABC):
-    """Efforts from time, a batch of measured states and the plan's state.
+    """Efforts from time, a batch of measured states and the plan's state there.
 
     Subclasses set :attr:`name` (the registry key) and implement :meth:`efforts`.
 
@@ -75,8 +68,7 @@ class Controller(ABC):
     name: ClassVar[str]
     feedback: ClassVar[bool] = True
     stateful: ClassVar[bool] = False
-    """Whether its efforts depend on its past (an estimate updated at every sample): such a
-    controller runs sampled only, never under [control] continuous."""
+    """Whether its efforts depend on its past (an estimate): it then runs sampled only."""
 
     def __init__(self, nominal: ParallelDynamics, plan: StraightLinePlan, gains: Gains) -> None:
         self.nominal = nominal
