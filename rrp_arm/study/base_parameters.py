@@ -1,9 +1,6 @@
 """The base parameters a motion identifies: the regressor's rank, combinations and their values.
 
-The full regressor has 30 columns (10 per body), of which a motion sees only some combinations: a
-QR factorisation with column pivoting finds its rank, the identifiable combinations (each named
-after its leading parameter, with what it absorbs) and the parameters the data cannot see (zero
-columns).
+A QR factorisation with column pivoting of the 30 columns (10 per body) finds them.
 """
 
 from __future__ import annotations
@@ -25,10 +22,13 @@ RANK_TOL = 1e-8  # relative tolerance of the pivoted QR (of the column-scaled re
 def base_parameters(W: np.ndarray, tau: np.ndarray) -> dict[str, Any]:
     """Rank, base combinations and their least-squares values, unseen parameters.
 
-    ``W`` is the regressor of every sample and joint stacked, shape (3N, 30), ``tau`` the efforts
-    stacked the same way, (3N,). Returns ``rank``, ``condition_number`` (of the column-scaled base
-    regressor), ``base_parameters`` (name: (value, standard error, combination)) and
-    ``unidentifiable``.
+    Args:
+        W: The regressor of every sample and joint stacked, shape (3N, 30).
+        tau: The efforts stacked the same way [N·m, N], shape (3N,).
+
+    Returns:
+        ``rank``, ``condition_number`` (of the column-scaled base regressor), ``base_parameters``
+        (name: (value, standard error, combination)) and ``unidentifiable`` (zero columns).
     """
     names = [f"{p}_{joint}" for joint in JOINT_NAMES for p in PARAMETER_NAMES]
     norms = np.linalg.norm(W, axis=0)
@@ -42,9 +42,8 @@ def base_parameters(W: np.ndarray, tau: np.ndarray) -> dict[str, Any]:
     cols = np.flatnonzero(seen)
     independent, dependent = cols[order[:rank]], cols[order[rank:]]
     # W_dep = W_ind K: each base parameter is π_ind + K π_dep.
-    K = np.linalg.lstsq(W[:, independent], W[:, dependent], rcond=None)[0]
     W_base = W[:, independent]
-    scaled = W_base / np.linalg.norm(W_base, axis=0)
+    K = np.linalg.lstsq(W_base, W[:, dependent], rcond=None)[0]
     values, *_ = np.linalg.lstsq(W_base, tau, rcond=None)
     residual = tau - W_base @ values
     dof = max(len(tau) - rank, 1)
@@ -58,7 +57,7 @@ def base_parameters(W: np.ndarray, tau: np.ndarray) -> dict[str, Any]:
         base[names[col]] = (float(values[i]), float(np.sqrt(covariance[i, i])), combination)
     return {
         "rank": rank,
-        "condition_number": float(np.linalg.cond(scaled)),
+        "condition_number": float(np.linalg.cond(W_base / np.linalg.norm(W_base, axis=0))),
         "base_parameters": base,
         "unidentifiable": tuple(names[c] for c in np.flatnonzero(~seen)),
     }

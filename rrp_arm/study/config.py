@@ -1,8 +1,6 @@
-"""Run configuration: the validated whole, built from TOML data on top of the defaults.
+"""Run configuration: the validated whole, from TOML data on top of the defaults.
 
-Every key is optional in a file (what is left out keeps its default) and declared once, in
-:mod:`rrp_arm.study.schema`; :func:`explain` words a refusal from that declaration as
-``[table] key = value: expected ...``. The checks across tables are here.
+The checks across tables are here; :func:`explain` words every refusal from the schema.
 """
 
 from __future__ import annotations
@@ -40,16 +38,9 @@ def _refuse(message: str) -> PydanticCustomError:
 
 
 class RunConfig(BaseModel):
-    """Everything a run depends on.
+    """Everything a run depends on: one attribute per table of the schema.
 
-    Attributes:
-        arm: The nominal arm's parameters.
-        plan: The plan.
-        solver: The continuous integration.
-        control: The feedback controllers.
-        sweep: The sensitivity sweeps.
-        identify: The identification's differentiator.
-        scenarios: The scenarios by name, in file order (the three defaults first).
+    ``scenarios`` holds the scenarios by name, in file order (the three defaults first).
 
     Raises:
         ConfigError: A table or key is unknown, or a value is refused (see :func:`from_dict`).
@@ -80,8 +71,7 @@ class RunConfig(BaseModel):
         # A table for a default scenario changes only the keys it names.
         merged: dict[Any, Any] = dict(DEFAULT_SCENARIOS)
         for name, table in value.items():
-            base = DEFAULT_SCENARIOS.get(name, {})
-            merged[name] = {**base, **table} if isinstance(table, dict) else table
+            merged[name] = {**merged.get(name, {}), **table} if isinstance(table, dict) else table
         folders: dict[str, str] = {}
         for name in merged:
             if not (isinstance(name, str) and SCENARIO_NAME.fullmatch(name)):
@@ -157,11 +147,8 @@ class RunConfig(BaseModel):
     def with_changes(self, **tables: dict[str, Any]) -> RunConfig:
         """A copy with some keys of some tables changed, validated like a file.
 
-        Each table named is validated again from its keys and the changes; the others are kept
-        as validated, and the checks across tables run again. In ``scenarios``, the keys are
-        scenario names and the changes their tables.
-
-        Example: ``config.with_changes(control={"continuous": True})``.
+        Example: ``config.with_changes(control={"continuous": True})``; in ``scenarios``, the
+        keys are scenario names and the changes their tables.
 
         Raises:
             ConfigError: As :func:`from_dict` does.
@@ -187,9 +174,6 @@ def from_dict(data: Any, source: str = "<config>") -> RunConfig:
         data: The parsed document.
         source: Name of the file, for messages.
 
-    Returns:
-        The configuration.
-
     Raises:
         ConfigError: An unknown table or key, a wrong type, or a value out of range; the message
             names the table and key, the value and what was expected.
@@ -208,9 +192,6 @@ def explain(error: ErrorDetails, data: dict[str, Any]) -> str:
     Args:
         error: The first of ``ValidationError.errors()``.
         data: The tables validated, which the error's location points into.
-
-    Returns:
-        The message.
     """
     loc, kind, cause = list(error["loc"]), error["type"], error.get("ctx", {}).get("error")
     reason = str(cause or error["msg"])  # a check's own words

@@ -1,7 +1,6 @@
 """Configuration files: read TOML, write the complete commented file, document every key.
 
-tomllib reads; tomlkit writes (it keeps a comment on each key). The comments and the README's
-table come from the schema (:mod:`rrp_arm.study.schema`).
+tomllib reads; tomlkit writes, with each key's meaning and unit from the schema as its comment.
 """
 
 from __future__ import annotations
@@ -24,12 +23,6 @@ HEADER = "rrp-arm run configuration: every key, with its value. Units in bracket
 
 def load_config(path: str | os.PathLike[str] | None) -> RunConfig:
     """Read a TOML configuration file (the defaults when ``path`` is None).
-
-    Args:
-        path: The file.
-
-    Returns:
-        The configuration.
 
     Raises:
         ConfigError: The file cannot be read, is not TOML, or holds a bad value.
@@ -68,11 +61,7 @@ def _table(schema: type[Table] | type[ArmParameters], values: dict[str, Any]) ->
 def dump_toml(config: RunConfig) -> str:
     """The complete configuration as TOML, every key with a comment giving its meaning and unit.
 
-    Args:
-        config: The configuration to print.
-
-    Returns:
-        TOML text that :func:`load_config` reads back to the same configuration.
+    :func:`load_config` reads it back to the same configuration.
     """
     data = config.as_dict()
     doc = tomlkit.document()

@@ -1,19 +1,9 @@
-"""Identification from recorded motion and efforts: the payload mass, and the arm's base parameters.
+"""Identification from recorded motion and efforts: the payload mass, and the base parameters.
 
-The dynamics are linear in the inertial parameters: τ = Y(q, q̇, q̈) π, with Y Pinocchio's joint
-torque regressor (10 parameters per body: m, m c, the inertia at the joint frame).
-
-- **Payload.** The arm's links are known (the URDF); the payload is a point mass at the tip, so
-  τ − Y π_free = M y_M with π_free the payload-free arm and y_M = Y π_unit (a 1 kg point mass at
-  the payload frame). M is their weighted least-squares fit; each joint is weighted by the
-  inverse variance of its residual (N·m and N do not mix), and the standard error is
-  Newey–West's: the smoothing differentiator correlates neighbouring samples, over about one
-  window, which a plain least-squares error would ignore.
-- **Base parameters.** The combinations of the 30 columns the motion identifies, and the
-  parameters it cannot see: :mod:`rrp_arm.study.base_parameters`.
-
-Velocities and accelerations, when not recorded, come from a Savitzky–Golay filter (uniform
-samples) or a smoothing spline (any samples), both SciPy's; their settings are ``[identify]``'s.
+The dynamics are linear in the inertial parameters, τ = Y(q, q̇, q̈) π (Pinocchio's regressor).
+The links being known, τ − Y π_free = M y_M, with y_M the regressor of a 1 kg point mass at the
+payload frame: M is its least-squares fit, each joint weighted by the inverse variance of its
+residual, with a Newey–West standard error (the differentiator correlates neighbouring samples).
 """
 
 from __future__ import annotations

@@ -50,24 +50,19 @@ class NoiseStudy(NamedTuple):
 
 
 def noise_study(
-    setup: Setup, M: float = M_IDENTIFIED, sigmas: tuple[float, ...] = SIGMAS, trials: int = TRIALS
+    setup: Setup, sigmas: tuple[float, ...] = SIGMAS, trials: int = TRIALS
 ) -> NoiseStudy:
     """Identify the payload of the planned motion under seeded Gaussian noise, level by level.
 
-    The efforts are the inverse dynamics of the plan carrying ``M``; each trial adds noise of σ
-    on q and 1000 σ on τ (σ = 1e-5: the issue's case) and identifies with ``[identify]``'s
-    differentiator.
+    The efforts are the inverse dynamics of the plan carrying :data:`M_IDENTIFIED`; each trial
+    adds noise of σ on q and 1000 σ on τ and identifies with ``[identify]``'s differentiator.
 
     Args:
         setup: The arm (links known), the plan on its grid and the configuration.
-        M: The payload that produces the efforts [kg].
         sigmas: Position noise levels [rad, m].
         trials: Seeded trials per level.
-
-    Returns:
-        The study.
     """
-    s = setup.samples
+    M, s = M_IDENTIFIED, setup.samples
     tau = plan_dynamics(with_payload(setup.arm, M), s).tau
     rows = []
     for level, sigma in enumerate(sigmas):

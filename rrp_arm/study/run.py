@@ -1,7 +1,6 @@
 """A study: the plan once, then every asked scenario under every asked controller.
 
-The results are plain data; :meth:`StudyResults.to_document` is ``summary.json``, from which the
-report and the docs' tables are rendered. Nothing here writes a file.
+:meth:`StudyResults.to_document` is ``summary.json``; nothing here writes a file.
 """
 
 from __future__ import annotations
@@ -34,24 +33,18 @@ class StudyResults:
     setup: Setup
     runs: dict[str, dict[str, ScenarioResult]]
 
-    @property
-    def config(self) -> RunConfig:
-        """The configuration."""
-        return self.setup.config
-
     def results(self) -> list[ScenarioResult]:
         """Every run, scenario-major."""
         return [r for by_controller in self.runs.values() for r in by_controller.values()]
 
     def to_document(self) -> dict[str, Any]:
-        """The ``summary.json`` document; each fact once.
+        """The ``summary.json`` document: ``config``, ``plan``, ``scenarios`` and ``versions``.
 
-        ``config``: the resolved configuration (parameters, plan, controllers' design, every
-        scenario's definition); ``plan``: facts of the planned motion; ``scenarios.<name>``: the
-        scenario's ``start_offset`` and simulated ``M``, and ``controllers.<controller>`` its
-        records (:meth:`ScenarioResult.to_document`); ``versions``: of the packages.
+        ``scenarios.<name>`` holds the scenario's ``start_offset`` and simulated ``M``, and
+        ``controllers.<controller>`` its records (:meth:`ScenarioResult.to_document`).
         """
-        config = self.config.as_dict()
+        config = self.setup.config.as_dict()
+        packages = ("pin", "numpy", "scipy", "matplotlib")
         return {
             "config": config,
             "plan": self.setup.to_document(),
@@ -60,7 +53,7 @@ class StudyResults:
                 | {"controllers": {c: r.to_document() for c, r in by_controller.items()}}
                 for name, by_controller in self.runs.items()
             },
-            "versions": package_versions(),
+            "versions": {"rrp_arm": __version__} | {name: version(name) for name in packages},
         }
 
 
@@ -72,7 +65,7 @@ def resolve_controllers(
     Args:
         choice: ``"all"``, a name, or names.
         continuous: ``[control] continuous``: then ``"all"`` leaves out, with a warning, the
-            controllers that run sampled only (adaptive); naming one is an error when it runs.
+            controllers that run sampled only (adaptive).
 
     Raises:
         UnknownNameError: A name is not registered.
@@ -100,16 +93,11 @@ def run_study(
 ) -> StudyResults:
     """Prepare the plan and efforts once, then simulate each scenario under each controller.
 
-    The sampled feedback runs are integrated together (:func:`.scenarios.run_scenarios`).
-
     Args:
         config: The configuration.
         names: Scenarios to run (default: every scenario of the configuration).
         controllers: Registered controllers to run.
         urdf: A URDF to use instead of rendering ``config.arm`` (it must agree with it).
-
-    Returns:
-        The results.
 
     Raises:
         UnknownNameError: A scenario or controller name is unknown.
@@ -124,10 +112,3 @@ def run_study(
     for (name, c), result in zip(pairs, run_scenarios(setup, pairs), strict=True):
         runs[name][c] = result
     return StudyResults(setup, runs)
-
-
-def package_versions() -> dict[str, str]:
-    """Versions of rrp_arm and of the packages its numbers depend on (for the record)."""
-    return {"rrp_arm": __version__} | {
-        name: version(name) for name in ("pin", "numpy", "scipy", "matplotlib")
-    }

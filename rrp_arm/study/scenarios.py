@@ -1,9 +1,7 @@
 """Scenarios: one simulation of the arm per scenario and controller, on the one engine.
 
-A scenario departs from the plan in how the simulated arm starts (``start_offset``) and what it
-carries (``M``); it is configuration data (``[scenarios.NAME]``). The report's three are the
-defaults: ``nominal`` (on the plan), ``perturbed-start`` (at rest 1 cm above A) and
-``heavy-payload`` (0.6 kg while every controller assumes 0.5 kg).
+A scenario (``[scenarios.NAME]``) departs from the plan in where the simulated arm starts
+(``start_offset``) and what it carries (``M``).
 """
 
 from __future__ import annotations
@@ -21,19 +19,8 @@ from rrp_arm.motion.plan import PlanSamples
 from rrp_arm.sim.result import SimulationResult
 from rrp_arm.study.batch import Spec, run_batch
 from rrp_arm.study.config import RunConfig
-from rrp_arm.study.setup import Setup, prepare
-
-__all__ = [
-    "STATUS_MEANINGS",
-    "TRACKING_THRESHOLD",
-    "ScenarioResult",
-    "Setup",
-    "check_scenarios",
-    "prepare",
-    "run_scenario",
-    "run_scenarios",
-    "tracking_status",
-]
+from rrp_arm.study.setup import Setup as Setup
+from rrp_arm.study.setup import prepare as prepare
 
 TRACKING_THRESHOLD = 0.01
 """Error ratio that separates tracking from losing the plan (1 % of the path length)."""
@@ -45,15 +32,11 @@ STATUS_MEANINGS = {
     "within it at the end",
     "diverged": f"it ended above {100 * TRACKING_THRESHOLD:g} %",
 }
-"""What each tracking status means (the simulator's own reasons are spelled out in full)."""
+"""What each tracking status means."""
 
 
 def check_scenarios(config: RunConfig, names: Sequence[str]) -> tuple[str, ...]:
-    """Return the scenario names if the configuration defines each of them.
-
-    Args:
-        config: The configuration.
-        names: Scenario names (a single name is one name, not its letters).
+    """The scenario names (a str is one name) if the configuration defines each of them.
 
     Raises:
         UnknownNameError: A name is not a ``[scenarios.NAME]`` (the message lists them).
@@ -117,19 +100,10 @@ class ScenarioResult:
 
 
 def run_scenario(setup: Setup, name: str, controller: str = "open-loop") -> ScenarioResult:
-    """Simulate one scenario under one controller.
+    """Simulate one scenario of the configuration under one registered controller.
 
-    The open loop applies the feed-forward exactly (DOP853), or with ``torque_interp =
-    "linear"`` the report's interpolated samples (RK45); feedback is sampled every ``[control]
-    period`` on the fixed-step engine, or evaluated continuously with ``[control] continuous``.
-
-    Args:
-        setup: From :func:`prepare`.
-        name: A scenario of the configuration.
-        controller: A registered controller.
-
-    Returns:
-        The scenario's results.
+    The open loop is integrated continuously (``[solver]``); feedback is sampled every
+    ``[control] period``, or evaluated continuously with ``[control] continuous``.
 
     Raises:
         UnknownNameError: The scenario or the controller is not known.
@@ -140,28 +114,19 @@ def run_scenario(setup: Setup, name: str, controller: str = "open-loop") -> Scen
 
 
 def run_scenarios(setup: Setup, runs: Sequence[tuple[str, str]]) -> list[ScenarioResult]:
-    """Simulate each (scenario, controller) as :func:`run_scenario` does, in one batch.
-
-    Args:
-        setup: From :func:`prepare`.
-        runs: (scenario, controller) pairs.
+    """Simulate each (scenario, controller) pair as :func:`run_scenario` does, in one batch.
 
     Returns:
         The results, in the order of ``runs``.
-
-    Raises:
-        UnknownNameError: A scenario or a controller is not known.
-        PlanError: A scenario's start point is unreachable.
     """
     config = setup.config
     check_scenarios(config, [name for name, _ in runs])
-    continuous = config.control.continuous
     specs = [
         Spec(
             controller,
             config.scenarios[name].start_offset,
             config.scenario_payload(name),
-            continuous=continuous or not controller_class(controller).feedback,
+            continuous=config.control.continuous or not controller_class(controller).feedback,
             name=name,
         )
         for name, controller in runs

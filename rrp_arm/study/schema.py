@@ -1,8 +1,6 @@
 """The configuration's schema: every TOML key once, with its type, bounds, unit and meaning.
 
-The ``[arm]`` table is :class:`~rrp_arm.arm.parameters.ArmParameters` itself. Validation and its
-errors (:mod:`rrp_arm.study.config`), the commented ``rrp-arm config`` dump and the README's table
-(:mod:`rrp_arm.study.config_file`) all read these declarations; nothing restates a key.
+Validation, its errors, the commented ``rrp-arm config`` dump and the README's table read it.
 """
 
 from __future__ import annotations
@@ -24,7 +22,7 @@ Point = tuple[Number, Number, Number]
 
 
 MAX_COUNT = 100_000
-"""Most values a sweep's axis takes (its memory is bounded in ``RunConfig`` too)."""
+"""Most values a sweep's axis takes."""
 MAX_M = 1e6
 """Largest payload a scenario or a sweep takes [kg]: far beyond the arm, short of overflow."""
 
@@ -73,9 +71,7 @@ class SolverConfig(Table):
 class ControlConfig(Table):
     """``[control]``: the feedback controllers' design and sampling.
 
-    50 rad/s (8 Hz) is fast against the 2 s motion and the open-loop divergence (a few per
-    second), and slow against 1 kHz sampling (ω_n T = 0.05), so the zero-order hold costs little
-    phase; ζ = 1 is critically damped.
+    50 rad/s is fast against the 2 s motion and slow against 1 kHz sampling (ω_n T = 0.05).
     """
 
     # Bounded far above any loop the 1 kHz hold keeps stable (ω_n T < 2), so that a continuous
@@ -173,10 +169,7 @@ class SweepConfig(Table):
 class IdentifyConfig(Table):
     """``[identify]``: how ``rrp-arm identify`` differentiates positions it was not given rates of.
 
-    A Savitzky–Golay filter fits a polynomial over a sliding window: its derivatives are exact
-    for polynomials up to that order, and a wider window averages more noise out (about 1/w^2.5
-    for q̈) at the cost of bias on fast motions. 51 samples and order 4 recover the plan's payload
-    within 1e-5 noise-free, and within 1 % with 1e-5 rad of position noise (docs/adaptive.md).
+    A wider Savitzky–Golay window averages more noise out, at the cost of bias on fast motions.
     """
 
     method: Literal["auto", "savgol", "spline"] = key(

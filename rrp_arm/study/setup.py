@@ -17,7 +17,7 @@ from rrp_arm.study.config import RunConfig
 
 @dataclass(frozen=True)
 class Setup:
-    """What every scenario shares: the nominal arm, the plan and the efforts along it.
+    """What a run's simulations share.
 
     Attributes:
         config: The configuration.
@@ -49,9 +49,6 @@ def prepare(config: RunConfig, urdf: str | os.PathLike[str] | None = None) -> Se
     Args:
         config: The configuration.
         urdf: A URDF to load instead of rendering ``config.arm``; it must agree with it.
-
-    Returns:
-        The shared setup.
 
     Raises:
         PlanError: A or B is unreachable, or the path crosses a joint limit.

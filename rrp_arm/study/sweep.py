@@ -1,10 +1,6 @@
 """Sensitivity sweeps: how the start offset and the payload spoil tracking, per controller.
 
-The grids and controllers come from ``[sweep]`` (defaults: δz ∈ [−2, 2] cm in 41 values and
-M ∈ [0.3, 0.8] kg in 51 for every controller; a 21 × 21 map over (δz, M) for the open loop and
-computed torque), plus the open loop's linearisation along the plan. The sweeps are one batch
-of :func:`rrp_arm.study.batch.run_batch`: the fixed cost of a step is shared by all their
-simulations, and the columns of one payload by all three.
+The grids of ``[sweep]`` run as one batch; the open loop is also linearised along the plan.
 """
 
 from __future__ import annotations
@@ -23,6 +19,9 @@ from rrp_arm.study.schema import SweepConfig
 
 Progress = Callable[[str, int, int], None]
 """Called as ``progress(label, done, total)`` while a sweep runs."""
+
+ERRORS = ("final_ee_error_ratio", "max_ee_error_ratio")
+"""The columns every sweep table has after its swept values."""
 
 
 def grid(low: float, high: float, count: int) -> np.ndarray:
@@ -75,24 +74,23 @@ class SweepResults:
             [[s.gamma for s in g.specs], g.final_error, g.max_error, M_hat, relative]
         )
 
-    def gamma_margin(self, error: float = 1e-5, estimate: float = 0.01) -> dict[str, Any]:
+    def gamma_margin(self) -> dict[str, Any]:
         """The γ range that meets the targets, and the first γ past it that does not.
 
-        A γ meets them when the final error ratio is at most ``error`` and M̂(T) is within
-        ``estimate`` (relative) of the simulated payload.
+        A γ meets them when the final error ratio is at most 1e-5 and M̂(T) is within 1 %
+        (relative) of the simulated payload.
         """
+        error, estimate = 1e-5, 0.01
         table = self.gamma_table()
-        good = (table[:, 1] <= error) & (table[:, 4] <= estimate)
-        first = int(np.argmax(good)) if good.any() else None
-        last = first
-        while last is not None and last + 1 < len(good) and good[last + 1]:
-            last += 1
-        after = None if last is None or last + 1 >= len(good) else float(table[last + 1, 0])
+        good = [*((table[:, 1] <= error) & (table[:, 4] <= estimate)), False]
+        gammas = [*(float(g) for g in table[:, 0]), None]
+        first = good.index(True) if True in good else len(table)
+        end = good.index(False, first)  # the first failing γ after those meeting the targets
         return {
             "targets": {"final_ee_error_ratio": error, "M_hat_relative_error": estimate},
-            "meets_targets_from": None if first is None else float(table[first, 0]),
-            "meets_targets_up_to": None if last is None else float(table[last, 0]),
-            "fails_again_at": after,
+            "meets_targets_from": gammas[first],
+            "meets_targets_up_to": gammas[end - 1] if end > first else None,
+            "fails_again_at": gammas[end] if end > first else None,
         }
 
     @property
@@ -112,10 +110,10 @@ class SweepResults:
         lin = self.linearisation
         worst = {
             c: {
-                "worst_final_ee_error_ratio_dz": float(
-                    self.dz.final_error[self.dz.columns(c)].max()
-                ),
-                "worst_final_ee_error_ratio_M": float(self.M.final_error[self.M.columns(c)].max()),
+                f"worst_final_ee_error_ratio_{key}": float(
+                    sweep.final_error[sweep.columns(c)].max()
+                )
+                for key, sweep in (("dz", self.dz), ("M", self.M))
             }
             for c in self.config.controllers
         }
@@ -156,36 +154,18 @@ class SweepResults:
         the linear prediction of the open loop's final error ratio and the simulated one.
         """
         tables: dict[str, tuple[tuple[str, ...], np.ndarray]] = {}
-        header = ("final_ee_error_ratio", "max_ee_error_ratio", "limit_violation_time")
         for controller in self.config.controllers:
             for key, result in (("dz", self.dz), ("M", self.M)):
-                tables[f"{key}_{controller}.csv"] = ((key, *header), _rows(result, key, controller))
+                tables[f"{key}_{controller}.csv"] = (
+                    (key, *ERRORS, "limit_violation_time"),
+                    _rows(result, controller, key),
+                )
         for controller in self.config.map_controllers:
-            cols = self.map.columns(controller)
-            specs = [self.map.specs[i] for i in cols]
-            rows = np.column_stack(
-                [
-                    [s.dz for s in specs],
-                    [s.M for s in specs],
-                    self.map.final_error[cols],
-                    self.map.max_error[cols],
-                ]
-            )
-            tables[f"map_{controller}.csv"] = (
-                ("dz", "M", "final_ee_error_ratio", "max_ee_error_ratio"),
-                rows,
-            )
+            rows = _rows(self.map, controller, "dz", "M")[:, :-1]  # no limit violation time
+            tables[f"map_{controller}.csv"] = (("dz", "M", *ERRORS), rows)
         if self.gamma is not None:
-            tables["gamma_adaptive.csv"] = (
-                (
-                    "gamma",
-                    "final_ee_error_ratio",
-                    "max_ee_error_ratio",
-                    "M_hat_final",
-                    "M_hat_relative_error",
-                ),
-                self.gamma_table(),
-            )
+            columns = ("gamma", *ERRORS, "M_hat_final", "M_hat_relative_error")
+            tables["gamma_adaptive.csv"] = (columns, self.gamma_table())
         if "open-loop" in self.config.controllers:
             tables["linearisation.csv"] = (
                 ("dz", "predicted_final_ee_error_ratio", "final_ee_error_ratio"),
@@ -195,7 +175,7 @@ class SweepResults:
 
     def linear_comparison(self) -> np.ndarray:
         """Open loop: (δz, predicted final error ratio, simulated final error ratio) per δz."""
-        table = _rows(self.dz, "dz", "open-loop")
+        table = _rows(self.dz, "open-loop", "dz")
         predicted = [
             self.linearisation.predicted_error_ratio(dz, self.length)[-1] for dz in table[:, 0]
         ]
@@ -216,17 +196,12 @@ class SweepResults:
         return out
 
 
-def _rows(result: BatchResult, key: str, controller: str) -> np.ndarray:
+def _rows(result: BatchResult, controller: str, *keys: str) -> np.ndarray:
+    """A controller's columns: the specs' ``keys``, final and max error ratio, violation time."""
     cols = result.columns(controller)
-    values = np.array([getattr(result.specs[i], key) for i in cols])
-    return np.column_stack(
-        [
-            values,
-            result.final_error[cols],
-            result.max_error[cols],
-            result.limit_violation_time[cols],
-        ]
-    )
+    values = [[getattr(result.specs[i], key) for i in cols] for key in keys]
+    errors = (result.final_error[cols], result.max_error[cols], result.limit_violation_time[cols])
+    return np.column_stack([*values, *errors])
 
 
 def sweep_parts(c: SweepConfig, M0: float) -> tuple[list[Spec], ...]:
@@ -256,15 +231,12 @@ def run_sweeps(
     Args:
         setup: The plan and the nominal arm (the configuration's ``[control]`` gains apply).
         progress: Progress callback.
-        threads: Threads of Pinocchio's parallel algorithms; None or 0 for ``[sweep] threads``
-            (whose 0 means the cores this process may run on).
-
-    Returns:
-        The results.
+        threads: Processes sharing the batch; None or 0 for ``[sweep] threads`` (whose 0 means
+            the cores this process may run on).
     """
     c = setup.config.sweep
     threads = resolve_threads(threads, c.threads)
-    parts = sweep_parts(setup.config.sweep, setup.config.arm.M)
+    parts = sweep_parts(c, setup.config.arm.M)
     report = None if progress is None else (lambda k, n: progress("sweeps", k, n))
     batch = run_batch(setup, [s for part in parts for s in part], threads=threads, progress=report)
     ends = np.cumsum([0, *(len(part) for part in parts)])
