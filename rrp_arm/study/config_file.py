@@ -72,9 +72,7 @@ def dump_toml(config: RunConfig) -> str:
     scenarios = tomlkit.table(is_super_table=True)
     for name, scenario in config.scenarios.items():
         # A payload left to [arm] M stays so: editing [arm] M in the printed file moves it too.
-        values: dict[str, Any] = {"start_offset": list(scenario.start_offset)}
-        if scenario.M is not None:
-            values["M"] = scenario.M
+        values = scenario.model_dump(mode="json", exclude_none=True)
         scenarios.add(name, _table(TABLES["scenarios.NAME"], values))
     doc.add("scenarios", scenarios)
     return tomlkit.dumps(doc)

@@ -203,7 +203,7 @@ def identify(arm: ArmModel, rec: Recording, config: IdentifyConfig | None = None
     """
     config = config or IdentifyConfig()
     Y, tau, how = _regression(arm, rec, config)
-    M, stderr, residual = _fit_payload(arm, Y, tau, config)
+    M, stderr, residual = _fit_payload(arm, Y, tau, config.window)
     if M < -2.0 * stderr:  # negative beyond its error bar: no payload explains these efforts
         warnings.warn(
             f"the payload estimate M = {M:.6g} kg is negative: the efforts are not those of this "
@@ -226,7 +226,7 @@ def identify_payload(
 ) -> tuple[float, float]:
     """The payload mass alone, as :func:`identify` finds it: (M [kg], its standard error [kg])."""
     config = config or IdentifyConfig()
-    M, stderr, _ = _fit_payload(arm, *_regression(arm, rec, config)[:2], config)
+    M, stderr, _ = _fit_payload(arm, *_regression(arm, rec, config)[:2], config.window)
     return M, stderr
 
 
@@ -256,12 +256,9 @@ def _parameters(model: pin.Model) -> np.ndarray:
 
 @np.errstate(all="ignore")  # overflow is checked: a DataError, never a NaN passed on
 def _fit_payload(
-    arm: ArmModel, Y: np.ndarray, tau: np.ndarray, config: IdentifyConfig
+    arm: ArmModel, Y: np.ndarray, tau: np.ndarray, lags: int
 ) -> tuple[float, float, np.ndarray]:
-    """Weighted least squares of r ≈ M y_M on the links' known parameters, (N, 3) each.
-
-    Returns M, its Newey–West error and the residual.
-    """
+    """Weighted least squares of r = τ − Y π_free ≈ M y_M: M, its Newey–West error, r − M y_M."""
     y = Y @ _parameters(unit_payload(arm).model)
     r = tau - Y @ _parameters(with_payload(arm, 0.0).model)
     excitation = float(np.sum(y * y))
@@ -283,7 +280,7 @@ def _fit_payload(
     M = float(np.sum(w * y * r) / information)
     residual = r - M * y
     score = np.sum(w * y * residual, axis=1)  # one per sample
-    stderr = float(np.sqrt(_newey_west(score, max(config.window, 1))) / information)
+    stderr = float(np.sqrt(_newey_west(score, lags)) / information)
     if not (np.isfinite(M) and np.isfinite(stderr)):
         raise DataError(
             "recording", "the least-squares fit is not finite: expected physical values (SI units)"

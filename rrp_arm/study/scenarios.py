@@ -25,12 +25,11 @@ from rrp_arm.study.setup import prepare as prepare
 TRACKING_THRESHOLD = 0.01
 """Error ratio that separates tracking from losing the plan (1 % of the path length)."""
 
+_LIMIT = f"{100 * TRACKING_THRESHOLD:g} %"
 STATUS_MEANINGS = {
-    "tracked": f"the error ratio stayed within {100 * TRACKING_THRESHOLD:g} % of the path length "
-    "throughout",
-    "converged": f"it rose above {100 * TRACKING_THRESHOLD:g} % (a perturbed start) and was back "
-    "within it at the end",
-    "diverged": f"it ended above {100 * TRACKING_THRESHOLD:g} %",
+    "tracked": f"the error ratio stayed within {_LIMIT} of the path length throughout",
+    "converged": f"it rose above {_LIMIT} (a perturbed start) and was back within it at the end",
+    "diverged": f"it ended above {_LIMIT}",
 }
 """What each tracking status means."""
 

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from itertools import pairwise
 from typing import Any
 
 import numpy as np
@@ -156,10 +157,8 @@ class SweepResults:
         tables: dict[str, tuple[tuple[str, ...], np.ndarray]] = {}
         for controller in self.config.controllers:
             for key, result in (("dz", self.dz), ("M", self.M)):
-                tables[f"{key}_{controller}.csv"] = (
-                    (key, *ERRORS, "limit_violation_time"),
-                    _rows(result, controller, key),
-                )
+                columns: tuple[str, ...] = (key, *ERRORS, "limit_violation_time")
+                tables[f"{key}_{controller}.csv"] = (columns, _rows(result, controller, key))
         for controller in self.config.map_controllers:
             rows = _rows(self.map, controller, "dz", "M")[:, :-1]  # no limit violation time
             tables[f"map_{controller}.csv"] = (("dz", "M", *ERRORS), rows)
@@ -167,10 +166,8 @@ class SweepResults:
             columns = ("gamma", *ERRORS, "M_hat_final", "M_hat_relative_error")
             tables["gamma_adaptive.csv"] = (columns, self.gamma_table())
         if "open-loop" in self.config.controllers:
-            tables["linearisation.csv"] = (
-                ("dz", "predicted_final_ee_error_ratio", "final_ee_error_ratio"),
-                self.linear_comparison(),
-            )
+            columns = ("dz", "predicted_final_ee_error_ratio", "final_ee_error_ratio")
+            tables["linearisation.csv"] = (columns, self.linear_comparison())
         return tables
 
     def linear_comparison(self) -> np.ndarray:
@@ -240,18 +237,9 @@ def run_sweeps(
     report = None if progress is None else (lambda k, n: progress("sweeps", k, n))
     batch = run_batch(setup, [s for part in parts for s in part], threads=threads, progress=report)
     ends = np.cumsum([0, *(len(part) for part in parts)])
-    dz, M, plane, gamma = (
-        batch.take(int(a), int(b)) for a, b in zip(ends[:-1], ends[1:], strict=True)
-    )
+    dz, M, plane, gamma = (batch.take(int(a), int(b)) for a, b in pairwise(ends))
     lin = linearise(setup.arm, setup.plan, setup.samples)
+    gamma_sweep = gamma if parts[3] else None  # none without the adaptive controller
     return SweepResults(
-        c,
-        dz,
-        M,
-        plane,
-        lin,
-        setup.plan.length,
-        threads,
-        gamma if parts[3] else None,
-        setup.config.control.gamma,
+        c, dz, M, plane, lin, setup.plan.length, threads, gamma_sweep, setup.config.control.gamma
     )
