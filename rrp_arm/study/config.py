@@ -168,11 +168,7 @@ class RunConfig(BaseModel):
 
 
 def from_dict(data: Any, source: str = "<config>") -> RunConfig:
-    """Build a configuration from parsed TOML, on top of the defaults.
-
-    Args:
-        data: The parsed document.
-        source: Name of the file, for messages.
+    """Build a configuration from parsed TOML, on top of the defaults (``source``: for messages).
 
     Raises:
         ConfigError: An unknown table or key, a wrong type, or a value out of range; the message

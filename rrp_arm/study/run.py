@@ -65,7 +65,7 @@ def resolve_controllers(
     Args:
         choice: ``"all"``, a name, or names.
         continuous: ``[control] continuous``: then ``"all"`` leaves out, with a warning, the
-            controllers that run sampled only (adaptive).
+            controllers that run sampled only (adaptive); naming one is an error when it runs.
 
     Raises:
         UnknownNameError: A name is not registered.
