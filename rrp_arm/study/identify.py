@@ -1,19 +1,9 @@
-"""Identification from recorded motion and efforts: the payload mass, and the arm's base parameters.
+"""Identification from recorded motion and efforts: the payload mass, and the base parameters.
 
-The dynamics are linear in the inertial parameters: τ = Y(q, q̇, q̈) π, with Y Pinocchio's joint
-torque regressor (10 parameters per body: m, m c, the inertia at the joint frame).
-
-- **Payload.** The arm's links are known (the URDF); the payload is a point mass at the tip, so
-  τ − Y π_free = M y_M with π_free the payload-free arm and y_M = Y π_unit (a 1 kg point mass at
-  the payload frame). M is their weighted least-squares fit; each joint is weighted by the
-  inverse variance of its residual (N·m and N do not mix), and the standard error is
-  Newey–West's: the smoothing differentiator correlates neighbouring samples, over about one
-  window, which a plain least-squares error would ignore.
-- **Base parameters.** The combinations of the 30 columns the motion identifies, and the
-  parameters it cannot see: :mod:`rrp_arm.study.base_parameters`.
-
-Velocities and accelerations, when not recorded, come from a Savitzky–Golay filter (uniform
-samples) or a smoothing spline (any samples), both SciPy's; their settings are ``[identify]``'s.
+The dynamics are linear in the inertial parameters, τ = Y(q, q̇, q̈) π (Pinocchio's regressor).
+The links being known, τ − Y π_free = M y_M, with y_M the regressor of a 1 kg point mass at the
+payload frame: M is its least-squares fit, each joint weighted by the inverse variance of its
+residual, with a Newey–West standard error (the differentiator correlates neighbouring samples).
 """
 
 from __future__ import annotations
@@ -213,7 +203,7 @@ def identify(arm: ArmModel, rec: Recording, config: IdentifyConfig | None = None
     """
     config = config or IdentifyConfig()
     Y, tau, how = _regression(arm, rec, config)
-    M, stderr, residual = _fit_payload(arm, Y, tau, config)
+    M, stderr, residual = _fit_payload(arm, Y, tau, config.window)
     if M < -2.0 * stderr:  # negative beyond its error bar: no payload explains these efforts
         warnings.warn(
             f"the payload estimate M = {M:.6g} kg is negative: the efforts are not those of this "
@@ -236,7 +226,7 @@ def identify_payload(
 ) -> tuple[float, float]:
     """The payload mass alone, as :func:`identify` finds it: (M [kg], its standard error [kg])."""
     config = config or IdentifyConfig()
-    M, stderr, _ = _fit_payload(arm, *_regression(arm, rec, config)[:2], config)
+    M, stderr, _ = _fit_payload(arm, *_regression(arm, rec, config)[:2], config.window)
     return M, stderr
 
 
@@ -266,12 +256,9 @@ def _parameters(model: pin.Model) -> np.ndarray:
 
 @np.errstate(all="ignore")  # overflow is checked: a DataError, never a NaN passed on
 def _fit_payload(
-    arm: ArmModel, Y: np.ndarray, tau: np.ndarray, config: IdentifyConfig
+    arm: ArmModel, Y: np.ndarray, tau: np.ndarray, lags: int
 ) -> tuple[float, float, np.ndarray]:
-    """Weighted least squares of r ≈ M y_M on the links' known parameters, (N, 3) each.
-
-    Returns M, its Newey–West error and the residual.
-    """
+    """Weighted least squares of r = τ − Y π_free ≈ M y_M: M, its Newey–West error, r − M y_M."""
     y = Y @ _parameters(unit_payload(arm).model)
     r = tau - Y @ _parameters(with_payload(arm, 0.0).model)
     excitation = float(np.sum(y * y))
@@ -293,7 +280,7 @@ def _fit_payload(
     M = float(np.sum(w * y * r) / information)
     residual = r - M * y
     score = np.sum(w * y * residual, axis=1)  # one per sample
-    stderr = float(np.sqrt(_newey_west(score, max(config.window, 1))) / information)
+    stderr = float(np.sqrt(_newey_west(score, lags)) / information)
     if not (np.isfinite(M) and np.isfinite(stderr)):
         raise DataError(
             "recording", "the least-squares fit is not finite: expected physical values (SI units)"
