@@ -1,12 +1,8 @@
-"""Turn results into files: a study, the sweeps, and the report, each written atomically.
-
-The layout is :mod:`rrp_arm.io.layout`'s. Each ``write_*`` function takes results (plain data
-from :mod:`rrp_arm.study`) and a staging folder; :func:`write_output` stages a whole output
-folder and moves it into place only when everything is written.
-"""
+"""Turn results (plain data from :mod:`rrp_arm.study`) into files in a staging folder."""
 
 from __future__ import annotations
 
+import operator
 import os
 import warnings
 from collections.abc import Callable, Sequence
@@ -43,6 +39,12 @@ from rrp_arm.study.scenarios import ScenarioResult
 from rrp_arm.study.sweep import SweepResults
 from rrp_arm.verify.checker import CheckReport
 
+Job = Callable[[], object]
+"""A slow, independent piece of output (a figure, an animation page) that writes its files.
+
+The figure modules are imported by the functions that draw, so that writing tables only does
+not pay matplotlib's import."""
+
 
 def write_text(folder: Path, name: str | Path, text: str) -> Path:
     """Write a UTF-8 text file into a (staging) folder, creating sub-folders."""
@@ -52,25 +54,12 @@ def write_text(folder: Path, name: str | Path, text: str) -> Path:
     return path
 
 
-Job = Callable[[], object]
-"""A slow, independent piece of output (a figure, an animation page) that writes its files.
-
-Matplotlib and the figure modules are imported by the functions that draw, so that a command
-writing tables only does not pay their import (about a second)."""
-
-
 def run_jobs(jobs: Sequence[Job], processes: int = 1) -> None:
     """Run the jobs on ``processes`` forked processes, each taking the next job when it is free.
 
-    Jobs take from 0.1 s (an animation page) to 1 s (the noise study): taken as they come, the
-    processes end together (callers put the longest first). A job that fails fails the call
-    (:func:`rrp_arm._process.fork_map`), and the caller's staging folder is then discarded.
+    Put the longest first, so that the processes end together. A job that fails fails the call.
     """
-    fork_map(_run, jobs, processes)
-
-
-def _run(job: Job) -> None:
-    job()
+    fork_map(operator.call, jobs, processes)
 
 
 def write_study(
@@ -80,6 +69,7 @@ def write_study(
     plots: bool = True,
     animations: bool = True,
     processes: int = 1,
+    first: Sequence[Job] = (),
 ) -> Document:
     """Write the plan once, every simulation's files, and ``summary.json``.
 
@@ -89,13 +79,14 @@ def write_study(
         plots: Write the figures.
         animations: Write ``animation.html`` (skipped with one warning if meshcat is missing).
         processes: Processes sharing the figures and animations.
+        first: Jobs run before the study's figures, among them.
 
     Returns:
         The study's document, as ``summary.json`` holds it.
     """
     document = results.to_document()
     write_text(folder, SUMMARY_FILE, json_text(document))
-    run_jobs(study_jobs(results, folder, plots=plots, animations=animations), processes)
+    run_jobs([*first, *study_jobs(results, folder, plots=plots, animations=animations)], processes)
     return document
 
 
@@ -112,31 +103,28 @@ def study_jobs(
     write_text(plan, "plan.csv", csv_text(PLAN_COLUMNS, plan_table(results.setup)))
     jobs: list[Job] = []
     if plots:
-        from rrp_arm.io.plots import plot_plan
+        from rrp_arm.io import plots as figures
 
-        jobs.append(partial(plot_plan, results.setup, plan))
+        jobs.append(partial(figures.plot_plan, results.setup, plan))
     for result in results.results():
         run = folder / run_folder(result.name, result.controller)
-        jobs += simulation_jobs(result, run, plots=plots, animations=animations)
+        simulation = csv_text(SIMULATION_COLUMNS, simulation_table(result))
+        write_text(run, "simulation.csv", simulation)
+        write_text(run, "efforts.csv", csv_text(effort_columns(result), efforts_table(result)))
+        if plots:
+            jobs += [
+                partial(figures.plot_joints, result, run),
+                partial(figures.plot_ee_error, result, run),
+            ]
+            if "M_hat" in result.simulation.estimates:
+                jobs.append(partial(figures.plot_payload_estimate, result, run))
+        if animations:
+            jobs.append(partial(_write_animation, result, run))
     return jobs
 
 
-def simulation_jobs(
-    result: ScenarioResult, folder: Path, *, plots: bool = True, animations: bool = True
-) -> list[Job]:
-    """Write one simulation's tables now; return its figures and animation page."""
-    write_text(folder, "simulation.csv", csv_text(SIMULATION_COLUMNS, simulation_table(result)))
-    write_text(folder, "efforts.csv", csv_text(effort_columns(result), efforts_table(result)))
-    jobs: list[Job] = []
-    if plots:
-        from rrp_arm.io.plots import plot_ee_error, plot_joints, plot_payload_estimate
-
-        jobs += [partial(plot_joints, result, folder), partial(plot_ee_error, result, folder)]
-        if "M_hat" in result.simulation.estimates:
-            jobs.append(partial(plot_payload_estimate, result, folder))
-    if animations:
-        jobs.append(lambda: write_text(folder, ANIMATION_FILE, scenario_animation(result)))
-    return jobs
+def _write_animation(result: ScenarioResult, folder: Path) -> None:
+    write_text(folder, ANIMATION_FILE, scenario_animation(result))
 
 
 def scenario_animation(result: ScenarioResult) -> str:
@@ -187,17 +175,14 @@ def write_report(
     sweeps: SweepResults | Callable[[], SweepResults] | None = None,
     processes: int = 1,
 ) -> Document:
-    """Write the study, its noise study, ``check.json``, the sweeps and ``report.md``.
-
-    The noise study (:func:`rrp_arm.study.identify_noise.noise_study`) goes to ``identify/``,
-    the sweeps to ``sweep/``.
+    """Write the study, its noise study (``identify/``), the sweeps, ``check.json``, ``report.md``.
 
     Args:
         results: The study.
         check: The checker's report.
         folder: Destination (a staging folder).
-        sweeps: The sweeps, or a function that waits for them (they may still be running while
-            the study's figures are drawn), or None.
+        sweeps: The sweeps (to ``sweep/``), or a function that waits for them (they may still be
+            running while the study's figures are drawn), or None.
         processes: Processes sharing the noise study, the figures and the animations.
 
     Returns:
@@ -205,12 +190,13 @@ def write_report(
     """
     from rrp_arm.study.identify_noise import noise_study
 
-    summary = results.to_document()
-    write_text(folder, SUMMARY_FILE, json_text(summary))
-    # The noise study first: the longest job (see run_jobs).
     identify = folder / IDENTIFY_FOLDER
-    jobs = [lambda: write_noise_study(noise_study(results.setup), identify)]
-    run_jobs(jobs + study_jobs(results, folder), processes)
+    summary = write_study(  # the noise study first: the longest job
+        results,
+        folder,
+        processes=processes,
+        first=[lambda: write_noise_study(noise_study(results.setup), identify)],
+    )
     sweeps = sweeps() if callable(sweeps) else sweeps
     sweep = None
     if sweeps is not None:
