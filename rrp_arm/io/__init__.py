@@ -1,11 +1,4 @@
-"""Files: the only layer that knows file and folder names.
+"""Files: the only layer that knows file and folder names (:mod:`rrp_arm.io.layout`).
 
-- ``layout``: where every output goes;
-- ``tables``: CSV and JSON text;
-- ``output``, ``output_file``: output folders (locked, staged, owned file by file) and files;
-- ``plots``, ``sweep_plots``, ``identify_plots``: the figures;
-- ``recorded``: reading a recording for identification;
-- ``animation``: the meshcat scene and offline animation pages;
-- ``report``: ``report.md`` and the docs' tables, rendered from JSON documents;
-- ``writers``: results into files.
+Tables, output folders and files, figures, animation pages, the report, and reading recordings.
 """

@@ -1,14 +1,6 @@
-"""See the arm move in meshcat: a live viewer, and self-contained animation pages.
+"""The arm against the plan's ghost in meshcat: a live scene, or a self-contained page.
 
-The arm is loaded through Pinocchio's ``MeshcatVisualizer`` from the URDF's visual geometry,
-twice: the simulated arm in the URDF's colours, and a translucent ghost that follows the plan.
-The planned and simulated tip paths are drawn as lines.
-
-An animation page is a meshcat scene recorded without any server: :class:`RecordingWindow`
-stands where meshcat's ZeroMQ connection would, keeps the scene tree exactly as meshcat's own
-server does, and writes it out as the same static HTML (the viewer's JavaScript inlined).
-Its ids are numbered in the order the scene made them, so that the same motion gives the same
-page, byte for byte (meshcat makes its ids from the clock).
+The pages are recorded without any server (docs/visualisation.md).
 """
 
 from __future__ import annotations
@@ -24,14 +16,11 @@ import numpy as np
 
 from rrp_arm.arm.model import ArmModel
 
-GHOST_RGBA = (0.55, 0.65, 0.80, 0.35)
-"""Colour of the plan's ghost arm (translucent)."""
-
+GHOST_RGBA = (0.55, 0.65, 0.80, 0.35)  # the plan's ghost arm, translucent
 PLAN_PATH_COLOR = 0x2A6FDB  # planned tip path (blue)
 SIM_PATH_COLOR = 0xD6336C  # simulated tip path (pink: not the orange of link 3)
 ANIMATION_FPS = 50
 """Frames per second of an animation: every 20th sample of the 1 ms grid."""
-
 CAMERA_TARGET = (0.15, 0.15, 0.40)  # [m], world
 SCENE_NODES = ("arm", "plan", "paths", "/Grid", "/Axes")  # the floor and axes are absolute
 CAMERA_OFFSET = (0.9, -0.4, 0.3)  # [m], from the target, world axes
@@ -49,9 +38,8 @@ def meshcat_available() -> bool:
 class RecordingWindow:
     """A stand-in for meshcat's ``ViewerWindow`` that records the scene instead of sending it.
 
-    It keeps the last object, transform, properties and animation of every path, as meshcat's
-    server does, and renders them as the server's static HTML. The ids of the objects'
-    geometries and materials are replaced by numbered ones (:func:`_numbered_ids`).
+    It keeps the scene tree as meshcat's server does and renders it as the server's static HTML,
+    with the objects' ids numbered so that the same scene gives the same page, byte for byte.
     """
 
     def __init__(self) -> None:
@@ -81,12 +69,10 @@ class RecordingWindow:
             find_node(self.tree, path).properties.append(packed)
         elif kind == "set_animation":
             find_node(self.tree, path).animation = packed
+        elif kind == "delete" and path:
+            find_node(self.tree, path[:-1]).pop(path[-1], None)
         elif kind == "delete":
-            if path:
-                parent = find_node(self.tree, path[:-1])
-                parent.pop(path[-1], None)
-            else:
-                self.tree = SceneTree()
+            self.tree = SceneTree()
 
     def get_image(self):
         """Images need a browser; a recording has none."""
@@ -99,13 +85,8 @@ class RecordingWindow:
 
         commands = []
         for node in walk(self.tree):
-            if node.object is not None:
-                commands.append(create_command(node.object))
-            commands.extend(create_command(p) for p in node.properties)
-            if node.transform is not None:
-                commands.append(create_command(node.transform))
-            if node.animation is not None:
-                commands.append(create_command(node.animation))
+            packed = [node.object, *node.properties, node.transform, node.animation]
+            commands += [create_command(p) for p in packed if p is not None]
         viewer_js = (Path(VIEWER_ROOT) / "main.min.js").read_text(encoding="utf-8")
         return _HTML.format(viewer_js=viewer_js, commands="".join(commands))
 
@@ -114,11 +95,9 @@ _UUID = re.compile(r"[0-9a-f]{8}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{12
 
 
 def _numbered_ids(tree: Any, ids: dict[str, str]) -> Any:
-    """A lowered meshcat object with every UUID string replaced by a numbered one.
+    """A copy of a lowered meshcat object with each UUID replaced by its number in ``ids``.
 
-    The same UUID always gets the same number (an object names its geometry and material by
-    their ids, and objects may share a material), and no two get the same one. Dicts and lists
-    are copied, not changed: some of them are the caller's own (a material's options).
+    Copied, not changed: some of its dicts are the caller's own (a material's options).
     """
     if isinstance(tree, dict):
         return {key: _numbered_ids(value, ids) for key, value in tree.items()}
@@ -157,6 +136,7 @@ class ArmScene:
     """
 
     def __init__(self, arm: ArmModel, visualizer) -> None:
+        import meshcat.transformations as tf
         from pinocchio.visualize import MeshcatVisualizer
 
         self.arm = arm
@@ -167,26 +147,13 @@ class ArmScene:
         self.ghost = MeshcatVisualizer(arm.model, None, arm.visual_model)
         self.ghost.initViewer(viewer=visualizer)
         self.ghost.loadViewerModel(rootNodeName="plan", visual_color=list(GHOST_RGBA))
-        self.set_camera()
-
-    def set_camera(
-        self,
-        target: Sequence[float] = CAMERA_TARGET,
-        offset: Sequence[float] = CAMERA_OFFSET,
-    ) -> None:
-        """Look at ``target`` from ``target + offset`` (world, z up) [m].
-
-        meshcat's orbit controls always look at the viewer's origin, so the scene (arm, ghost,
-        paths, floor grid and axes together) is shifted by −target instead of the camera.
-        """
-        import meshcat.transformations as tf
-
-        shift = tf.translation_matrix([-c for c in target])
+        # meshcat's orbit controls always look at the origin: the scene is shifted instead.
+        shift = tf.translation_matrix([-c for c in CAMERA_TARGET])
         for node in SCENE_NODES:
-            self.vis[node].set_transform(shift)
+            visualizer[node].set_transform(shift)
         # The camera object lives in meshcat's y-up frame: (x, y, z)_world -> (x, z, -y).
-        x, y, z = offset
-        self.vis["/Cameras/default/rotated/<object>"].set_property("position", [x, z, -y])
+        x, y, z = CAMERA_OFFSET
+        visualizer["/Cameras/default/rotated/<object>"].set_property("position", [x, z, -y])
 
     def display(self, q: Sequence[float], q_plan: Sequence[float] | None = None) -> None:
         """Place the arm at ``q`` and the ghost at ``q_plan`` (default: with the arm)."""
@@ -208,36 +175,23 @@ class ArmScene:
                 mg.Line(geometry, mg.LineBasicMaterial(color=color, linewidth=2))
             )
 
-    def animation(
-        self,
-        q: np.ndarray,
-        q_plan: np.ndarray,
-        *,
-        stride: int,
-        fps: float = ANIMATION_FPS,
-    ):
-        """A meshcat animation of the arm along ``q`` and the ghost along ``q_plan``.
-
-        Pinocchio's visualizer places each body with ``viewer[name].set_transform``; pointing
-        its ``viewer`` at an animation frame records those placements as key frames instead.
+    def animation(self, q: np.ndarray, q_plan: np.ndarray, *, stride: int, fps: float):
+        """A ``meshcat.animation.Animation`` of the arm along ``q`` and the ghost along ``q_plan``.
 
         Args:
             q: Simulated joint positions, shape (n, 3).
-            q_plan: Planned joint positions, shape (m, 3), m >= n (the plan outlasts a run
-                that stopped early; the ghost then finishes the plan).
-            stride: Samples per frame (20 on the 1 ms grid gives 50 frames per second).
-            fps: Frames per second of playback (``fps`` above 50 plays faster than real time).
-
-        Returns:
-            A ``meshcat.animation.Animation``.
+            q_plan: Planned joint positions, shape (m, 3), m >= n (after a run that stopped
+                early, the arm holds its last state while the ghost finishes the plan).
+            stride: Samples per frame.
+            fps: Frames per second of playback.
         """
         import meshcat.animation
 
         anim = meshcat.animation.Animation(default_framerate=fps)
-        frames = range(0, len(q_plan), stride)
-        for frame, k in enumerate(frames):
+        for frame, k in enumerate(range(0, len(q_plan), stride)):
             with anim.at_frame(self.vis, frame) as recorder:
                 for viz, qk in ((self.robot, q[min(k, len(q) - 1)]), (self.ghost, q_plan[k])):
+                    # Pinocchio places each body through its viewer: record them as key frames.
                     live = viz.viewer
                     viz.viewer = recorder
                     try:
@@ -262,7 +216,6 @@ def animation_html(
     p_plan: np.ndarray,
     *,
     dt: float,
-    fps: float = ANIMATION_FPS,
 ) -> str:
     """A self-contained page that plays the simulated arm against the plan's ghost, looping.
 
@@ -272,18 +225,13 @@ def animation_html(
         q_plan: Planned joint positions on the same grid, shape (m, 3).
         p_simulated: Simulated tip positions, shape (n, 3) [m].
         p_plan: Planned tip positions, shape (m, 3) [m].
-        dt: Grid step [s].
-        fps: Frames per second (decimated from the grid).
-
-    Returns:
-        The HTML text.
+        dt: Grid step [s], decimated to about :data:`ANIMATION_FPS` frames per second.
     """
     vis = recorded_visualizer()
     scene = ArmScene(arm, vis)
     scene.draw_paths(p_plan, p_simulated)
     scene.display(q[0], q_plan[0])
-    stride = max(1, round(1.0 / (fps * dt)))
+    stride = max(1, round(1.0 / (ANIMATION_FPS * dt)))
     anim = scene.animation(q, q_plan, stride=stride, fps=1.0 / (stride * dt))
-    # Loop for as long as anyone watches (three.js counts repetitions).
-    vis.set_animation(anim, play=True, repetitions=math.inf)
+    vis.set_animation(anim, play=True, repetitions=math.inf)  # three.js counts repetitions
     return vis.window.static_html()

@@ -1,21 +1,7 @@
-"""Outputs rrp-arm shares with its user: an output folder owned file by file, and single files.
+"""The output folder, shared file by file with its user, under the contract in README.md.
 
-The folder's contract:
-
-1. rrp-arm owns only what it wrote. ``.rrp-arm/manifest.json`` lists each file with its stat
-   (inode, size, modification time) and SHA-256, and the folders it made. A file whose stat is
-   unchanged is rrp-arm's; one whose stat changed is hashed, and is still rrp-arm's if its
-   content is (a folder copied, moved or restored from a backup), the user's otherwise. ``--force``
-   replaces exactly rrp-arm's files; one of the user's where an output goes is refused, naming it.
-2. A run commits whole: its files are staged in ``.rrp-arm/stage``, a journal naming every move
-   is written (the commit point), then the old outputs go and the new ones move in, signals
-   held back meanwhile. A run killed at any instant leaves no journal (the old results) or one
-   that the next run completes first.
-3. Nothing acts on the folder before it holds ``.rrp-arm/lock`` (``flock``); a run refused
-   because another holds it changes nothing. Everything that can refuse a run is checked then,
-   before any computation.
-4. Nothing inside ``.rrp-arm/`` is reached through a symbolic link: a link planted there is
-   refused (the lock, the records) or removed (leftover staging), never written through.
+Its lock, manifest (each file's stat and SHA-256), journal and staging sit in ``.rrp-arm/``,
+which is never reached through a symbolic link.
 """
 
 from __future__ import annotations
@@ -57,10 +43,16 @@ def _plain_path(root: Path, rel: str) -> bool:
     return not any((root / p).is_symlink() for p in Path(rel).parents[:-1])
 
 
+def _plain_file(root: Path, rel: str) -> bool:
+    """Whether root/rel is a regular file, reached and named without a symbolic link."""
+    path = root / rel
+    return _plain_path(root, rel) and path.is_file() and not path.is_symlink()
+
+
 def _is_ours(root: Path, rel: str, ident: list[Any]) -> bool:
     """Whether root/rel is the recorded file: the same stat, or else the same content."""
     path = root / rel
-    if not (_plain_path(root, rel) and path.is_file() and not path.is_symlink()):
+    if not _plain_file(root, rel):
         return False
     now = _stat(path)
     if now == ident[:3]:
@@ -77,12 +69,11 @@ def _remove(path: Path) -> None:
 
 
 class OutputFolder:
-    """Lock an output folder, stage a run's files, and commit them under the contract above.
+    """Lock an output folder, stage a run's files in :attr:`stage`, and :meth:`commit` them.
 
-    Use as a context manager; :meth:`commit` moves the staged files into place. Leaving the
-    block without committing (an error, a signal) discards the staging and, if this run created
-    the folder and nothing else is in it, the folder. An :class:`OSError` of the storage (a full
-    disk, a file-size limit) leaving the block becomes an :class:`OutputError` naming the folder.
+    Use as a context manager. Leaving the block without committing discards the staging (and
+    the folder, if this run created it); a storage :class:`OSError` (a full disk) leaving it
+    becomes an :class:`OutputError` naming the folder.
 
     Args:
         path: The output folder.
@@ -118,9 +109,7 @@ class OutputFolder:
                 )
             files = (manifest or {"files": {}})["files"]
             for rel, ident in files.items():  # an output the user edited is theirs now
-                path = self.path / rel
-                edited = _plain_path(self.path, rel) and path.is_file() and not path.is_symlink()
-                if edited and not _is_ours(self.path, rel, ident):
+                if _plain_file(self.path, rel) and not _is_ours(self.path, rel, ident):
                     _refuse(self.path, rel)
             for rel in self.expected:
                 _check_target(self.path, rel, set(files))
@@ -262,9 +251,8 @@ def _refuse(root: Path, rel: str) -> None:
 def _owner(root: Path, rel: str) -> Path | None:
     """Another output folder whose manifest lists file ``rel`` of ``root``, as written, if any.
 
-    The candidates are the folders between ``root`` and the file (a sweep's output inside a
-    report's folder), then the nearest output folder holding ``root`` (a report's, around its
-    sweep/). An unreadable record claims nothing.
+    The candidates: the folders between ``root`` and the file, then the nearest output folder
+    holding ``root`` (a report's, around its sweep/). An unreadable record claims nothing.
     """
     root = root.resolve()
     path = root / rel
@@ -282,11 +270,9 @@ def _roll_forward(root: Path, journal: dict[str, Any]) -> None:
     """Finish a journalled commit; every step can be repeated after a kill."""
     internal = root / INTERNAL
     for rel, ident in journal["old"].items():
-        source = root / rel
         # Only the old file itself: after a kill, the new one may already stand there.
-        if _plain_path(root, rel) and source.is_file() and not source.is_symlink():
-            if _stat(source) == ident[:3]:
-                source.unlink()
+        if _plain_file(root, rel) and _stat(root / rel) == ident[:3]:
+            (root / rel).unlink()
     for rel in journal["new"]:
         source, target = internal / "stage" / rel, root / rel
         # At the commit point every target was free or an old output (now gone): an entry

@@ -1,13 +1,7 @@
-"""Files written whole: single-file outputs, and rrp-arm's records in an output folder.
+"""Files written whole: single-file outputs (README.md's output contract), and the records.
 
-Single-file outputs (``--json-out``, ``urdf --out``) are checked before any work.
-``/dev/stdout`` and ``/dev/fd/N`` are written through the descriptor already open (so ``>> log``
-appends and a pipe works); a FIFO or a device is written into, never replaced; a link keeps
-being a link (its target is written); a folder is refused. An existing regular file is replaced
-only with ``force``, atomically (a reader never sees it half-written) and keeping its permissions.
-
-The records (the manifest, the journal) are JSON, written durably and atomically, and read with
-suspicion: they sit in folders others may write. Neither is reached through a symbolic link.
+The records (an output folder's manifest and journal) are JSON, written durably and atomically,
+and read with suspicion, never through a symbolic link: they sit in folders others may write.
 """
 
 from __future__ import annotations
@@ -55,8 +49,8 @@ def write_record(path: Path, document: dict[str, Any]) -> None:
 def read_record(path: Path, shape: dict[str, type]) -> dict[str, Any] | None:
     """Read one of rrp-arm's records (None if absent), refusing one not as rrp-arm writes it.
 
-    A record must be a regular file, not a link, of at most :data:`MAX_RECORD_BYTES`: a FIFO is
-    refused unopened (a run must not hang on it), ``/dev/zero`` unread.
+    A record must be a regular file of at most :data:`MAX_RECORD_BYTES` (a FIFO is refused
+    unopened, ``/dev/zero`` unread), whose entries have ``shape``'s types.
     """
     try:
         fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | os.O_NOFOLLOW | os.O_CLOEXEC)
@@ -100,7 +94,10 @@ def _valid(ident: Any) -> bool:
 
 
 def check_output_file(path: str | os.PathLike[str], *, force: bool = False) -> Path:
-    """Refuse, before any work, a single-file output that cannot be written as the module says.
+    """Refuse, before any work, a single-file output that cannot be written.
+
+    ``/dev/stdout`` and ``/dev/fd/N`` go through the descriptor already open; a FIFO or a device
+    is written into; a link keeps being a link (its target is written); a folder is refused.
 
     Returns:
         Where the text will go: the path itself, or the target of a symbolic link.
@@ -136,6 +133,8 @@ def check_output_file(path: str | os.PathLike[str], *, force: bool = False) -> P
 def write_output_file(path: str | os.PathLike[str], text: str, *, force: bool = False) -> Path:
     """Write a text file (UTF-8) as :func:`check_output_file` says; return the path written.
 
+    An existing regular file is replaced atomically, keeping its permissions.
+
     Raises:
         OutputError: It cannot be written (``storage`` set when the storage refused the data).
     """
@@ -148,8 +147,7 @@ def write_output_file(path: str | os.PathLike[str], text: str, *, force: bool = 
             with real.open("w", encoding="utf-8") as fh:
                 fh.write(text)
         else:
-            # The replacement keeps the permissions of the file it replaces; a new file gets
-            # those a plain open() would give it (mkstemp's are private).
+            # A new file gets the permissions a plain open() would give it (mkstemp's are private).
             umask = os.umask(0)
             os.umask(umask)
             mode = stat.S_IMODE(real.stat().st_mode) if real.is_file() else 0o666 & ~umask
@@ -173,8 +171,7 @@ _FD_LINK = re.compile(r"/(?:proc/(?:self|thread-self|\d+)|dev)/fd/(\d+)")
 def _open_descriptor(path: Path) -> int | None:
     """The descriptor behind ``/dev/stdout``, ``/dev/fd/N`` or ``/proc/self/fd/N``, if any.
 
-    Such a path names a file this process already has open (perhaps in append mode, perhaps a
-    pipe): it is written to through that descriptor, never reopened or replaced.
+    It may be in append mode or a pipe: it is written through, never reopened or replaced.
     """
     here = Path(path)
     for _ in range(40):  # the kernel's own limit on nested links

@@ -1,10 +1,6 @@
-"""Figures of a scenario: efforts, joint-2 reaction, joints against the plan, tip error.
+"""Figures of the plan and of a simulation, as PNG and SVG, each legend outside its axes.
 
-Each figure is written as PNG and SVG with a title, axis units and a legend, the legend outside
-the plotting area so that it never hides a curve. Figures are built on
-``matplotlib.figure.Figure`` (no pyplot state), so plotting is safe in any thread and needs no
-display. Matplotlib's constrained layout places every axes, title and legend, and its own
-formatters label the axes.
+Figures are ``matplotlib.figure.Figure`` objects (no pyplot state, no display needed).
 """
 
 from __future__ import annotations
@@ -26,8 +22,6 @@ from rrp_arm.study.scenarios import TRACKING_THRESHOLD, ScenarioResult, Setup
 
 # SVG ids and metadata fixed, so that a figure's file does not change from run to run.
 matplotlib.rcParams["svg.hashsalt"] = "rrp_arm"
-_SVG_METADATA = {"Date": None}
-_PNG_METADATA = {"Software": None}
 
 # Mathtext, not Unicode combining dots: a combining dot is placed badly by most fonts.
 JOINT_LABELS = (r"$\theta_1$ [rad]", r"$\theta_2$ [rad]", r"$d_3$ [m]")
@@ -48,16 +42,14 @@ def save(fig: Figure, folder: Path, name: str) -> list[Path]:
     """Write a figure as ``name.png`` and ``name.svg`` into ``folder``; return both paths."""
     folder.mkdir(parents=True, exist_ok=True)
     paths = [folder / f"{name}.png", folder / f"{name}.svg"]
-    # The layout is in figure fractions and points, the same at any resolution: solve it once,
-    # measured by the PNG's renderer (which then reuses what it measured), and draw each file
-    # without it.
+    # The layout does not depend on the resolution: solve it once, for both files.
     FigureCanvasAgg(fig)
     engine = fig.get_layout_engine()
     if engine is not None:
         engine.execute(fig)
         fig.set_layout_engine(None)
-    fig.savefig(paths[0], dpi=100, metadata=_PNG_METADATA)
-    fig.savefig(paths[1], metadata=_SVG_METADATA)
+    fig.savefig(paths[0], dpi=100, metadata={"Software": None})
+    fig.savefig(paths[1], metadata={"Date": None})
     return paths
 
 
@@ -75,11 +67,7 @@ def legend_below(fig: FigureBase, handles: list, labels: list[str], ncol: int) -
 
 
 def wrapped(title: str, fig: Figure, fontsize: float = 12.0) -> str:
-    """A title broken into lines no wider than the figure, long words included.
-
-    Titles hold scenario names and statuses, which may be long, and no layout shrinks a line
-    wider than the figure. A character is taken as 0.62 em wide (DejaVu Sans averages less).
-    """
+    """A title broken into lines no wider than the figure (a character taken as 0.62 em)."""
     return textwrap.fill(title, max(int(fig.get_figwidth() * 72.0 / (0.62 * fontsize)), 20))
 
 
@@ -127,9 +115,11 @@ def plot_reaction_force(setup: Setup, folder: Path) -> list[Path]:
 
 
 def _y_range(shown: list[np.ndarray], lowest: float, highest: float) -> tuple[float, float]:
-    """What ``shown`` spans within ``[lowest, highest]``, padded by 5 %, never past that range."""
-    # Clip before padding: a curve that runs far out must not widen the padding either.
-    # NaN-aware: a simulation that failed may end in NaN, which must not make the range NaN.
+    """What ``shown`` spans within ``[lowest, highest]``, padded by 5 %, never past that range.
+
+    Clipped before padding, so that a curve running far out does not widen the padding; NaN (a
+    failed simulation) is ignored.
+    """
     bottom = max(min(float(np.nanmin(a)) for a in shown), lowest)
     top = min(max(float(np.nanmax(a)) for a in shown), highest)
     pad = 0.05 * max(top - bottom, 1e-9)
@@ -137,11 +127,10 @@ def _y_range(shown: list[np.ndarray], lowest: float, highest: float) -> tuple[fl
 
 
 def _position_range(k: int, planned: np.ndarray, simulated: np.ndarray) -> tuple[float, float]:
-    """The plan, the simulated curve and the nearby limits of joint k, up to a margin past them.
+    """The view of joint k: the plan, the simulated curve and the limits near the plan.
 
-    A limit within ``LIMIT_NEAR`` of the joint's range from the plan is brought into view with
-    ``LIMIT_MARGIN`` of the region past it; the axis never reaches further, so that a joint that
-    runs far out does not squash the plan.
+    It never reaches further than ``LIMIT_MARGIN`` past a limit, so that a joint that runs far
+    out does not squash the plan.
     """
     lower, upper = float(Q_LOWER[k]), float(Q_UPPER[k])
     margin, near = LIMIT_MARGIN * (upper - lower), LIMIT_NEAR * (upper - lower)
@@ -174,11 +163,11 @@ def _note_off_axis(
     first = int(np.argmax(outside))
     farthest = y[int(np.argmax(np.maximum(y - top, bottom - y)))]
     above = bool(y[first] > top)
-    # A triangle on the edge where the curve leaves, in its colour, pointing the way it goes.
+    # A triangle on the edge where the curve leaves, pointing the way it goes; the note is the
+    # axes' title, as inside the plotting area it would cover some curve.
     marker = "^" if above else "v"
     edge = ax.get_xaxis_transform()
     ax.plot(t[first], float(above), marker, color=color, ms=6, transform=edge, clip_on=False)
-    # The note is the axes' title: inside the plotting area it would cover some curve.
     ax.set_title(
         f"simulated leaves the axis at t = {t[first]:.2f} s,\n"
         f"reaches {f'{farthest:#.3g}'.rstrip('.')} {unit}".replace("-", "\N{MINUS SIGN}"),
@@ -188,11 +177,10 @@ def _note_off_axis(
 
 
 def plot_joints(result: ScenarioResult, folder: Path) -> list[Path]:
-    """Simulated joint positions and velocities against the plan (plan as dots).
+    """Simulated joint positions and velocities against the plan (dots), limits shaded.
 
-    Positions show the region past each joint's limits shaded. Each axis is clipped around the
-    plan (positions: up to a margin past the limits; velocities: one plan span either side), and
-    a simulated curve that leaves it is marked on the edge with a note of how far it goes.
+    Each axis is clipped around the plan (velocities: one plan span either side); a simulated
+    curve that leaves it is marked on the edge with a note of how far it goes.
     """
     s, sim = result.samples, result.simulation
     dots = slice(None, None, PLAN_DOT_EVERY)

@@ -1,8 +1,6 @@
-"""The Markdown of ``report.md`` and of the docs' generated tables, from JSON documents only.
+"""The Markdown of ``report.md`` and of the docs' tables, from a run's JSON documents only.
 
-Every function here reads documents (``summary.json``, ``check.json``, ``sweep/summary.json``,
-``identify/summary.json``), never results objects or another Markdown text, so the report and
-the committed docs are built from the same numbers by the same code.
+So the report and the committed docs are built from the same numbers by the same code.
 """
 
 from __future__ import annotations
@@ -26,17 +24,16 @@ def _or_inf(x: float | None) -> float:
     return float("inf") if x is None else x
 
 
-def _time(t: float | None) -> str:
-    return "—" if t is None else f"{t:.3f}"
+def _or_dash(x: float | None, spec: str) -> str:
+    return "—" if x is None else format(x, spec)
+
+
+def _offset(record: Document) -> str:
+    return ", ".join(f"{v:g}" for v in record["start_offset"])
 
 
 def results_table(summary: Document, controller: str = "open-loop") -> list[str]:
-    """One controller's results over the scenarios, as Markdown table lines.
-
-    Args:
-        summary: The ``summary.json`` document.
-        controller: Which controller's records.
-    """
+    """One controller's results over the scenarios (``summary.json``), as Markdown table lines."""
     lines = [
         "| scenario | start offset [m] | simulated payload [kg] | status | max error ratio "
         "| final error ratio | leaves joint limits at [s] | solver evaluations |",
@@ -46,10 +43,10 @@ def results_table(summary: Document, controller: str = "open-loop") -> list[str]
         c = s["controllers"].get(controller)
         if c is None:
             continue
-        offset = ", ".join(f"{v:g}" for v in s["start_offset"])
         lines.append(
-            f"| {name} | ({offset}) | {s['M']:g} | {c['status']} | {c['max_ee_error_ratio']:.3e} "
-            f"| {c['final_ee_error_ratio']:.3e} | {_time(c['limit_violation_time'])} "
+            f"| {name} | ({_offset(s)}) | {s['M']:g} | {c['status']} "
+            f"| {c['max_ee_error_ratio']:.3e} | {c['final_ee_error_ratio']:.3e} "
+            f"| {_or_dash(c['limit_violation_time'], '.3f')} "
             f"| {c['nfev']} |"
         )
     return lines
@@ -65,10 +62,9 @@ def controllers_table(summary: Document) -> list[str]:
     for name, record in summary["scenarios"].items():
         for controller, c in record["controllers"].items():
             tau = c["max_abs_tau"]
-            after = c["max_ee_error_ratio_after_0_5_s"]
             lines.append(
                 f"| {name} | {controller} | {c['status']} | {c['max_ee_error_ratio']:.3e} "
-                f"| {'—' if after is None else f'{after:.3e}'} "
+                f"| {_or_dash(c['max_ee_error_ratio_after_0_5_s'], '.3e')} "
                 f"| {c['final_ee_error_ratio']:.3e} "
                 f"| {tau[0]:.3f} | {tau[1]:.3f} | {tau[2]:.3f} |"
             )
@@ -106,8 +102,7 @@ def sweep_markdown(sweep: Document) -> list[str]:
         "motion, in one batch.)",
     ]
     if "gamma" in sweep:
-        m = sweep["gamma"]
-        lines += ["", gamma_sentence(m, g)]
+        lines += ["", gamma_sentence(sweep["gamma"], g)]
     return lines
 
 
@@ -130,11 +125,7 @@ def gamma_sentence(m: Document, g: Document) -> str:
 
 
 def noise_table(identify: Document) -> list[str]:
-    """The identification's accuracy against noise as Markdown table lines.
-
-    Args:
-        identify: The ``identify/summary.json`` document (its noise study).
-    """
+    """The identification's accuracy against noise (``identify/summary.json``), as table lines."""
     lines = [
         "| σ_q [rad, m] | σ_τ [N·m, N] | mean \\|M̂ − M\\| / M | max \\|M̂ − M\\| / M "
         "| mean standard error / M | 2σ covers M |",
@@ -151,8 +142,10 @@ def noise_table(identify: Document) -> list[str]:
 
 def _sweep_figures(sweep: Document) -> list[str]:
     g = sweep["grids"]
-    figures = [("dz", "error ratio against the start offset")]
-    figures.append(("M", "error ratio against the payload"))
+    figures = [
+        ("dz", "error ratio against the start offset"),
+        ("M", "error ratio against the payload"),
+    ]
     figures += [(f"map_{c}", f"{c} over (δz, M)") for c in g["map_controllers"]]
     if "open-loop" in g["controllers"]:
         figures.append(("linearisation", "linearised prediction against simulation"))
@@ -162,12 +155,11 @@ def _sweep_figures(sweep: Document) -> list[str]:
 
 
 def _scenario_section(name: str, record: Document) -> list[str]:
-    offset = ", ".join(f"{v:g}" for v in record["start_offset"])
     moved = any(record["start_offset"])
     lines = [
         f"### {name}",
         "",
-        f"Starts {'at rest at A + (' + offset + ') m' if moved else 'on the plan'}; the "
+        f"Starts {'at rest at A + (' + _offset(record) + ') m' if moved else 'on the plan'}; the "
         f"simulated arm carries {record['M']:g} kg.",
         "",
     ]
@@ -199,16 +191,7 @@ def _scenario_section(name: str, record: Document) -> list[str]:
 
 
 def report_markdown(summary: Document, check: Document, sweep: Document | None = None) -> str:
-    """``report.md``: the checker's verdict, what each scenario is, the results and figures.
-
-    Args:
-        summary: The ``summary.json`` document.
-        check: The ``check.json`` document.
-        sweep: The ``sweep/summary.json`` document, if the sweeps ran.
-
-    Returns:
-        Markdown text.
-    """
+    """``report.md`` from ``summary.json``, ``check.json`` and ``sweep/summary.json`` (if run)."""
     rows = {**check["checks"], **check["skew"]}
     # A row whose error is not finite (null in JSON) is the worst one.
     worst_name = max(rows, key=lambda k: _or_inf(rows[k]["max_rel"]))

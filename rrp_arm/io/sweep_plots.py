@@ -1,15 +1,12 @@
-"""Figures of the sweeps: error against δz and M per controller, the maps, the linearisation.
+"""Figures of the sweeps: error against δz and M per controller, the maps, the linearisation, γ.
 
-Legends sit outside the plotting area. The linear prediction of the open loop is proportional to
-|δz|, hence exactly 0 at δz = 0, which a log axis cannot show: its two branches (δz < 0 and
-δz > 0) are drawn apart. In the linearisation figure the δz = 0 simulation (round-off on the
-plan) is marked on the bottom edge with its value in the legend, so as not to squash the axis.
+The linear prediction of the open loop is exactly 0 at δz = 0, which a log axis cannot show: its
+two branches (δz < 0 and δz > 0) are drawn apart.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from functools import partial
 from math import ceil
 from pathlib import Path
 
@@ -30,8 +27,7 @@ def _branches(ax: Axes, dz: np.ndarray, values: np.ndarray, *args, **kwargs) -> 
     lines = []
     for side in (dz < 0.0, dz > 0.0):
         if np.any(side):
-            # A branch of one point (a coarse grid) is no line: mark it.
-            marker = {"marker": "o", "ms": 3} if np.sum(side) == 1 else {}
+            marker = {"marker": "o", "ms": 3} if np.sum(side) == 1 else {}  # a point is no line
             lines += ax.semilogy(dz[side], values[side], *args, **kwargs, **marker)
     return lines[:1]  # one legend entry for both
 
@@ -183,24 +179,17 @@ def _gamma_figure(results: SweepResults) -> Figure:
 
 
 def sweep_figure_jobs(results: SweepResults, folder: Path) -> list[Callable[[], list[Path]]]:
-    """The sweeps' figures as independent jobs (each draws and writes one figure).
+    """The sweeps' figures as independent jobs, the longest first (each writes one figure)."""
 
-    The longest first (the linearisation, then γ), for :func:`rrp_arm.io.writers.run_jobs`.
-    """
-    jobs: list[Callable[[], list[Path]]] = []
+    def job(name: str, draw: Callable[..., Figure], *args) -> Callable[[], list[Path]]:
+        return lambda: save(draw(*args), folder, name)
+
+    jobs = []
     if "open-loop" in results.config.controllers:
-        jobs.append(lambda: save(_linearisation_figure(results), folder, "linearisation"))
+        jobs.append(job("linearisation", _linearisation_figure, results))
     if results.gamma is not None:
-        jobs.append(lambda: save(_gamma_figure(results), folder, "gamma_adaptive"))
-    jobs += [
-        partial(lambda c: save(_map_figure(results, c), folder, f"map_{c}"), controller)
-        for controller in results.config.map_controllers
-    ]
-    jobs += [
-        partial(lambda k, u, s: save(_error_figure(results, k, u, s), folder, k), key, unit, scale)
-        for key, unit, scale in (
-            ("dz", "start offset δz [cm]", 100.0),
-            ("M", "payload M [kg]", 1.0),
-        )
-    ]
+        jobs.append(job("gamma_adaptive", _gamma_figure, results))
+    jobs += [job(f"map_{c}", _map_figure, results, c) for c in results.config.map_controllers]
+    jobs.append(job("dz", _error_figure, results, "dz", "start offset δz [cm]", 100.0))
+    jobs.append(job("M", _error_figure, results, "M", "payload M [kg]", 1.0))
     return jobs

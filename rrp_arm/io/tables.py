@@ -1,8 +1,4 @@
-"""The text of a run's files: CSV tables and JSON.
-
-Numbers are written with ``repr`` (shortest round-trip form), so two runs of the same
-configuration write the same bytes, and a reader gets back the exact doubles.
-"""
+"""The text of a run's files: CSV tables and JSON, numbers in their shortest round-trip form."""
 
 from __future__ import annotations
 
@@ -33,15 +29,7 @@ def _number(x: float) -> str:
 
 
 def csv_text(columns: Sequence[str], table: np.ndarray) -> str:
-    """A CSV table with a header row, every number in its shortest round-trip form.
-
-    Args:
-        columns: Column names.
-        table: Values, shape (rows, len(columns)).
-
-    Returns:
-        The CSV text, each line ending in a newline.
-    """
+    """A CSV table: a header row of ``columns``, then ``table``'s rows, as many values each."""
     if table.shape[1] != len(columns):
         raise ValueError(f"expected {len(columns)} columns, got {table.shape[1]}")
     lines = [",".join(columns)]
@@ -67,11 +55,7 @@ def effort_columns(result: ScenarioResult) -> tuple[str, ...]:
 
 
 def efforts_table(result: ScenarioResult) -> np.ndarray:
-    """The ``efforts.csv`` table: the efforts applied at each simulated sample.
-
-    Then what the controller estimated from that sample on (the adaptive controller's M_hat
-    [kg]), one column each.
-    """
+    """The ``efforts.csv`` table: the efforts applied at each simulated sample, then estimates."""
     sim = result.simulation
     return np.column_stack([sim.t, sim.tau, *sim.estimates.values()])
 

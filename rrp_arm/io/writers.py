@@ -39,11 +39,9 @@ from rrp_arm.study.scenarios import ScenarioResult
 from rrp_arm.study.sweep import SweepResults
 from rrp_arm.verify.checker import CheckReport
 
+# A slow, independent piece of output (a figure, an animation page) that writes its files. The
+# figure modules are imported where they draw: writing tables only does not pay matplotlib's import.
 Job = Callable[[], object]
-"""A slow, independent piece of output (a figure, an animation page) that writes its files.
-
-The figure modules are imported by the functions that draw, so that writing tables only does
-not pay matplotlib's import."""
 
 
 def write_text(folder: Path, name: str | Path, text: str) -> Path:
@@ -55,10 +53,7 @@ def write_text(folder: Path, name: str | Path, text: str) -> Path:
 
 
 def run_jobs(jobs: Sequence[Job], processes: int = 1) -> None:
-    """Run the jobs on ``processes`` forked processes, each taking the next job when it is free.
-
-    Put the longest first, so that the processes end together. A job that fails fails the call.
-    """
+    """Run the jobs on ``processes`` forked processes, the longest first; one failing fails all."""
     fork_map(operator.call, jobs, processes)
 
 
@@ -71,18 +66,15 @@ def write_study(
     processes: int = 1,
     first: Sequence[Job] = (),
 ) -> Document:
-    """Write the plan once, every simulation's files, and ``summary.json``.
+    """Write ``summary.json``, the plan, every simulation's files; return the study's document.
 
     Args:
         results: The study.
         folder: Destination (a staging folder).
         plots: Write the figures.
         animations: Write ``animation.html`` (skipped with one warning if meshcat is missing).
-        processes: Processes sharing the figures and animations.
-        first: Jobs run before the study's figures, among them.
-
-    Returns:
-        The study's document, as ``summary.json`` holds it.
+        processes: Processes sharing the jobs: ``first``, then the figures and animations.
+        first: More jobs, run first.
     """
     document = results.to_document()
     write_text(folder, SUMMARY_FILE, json_text(document))
@@ -142,11 +134,7 @@ def scenario_animation(result: ScenarioResult) -> str:
 def write_sweeps(
     results: SweepResults, folder: Path, *, plots: bool = True, processes: int = 1
 ) -> Document:
-    """Write the sweeps' tables, figures and ``summary.json`` into a (staging) folder.
-
-    Returns:
-        The sweeps' document, as ``summary.json`` holds it.
-    """
+    """Write the sweeps' tables, figures and ``summary.json``; return the sweeps' document."""
     for name, (columns, table) in results.tables().items():
         write_text(folder, name, csv_text(columns, table))
     document = results.to_document()
@@ -175,14 +163,14 @@ def write_report(
     sweeps: SweepResults | Callable[[], SweepResults] | None = None,
     processes: int = 1,
 ) -> Document:
-    """Write the study, its noise study (``identify/``), the sweeps, ``check.json``, ``report.md``.
+    """Write the study, its noise study, the sweeps, ``check.json`` and ``report.md``.
 
     Args:
         results: The study.
         check: The checker's report.
         folder: Destination (a staging folder).
-        sweeps: The sweeps (to ``sweep/``), or a function that waits for them (they may still be
-            running while the study's figures are drawn), or None.
+        sweeps: The sweeps, or a function that waits for them (they may still be running while
+            the study's figures are drawn), or None.
         processes: Processes sharing the noise study, the figures and the animations.
 
     Returns:
@@ -214,20 +202,12 @@ def write_output(
     force: bool = False,
     expected: Sequence[str] = (),
 ) -> Path:
-    """Lock an output folder, fill its staging with ``write(stage)``, then commit it.
+    """Lock the output folder ``out``, fill its staging with ``write(stage)``, commit; return it.
 
-    Args:
-        out: Output folder.
-        write: Writes the outputs into the staging folder it is given.
-        force: Replace what this writes in an existing folder.
-        expected: Paths (relative, POSIX) it will write, checked before ``write`` runs.
-
-    Returns:
-        The output folder.
+    ``force`` and ``expected`` are :class:`~rrp_arm.io.output.OutputFolder`'s.
 
     Raises:
-        OutputError: The folder cannot be used (checked before ``write``), an output's place is
-            taken by a user's entry, or the storage refused the data (``storage`` set).
+        OutputError: As :class:`~rrp_arm.io.output.OutputFolder` and its ``commit`` raise it.
     """
     with OutputFolder(out, force=force, expected=expected) as folder:
         write(folder.stage)
