@@ -36,10 +36,9 @@ def meshcat_available() -> bool:
 
 
 class RecordingWindow:
-    """A stand-in for meshcat's ``ViewerWindow`` that records the scene instead of sending it.
+    """A stand-in for meshcat's ``ViewerWindow``: it keeps the scene tree as meshcat's server does.
 
-    It keeps the scene tree as meshcat's server does and renders it as the server's static HTML,
-    with the objects' ids numbered so that the same scene gives the same page, byte for byte.
+    Its ids are numbered, so that the same scene gives the same page, byte for byte.
     """
 
     def __init__(self) -> None:
@@ -219,13 +218,8 @@ def animation_html(
 ) -> str:
     """A self-contained page that plays the simulated arm against the plan's ghost, looping.
 
-    Args:
-        arm: The simulated arm.
-        q: Simulated joint positions on the grid, shape (n, 3).
-        q_plan: Planned joint positions on the same grid, shape (m, 3).
-        p_simulated: Simulated tip positions, shape (n, 3) [m].
-        p_plan: Planned tip positions, shape (m, 3) [m].
-        dt: Grid step [s], decimated to about :data:`ANIMATION_FPS` frames per second.
+    ``q`` and ``p_simulated`` (n, 3) are simulated, ``q_plan`` and ``p_plan`` (m, 3) planned,
+    on the same grid of step ``dt`` [s] (decimated to about :data:`ANIMATION_FPS`); p in [m].
     """
     vis = recorded_visualizer()
     scene = ArmScene(arm, vis)

@@ -51,13 +51,12 @@ def _plain_file(root: Path, rel: str) -> bool:
 
 def _is_ours(root: Path, rel: str, ident: list[Any]) -> bool:
     """Whether root/rel is the recorded file: the same stat, or else the same content."""
-    path = root / rel
     if not _plain_file(root, rel):
         return False
-    now = _stat(path)
-    if now == ident[:3]:
-        return True
-    return len(ident) == 4 and now[1] == ident[1] and _sha256(path) == ident[3]
+    now = _stat(root / rel)
+    return now == ident[:3] or (
+        len(ident) == 4 and now[1] == ident[1] and _sha256(root / rel) == ident[3]
+    )
 
 
 def _remove(path: Path) -> None:
@@ -77,10 +76,9 @@ class OutputFolder:
 
     Args:
         path: The output folder.
-        force: Replace the outputs of an earlier run (refused without it if the folder holds
-            anything).
-        expected: Paths (relative, POSIX) the run will write, checked on entry so that a user's
-            entry in the way is refused before any work.
+        force: Replace the outputs of an earlier run (without it, a folder holding anything is
+            refused).
+        expected: Paths (relative, POSIX) the run will write, checked on entry.
 
     Raises:
         OutputError: On entry, the folder cannot be used (the message says why).

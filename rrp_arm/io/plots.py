@@ -66,9 +66,9 @@ def legend_below(fig: FigureBase, handles: list, labels: list[str], ncol: int) -
     )
 
 
-def wrapped(title: str, fig: Figure, fontsize: float = 12.0) -> str:
-    """A title broken into lines no wider than the figure (a character taken as 0.62 em)."""
-    return textwrap.fill(title, max(int(fig.get_figwidth() * 72.0 / (0.62 * fontsize)), 20))
+def wrapped(title: str, fig: Figure) -> str:
+    """A title (12 pt) broken into lines no wider than the figure, a character taken as 0.62 em."""
+    return textwrap.fill(title, max(int(fig.get_figwidth() * 72.0 / (0.62 * 12.0)), 20))
 
 
 def _mark_violation(axes, result: ScenarioResult) -> tuple[list, list[str]]:

@@ -1,9 +1,8 @@
 """Read a recording for identification: a CSV file, or a run folder ``<scenario>/<controller>/``.
 
-A CSV needs the columns ``t, q1, q2, q3, tau1, tau2, tau3`` (any order, other columns ignored),
-and may give ``dq1..3`` and ``ddq1..3`` (each set whole or not at all). A run folder's
-``simulation.csv`` (t, q, dq) and ``efforts.csv`` (t, tau) are joined on t. Anything unusable is
-refused with a :class:`~rrp_arm.exceptions.DataError` naming the file, the row and the column.
+A CSV needs the columns ``t, q1, q2, q3, tau1, tau2, tau3`` (any order, others ignored), and may
+give ``dq1..3`` and ``ddq1..3`` (each set whole); a run folder's ``simulation.csv`` and
+``efforts.csv`` are joined on t.
 """
 
 from __future__ import annotations
@@ -96,18 +95,15 @@ def _optional(path: Path, table: dict[str, np.ndarray], names: tuple[str, ...]):
     return _stack(table, names)
 
 
-RUN_FILES = ("simulation.csv", "efforts.csv")  # what a recording is read from in a run folder
-
-
 def read_recording(source: str | Path, min_samples: int) -> Recording:
     """Read a recording of at least ``min_samples`` samples from a CSV file or a run folder.
 
     Raises:
-        DataError: The file or folder cannot be used (the message says why and where).
+        DataError: The file or folder cannot be used (the message names the file, row, column).
     """
     path = Path(source)
     if path.is_dir():
-        missing = [name for name in RUN_FILES if not (path / name).is_file()]
+        missing = [n for n in ("simulation.csv", "efforts.csv") if not (path / n).is_file()]
         if missing:
             raise DataError(
                 str(path),

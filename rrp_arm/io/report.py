@@ -32,15 +32,15 @@ def _offset(record: Document) -> str:
     return ", ".join(f"{v:g}" for v in record["start_offset"])
 
 
-def results_table(summary: Document, controller: str = "open-loop") -> list[str]:
-    """One controller's results over the scenarios (``summary.json``), as Markdown table lines."""
+def results_table(summary: Document) -> list[str]:
+    """The open loop's results over the scenarios (``summary.json``), as Markdown table lines."""
     lines = [
         "| scenario | start offset [m] | simulated payload [kg] | status | max error ratio "
         "| final error ratio | leaves joint limits at [s] | solver evaluations |",
         "|---|---|---|---|---|---|---|---|",
     ]
     for name, s in summary["scenarios"].items():
-        c = s["controllers"].get(controller)
+        c = s["controllers"].get("open-loop")
         if c is None:
             continue
         lines.append(

@@ -19,8 +19,6 @@ from rrp_arm.io.plots import ERROR_FLOOR, legend_below, save
 from rrp_arm.study.scenarios import TRACKING_THRESHOLD
 from rrp_arm.study.sweep import SweepResults
 
-THRESHOLD_LABEL = f"{TRACKING_THRESHOLD * 100:g} % threshold"
-
 
 def _branches(ax: Axes, dz: np.ndarray, values: np.ndarray, *args, **kwargs) -> list:
     """Plot the δz < 0 and δz > 0 branches as two curves, so that none joins them across 0."""
@@ -53,7 +51,7 @@ def _error_figure(results: SweepResults, key: str, unit: str, scale: float) -> F
         handles += branch  # none if δz = 0 is the only value
         labels += ["open-loop, final, linearised (0 at δz = 0)"] * len(branch)
     handles.append(ax.axhline(TRACKING_THRESHOLD, color="0.5", lw=0.8, ls="-."))
-    labels.append(THRESHOLD_LABEL)
+    labels.append(f"{TRACKING_THRESHOLD * 100:g} % threshold")
     ax.set_xlabel(unit)
     ax.set_ylabel("end-effector error ratio [-]")
     ax.grid(True, which="both", alpha=0.3)

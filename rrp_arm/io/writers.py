@@ -33,7 +33,7 @@ from rrp_arm.io.tables import (
     plan_table,
     simulation_table,
 )
-from rrp_arm.study.identify_noise import NOISE_COLUMNS, NoiseStudy
+from rrp_arm.study.identify_noise import NOISE_COLUMNS
 from rrp_arm.study.run import StudyResults
 from rrp_arm.study.scenarios import ScenarioResult
 from rrp_arm.study.sweep import SweepResults
@@ -76,24 +76,16 @@ def write_study(
         processes: Processes sharing the jobs: ``first``, then the figures and animations.
         first: More jobs, run first.
     """
-    document = results.to_document()
-    write_text(folder, SUMMARY_FILE, json_text(document))
-    run_jobs([*first, *study_jobs(results, folder, plots=plots, animations=animations)], processes)
-    return document
-
-
-def study_jobs(
-    results: StudyResults, folder: Path, *, plots: bool = True, animations: bool = True
-) -> list[Job]:
-    """Write the study's tables now; return its figures and animations as jobs."""
     if animations and not meshcat_available():
         warnings.warn(
             "meshcat is not installed (the 'viz' extra): animations skipped", stacklevel=2
         )
         animations = False
+    document = results.to_document()
+    write_text(folder, SUMMARY_FILE, json_text(document))
     plan = folder / PLAN_FOLDER
     write_text(plan, "plan.csv", csv_text(PLAN_COLUMNS, plan_table(results.setup)))
-    jobs: list[Job] = []
+    jobs = list(first)
     if plots:
         from rrp_arm.io import plots as figures
 
@@ -112,7 +104,8 @@ def study_jobs(
                 jobs.append(partial(figures.plot_payload_estimate, result, run))
         if animations:
             jobs.append(partial(_write_animation, result, run))
-    return jobs
+    run_jobs(jobs, processes)
+    return document
 
 
 def _write_animation(result: ScenarioResult, folder: Path) -> None:
@@ -146,16 +139,6 @@ def write_sweeps(
     return document
 
 
-def write_noise_study(study: NoiseStudy, folder: Path) -> None:
-    """Write the identification's noise study: ``noise.csv``, ``summary.json``, its figure."""
-    from rrp_arm.io.identify_plots import noise_figure
-    from rrp_arm.io.plots import save
-
-    write_text(folder, "noise.csv", csv_text(NOISE_COLUMNS, study.rows))
-    write_text(folder, SUMMARY_FILE, json_text(study.to_document()))
-    save(noise_figure(study), folder, "noise")
-
-
 def write_report(
     results: StudyResults,
     check: CheckReport,
@@ -178,13 +161,18 @@ def write_report(
     """
     from rrp_arm.study.identify_noise import noise_study
 
-    identify = folder / IDENTIFY_FOLDER
-    summary = write_study(  # the noise study first: the longest job
-        results,
-        folder,
-        processes=processes,
-        first=[lambda: write_noise_study(noise_study(results.setup), identify)],
-    )
+    def write_noise_study() -> None:  # in identify/: noise.csv, summary.json, its figure
+        from rrp_arm.io.identify_plots import noise_figure
+        from rrp_arm.io.plots import save
+
+        study = noise_study(results.setup)
+        identify = folder / IDENTIFY_FOLDER
+        write_text(identify, "noise.csv", csv_text(NOISE_COLUMNS, study.rows))
+        write_text(identify, SUMMARY_FILE, json_text(study.to_document()))
+        save(noise_figure(study), identify, "noise")
+
+    # The noise study first: the longest job.
+    summary = write_study(results, folder, processes=processes, first=[write_noise_study])
     sweeps = sweeps() if callable(sweeps) else sweeps
     sweep = None
     if sweeps is not None:
