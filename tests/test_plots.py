@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from matplotlib.figure import Figure
 
-from rrp_arm.io import identify_plots, plots, sweep_plots
+from rrp_arm.io import plots, sweep_plots
 from rrp_arm.study.config import RunConfig, from_dict
 from rrp_arm.study.identify_noise import noise_study
 from rrp_arm.study.scenarios import prepare, run_scenario
@@ -131,7 +131,7 @@ def test_sweep_figures_fit(sweeps, tmp_path, monkeypatch):
 
 
 def test_noise_figure_fits(setup):
-    assert_labels_fit(identify_plots.noise_figure(noise_study(setup, trials=2)))
+    assert_labels_fit(plots.noise_figure(noise_study(setup, trials=2)))
 
 
 def test_a_map_of_one_cell_or_one_value_is_drawn():

@@ -1,4 +1,4 @@
-"""Figures of the plan and of a simulation, as PNG and SVG, each legend outside its axes.
+"""Figures of the plan, a simulation and the identification, as PNG and SVG, legends outside.
 
 Figures are ``matplotlib.figure.Figure`` objects (no pyplot state, no display needed).
 """
@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import textwrap
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import matplotlib
 import numpy as np
@@ -19,6 +19,9 @@ from matplotlib.patches import Patch
 
 from rrp_arm.arm.parameters import Q_LOWER, Q_UPPER
 from rrp_arm.study.scenarios import TRACKING_THRESHOLD, ScenarioResult, Setup
+
+if TYPE_CHECKING:
+    from rrp_arm.study.identify_noise import NoiseStudy
 
 # SVG ids and metadata fixed, so that a figure's file does not change from run to run.
 matplotlib.rcParams["svg.hashsalt"] = "rrp_arm"
@@ -271,3 +274,24 @@ def plot_payload_estimate(result: ScenarioResult, folder: Path) -> list[Path]:
 def plot_plan(setup: Setup, folder: Path) -> list[Path]:
     """Write the plan's figures (efforts and joint-2 reaction) into ``folder``."""
     return plot_torques(setup, folder) + plot_reaction_force(setup, folder)
+
+
+def noise_figure(study: NoiseStudy) -> Figure:
+    """Relative error and standard error of the payload estimate against the noise level."""
+    fig = Figure(figsize=(8, 5.4), layout="constrained")
+    ax = fig.subplots()
+    sigma, rows = study.rows[:, 0], study.rows
+    handles = ax.loglog(sigma, rows[:, 2], "o-", color="C0")
+    handles += ax.loglog(sigma, rows[:, 3], "v--", color="C0", lw=1)
+    handles += ax.loglog(sigma, rows[:, 4], "s:", color="C1")
+    handles.append(ax.axhline(0.02, color="0.5", lw=0.8, ls="-."))
+    labels = ["mean |M̂ − M| / M", "max |M̂ − M| / M", "mean standard error / M", "2 % target"]
+    ax.set_xlabel("position noise σ_q [rad, m]  (effort noise 1000 σ_q [N·m, N])")
+    ax.set_ylabel("relative to M [-]")
+    ax.grid(True, which="both", alpha=0.3)
+    legend_below(fig, handles, labels, ncol=4)
+    ax.set_title(
+        f"Payload identification from the planned motion ({study.M:g} kg), "
+        f"{study.trials} seeded trials per level"
+    )
+    return fig

@@ -162,8 +162,7 @@ def write_report(
     from rrp_arm.study.identify_noise import noise_study
 
     def write_noise_study() -> None:  # in identify/: noise.csv, summary.json, its figure
-        from rrp_arm.io.identify_plots import noise_figure
-        from rrp_arm.io.plots import save
+        from rrp_arm.io.plots import noise_figure, save
 
         study = noise_study(results.setup)
         identify = folder / IDENTIFY_FOLDER
