@@ -1,12 +1,8 @@
-"""Turn results into files: a study, the sweeps, and the report, each written atomically.
-
-The layout is :mod:`rrp_arm.io.layout`'s. Each ``write_*`` function takes results (plain data
-from :mod:`rrp_arm.study`) and a staging folder; :func:`write_output` stages a whole output
-folder and moves it into place only when everything is written.
-"""
+"""Turn results (plain data from :mod:`rrp_arm.study`) into files in a staging folder."""
 
 from __future__ import annotations
 
+import operator
 import os
 import warnings
 from collections.abc import Callable, Sequence
@@ -37,11 +33,15 @@ from rrp_arm.io.tables import (
     plan_table,
     simulation_table,
 )
-from rrp_arm.study.identify_noise import NOISE_COLUMNS, NoiseStudy
+from rrp_arm.study.identify_noise import NOISE_COLUMNS
 from rrp_arm.study.run import StudyResults
 from rrp_arm.study.scenarios import ScenarioResult
 from rrp_arm.study.sweep import SweepResults
 from rrp_arm.verify.checker import CheckReport
+
+# A slow, independent piece of output (a figure, an animation page) that writes its files. The
+# figure modules are imported where they draw: writing tables only does not pay matplotlib's import.
+Job = Callable[[], object]
 
 
 def write_text(folder: Path, name: str | Path, text: str) -> Path:
@@ -52,25 +52,9 @@ def write_text(folder: Path, name: str | Path, text: str) -> Path:
     return path
 
 
-Job = Callable[[], object]
-"""A slow, independent piece of output (a figure, an animation page) that writes its files.
-
-Matplotlib and the figure modules are imported by the functions that draw, so that a command
-writing tables only does not pay their import (about a second)."""
-
-
 def run_jobs(jobs: Sequence[Job], processes: int = 1) -> None:
-    """Run the jobs on ``processes`` forked processes, each taking the next job when it is free.
-
-    Jobs take from 0.1 s (an animation page) to 1 s (the noise study): taken as they come, the
-    processes end together (callers put the longest first). A job that fails fails the call
-    (:func:`rrp_arm._process.fork_map`), and the caller's staging folder is then discarded.
-    """
-    fork_map(_run, jobs, processes)
-
-
-def _run(job: Job) -> None:
-    job()
+    """Run the jobs on ``processes`` forked processes, the longest first; one failing fails all."""
+    fork_map(operator.call, jobs, processes)
 
 
 def write_study(
@@ -80,63 +64,52 @@ def write_study(
     plots: bool = True,
     animations: bool = True,
     processes: int = 1,
+    first: Sequence[Job] = (),
 ) -> Document:
-    """Write the plan once, every simulation's files, and ``summary.json``.
+    """Write ``summary.json``, the plan, every simulation's files; return the study's document.
 
     Args:
         results: The study.
         folder: Destination (a staging folder).
         plots: Write the figures.
         animations: Write ``animation.html`` (skipped with one warning if meshcat is missing).
-        processes: Processes sharing the figures and animations.
-
-    Returns:
-        The study's document, as ``summary.json`` holds it.
+        processes: Processes sharing the jobs: ``first``, then the figures and animations.
+        first: More jobs, run first.
     """
-    document = results.to_document()
-    write_text(folder, SUMMARY_FILE, json_text(document))
-    run_jobs(study_jobs(results, folder, plots=plots, animations=animations), processes)
-    return document
-
-
-def study_jobs(
-    results: StudyResults, folder: Path, *, plots: bool = True, animations: bool = True
-) -> list[Job]:
-    """Write the study's tables now; return its figures and animations as jobs."""
     if animations and not meshcat_available():
         warnings.warn(
             "meshcat is not installed (the 'viz' extra): animations skipped", stacklevel=2
         )
         animations = False
+    document = results.to_document()
+    write_text(folder, SUMMARY_FILE, json_text(document))
     plan = folder / PLAN_FOLDER
     write_text(plan, "plan.csv", csv_text(PLAN_COLUMNS, plan_table(results.setup)))
-    jobs: list[Job] = []
+    jobs = list(first)
     if plots:
-        from rrp_arm.io.plots import plot_plan
+        from rrp_arm.io import plots as figures
 
-        jobs.append(partial(plot_plan, results.setup, plan))
+        jobs.append(partial(figures.plot_plan, results.setup, plan))
     for result in results.results():
         run = folder / run_folder(result.name, result.controller)
-        jobs += simulation_jobs(result, run, plots=plots, animations=animations)
-    return jobs
+        simulation = csv_text(SIMULATION_COLUMNS, simulation_table(result))
+        write_text(run, "simulation.csv", simulation)
+        write_text(run, "efforts.csv", csv_text(effort_columns(result), efforts_table(result)))
+        if plots:
+            jobs += [
+                partial(figures.plot_joints, result, run),
+                partial(figures.plot_ee_error, result, run),
+            ]
+            if "M_hat" in result.simulation.estimates:
+                jobs.append(partial(figures.plot_payload_estimate, result, run))
+        if animations:
+            jobs.append(partial(_write_animation, result, run))
+    run_jobs(jobs, processes)
+    return document
 
 
-def simulation_jobs(
-    result: ScenarioResult, folder: Path, *, plots: bool = True, animations: bool = True
-) -> list[Job]:
-    """Write one simulation's tables now; return its figures and animation page."""
-    write_text(folder, "simulation.csv", csv_text(SIMULATION_COLUMNS, simulation_table(result)))
-    write_text(folder, "efforts.csv", csv_text(effort_columns(result), efforts_table(result)))
-    jobs: list[Job] = []
-    if plots:
-        from rrp_arm.io.plots import plot_ee_error, plot_joints, plot_payload_estimate
-
-        jobs += [partial(plot_joints, result, folder), partial(plot_ee_error, result, folder)]
-        if "M_hat" in result.simulation.estimates:
-            jobs.append(partial(plot_payload_estimate, result, folder))
-    if animations:
-        jobs.append(lambda: write_text(folder, ANIMATION_FILE, scenario_animation(result)))
-    return jobs
+def _write_animation(result: ScenarioResult, folder: Path) -> None:
+    write_text(folder, ANIMATION_FILE, scenario_animation(result))
 
 
 def scenario_animation(result: ScenarioResult) -> str:
@@ -154,11 +127,7 @@ def scenario_animation(result: ScenarioResult) -> str:
 def write_sweeps(
     results: SweepResults, folder: Path, *, plots: bool = True, processes: int = 1
 ) -> Document:
-    """Write the sweeps' tables, figures and ``summary.json`` into a (staging) folder.
-
-    Returns:
-        The sweeps' document, as ``summary.json`` holds it.
-    """
+    """Write the sweeps' tables, figures and ``summary.json``; return the sweeps' document."""
     for name, (columns, table) in results.tables().items():
         write_text(folder, name, csv_text(columns, table))
     document = results.to_document()
@@ -170,16 +139,6 @@ def write_sweeps(
     return document
 
 
-def write_noise_study(study: NoiseStudy, folder: Path) -> None:
-    """Write the identification's noise study: ``noise.csv``, ``summary.json``, its figure."""
-    from rrp_arm.io.identify_plots import noise_figure
-    from rrp_arm.io.plots import save
-
-    write_text(folder, "noise.csv", csv_text(NOISE_COLUMNS, study.rows))
-    write_text(folder, SUMMARY_FILE, json_text(study.to_document()))
-    save(noise_figure(study), folder, "noise")
-
-
 def write_report(
     results: StudyResults,
     check: CheckReport,
@@ -187,10 +146,7 @@ def write_report(
     sweeps: SweepResults | Callable[[], SweepResults] | None = None,
     processes: int = 1,
 ) -> Document:
-    """Write the study, its noise study, ``check.json``, the sweeps and ``report.md``.
-
-    The noise study (:func:`rrp_arm.study.identify_noise.noise_study`) goes to ``identify/``,
-    the sweeps to ``sweep/``.
+    """Write the study, its noise study, the sweeps, ``check.json`` and ``report.md``.
 
     Args:
         results: The study.
@@ -205,12 +161,17 @@ def write_report(
     """
     from rrp_arm.study.identify_noise import noise_study
 
-    summary = results.to_document()
-    write_text(folder, SUMMARY_FILE, json_text(summary))
-    # The noise study first: the longest job (see run_jobs).
-    identify = folder / IDENTIFY_FOLDER
-    jobs = [lambda: write_noise_study(noise_study(results.setup), identify)]
-    run_jobs(jobs + study_jobs(results, folder), processes)
+    def write_noise_study() -> None:  # in identify/: noise.csv, summary.json, its figure
+        from rrp_arm.io.plots import noise_figure, save
+
+        study = noise_study(results.setup)
+        identify = folder / IDENTIFY_FOLDER
+        write_text(identify, "noise.csv", csv_text(NOISE_COLUMNS, study.rows))
+        write_text(identify, SUMMARY_FILE, json_text(study.to_document()))
+        save(noise_figure(study), identify, "noise")
+
+    # The noise study first: the longest job.
+    summary = write_study(results, folder, processes=processes, first=[write_noise_study])
     sweeps = sweeps() if callable(sweeps) else sweeps
     sweep = None
     if sweeps is not None:
@@ -228,20 +189,12 @@ def write_output(
     force: bool = False,
     expected: Sequence[str] = (),
 ) -> Path:
-    """Lock an output folder, fill its staging with ``write(stage)``, then commit it.
+    """Lock the output folder ``out``, fill its staging with ``write(stage)``, commit; return it.
 
-    Args:
-        out: Output folder.
-        write: Writes the outputs into the staging folder it is given.
-        force: Replace what this writes in an existing folder.
-        expected: Paths (relative, POSIX) it will write, checked before ``write`` runs.
-
-    Returns:
-        The output folder.
+    ``force`` and ``expected`` are :class:`~rrp_arm.io.output.OutputFolder`'s.
 
     Raises:
-        OutputError: The folder cannot be used (checked before ``write``), an output's place is
-            taken by a user's entry, or the storage refused the data (``storage`` set).
+        OutputError: As :class:`~rrp_arm.io.output.OutputFolder` and its ``commit`` raise it.
     """
     with OutputFolder(out, force=force, expected=expected) as folder:
         write(folder.stage)
