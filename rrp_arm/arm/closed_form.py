@@ -1,9 +1,4 @@
-"""The report's closed-form dynamics (section 1b) in numpy, which the checker holds Pinocchio to.
-
-The ``*_entries`` functions take cosines, sines and ``d3`` [m] and any ``p`` with the named
-attributes (an :class:`ArmParameters`, or sympy symbols) and return nested lists of plain
-arithmetic; the others take ``q = (θ1 [rad], θ2 [rad], d3 [m])`` and return arrays.
-"""
+"""The report's closed-form dynamics (section 1b), as arrays and as plain arithmetic for sympy."""
 
 from __future__ import annotations
 

@@ -1,7 +1,6 @@
-"""Rigid-body dynamics of the arm with Pinocchio: H q̈ + C q̇ + G = τ + J_Lᵀ F_e.
+"""The arm's dynamics H q̈ + C q̇ + G = τ + J_Lᵀ F_e with Pinocchio, q = (θ1 [rad], θ2 [rad], d3 [m]).
 
-``q = (θ1 [rad], θ2 [rad], d3 [m])``, ``τ = (τ1 [N·m], τ2 [N·m], f3 [N])``; a tip force
-``f_world_ee`` [N] is in world axes, at the ``ee`` point.
+A tip force ``f_world_ee`` [N] is in world axes, at the ``ee`` point.
 """
 
 from __future__ import annotations
@@ -36,10 +35,7 @@ class JointWrench(NamedTuple):
 
 
 class ArmDynamics:
-    """Pinocchio's algorithms on a loaded arm, with checked inputs and world-frame tip forces.
-
-    One instance owns one ``pinocchio.Data``: it is not thread-safe; make one per thread.
-    """
+    """Pinocchio's algorithms on a loaded arm with checked inputs; not thread-safe (one Data)."""
 
     def __init__(self, arm: ArmModel) -> None:
         self.arm = arm
@@ -81,7 +77,7 @@ class ArmDynamics:
         return pin.computeGeneralizedGravity(self.model, self.data, as_vector(q, NV, "q")).copy()
 
     def _fext(self, q: np.ndarray, f_world_ee: npt.ArrayLike | None) -> tuple:
-        """``rnea``'s and ``aba``'s fext (none if None) for a world-frame tip force [N]."""
+        """``rnea``'s and ``aba``'s trailing fext argument, if any."""
         if f_world_ee is None:
             return ()
         f_world = as_vector(f_world_ee, 3, "f_world_ee")
@@ -146,10 +142,7 @@ class ArmDynamics:
 
 
 def check_consistent(arm: ArmModel, params: ArmParameters, payload: bool = True) -> None:
-    """Refuse a URDF whose kinematics or payload (unless ``payload=False``) differ from ``params``.
-
-    The plan's inverse kinematics uses the parameters: a URDF that disagrees would be driven along
-    another path than the one planned.
+    """Refuse a URDF whose tip kinematics or payload (if ``payload``) differ from ``params``.
 
     Raises:
         ModelError: The tip positions or the payload differ.

@@ -1,9 +1,4 @@
-"""Closed-form inverse kinematics and its refusals (singular points, joint limits).
-
-In the arm's vertical plane the tip is link 2 then, at a right angle, the slider ``r = d3 + l4``,
-turned by θ2: ``a² + h² = l2² + r²`` for the tip's reach ``a`` from the base axis and height
-``h = z − l1``. The branch is the report's (``a > 0``, ``r > 0``); points are arrays (..., 3).
-"""
+"""Inverse kinematics on the report's branch (reach > 0, d3 + l4 > 0), and its refusals."""
 
 from __future__ import annotations
 
@@ -53,10 +48,7 @@ def limit_violation(q: npt.ArrayLike) -> str | None:
 
 
 def inverse_kinematics(p: ArmParameters, p_world_ee: npt.ArrayLike) -> np.ndarray:
-    """Joint positions that put the tip at a point, inside the joint limits.
-
-    Returns:
-        q = (θ1 [rad], θ2 [rad], d3 [m]) for ``p_world_ee`` [m], shape (3,).
+    """Joint positions q (3,) inside the limits that put the tip at ``p_world_ee`` [m] (3,).
 
     Raises:
         ReachError: The point is on the base axis, out of reach, or needs a joint beyond a limit.

@@ -1,7 +1,4 @@
-"""Load the arm's URDF into Pinocchio and make payload variants of it.
-
-Nothing here knows a length or a mass; only gravity, which a URDF does not carry, is given.
-"""
+"""Load the arm's URDF into Pinocchio (only gravity given apart) and vary its payload."""
 
 from __future__ import annotations
 
@@ -127,12 +124,9 @@ def load_arm(
     params: ArmParameters | None = None,
     gravity: float | None = None,
 ) -> ArmModel:
-    """Load the arm into Pinocchio.
+    """Load the arm from a URDF file, or rendered from ``params`` (defaults) when ``urdf`` is None.
 
-    Args:
-        urdf: Path of a URDF file; if omitted, the URDF is rendered from ``params`` in memory.
-        params: Parameters to render when ``urdf`` is omitted (defaults if omitted too).
-        gravity: Magnitude of gravity along −z [m/s²]; defaults to ``params.g``.
+    ``gravity`` [m/s², along −z] defaults to ``params.g``.
 
     Raises:
         ModelError: The file is missing, is not a URDF, or is not this arm.
@@ -171,8 +165,7 @@ def with_payload(arm: ArmModel, M: float) -> ArmModel:
 def unit_payload(arm: ArmModel) -> ArmModel:
     """A copy of the arm with every body massless but a 1 kg payload at the tip.
 
-    The dynamics are linear in the payload mass, so this model's efforts are the payload's
-    regressor column. Only inverse dynamics make sense on it (its mass matrix is singular).
+    Its efforts are the payload's regressor column; its mass matrix is singular (no ABA on it).
     """
     return _payload_variant(arm, 1.0, f"{arm.source} (1 kg payload alone)", alone=True)
 

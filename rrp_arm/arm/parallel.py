@@ -1,8 +1,4 @@
-"""Pinocchio's dynamics on batches of states: one column per state, shape (3, n).
-
-A single simulation (n = 1) and a sweep of hundreds share one code path: a batch of one goes
-through the serial algorithms, larger ones through ``rneaInParallel`` / ``abaInParallel``.
-"""
+"""Pinocchio's dynamics on batches of states, one column per state: shape (3, n)."""
 
 from __future__ import annotations
 
@@ -20,28 +16,19 @@ MAX_THREADS = 256
 """Most threads (or processes) a batch may ask for."""
 
 
-def machine_threads() -> int:
-    """The cores this process may run on: its CPU affinity, which ``taskset`` may narrow."""
+def resolve_threads(*choices: int | None) -> int:
+    """The first of ``choices`` that is set and not 0, else the cores this process may run on."""
+    for threads in choices:
+        if threads:
+            return check_threads(threads)
     try:
-        return max(len(os.sched_getaffinity(0)), 1)
+        return max(len(os.sched_getaffinity(0)), 1)  # the CPU affinity, which taskset may narrow
     except AttributeError:  # platforms without affinity (macOS)
         return os.cpu_count() or 1
 
 
-def resolve_threads(*choices: int | None) -> int:
-    """The first of ``choices`` that is set and not 0, else :func:`machine_threads`."""
-    for threads in choices:
-        if threads:
-            return check_threads(threads)
-    return machine_threads()
-
-
 def check_threads(threads: object) -> int:
-    """Return ``threads`` if it is an integer in [1, :data:`MAX_THREADS`].
-
-    Raises:
-        ParameterError: It is not.
-    """
+    """Return ``threads`` if it is an integer in [1, :data:`MAX_THREADS`], else ParameterError."""
     if as_count("threads", threads, 1) > MAX_THREADS:
         raise ParameterError("threads", threads, f"an integer in [1, {MAX_THREADS}]")
     return int(threads)  # type: ignore[call-overload]
@@ -65,7 +52,7 @@ class _Batched:
         return pin.rneaInParallel(self.threads, self.pool(), q, v, a)  # (3, n), n >= 2
 
     def aba(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, out: np.ndarray) -> None:
-        """q̈ into ``out``, shape (3, n), column-major (Pinocchio writes it in place)."""
+        """q̈ into ``out`` (3, n), column-major."""
         if q.shape[1] == 1:  # the world convention: what abaInParallel runs, to the bit
             w = pin.Convention.WORLD
             out[:, 0] = pin.aba(self.model, self.data, q[:, 0], v[:, 0], tau[:, 0], w)
@@ -74,24 +61,17 @@ class _Batched:
 
 
 class ParallelDynamics:
-    """RNEA, ABA and gravity of one arm on batches of states, each checked at the call.
-
-    Every method takes arrays of shape (3, n) and raises ``ShapeError`` for another shape (n the
-    columns of q) and ``NonFiniteError`` for NaN or infinite values.
-
-    Args:
-        arm: The arm (its payload is part of the model).
-        threads: Threads of Pinocchio's parallel algorithms, in [1, :data:`MAX_THREADS`].
+    """RNEA, ABA and gravity of one arm (payload included) on batches checked by :func:`batches`.
 
     Raises:
-        ParameterError: ``threads`` is not such an integer.
+        ParameterError: ``threads`` is not an integer in [1, :data:`MAX_THREADS`].
     """
 
     def __init__(self, arm: ArmModel, threads: int = 1) -> None:
         self.arm = arm
         self.threads = check_threads(threads)
         self._arm = _Batched(arm.model, self.threads)
-        self._twice_gravity: _Batched | None = None  # for passivity_terms, built on first use
+        self._twice_gravity: _Batched | None = None  # built on first use
 
     def rnea(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
         """Inverse dynamics τ = H(q) a + C(q, v) v + G(q) [N·m, N·m, N], shape (3, n)."""
@@ -107,18 +87,7 @@ class ParallelDynamics:
     def passivity_terms(
         self, q: np.ndarray, v: np.ndarray, v_ref: np.ndarray, a_ref: np.ndarray
     ) -> np.ndarray:
-        """H(q) a_ref + C(q, v) v_ref + G(q), C with Christoffel symbols, shape (3, n).
-
-        RNEA gives only Q(x) = C(q, x) x; C(q, x) y is symmetric in x and y, so
-        C(q, v) v_ref = Q((v + v_ref) / 2) − Q((v − v_ref) / 2): two RNEA calls, the first under
-        twice the gravity so that one G remains. This C makes Ḣ − 2C skew-symmetric.
-
-        Args:
-            q: Joint positions.
-            v: Joint velocities (those C is taken at).
-            v_ref: Velocities C multiplies.
-            a_ref: Accelerations H multiplies.
-        """
+        """H(q) a_ref + C(q, v) v_ref + G(q), Christoffel C, shape (3, n) (docs/adaptive.md)."""
         q, v, v_ref, a_ref = batches(q=q, v=v, v_ref=v_ref, a_ref=a_ref)
         if self._twice_gravity is None:
             model = pin.Model(self.arm.model)
@@ -158,18 +127,9 @@ def batches(**arrays: np.ndarray) -> list[np.ndarray]:
 
 
 class PayloadPlant:
-    """ABA on a (3, n) batch whose columns carry their own payloads.
+    """ABA on a (3, n) batch whose columns carry their own payloads [kg] (n,), each >= 0.
 
-    Payloads with equally many columns share one call: their arms stand side by side as the
-    trees of one Pinocchio model (a forest), and each column of that model holds one column of
-    every payload. Each arm's joints see only their own tree, so a column gets the same bits
-    whatever batch it is in: those of its payload's model alone, through the serial ABA in the
-    world convention when it is alone (what ``abaInParallel`` runs).
-
-    Args:
-        arm: The arm (its geometry and rods; each payload replaces its payload).
-        payloads: Payload of each column [kg], shape (n,), each >= 0.
-        threads: Threads of Pinocchio's parallel ABA.
+    A column gets the bits of its payload's arm alone, whatever the batch (docs/control.md).
     """
 
     def __init__(self, arm: ArmModel, payloads: np.ndarray | list[float], threads: int = 1):

@@ -1,7 +1,4 @@
-"""The one parameter set of the arm, where every physical number comes from, and its joint limits.
-
-The defaults are the report's (section 2), plus an assumed ``l4 = 0.10 m`` the report does not give.
-"""
+"""The arm's parameters (the report's section 2, plus an assumed l4 = 0.10 m) and joint limits."""
 
 from __future__ import annotations
 
@@ -64,8 +61,7 @@ class ArmParameters:
     """Geometry, materials and payload of the RRP arm: the ``[arm]`` table of a configuration.
 
     Raises:
-        ParameterError: A value is not a finite real number or is out of its bounds (``l4`` in
-            ``[0, l]``), or a rod's mass or inertia, or the weight's moment, is not a normal float.
+        ParameterError: A value is out of its bounds, or gives a rod mass or moment that overflows.
     """
 
     l1: Number = key(
@@ -140,11 +136,7 @@ class ArmParameters:
         return rod_mass(self.l, self.d, self.rho)
 
     def replace(self, **changes: float) -> ArmParameters:
-        """Return a copy with some fields changed, validated like a new instance.
-
-        Raises:
-            ParameterError: A name is not a field, or a value is invalid.
-        """
+        """A copy with some fields changed, validated like a new instance (else ParameterError)."""
         return dataclasses.replace(self, **changes)
 
     def as_dict(self) -> dict[str, float]:

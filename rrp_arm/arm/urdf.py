@@ -1,8 +1,4 @@
-"""Render the arm's URDF from a parameter set; its frames are tabled in docs/model.md.
-
-Numbers are written with ``repr``, the shortest decimal that parses back to the same double, so
-that the model loaded from the URDF is bit-compatible with the closed form of the parameters.
-"""
+"""Render the arm's URDF from a parameter set, each number as its exact ``repr`` (docs/model.md)."""
 
 from __future__ import annotations
 

@@ -1,9 +1,4 @@
-"""``rrp-arm check``: Pinocchio (from the URDF) against the closed form (from the parameters).
-
-At seeded random states and edge states, each quantity's error is ``abs = ‖x_pin − x_cf‖`` (2-norm,
-Frobenius for matrices) and ``rel = abs / ‖x_cf‖`` (0 when both are zero); docs/model.md says why C
-is compared through C q̇.
-"""
+"""``rrp-arm check``: Pinocchio (from the URDF) against the closed form, at seeded states."""
 
 from __future__ import annotations
 
@@ -62,11 +57,7 @@ class States(NamedTuple):
 
 
 def sample_states(samples: int, seed: int) -> States:
-    """``samples`` seeded random states inside the joint limits, then 12 edge states.
-
-    The edge states put θ2 at −π/2, 0 and π/2 and d3 at both limits, each at rest and moving,
-    with θ1 at its limits on alternate states.
-    """
+    """``samples`` seeded random states inside the joint limits, then 12 edge states."""
     rng = np.random.default_rng(seed)
     q = rng.uniform(Q_LOWER, Q_UPPER, size=(samples, 3))
     qd = rng.uniform(-QD_RANGE, QD_RANGE, size=(samples, 3))
@@ -90,13 +81,9 @@ def sample_states(samples: int, seed: int) -> States:
 
 @dataclass(frozen=True)
 class CheckResult:
-    """Worst-case agreement of one quantity over all states.
+    """Worst case over all states of one quantity's ‖x_pin − x_cf‖ and of its ratio to ‖x_cf‖.
 
-    Attributes:
-        name: Key of the quantity (see :data:`CHECK_NAMES`, :data:`SKEW_NAMES`).
-        max_abs: Largest norm of the difference (or of the skew residual).
-        max_rel: Largest relative difference.
-        tol: Tolerance on ``max_rel``.
+    2-norms, Frobenius for matrices; the ratio is 0 when both are 0. A skew check's is its residual.
     """
 
     name: str
@@ -121,17 +108,7 @@ class CheckResult:
 
 @dataclass(frozen=True)
 class CheckReport:
-    """Everything the checker found.
-
-    Attributes:
-        samples: Number of random states (the edge states come on top).
-        seed: Seed of the random states.
-        n_states: Number of states compared in all.
-        checks: One result per quantity, in the order of :data:`CHECK_NAMES`.
-        skew: The two skew-symmetry results, in the order of :data:`SKEW_NAMES`.
-        max_coriolis_matrix_diff: Largest ‖C_cf − C_pin‖_F (information only).
-        source: Where the Pinocchio model came from.
-    """
+    """Everything the checker found; ``n_states`` counts the random and the edge states."""
 
     samples: int
     seed: int
@@ -203,19 +180,12 @@ def run_check(
     seed: int = DEFAULT_SEED,
     rtol: float = DEFAULT_RTOL,
 ) -> CheckReport:
-    """Compare Pinocchio with the closed form.
+    """Compare Pinocchio on ``urdf`` (rendered from ``params`` if None) with the closed form.
 
-    Args:
-        params: Parameters of the closed form (defaults if omitted), and of the URDF rendered
-            when ``urdf`` is omitted.
-        urdf: URDF file for Pinocchio; it should describe the arm of ``params``.
-        samples: Number of random states, >= 1 (see :func:`sample_states`).
-        seed: Seed of the random states, >= 0.
-        rtol: Relative tolerance of every check, in (0, 1).
+    ``samples`` >= 1 random states of ``seed`` >= 0; ``rtol`` in (0, 1) for every check.
 
     Raises:
-        ParameterError: ``params`` is not an :class:`ArmParameters`, or ``samples``, ``seed``
-            or ``rtol`` is out of range.
+        ParameterError: An argument is of the wrong type or out of range.
         ModelError: The URDF cannot be loaded as the arm.
     """
     if params is not None and not isinstance(params, ArmParameters):

@@ -1,8 +1,4 @@
-"""Identities that any rigid-body model satisfies, checked with Pinocchio on any model.
-
-They hold whatever the robot, so a failure means a broken model or algorithm, not a wrong hand
-derivation. Ḣ and dE/dt are central differences, along q̇ and along the motion ABA gives for τ.
-"""
+"""Identities any rigid-body model satisfies, checked with Pinocchio (a failure: a broken model)."""
 
 from __future__ import annotations
 
@@ -29,8 +25,6 @@ class IdentityReport:
     """Worst cases of the identities over the sampled states, each residual relative.
 
     Attributes:
-        model_name: Name of the model checked.
-        states: Number of states sampled.
         symmetry: ‖H − Hᵀ‖ / ‖H‖.
         min_eigenvalue: Smallest eigenvalue of H over the states (must be > 0) [model units].
         aba_inverts_rnea: ‖aba(q, v, rnea(q, v, a)) − a‖ / ‖a‖.
@@ -91,11 +85,7 @@ def _energy_along(model: pin.Model, data: pin.Data, q, v, qdd, t: float) -> floa
 
 
 def check_identities(model: pin.Model, *, samples: int = 20, seed: int = 0) -> IdentityReport:
-    """Check the identities on any Pinocchio model at ``samples`` random states of ``seed``.
-
-    Raises:
-        ParameterError: ``samples`` is not a positive integer.
-    """
+    """Check any Pinocchio model at ``samples`` >= 1 random states (else ParameterError)."""
     as_count("samples", samples, 1)
     rng = np.random.default_rng(seed)
     data = model.createData()
