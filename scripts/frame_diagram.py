@@ -18,8 +18,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pinocchio as pin
 
-from rrp_arm.arm.model import load_arm
-from rrp_arm.arm.urdf import COLORS
+from rrp_arm.arm.model import COLORS, load_arm
 
 Q_SHOWN = np.array([0.5, 0.35, 0.25])  # [rad, rad, m]: a pose where every frame is visible
 AXIS_LENGTH = 0.1  # [m]

@@ -20,7 +20,7 @@ import pinocchio as pin
 import pytest
 from conftest import REPO
 
-from rrp_arm.arm.urdf import COLORS
+from rrp_arm.arm.model import COLORS
 from rrp_arm.io.animation import CAMERA_OFFSET, CAMERA_TARGET
 from rrp_arm.io.writers import write_output, write_study
 from rrp_arm.motion.plan import StraightLinePlan

@@ -4,8 +4,8 @@ import math
 import numpy as np
 import pytest
 
+from rrp_arm.arm.model import render_urdf
 from rrp_arm.arm.parameters import Q_LOWER, Q_UPPER, ArmParameters
-from rrp_arm.arm.urdf import render_urdf
 from rrp_arm.exceptions import ParameterError
 from rrp_arm.verify.checker import CHECK_NAMES, run_check, sample_states
 

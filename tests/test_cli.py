@@ -6,8 +6,8 @@ import pytest
 from conftest import COMMITTED_URDF, in_process
 
 from rrp_arm.app.cli import main
+from rrp_arm.arm.model import render_urdf
 from rrp_arm.arm.parameters import ArmParameters
-from rrp_arm.arm.urdf import render_urdf
 
 
 def run(*args):

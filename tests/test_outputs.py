@@ -15,8 +15,8 @@ import pytest
 from conftest import in_process
 
 import rrp_arm
+from rrp_arm.arm.model import render_urdf
 from rrp_arm.arm.parameters import ArmParameters
-from rrp_arm.arm.urdf import render_urdf
 from rrp_arm.io import writers
 from rrp_arm.io.layout import ESTIMATE_FIGURES, PLAN_FIGURES, SIMULATION_FIGURES
 from rrp_arm.io.tables import PLAN_COLUMNS, SIMULATION_COLUMNS, json_text

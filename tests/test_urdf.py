@@ -6,9 +6,8 @@ import yourdfpy
 from conftest import COMMITTED_URDF, random_states
 
 from rrp_arm.arm.dynamics import ArmDynamics
-from rrp_arm.arm.model import load_arm
+from rrp_arm.arm.model import load_arm, payload_display_radius, render_urdf
 from rrp_arm.arm.parameters import JOINT_NAMES, ArmParameters
-from rrp_arm.arm.urdf import payload_display_radius, render_urdf
 
 
 def test_committed_urdf_is_the_rendering_of_the_defaults():

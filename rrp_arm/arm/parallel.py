@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 import os
 
@@ -12,8 +13,7 @@ from rrp_arm._validation import as_count
 from rrp_arm.arm.model import ArmModel, with_payload
 from rrp_arm.exceptions import NonFiniteError, ParameterError, ShapeError
 
-MAX_THREADS = 256
-"""Most threads (or processes) a batch may ask for."""
+MAX_THREADS = 256  #: most threads (or processes) a batch may ask for
 
 
 def resolve_threads(*choices: int | None) -> int:
@@ -39,17 +39,15 @@ class _Batched:
 
     def __init__(self, model: pin.Model, threads: int) -> None:
         self.model, self.data, self.threads = model, model.createData(), threads
-        self._pool: pin.ModelPool | None = None
 
+    @functools.cached_property
     def pool(self) -> pin.ModelPool:
-        if self._pool is None:
-            self._pool = pin.ModelPool(self.model, self.threads)
-        return self._pool
+        return pin.ModelPool(self.model, self.threads)
 
     def rnea(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
         if q.shape[1] == 1:
             return pin.rnea(self.model, self.data, q[:, 0], v[:, 0], a[:, 0]).reshape(3, 1)
-        return pin.rneaInParallel(self.threads, self.pool(), q, v, a)  # (3, n), n >= 2
+        return pin.rneaInParallel(self.threads, self.pool, q, v, a)  # (3, n), n >= 2
 
     def aba(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, out: np.ndarray) -> None:
         """q̈ into ``out`` (3, n), column-major."""
@@ -57,7 +55,7 @@ class _Batched:
             w = pin.Convention.WORLD
             out[:, 0] = pin.aba(self.model, self.data, q[:, 0], v[:, 0], tau[:, 0], w)
         else:
-            pin.abaInParallel(self.threads, self.pool(), q, v, tau, out)
+            pin.abaInParallel(self.threads, self.pool, q, v, tau, out)
 
 
 class ParallelDynamics:

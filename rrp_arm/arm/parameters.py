@@ -16,17 +16,10 @@ from pydantic_core import ErrorDetails
 from rrp_arm._validation import declared, expected, key
 from rrp_arm.exceptions import ParameterError
 
-Number = Annotated[float, Strict()]
-"""A real number: an int or a float, never a bool or a string (finite: see the models' config)."""
-
-JOINT_NAMES: tuple[str, str, str] = ("theta1", "theta2", "d3")
-"""Names of the actuated joints, in the order of q [rad, rad, m]."""
-
-Q_LOWER: np.ndarray = np.array([-math.pi, -math.pi / 2, 0.0])
-"""Lower joint limits [rad, rad, m]."""
-
-Q_UPPER: np.ndarray = np.array([math.pi, math.pi / 2, 0.5])
-"""Upper joint limits [rad, rad, m]."""
+Number = Annotated[float, Strict()]  #: an int or a float, never a bool or a string
+JOINT_NAMES: tuple[str, str, str] = ("theta1", "theta2", "d3")  #: in the order of q
+Q_LOWER: np.ndarray = np.array([-math.pi, -math.pi / 2, 0.0])  #: joint limits [rad, rad, m]
+Q_UPPER: np.ndarray = np.array([math.pi, math.pi / 2, 0.5])  #: joint limits [rad, rad, m]
 
 for _limits in (Q_LOWER, Q_UPPER):
     _limits.setflags(write=False)

@@ -22,10 +22,8 @@ DEFAULT_SEED = 0
 DEFAULT_RTOL = 1e-10
 MAX_SAMPLES = 1_000_000  # most random states one check compares (all are held in memory)
 
-CHECK_NAMES: tuple[str, ...] = ("H", "C_qd", "G", "tau", "qdd", "J")
-"""The compared quantities, in the order of the table and of the JSON."""
-SKEW_NAMES: tuple[str, ...] = ("skew_cf", "skew_pin")
-"""The skew-symmetry checks of Ḣ − 2C, closed form and Pinocchio."""
+CHECK_NAMES: tuple[str, ...] = ("H", "C_qd", "G", "tau", "qdd", "J")  #: in the table's order
+SKEW_NAMES: tuple[str, ...] = ("skew_cf", "skew_pin")  #: of Ḣ − 2C, closed form and Pinocchio
 
 LABELS: dict[str, str] = {
     "H": "H(q)",

@@ -22,25 +22,16 @@ ENERGY_STEP = 1e-5  # [s]
 
 @dataclass(frozen=True)
 class IdentityReport:
-    """Worst cases of the identities over the sampled states, each residual relative.
-
-    Attributes:
-        symmetry: ‖H − Hᵀ‖ / ‖H‖.
-        min_eigenvalue: Smallest eigenvalue of H over the states (must be > 0) [model units].
-        aba_inverts_rnea: ‖aba(q, v, rnea(q, v, a)) − a‖ / ‖a‖.
-        nle_equals_rnea: ‖nle(q, v) − rnea(q, v, 0)‖ / ‖rnea(q, v, 0)‖.
-        skew: ‖S + Sᵀ‖ / (‖Ḣ‖ + 2‖C‖) with S = Ḣ − 2C.
-        energy_balance: |dE/dt − q̇ᵀτ| / (‖q̇‖ ‖τ‖).
-    """
+    """Worst cases of the identities over the sampled states, each residual relative."""
 
     model_name: str
     states: int
-    symmetry: float
-    min_eigenvalue: float
-    aba_inverts_rnea: float
-    nle_equals_rnea: float
-    skew: float
-    energy_balance: float
+    symmetry: float  #: ‖H − Hᵀ‖ / ‖H‖
+    min_eigenvalue: float  #: of H over the states (must be > 0) [model units]
+    aba_inverts_rnea: float  #: ‖aba(q, v, rnea(q, v, a)) − a‖ / ‖a‖
+    nle_equals_rnea: float  #: ‖nle(q, v) − rnea(q, v, 0)‖ / ‖rnea(q, v, 0)‖
+    skew: float  #: ‖S + Sᵀ‖ / (‖Ḣ‖ + 2‖C‖) with S = Ḣ − 2C
+    energy_balance: float  #: |dE/dt − q̇ᵀτ| / (‖q̇‖ ‖τ‖)
 
     def failures(self) -> list[str]:
         """The identities that do not hold, one line each (empty if all hold)."""
