@@ -3,7 +3,7 @@ import pytest
 from conftest import random_states
 
 from rrp_arm.arm import closed_form as cf
-from rrp_arm.arm.kinematics import ReachError, inverse_kinematics, inverse_kinematics_unchecked
+from rrp_arm.arm.closed_form import ReachError, inverse_kinematics, inverse_kinematics_unchecked
 from rrp_arm.arm.parameters import ArmParameters
 
 

@@ -5,7 +5,7 @@ import pinocchio as pin
 import pytest
 
 from rrp_arm.arm import closed_form as cf
-from rrp_arm.arm.kinematics import inverse_kinematics_unchecked
+from rrp_arm.arm.closed_form import inverse_kinematics_unchecked
 from rrp_arm.exceptions import NonFiniteError, ParameterError, UnknownNameError
 from rrp_arm.motion.plan import PROFILES, PlanError, StraightLinePlan, time_scaling
 

@@ -14,8 +14,8 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from rrp_arm.arm import closed_form as cf
+from rrp_arm.arm.closed_form import ReachError, inverse_kinematics
 from rrp_arm.arm.dynamics import ArmDynamics
-from rrp_arm.arm.kinematics import ReachError, inverse_kinematics
 from rrp_arm.arm.model import load_arm
 from rrp_arm.arm.parameters import Q_LOWER, Q_UPPER, ArmParameters
 from rrp_arm.motion.plan import PlanError, StraightLinePlan

@@ -14,7 +14,7 @@ import pinocchio as pin
 
 from rrp_arm._validation import as_vector
 from rrp_arm.arm import closed_form as cf
-from rrp_arm.arm.kinematics import format_point
+from rrp_arm.arm.closed_form import format_point
 from rrp_arm.arm.model import ArmModel
 from rrp_arm.arm.parameters import ArmParameters
 from rrp_arm.exceptions import ModelError

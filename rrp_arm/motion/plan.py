@@ -16,7 +16,7 @@ import numpy as np
 import numpy.typing as npt
 
 from rrp_arm._validation import as_real
-from rrp_arm.arm.kinematics import (
+from rrp_arm.arm.closed_form import (
     LIMIT_TOL,
     ReachError,
     format_point,

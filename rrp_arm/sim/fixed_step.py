@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from rrp_arm._validation import as_real
-from rrp_arm.arm.kinematics import LIMIT_TOL
+from rrp_arm.arm.closed_form import LIMIT_TOL
 from rrp_arm.arm.parallel import PayloadPlant
 from rrp_arm.arm.parameters import Q_LOWER, Q_UPPER
 from rrp_arm.control.base import Controller

@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
-from rrp_arm.arm.kinematics import UNITS
+from rrp_arm.arm.closed_form import UNITS
 from rrp_arm.arm.parameters import JOINT_NAMES, Q_LOWER, Q_UPPER
 
 QD_BLOWUP = 1e3

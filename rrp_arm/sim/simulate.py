@@ -19,7 +19,7 @@ import pinocchio as pin
 from scipy.integrate import solve_ivp
 
 from rrp_arm._validation import as_real, as_vector
-from rrp_arm.arm.kinematics import limit_violation
+from rrp_arm.arm.closed_form import limit_violation
 from rrp_arm.arm.model import ArmModel
 from rrp_arm.arm.parameters import Q_LOWER, Q_UPPER
 from rrp_arm.exceptions import ParameterError, ShapeError, UnknownNameError

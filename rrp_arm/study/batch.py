@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 
 from rrp_arm._process import fork_map
-from rrp_arm.arm.kinematics import ReachError, inverse_kinematics
+from rrp_arm.arm.closed_form import ReachError, inverse_kinematics
 from rrp_arm.arm.parallel import check_threads
 from rrp_arm.control import check_controller
 from rrp_arm.exceptions import PlanError
