@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import numpy.typing as npt
+from numpy.typing import ArrayLike
 
 from rrp_arm._validation import as_vector
 from rrp_arm.arm.parameters import JOINT_NAMES, Q_LOWER, Q_UPPER, ArmParameters
@@ -17,13 +17,13 @@ SINGULAR_TOL = 1e-9  # [m]: a point this close to where J is singular (base axis
 LIMIT_TOL = 1e-12  # [rad] or [m]: q computed back from a point on a limit may be ulps outside it
 
 
-def format_point(p: npt.ArrayLike) -> str:
+def format_point(p: ArrayLike) -> str:
     """Format a point as ``(x, y, z) m`` with 4 decimals."""
     coordinates = np.asarray(p, dtype=float).ravel()
     return "(" + ", ".join(f"{c:.4f}" if abs(c) < 1e6 else f"{c:.4g}" for c in coordinates) + ") m"
 
 
-def inverse_kinematics_unchecked(p: ArmParameters, p_world_ee: npt.ArrayLike) -> np.ndarray:
+def inverse_kinematics_unchecked(p: ArmParameters, p_world_ee: ArrayLike) -> np.ndarray:
     """Joint positions q (..., 3) for tip positions [m] (..., 3), unchecked: NaN if unreachable."""
     pts = np.asarray(p_world_ee, dtype=float)
     x, y, z = pts[..., 0], pts[..., 1], pts[..., 2]
@@ -36,7 +36,7 @@ def inverse_kinematics_unchecked(p: ArmParameters, p_world_ee: npt.ArrayLike) ->
     return np.stack([theta1, theta2, r - p.l4], axis=-1)
 
 
-def limit_violation(q: npt.ArrayLike) -> str | None:
+def limit_violation(q: ArrayLike) -> str | None:
     """The first joint limit ``q`` (3,) violates, as ``"d3 = 0.52 m is above ..."``, or None."""
     q = np.asarray(q, dtype=float)
     for i, (name, unit) in enumerate(zip(JOINT_NAMES, UNITS, strict=True)):
@@ -47,7 +47,7 @@ def limit_violation(q: npt.ArrayLike) -> str | None:
     return None
 
 
-def inverse_kinematics(p: ArmParameters, p_world_ee: npt.ArrayLike) -> np.ndarray:
+def inverse_kinematics(p: ArmParameters, p_world_ee: ArrayLike) -> np.ndarray:
     """Joint positions q (3,) inside the limits that put the tip at ``p_world_ee`` [m] (3,).
 
     Raises:
@@ -82,7 +82,7 @@ def singularity(p: ArmParameters, p_world_ee: np.ndarray) -> str | None:
     return None
 
 
-def _trig(q: npt.ArrayLike) -> tuple[float, float, float, float, float]:
+def _trig(q: ArrayLike) -> tuple[float, float, float, float, float]:
     """``(c1, s1, c2, s2, d3)`` of a checked q."""
     q = as_vector(q, 3, "q")
     return np.cos(q[0]), np.sin(q[0]), np.cos(q[1]), np.sin(q[1]), q[2]
@@ -94,7 +94,7 @@ def ee_position_entries(p: ArmParameters, c1, s1, c2, s2, d3) -> list:
     return [reach * c1, reach * s1, p.l1 + p.l2 * s2 + (d3 + p.l4) * c2]
 
 
-def ee_position(p: ArmParameters, q: npt.ArrayLike) -> np.ndarray:
+def ee_position(p: ArmParameters, q: ArrayLike) -> np.ndarray:
     """End-effector position ``p_world_ee`` [m] (report, section 1a), shape (3,)."""
     return np.array(ee_position_entries(p, *_trig(q)), dtype=float)
 
@@ -111,7 +111,7 @@ def ee_jacobian_entries(p: ArmParameters, c1, s1, c2, s2, d3) -> list[list]:
     ]
 
 
-def ee_jacobian(p: ArmParameters, q: npt.ArrayLike) -> np.ndarray:
+def ee_jacobian(p: ArmParameters, q: ArrayLike) -> np.ndarray:
     """Linear Jacobian of the end effector in world axes, :math:`J_L^{World}`, shape (3, 3)."""
     return np.array(ee_jacobian_entries(p, *_trig(q)), dtype=float)
 
@@ -130,7 +130,7 @@ def mass_matrix_entries(p: ArmParameters, c2, s2, d3) -> list[list]:
     return [[H11, 0, 0], [0, H22, H23], [0, H23, p.M + p.m3]]
 
 
-def mass_matrix(p: ArmParameters, q: npt.ArrayLike) -> np.ndarray:
+def mass_matrix(p: ArmParameters, q: ArrayLike) -> np.ndarray:
     """Inertia matrix H(q), the report's boxed result, shape (3, 3)."""
     return np.array(mass_matrix_entries(p, *_trig(q)[2:]), dtype=float)
 
@@ -150,7 +150,7 @@ def mass_matrix_partials(p: ArmParameters, c2, s2, d3) -> tuple:
     return dH11_dq2, dH11_dq3, dH22_dq3
 
 
-def mass_matrix_derivative(p: ArmParameters, q: npt.ArrayLike, qd: npt.ArrayLike) -> np.ndarray:
+def mass_matrix_derivative(p: ArmParameters, q: ArrayLike, qd: ArrayLike) -> np.ndarray:
     """Time derivative Ḣ = Σ_k ∂H/∂q_k q̇_k along a motion, shape (3, 3)."""
     qd = as_vector(qd, 3, "qd")
     dH11_dq2, dH11_dq3, dH22_dq3 = mass_matrix_partials(p, *_trig(q)[2:])
@@ -170,7 +170,7 @@ def coriolis_matrix_entries(p: ArmParameters, c2, s2, d3, qd) -> list[list]:
     ]
 
 
-def coriolis_matrix(p: ArmParameters, q: npt.ArrayLike, qd: npt.ArrayLike) -> np.ndarray:
+def coriolis_matrix(p: ArmParameters, q: ArrayLike, qd: ArrayLike) -> np.ndarray:
     """Coriolis matrix C(q, q̇) in the report's Christoffel form, shape (3, 3)."""
     c2, s2, d3 = _trig(q)[2:]
     return np.array(coriolis_matrix_entries(p, c2, s2, d3, as_vector(qd, 3, "qd")), dtype=float)
@@ -184,22 +184,22 @@ def gravity_entries(p: ArmParameters, c2, s2, d3) -> list:
     return [0, G2 * p.g, (p.M + p.m3) * c2 * p.g]
 
 
-def gravity_vector(p: ArmParameters, q: npt.ArrayLike) -> np.ndarray:
+def gravity_vector(p: ArmParameters, q: ArrayLike) -> np.ndarray:
     """Generalised gravity G(q) [N·m, N·m, N], the report's boxed result, shape (3,)."""
     return np.array(gravity_entries(p, *_trig(q)[2:]), dtype=float)
 
 
-def external_torque(p: ArmParameters, q: npt.ArrayLike, f_world_ee: npt.ArrayLike) -> np.ndarray:
+def external_torque(p: ArmParameters, q: ArrayLike, f_world_ee: ArrayLike) -> np.ndarray:
     r""":math:`J_L^{World\,T} F_e` [N·m, N·m, N] of a force ``f_world_ee`` [N] at the tip."""
     return ee_jacobian(p, q).T @ as_vector(f_world_ee, 3, "f_world_ee")
 
 
 def inverse_dynamics(
     p: ArmParameters,
-    q: npt.ArrayLike,
-    qd: npt.ArrayLike,
-    qdd: npt.ArrayLike,
-    f_world_ee: npt.ArrayLike | None = None,
+    q: ArrayLike,
+    qd: ArrayLike,
+    qdd: ArrayLike,
+    f_world_ee: ArrayLike | None = None,
 ) -> np.ndarray:
     """Efforts τ = Hq̈ + Cq̇ + G − J_Lᵀ F_e [N·m, N·m, N]; ``f_world_ee`` [N] in world axes."""
     qd = as_vector(qd, 3, "qd")
@@ -215,10 +215,10 @@ def inverse_dynamics(
 
 def forward_dynamics(
     p: ArmParameters,
-    q: npt.ArrayLike,
-    qd: npt.ArrayLike,
-    tau: npt.ArrayLike,
-    f_world_ee: npt.ArrayLike | None = None,
+    q: ArrayLike,
+    qd: ArrayLike,
+    tau: ArrayLike,
+    f_world_ee: ArrayLike | None = None,
 ) -> np.ndarray:
     """Accelerations q̈ = H⁻¹(τ + J_Lᵀ F_e − Cq̇ − G), by a linear solve."""
     qd = as_vector(qd, 3, "qd")

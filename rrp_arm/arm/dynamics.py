@@ -9,8 +9,8 @@ import functools
 from typing import NamedTuple
 
 import numpy as np
-import numpy.typing as npt
 import pinocchio as pin
+from numpy.typing import ArrayLike
 
 from rrp_arm._validation import as_vector
 from rrp_arm.arm import closed_form as cf
@@ -22,7 +22,7 @@ from rrp_arm.exceptions import ModelError
 NV = 3
 
 
-def _checked(**vectors: npt.ArrayLike) -> list[np.ndarray]:
+def _checked(**vectors: ArrayLike) -> list[np.ndarray]:
     """Each argument as a finite float vector of shape (3,), in order (errors name it)."""
     return [as_vector(value, NV, name) for name, value in vectors.items()]
 
@@ -52,13 +52,13 @@ class ArmDynamics:
         model.gravity = pin.Motion.Zero()
         return model, model.createData()
 
-    def mass_matrix(self, q: npt.ArrayLike) -> np.ndarray:
+    def mass_matrix(self, q: ArrayLike) -> np.ndarray:
         """Joint-space inertia matrix H(q) [kg·m², kg·m, kg] by CRBA, shape (3, 3), symmetric."""
         H = pin.crba(self.model, self.data, as_vector(q, NV, "q"))
         # The C++ CRBA fills only the upper triangle: mirror it rather than rely on the binding.
         return np.triu(H) + np.triu(H, 1).T
 
-    def mass_matrix_derivative(self, q: npt.ArrayLike, qd: npt.ArrayLike) -> np.ndarray:
+    def mass_matrix_derivative(self, q: ArrayLike, qd: ArrayLike) -> np.ndarray:
         """Time derivative Ḣ(q, q̇) = Σ_k ∂H/∂q_k q̇_k, exact (no finite differences), (3, 3)."""
         q, qd = _checked(q=q, qd=qd)
         Hdot = np.empty((NV, NV))
@@ -68,15 +68,15 @@ class ArmDynamics:
             Hdot[:, j] = dtau_dq @ qd
         return Hdot
 
-    def coriolis_matrix(self, q: npt.ArrayLike, qd: npt.ArrayLike) -> np.ndarray:
+    def coriolis_matrix(self, q: ArrayLike, qd: ArrayLike) -> np.ndarray:
         """Pinocchio's C(q, q̇), for which Ḣ − 2C is skew-symmetric; C q̇ is the Coriolis effort."""
         return pin.computeCoriolisMatrix(self.model, self.data, *_checked(q=q, qd=qd)).copy()
 
-    def gravity(self, q: npt.ArrayLike) -> np.ndarray:
+    def gravity(self, q: ArrayLike) -> np.ndarray:
         """Generalised gravity G(q) [N·m, N·m, N], shape (3,)."""
         return pin.computeGeneralizedGravity(self.model, self.data, as_vector(q, NV, "q")).copy()
 
-    def _fext(self, q: np.ndarray, f_world_ee: npt.ArrayLike | None) -> tuple:
+    def _fext(self, q: np.ndarray, f_world_ee: ArrayLike | None) -> tuple:
         """``rnea``'s and ``aba``'s trailing fext argument, if any."""
         if f_world_ee is None:
             return ()
@@ -89,33 +89,25 @@ class ArmDynamics:
         return (fext,)
 
     def inverse_dynamics(
-        self,
-        q: npt.ArrayLike,
-        qd: npt.ArrayLike,
-        qdd: npt.ArrayLike,
-        f_world_ee: npt.ArrayLike | None = None,
+        self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, f_world_ee: ArrayLike | None = None
     ) -> np.ndarray:
         """Efforts τ = Hq̈ + Cq̇ + G − J_Lᵀ F_e by RNEA, with an optional tip force [N]."""
         q, qd, qdd = _checked(q=q, qd=qd, qdd=qdd)
         return pin.rnea(self.model, self.data, q, qd, qdd, *self._fext(q, f_world_ee)).copy()
 
     def forward_dynamics(
-        self,
-        q: npt.ArrayLike,
-        qd: npt.ArrayLike,
-        tau: npt.ArrayLike,
-        f_world_ee: npt.ArrayLike | None = None,
+        self, q: ArrayLike, qd: ArrayLike, tau: ArrayLike, f_world_ee: ArrayLike | None = None
     ) -> np.ndarray:
         """Accelerations q̈ under efforts τ by ABA, with an optional tip force [N]."""
         q, qd, tau = _checked(q=q, qd=qd, tau=tau)
         return pin.aba(self.model, self.data, q, qd, tau, *self._fext(q, f_world_ee)).copy()
 
-    def ee_position(self, q: npt.ArrayLike) -> np.ndarray:
+    def ee_position(self, q: ArrayLike) -> np.ndarray:
         """Position of the end effector in the world, ``p_world_ee`` [m], shape (3,)."""
         pin.framesForwardKinematics(self.model, self.data, as_vector(q, NV, "q"))
         return self.data.oMf[self.arm.ee_frame_id].translation.copy()
 
-    def ee_jacobian(self, q: npt.ArrayLike) -> np.ndarray:
+    def ee_jacobian(self, q: ArrayLike) -> np.ndarray:
         """Linear Jacobian of the end-effector point in world axes, J_L(q), shape (3, 3)."""
         # LOCAL_WORLD_ALIGNED: the velocity of the ee point itself (WORLD's is the world origin's).
         J = pin.computeFrameJacobian(
@@ -128,11 +120,7 @@ class ArmDynamics:
         return J[:3, :].copy()
 
     def joint_wrenches(
-        self,
-        q: npt.ArrayLike,
-        qd: npt.ArrayLike,
-        qdd: npt.ArrayLike,
-        f_world_ee: npt.ArrayLike | None = None,
+        self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, f_world_ee: ArrayLike | None = None
     ) -> dict[str, JointWrench]:
         """Reaction wrench in each joint (``theta1``, ``theta2``, ``d3``) for a motion."""
         self.inverse_dynamics(q, qd, qdd, f_world_ee)
@@ -142,11 +130,7 @@ class ArmDynamics:
 
 
 def check_consistent(arm: ArmModel, params: ArmParameters, payload: bool = True) -> None:
-    """Refuse a URDF whose tip kinematics or payload (if ``payload``) differ from ``params``.
-
-    Raises:
-        ModelError: The tip positions or the payload differ.
-    """
+    """Raise ModelError if the arm's tip or payload (if ``payload``) differs from ``params``."""
     dyn = ArmDynamics(arm)
     for q in ([0.0, 0.0, 0.0], [0.7, -0.4, 0.3], [-2.0, 1.2, 0.45]):
         expected = cf.ee_position(params, q)

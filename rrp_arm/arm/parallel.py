@@ -59,11 +59,7 @@ class _Batched:
 
 
 class ParallelDynamics:
-    """RNEA, ABA and gravity of one arm (payload included) on batches checked by :func:`batches`.
-
-    Raises:
-        ParameterError: ``threads`` is not an integer in [1, :data:`MAX_THREADS`].
-    """
+    """RNEA, ABA and gravity of one arm on :func:`batches`, on :func:`check_threads` threads."""
 
     def __init__(self, arm: ArmModel, threads: int = 1) -> None:
         self.arm = arm

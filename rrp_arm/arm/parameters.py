@@ -6,7 +6,7 @@ import dataclasses
 import functools
 import math
 import sys
-from typing import Annotated, Any, TypeVar
+from typing import Annotated, Any
 
 import numpy as np
 from pydantic import ConfigDict, Strict, ValidationError, ValidationInfo, field_validator
@@ -30,25 +30,6 @@ def rod_mass(length: float, d: float, rho: float) -> float:
     return rho * length * math.pi * (d * d) / 4.0  # d * d: inf on overflow, not an exception
 
 
-_T = TypeVar("_T")
-
-
-def _raising_parameter_errors(cls: type[_T]) -> type[_T]:
-    """Make the validating ``__init__`` raise :class:`ParameterError`, not pydantic's error."""
-    validate = cls.__init__
-
-    @functools.wraps(validate)
-    def __init__(self: Any, *args: Any, **kwargs: Any) -> None:
-        try:
-            validate(self, *args, **kwargs)
-        except ValidationError as exc:
-            raise _parameter_error(exc.errors()[0]) from None
-
-    cls.__init__ = __init__  # type: ignore[method-assign]
-    return cls
-
-
-@_raising_parameter_errors
 @dataclass(frozen=True, config=ConfigDict(extra="forbid", allow_inf_nan=False))
 class ArmParameters:
     """Geometry, materials and payload of the RRP arm: the ``[arm]`` table of a configuration.
@@ -151,3 +132,18 @@ def _parameter_error(error: ErrorDetails) -> ParameterError:
     if error["type"] in ("float_type", "finite_number"):  # an int beyond floats, inf, nan
         return ParameterError(name, value, "a finite number")
     return ParameterError(name, float(value), expected(fields[name], noun=True))
+
+
+_validating_init = ArmParameters.__init__
+
+
+@functools.wraps(_validating_init)
+def _init(self: ArmParameters, *args: Any, **kwargs: Any) -> None:
+    """Pydantic's validating ``__init__``, raising :class:`ParameterError` instead of its error."""
+    try:
+        _validating_init(self, *args, **kwargs)
+    except ValidationError as exc:
+        raise _parameter_error(exc.errors()[0]) from None
+
+
+ArmParameters.__init__ = _init  # type: ignore[method-assign]

@@ -5,8 +5,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import numpy.typing as npt
 import pinocchio as pin
+from numpy.typing import ArrayLike
 
 from rrp_arm._validation import as_count
 
@@ -60,7 +60,7 @@ def _random_configuration(model: pin.Model, rng: np.random.Generator) -> np.ndar
     return pin.integrate(model, pin.neutral(model), rng.uniform(-1.0, 1.0, model.nv))
 
 
-def _relative(residual: npt.ArrayLike, reference: npt.ArrayLike) -> float:
+def _relative(residual: ArrayLike, reference: ArrayLike) -> float:
     """‖residual‖ / ‖reference‖, 0 when both are 0."""
     num, den = float(np.linalg.norm(residual)), float(np.linalg.norm(reference))
     if den > 0:
