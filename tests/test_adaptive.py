@@ -9,8 +9,8 @@ from conftest import random_states
 
 from rrp_arm.app.cli import main
 from rrp_arm.arm import closed_form as cf
+from rrp_arm.arm.dynamics import ParallelDynamics
 from rrp_arm.arm.model import unit_payload, with_payload
-from rrp_arm.arm.parallel import ParallelDynamics
 from rrp_arm.control import make_controller
 from rrp_arm.exceptions import ParameterError, ShapeError
 from rrp_arm.study.batch import Spec, run_batch

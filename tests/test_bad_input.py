@@ -12,8 +12,8 @@ import pytest
 from conftest import COMMITTED_URDF, example_robot_urdf
 
 from rrp_arm.app.cli import main
+from rrp_arm.arm.dynamics import ParallelDynamics
 from rrp_arm.arm.model import load_arm
-from rrp_arm.arm.parallel import ParallelDynamics
 from rrp_arm.arm.parameters import ArmParameters
 from rrp_arm.control import make_controller
 from rrp_arm.motion.plan import StraightLinePlan
@@ -247,7 +247,7 @@ def test_simulate_checks_its_arguments(kwargs, message):
     ],
 )
 def test_the_fixed_step_engine_checks_its_arguments(kwargs, message):
-    from rrp_arm.arm.parallel import PayloadPlant
+    from rrp_arm.arm.dynamics import PayloadPlant
     from rrp_arm.exceptions import RRPArmError
     from rrp_arm.sim.fixed_step import integrate
 

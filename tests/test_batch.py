@@ -8,7 +8,7 @@ import pytest
 from conftest import in_process
 from scipy.integrate import solve_ivp
 
-from rrp_arm.arm.parallel import ParallelDynamics, PayloadPlant
+from rrp_arm.arm.dynamics import ParallelDynamics, PayloadPlant
 from rrp_arm.control import Controller, make_controller
 from rrp_arm.exceptions import ParameterError, PlanError, UnknownNameError
 from rrp_arm.sim.fixed_step import CHUNK_STEPS, integrate

@@ -7,7 +7,7 @@ import pinocchio as pin
 import pytest
 
 from rrp_arm.app.cli import main
-from rrp_arm.arm.parallel import ParallelDynamics
+from rrp_arm.arm.dynamics import ParallelDynamics
 from rrp_arm.control import Controller, Gains, controller_names, make_controller, register
 from rrp_arm.control.registry import unregister
 from rrp_arm.exceptions import ParameterError, ShapeError, UnknownNameError

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from rrp_arm.arm import closed_form as cf
-from rrp_arm.arm.parallel import ParallelDynamics
+from rrp_arm.arm.dynamics import ParallelDynamics
 from rrp_arm.control import make_controller
 from rrp_arm.motion.feedforward import joint_axis, plan_dynamics
 from rrp_arm.motion.plan import StraightLinePlan

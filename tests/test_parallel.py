@@ -6,8 +6,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from rrp_arm.arm.dynamics import ParallelDynamics, PayloadPlant
 from rrp_arm.arm.model import with_payload
-from rrp_arm.arm.parallel import ParallelDynamics, PayloadPlant
 from rrp_arm.exceptions import NonFiniteError, ParameterError, ShapeError
 
 

@@ -13,8 +13,8 @@ from typing import TYPE_CHECKING, NoReturn
 from tqdm import tqdm
 
 from rrp_arm._process import Worker
+from rrp_arm.arm.dynamics import resolve_threads
 from rrp_arm.arm.model import render_urdf
-from rrp_arm.arm.parallel import resolve_threads
 from rrp_arm.exceptions import DataError
 from rrp_arm.io.layout import CHECK_FILE, PLAN_FOLDER, REPORT_FILE, SUMMARY_FILE, run_folder
 from rrp_arm.io.output import OutputFolder

@@ -14,8 +14,8 @@ from typing import ClassVar
 
 import numpy as np
 
+from rrp_arm.arm.dynamics import ParallelDynamics
 from rrp_arm.arm.model import unit_payload, with_payload
-from rrp_arm.arm.parallel import ParallelDynamics
 from rrp_arm.control.base import Gains
 from rrp_arm.control.pd import PD
 from rrp_arm.control.registry import register

@@ -14,7 +14,7 @@ from typing import ClassVar
 import numpy as np
 
 from rrp_arm._validation import as_real
-from rrp_arm.arm.parallel import ParallelDynamics
+from rrp_arm.arm.dynamics import ParallelDynamics
 from rrp_arm.exceptions import ParameterError
 from rrp_arm.motion.plan import StraightLinePlan
 

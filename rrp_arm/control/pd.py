@@ -8,8 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from rrp_arm.arm.dynamics import ArmDynamics
-from rrp_arm.arm.parallel import ParallelDynamics
+from rrp_arm.arm.dynamics import ArmDynamics, ParallelDynamics
 from rrp_arm.control.base import Controller, Gains
 from rrp_arm.control.registry import register
 from rrp_arm.motion.plan import StraightLinePlan

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import TypeVar
 
-from rrp_arm.arm.parallel import ParallelDynamics
+from rrp_arm.arm.dynamics import ParallelDynamics
 from rrp_arm.control.base import Controller, Gains
 from rrp_arm.exceptions import ParameterError, UnknownNameError
 from rrp_arm.motion.plan import StraightLinePlan

@@ -14,7 +14,7 @@ import numpy as np
 
 from rrp_arm._validation import as_real
 from rrp_arm.arm.closed_form import LIMIT_TOL
-from rrp_arm.arm.parallel import PayloadPlant
+from rrp_arm.arm.dynamics import PayloadPlant
 from rrp_arm.arm.parameters import Q_LOWER, Q_UPPER
 from rrp_arm.control.base import Controller
 from rrp_arm.exceptions import ParameterError, ShapeError

@@ -11,7 +11,7 @@ import numpy as np
 
 from rrp_arm._process import fork_map
 from rrp_arm.arm.closed_form import ReachError, inverse_kinematics
-from rrp_arm.arm.parallel import check_threads
+from rrp_arm.arm.dynamics import check_threads
 from rrp_arm.control import check_controller
 from rrp_arm.exceptions import PlanError
 from rrp_arm.sim.result import SimulationResult

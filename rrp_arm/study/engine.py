@@ -10,8 +10,8 @@ import numpy as np
 from rrp_arm._validation import as_real, as_vector
 from rrp_arm.arm import closed_form as cf
 from rrp_arm.arm.closed_form import limit_violation
+from rrp_arm.arm.dynamics import ParallelDynamics, PayloadPlant
 from rrp_arm.arm.model import with_payload
-from rrp_arm.arm.parallel import ParallelDynamics, PayloadPlant
 from rrp_arm.control import make_controller
 from rrp_arm.exceptions import ParameterError
 from rrp_arm.sim.fixed_step import FixedStepResult, checked_efforts, integrate, step_counts

@@ -11,7 +11,7 @@ from typing import Annotated, Any, Literal
 from pydantic import BaseModel, ConfigDict, Strict, field_validator, model_validator
 
 from rrp_arm._validation import key
-from rrp_arm.arm.parallel import MAX_THREADS
+from rrp_arm.arm.dynamics import MAX_THREADS
 from rrp_arm.arm.parameters import ArmParameters, Number
 from rrp_arm.control import Gains, check_controller, controller_names
 from rrp_arm.exceptions import RRPArmError

@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from rrp_arm.arm.parallel import resolve_threads
+from rrp_arm.arm.dynamics import resolve_threads
 from rrp_arm.sim.linearise import Linearisation, linearise
 from rrp_arm.study.batch import BatchResult, Spec, run_batch
 from rrp_arm.study.scenarios import Setup
