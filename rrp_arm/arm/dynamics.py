@@ -1,7 +1,6 @@
-"""The arm's dynamics H q̈ + C q̇ + G = τ + J_Lᵀ F_e with Pinocchio, at one state or on batches.
+"""The arm's dynamics H q̈ + C q̇ + G = τ + J_Lᵀ F_e by Pinocchio, at one state or on batches (3, n).
 
-q = (θ1 [rad], θ2 [rad], d3 [m]); a batch is (3, n), one column per state; a tip force
-``f_world_ee`` [N] is in world axes, at the ``ee`` point.
+A tip force ``f_world_ee`` [N] is in world axes, at the ``ee`` point.
 """
 
 from __future__ import annotations
@@ -186,13 +185,14 @@ class _Batched:
             return pin.rnea(self.model, self.data, q[:, 0], v[:, 0], a[:, 0]).reshape(3, 1)
         return pin.rneaInParallel(self.threads, self.pool, q, v, a)  # (3, n), n >= 2
 
-    def aba(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, out: np.ndarray) -> None:
-        """q̈ into ``out`` (3, n), column-major."""
+    def aba(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        out = np.empty(q.shape, order="F")  # abaInParallel writes into it
         if q.shape[1] == 1:  # the world convention: what abaInParallel runs, to the bit
             w = pin.Convention.WORLD
             out[:, 0] = pin.aba(self.model, self.data, q[:, 0], v[:, 0], tau[:, 0], w)
         else:
             pin.abaInParallel(self.threads, self.pool, q, v, tau, out)
+        return out
 
 
 class ParallelDynamics:
@@ -210,10 +210,7 @@ class ParallelDynamics:
 
     def aba(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """Forward dynamics q̈ = H(q)⁻¹ (τ − C(q, v) v − G(q)), shape (3, n)."""
-        q, v, tau = batches(q=q, v=v, tau=tau)
-        qdd = np.empty(q.shape, order="F")
-        self._arm.aba(q, v, tau, qdd)
-        return qdd
+        return self._arm.aba(*batches(q=q, v=v, tau=tau))
 
     def passivity_terms(
         self, q: np.ndarray, v: np.ndarray, v_ref: np.ndarray, a_ref: np.ndarray
@@ -282,9 +279,7 @@ class PayloadPlant:
         """Accelerations q̈ of every column [rad/s², rad/s², m/s²], shape (3, n) (unchecked)."""
         qdd = np.empty((3, self.n))
         for flat, flat_t, model in self._groups:
-            out = np.empty(flat.shape, order="F")
-            model.aba(q.take(flat_t).T, v.take(flat_t).T, tau.take(flat_t).T, out)
-            qdd.put(flat, out)
+            qdd.put(flat, model.aba(q.take(flat_t).T, v.take(flat_t).T, tau.take(flat_t).T))
         return qdd
 
 

@@ -242,11 +242,9 @@ def load_arm(
 ) -> ArmModel:
     """Load the arm from a URDF file, or rendered from ``params`` (defaults) when ``urdf`` is None.
 
-    ``gravity`` [m/s², along −z] defaults to ``params.g``.
-
     Raises:
         ModelError: The file is missing, is not a URDF, or is not this arm.
-        ParameterError: ``gravity`` is negative or not finite.
+        ParameterError: ``gravity`` (along −z [m/s²], default ``params.g``) is < 0 or not finite.
     """
     p = params if params is not None else ArmParameters()
     g = as_real("g", p.g if gravity is None else gravity, "a gravity magnitude >= 0 [m/s²]", ge=0)

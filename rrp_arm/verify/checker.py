@@ -180,10 +180,8 @@ def run_check(
 ) -> CheckReport:
     """Compare Pinocchio on ``urdf`` (rendered from ``params`` if None) with the closed form.
 
-    ``samples`` >= 1 random states of ``seed`` >= 0; ``rtol`` in (0, 1) for every check.
-
     Raises:
-        ParameterError: An argument is of the wrong type or out of range.
+        ParameterError: ``samples`` not in [1, 10⁶], ``seed`` < 0, ``rtol`` not in (0, 1), a type.
         ModelError: The URDF cannot be loaded as the arm.
     """
     if params is not None and not isinstance(params, ArmParameters):

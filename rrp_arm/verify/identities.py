@@ -14,10 +14,7 @@ EXACT_RTOL = 1e-10  # relative tolerance of the identities computed without fini
 FD_RTOL = 1e-6  # relative tolerance of the two identities that use central differences
 _TOLERANCES = dict.fromkeys(("symmetry", "aba_inverts_rnea", "nle_equals_rnea"), EXACT_RTOL)
 _TOLERANCES |= dict.fromkeys(("skew", "energy_balance"), FD_RTOL)
-
-# Steps of the central differences: truncation error ~ step², round-off ~ 1e-16 / step.
-HDOT_STEP = 1e-5  # [s]
-ENERGY_STEP = 1e-5  # [s]
+FD_STEP = 1e-5  # [s] of the central differences: truncation error ~ step², round-off ~ 1e-16/step
 
 
 @dataclass(frozen=True)
@@ -55,8 +52,7 @@ def _random_configuration(model: pin.Model, rng: np.random.Generator) -> np.ndar
     span = upper - lower
     if model.nq == model.nv and np.all(np.isfinite(span)) and np.all((span > 0) & (span < 1e3)):
         return rng.uniform(lower, upper)
-    # Joints with nq != nv (continuous, free-flyer, ...) or no limits: move away from the
-    # neutral configuration along the tangent space, which is valid for every joint type.
+    # nq != nv (continuous, free-flyer, ...) or no limits: along the tangent space from neutral.
     return pin.integrate(model, pin.neutral(model), rng.uniform(-1.0, 1.0, model.nv))
 
 
@@ -95,17 +91,16 @@ def check_identities(model: pin.Model, *, samples: int = 20, seed: int = 0) -> I
         rnea0 = pin.rnea(model, data, q, v, np.zeros(model.nv)).copy()
         C = pin.computeCoriolisMatrix(model, data, q, v).copy()
         Hdot = (
-            pin.crba(model, data, pin.integrate(model, q, HDOT_STEP * v)).copy()
-            - pin.crba(model, data, pin.integrate(model, q, -HDOT_STEP * v)).copy()
-        ) / (2 * HDOT_STEP)
+            pin.crba(model, data, pin.integrate(model, q, FD_STEP * v)).copy()
+            - pin.crba(model, data, pin.integrate(model, q, -FD_STEP * v)).copy()
+        ) / (2 * FD_STEP)
         S = Hdot - 2 * C
         # Along the motion that τ produces: q(t) and v(t) match the true motion to O(t³) and
         # O(t²), and the symmetric errors cancel in the central difference.
         tau_any = rng.uniform(-1.0, 1.0, model.nv)
         qdd = pin.aba(model, data, q, v, tau_any).copy()
-        k = ENERGY_STEP
-        e_plus, e_minus = (_energy_along(model, data, q, v, qdd, t) for t in (k, -k))
-        dE_dt_error = abs((e_plus - e_minus) / (2 * k) - float(v @ tau_any))
+        e_plus, e_minus = (_energy_along(model, data, q, v, qdd, t) for t in (FD_STEP, -FD_STEP))
+        dE_dt_error = abs((e_plus - e_minus) / (2 * FD_STEP) - float(v @ tau_any))
         residuals = {
             "symmetry": _relative(H - H.T, H),
             "aba_inverts_rnea": _relative(a_back - a, a),
