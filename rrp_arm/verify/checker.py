@@ -181,7 +181,7 @@ def run_check(
     """Compare Pinocchio on ``urdf`` (rendered from ``params`` if None) with the closed form.
 
     Raises:
-        ParameterError: ``samples`` not in [1, 10⁶], ``seed`` < 0, ``rtol`` not in (0, 1), a type.
+        ParameterError: An argument is of a wrong type or out of range (``samples`` <= 10⁶).
         ModelError: The URDF cannot be loaded as the arm.
     """
     if params is not None and not isinstance(params, ArmParameters):
