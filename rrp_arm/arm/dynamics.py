@@ -16,7 +16,6 @@ from numpy.typing import ArrayLike
 
 from rrp_arm._validation import as_count, as_vector
 from rrp_arm.arm import closed_form as cf
-from rrp_arm.arm.closed_form import format_point
 from rrp_arm.arm.model import ArmModel, with_payload
 from rrp_arm.arm.parameters import ArmParameters
 from rrp_arm.exceptions import ModelError, NonFiniteError, ParameterError, ShapeError
@@ -140,8 +139,8 @@ def check_consistent(arm: ArmModel, params: ArmParameters, payload: bool = True)
         if not np.allclose(got, expected, rtol=0, atol=1e-9):
             raise ModelError(
                 arm.source,
-                f"its tip at q = {q} is {format_point(got)}, the [arm] parameters put it at "
-                f"{format_point(expected)}",
+                f"its tip at q = {q} is {cf.format_point(got)}, the [arm] parameters put it at "
+                f"{cf.format_point(expected)}",
             )
     if payload and abs(arm.payload_mass - params.M) > 1e-12:
         raise ModelError(

@@ -119,7 +119,6 @@ class ArmParameters:
 
 
 def _parameter_error(error: ErrorDetails) -> ParameterError:
-    """The :class:`ParameterError` for one of pydantic's errors on :class:`ArmParameters`."""
     cause = error.get("ctx", {}).get("error")
     if isinstance(cause, ParameterError):  # raised by a check of ours
         return cause

@@ -79,10 +79,7 @@ def sample_states(samples: int, seed: int) -> States:
 
 @dataclass(frozen=True)
 class CheckResult:
-    """Worst case over all states of one quantity's ‖x_pin − x_cf‖ and of its ratio to ‖x_cf‖.
-
-    2-norms, Frobenius for matrices; the ratio is 0 when both are 0. A skew check's is its residual.
-    """
+    """A quantity's worst ‖x_pin − x_cf‖ (2-norm, Frobenius) and ratio to ‖x_cf‖ over the states."""
 
     name: str
     max_abs: float

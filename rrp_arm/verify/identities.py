@@ -47,15 +47,6 @@ class IdentityReport:
         return not self.failures()
 
 
-def _random_configuration(model: pin.Model, rng: np.random.Generator) -> np.ndarray:
-    lower, upper = model.lowerPositionLimit, model.upperPositionLimit
-    span = upper - lower
-    if model.nq == model.nv and np.all(np.isfinite(span)) and np.all((span > 0) & (span < 1e3)):
-        return rng.uniform(lower, upper)
-    # nq != nv (continuous, free-flyer, ...) or no limits: along the tangent space from neutral.
-    return pin.integrate(model, pin.neutral(model), rng.uniform(-1.0, 1.0, model.nv))
-
-
 def _relative(residual: ArrayLike, reference: ArrayLike) -> float:
     """‖residual‖ / ‖reference‖, 0 when both are 0."""
     num, den = float(np.linalg.norm(residual)), float(np.linalg.norm(reference))
@@ -78,8 +69,14 @@ def check_identities(model: pin.Model, *, samples: int = 20, seed: int = 0) -> I
     data = model.createData()
     worst = dict.fromkeys(_TOLERANCES, 0.0)
     min_eig = np.inf
+    lower, upper = model.lowerPositionLimit, model.upperPositionLimit
+    span = upper - lower
+    bounded = np.all(np.isfinite(span)) and np.all((span > 0) & (span < 1e3))
     for _ in range(samples):
-        q = _random_configuration(model, rng)
+        if model.nq == model.nv and bounded:
+            q = rng.uniform(lower, upper)
+        else:  # continuous, free-flyer, ... joints or no limits: from neutral, in the tangent space
+            q = pin.integrate(model, pin.neutral(model), rng.uniform(-1.0, 1.0, model.nv))
         v = rng.uniform(-1.0, 1.0, model.nv)
         a = rng.uniform(-1.0, 1.0, model.nv)
         # The matrix as the binding returns it: symmetry is part of what is checked.
