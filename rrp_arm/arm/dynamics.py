@@ -48,7 +48,7 @@ class ArmDynamics:
 
     @functools.cached_property
     def _no_gravity(self) -> tuple[pin.Model, pin.Data]:
-        # Made on first use: only Ḣ needs it, and controllers make an instance each.
+        # Made on first use: only Ḣ needs it.
         model = self.model.copy()
         model.gravity = pin.Motion.Zero()
         return model, model.createData()

@@ -24,8 +24,7 @@ PAYLOAD_LINK = "payload"
 PAYLOAD_JOINT = "payload_joint"
 _JOINT_KINDS = ("JointModelRZ", "JointModelRevoluteUnaligned", "JointModelPZ")  # of JOINT_NAMES
 
-# The URDF spec requires effort [N·m, N·m, N] and velocity [rad/s, rad/s, m/s] limits on actuated
-# joints. The arm has no actuator model: these are generous bounds that no scenario approaches.
+# The URDF spec requires them [N·m, N·m, N], [rad/s, rad/s, m/s]: bounds no scenario approaches.
 EFFORT_LIMIT = (1000.0, 1000.0, 1000.0)
 VELOCITY_LIMIT = (100.0, 100.0, 100.0)
 
@@ -259,8 +258,7 @@ def load_arm(
         model=model,
         visual_model=visual_model,
         ee_frame_id=int(model.getFrameId(EE_FRAME)),
-        # Pinocchio merges the fixed payload link into joint d3 and keeps the link's inertia on
-        # the frame of the fixed joint, not on the body frame.
+        # Pinocchio merges the payload link into d3's body; its inertia stays on the joint's frame.
         payload_mass=float(model.frames[model.getFrameId(PAYLOAD_JOINT)].inertia.mass),
         source=source,
     )

@@ -72,8 +72,7 @@ class ArmParameters:
         return l4
 
     def __post_init__(self) -> None:
-        """Check what no single field's bounds say: the rods' masses and the weight's moment."""
-        # An overflow makes the dynamics NaN, an underflow to zero makes H singular.
+        """Refuse a rod mass or inertia that is 0 or not finite, or a weight moment not finite."""
         for name, mass in (("l1", self.m1), ("l2", self.m2), ("l", self.m3)):
             length = getattr(self, name)
             inertia = mass * (length * length) / 12.0

@@ -36,8 +36,7 @@ LABELS: dict[str, str] = {
     "skew_pin": "Hdot-2C skew, Pinocchio",
 }
 
-# Ranges of the random samples: velocities [rad/s, rad/s, m/s], accelerations [rad/s², ..., m/s²],
-# efforts [N·m, N·m, N], tip forces [N]. Wide enough that every term of the dynamics matters.
+# Ranges of the random q̇, q̈, τ, F_e [SI]: wide enough that every term of the dynamics matters.
 QD_RANGE = np.array([2.0, 2.0, 1.0])
 QDD_RANGE = np.array([5.0, 5.0, 2.0])
 TAU_RANGE = np.array([5.0, 10.0, 20.0])

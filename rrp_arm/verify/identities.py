@@ -92,8 +92,7 @@ def check_identities(model: pin.Model, *, samples: int = 20, seed: int = 0) -> I
             - pin.crba(model, data, pin.integrate(model, q, -FD_STEP * v)).copy()
         ) / (2 * FD_STEP)
         S = Hdot - 2 * C
-        # Along the motion that τ produces: q(t) and v(t) match the true motion to O(t³) and
-        # O(t²), and the symmetric errors cancel in the central difference.
+        # On the motion τ gives, to O(t³) in q and O(t²) in v: the central difference cancels both.
         tau_any = rng.uniform(-1.0, 1.0, model.nv)
         qdd = pin.aba(model, data, q, v, tau_any).copy()
         e_plus, e_minus = (_energy_along(model, data, q, v, qdd, t) for t in (FD_STEP, -FD_STEP))
