@@ -172,8 +172,7 @@ def coriolis_matrix_entries(p: ArmParameters, c2, s2, d3, qd) -> list[list]:
 
 def coriolis_matrix(p: ArmParameters, q: ArrayLike, qd: ArrayLike) -> np.ndarray:
     """Coriolis matrix C(q, q̇) in the report's Christoffel form, shape (3, 3)."""
-    c2, s2, d3 = _trig(q)[2:]
-    return np.array(coriolis_matrix_entries(p, c2, s2, d3, as_vector(qd, 3, "qd")), dtype=float)
+    return np.array(coriolis_matrix_entries(p, *_trig(q)[2:], as_vector(qd, 3, "qd")), dtype=float)
 
 
 def gravity_entries(p: ArmParameters, c2, s2, d3) -> list:
