@@ -1,29 +1,29 @@
-"""Rigid-body dynamics of the arm with Pinocchio: H q̈ + C q̇ + G = τ + J_Lᵀ F_e.
+"""The arm's dynamics H q̈ + C q̇ + G = τ + J_Lᵀ F_e by Pinocchio, at one state or on batches (3, n).
 
-``q = (θ1 [rad], θ2 [rad], d3 [m])``, ``τ = (τ1 [N·m], τ2 [N·m], f3 [N])``; a tip force
-``f_world_ee`` [N] is in world axes, at the ``ee`` point.
+A tip force ``f_world_ee`` [N] is in world axes, at the ``ee`` point.
 """
 
 from __future__ import annotations
 
 import functools
+import math
+import os
 from typing import NamedTuple
 
 import numpy as np
-import numpy.typing as npt
 import pinocchio as pin
+from numpy.typing import ArrayLike
 
-from rrp_arm._validation import as_vector
+from rrp_arm._validation import as_count, as_vector
 from rrp_arm.arm import closed_form as cf
-from rrp_arm.arm.kinematics import format_point
-from rrp_arm.arm.model import ArmModel
+from rrp_arm.arm.model import ArmModel, with_payload
 from rrp_arm.arm.parameters import ArmParameters
-from rrp_arm.exceptions import ModelError
+from rrp_arm.exceptions import ModelError, NonFiniteError, ParameterError, ShapeError
 
 NV = 3
 
 
-def _checked(**vectors: npt.ArrayLike) -> list[np.ndarray]:
+def _checked(**vectors: ArrayLike) -> list[np.ndarray]:
     """Each argument as a finite float vector of shape (3,), in order (errors name it)."""
     return [as_vector(value, NV, name) for name, value in vectors.items()]
 
@@ -36,10 +36,7 @@ class JointWrench(NamedTuple):
 
 
 class ArmDynamics:
-    """Pinocchio's algorithms on a loaded arm, with checked inputs and world-frame tip forces.
-
-    One instance owns one ``pinocchio.Data``: it is not thread-safe; make one per thread.
-    """
+    """Pinocchio's algorithms on a loaded arm with checked inputs; not thread-safe (one Data)."""
 
     def __init__(self, arm: ArmModel) -> None:
         self.arm = arm
@@ -51,18 +48,18 @@ class ArmDynamics:
 
     @functools.cached_property
     def _no_gravity(self) -> tuple[pin.Model, pin.Data]:
-        # Made on first use: only Ḣ needs it, and controllers make an instance each.
+        # Made on first use: only Ḣ needs it.
         model = self.model.copy()
         model.gravity = pin.Motion.Zero()
         return model, model.createData()
 
-    def mass_matrix(self, q: npt.ArrayLike) -> np.ndarray:
+    def mass_matrix(self, q: ArrayLike) -> np.ndarray:
         """Joint-space inertia matrix H(q) [kg·m², kg·m, kg] by CRBA, shape (3, 3), symmetric."""
         H = pin.crba(self.model, self.data, as_vector(q, NV, "q"))
         # The C++ CRBA fills only the upper triangle: mirror it rather than rely on the binding.
         return np.triu(H) + np.triu(H, 1).T
 
-    def mass_matrix_derivative(self, q: npt.ArrayLike, qd: npt.ArrayLike) -> np.ndarray:
+    def mass_matrix_derivative(self, q: ArrayLike, qd: ArrayLike) -> np.ndarray:
         """Time derivative Ḣ(q, q̇) = Σ_k ∂H/∂q_k q̇_k, exact (no finite differences), (3, 3)."""
         q, qd = _checked(q=q, qd=qd)
         Hdot = np.empty((NV, NV))
@@ -72,16 +69,16 @@ class ArmDynamics:
             Hdot[:, j] = dtau_dq @ qd
         return Hdot
 
-    def coriolis_matrix(self, q: npt.ArrayLike, qd: npt.ArrayLike) -> np.ndarray:
+    def coriolis_matrix(self, q: ArrayLike, qd: ArrayLike) -> np.ndarray:
         """Pinocchio's C(q, q̇), for which Ḣ − 2C is skew-symmetric; C q̇ is the Coriolis effort."""
         return pin.computeCoriolisMatrix(self.model, self.data, *_checked(q=q, qd=qd)).copy()
 
-    def gravity(self, q: npt.ArrayLike) -> np.ndarray:
+    def gravity(self, q: ArrayLike) -> np.ndarray:
         """Generalised gravity G(q) [N·m, N·m, N], shape (3,)."""
         return pin.computeGeneralizedGravity(self.model, self.data, as_vector(q, NV, "q")).copy()
 
-    def _fext(self, q: np.ndarray, f_world_ee: npt.ArrayLike | None) -> tuple:
-        """``rnea``'s and ``aba``'s fext (none if None) for a world-frame tip force [N]."""
+    def _fext(self, q: np.ndarray, f_world_ee: ArrayLike | None) -> tuple:
+        """``rnea``'s and ``aba``'s trailing fext argument, if any."""
         if f_world_ee is None:
             return ()
         f_world = as_vector(f_world_ee, 3, "f_world_ee")
@@ -93,33 +90,25 @@ class ArmDynamics:
         return (fext,)
 
     def inverse_dynamics(
-        self,
-        q: npt.ArrayLike,
-        qd: npt.ArrayLike,
-        qdd: npt.ArrayLike,
-        f_world_ee: npt.ArrayLike | None = None,
+        self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, f_world_ee: ArrayLike | None = None
     ) -> np.ndarray:
         """Efforts τ = Hq̈ + Cq̇ + G − J_Lᵀ F_e by RNEA, with an optional tip force [N]."""
         q, qd, qdd = _checked(q=q, qd=qd, qdd=qdd)
         return pin.rnea(self.model, self.data, q, qd, qdd, *self._fext(q, f_world_ee)).copy()
 
     def forward_dynamics(
-        self,
-        q: npt.ArrayLike,
-        qd: npt.ArrayLike,
-        tau: npt.ArrayLike,
-        f_world_ee: npt.ArrayLike | None = None,
+        self, q: ArrayLike, qd: ArrayLike, tau: ArrayLike, f_world_ee: ArrayLike | None = None
     ) -> np.ndarray:
         """Accelerations q̈ under efforts τ by ABA, with an optional tip force [N]."""
         q, qd, tau = _checked(q=q, qd=qd, tau=tau)
         return pin.aba(self.model, self.data, q, qd, tau, *self._fext(q, f_world_ee)).copy()
 
-    def ee_position(self, q: npt.ArrayLike) -> np.ndarray:
+    def ee_position(self, q: ArrayLike) -> np.ndarray:
         """Position of the end effector in the world, ``p_world_ee`` [m], shape (3,)."""
         pin.framesForwardKinematics(self.model, self.data, as_vector(q, NV, "q"))
         return self.data.oMf[self.arm.ee_frame_id].translation.copy()
 
-    def ee_jacobian(self, q: npt.ArrayLike) -> np.ndarray:
+    def ee_jacobian(self, q: ArrayLike) -> np.ndarray:
         """Linear Jacobian of the end-effector point in world axes, J_L(q), shape (3, 3)."""
         # LOCAL_WORLD_ALIGNED: the velocity of the ee point itself (WORLD's is the world origin's).
         J = pin.computeFrameJacobian(
@@ -132,11 +121,7 @@ class ArmDynamics:
         return J[:3, :].copy()
 
     def joint_wrenches(
-        self,
-        q: npt.ArrayLike,
-        qd: npt.ArrayLike,
-        qdd: npt.ArrayLike,
-        f_world_ee: npt.ArrayLike | None = None,
+        self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, f_world_ee: ArrayLike | None = None
     ) -> dict[str, JointWrench]:
         """Reaction wrench in each joint (``theta1``, ``theta2``, ``d3``) for a motion."""
         self.inverse_dynamics(q, qd, qdd, f_world_ee)
@@ -146,14 +131,7 @@ class ArmDynamics:
 
 
 def check_consistent(arm: ArmModel, params: ArmParameters, payload: bool = True) -> None:
-    """Refuse a URDF whose kinematics or payload (unless ``payload=False``) differ from ``params``.
-
-    The plan's inverse kinematics uses the parameters: a URDF that disagrees would be driven along
-    another path than the one planned.
-
-    Raises:
-        ModelError: The tip positions or the payload differ.
-    """
+    """Raise ModelError if the arm's tip or payload (if ``payload``) differs from ``params``."""
     dyn = ArmDynamics(arm)
     for q in ([0.0, 0.0, 0.0], [0.7, -0.4, 0.3], [-2.0, 1.2, 0.45]):
         expected = cf.ee_position(params, q)
@@ -161,10 +139,160 @@ def check_consistent(arm: ArmModel, params: ArmParameters, payload: bool = True)
         if not np.allclose(got, expected, rtol=0, atol=1e-9):
             raise ModelError(
                 arm.source,
-                f"its tip at q = {q} is {format_point(got)}, the [arm] parameters put it at "
-                f"{format_point(expected)}",
+                f"its tip at q = {q} is {cf.format_point(got)}, the [arm] parameters put it at "
+                f"{cf.format_point(expected)}",
             )
     if payload and abs(arm.payload_mass - params.M) > 1e-12:
         raise ModelError(
             arm.source, f"its payload is {arm.payload_mass} kg, [arm] M is {params.M} kg"
         )
+
+
+MAX_THREADS = 256  #: most threads (or processes) a batch may ask for
+
+
+def resolve_threads(*choices: int | None) -> int:
+    """The first of ``choices`` that is set and not 0, else the cores this process may run on."""
+    for threads in choices:
+        if threads:
+            return check_threads(threads)
+    try:
+        return max(len(os.sched_getaffinity(0)), 1)  # the CPU affinity, which taskset may narrow
+    except AttributeError:  # platforms without affinity (macOS)
+        return os.cpu_count() or 1
+
+
+def check_threads(threads: object) -> int:
+    """Return ``threads`` if it is an integer in [1, :data:`MAX_THREADS`], else ParameterError."""
+    if as_count("threads", threads, 1) > MAX_THREADS:
+        raise ParameterError("threads", threads, f"an integer in [1, {MAX_THREADS}]")
+    return int(threads)  # type: ignore[call-overload]
+
+
+class _Batched:
+    """One Pinocchio model on batches of states (its ``ModelPool`` built on first use)."""
+
+    def __init__(self, model: pin.Model, threads: int) -> None:
+        self.model, self.data, self.threads = model, model.createData(), threads
+
+    @functools.cached_property
+    def pool(self) -> pin.ModelPool:
+        return pin.ModelPool(self.model, self.threads)
+
+    def rnea(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
+        if q.shape[1] == 1:
+            return pin.rnea(self.model, self.data, q[:, 0], v[:, 0], a[:, 0]).reshape(3, 1)
+        return pin.rneaInParallel(self.threads, self.pool, q, v, a)  # (3, n), n >= 2
+
+    def aba(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        out = np.empty(q.shape, order="F")  # abaInParallel writes into it
+        if q.shape[1] == 1:  # the world convention: what abaInParallel runs, to the bit
+            w = pin.Convention.WORLD
+            out[:, 0] = pin.aba(self.model, self.data, q[:, 0], v[:, 0], tau[:, 0], w)
+        else:
+            pin.abaInParallel(self.threads, self.pool, q, v, tau, out)
+        return out
+
+
+class ParallelDynamics:
+    """RNEA, ABA and gravity of one arm on :func:`batches`, on :func:`check_threads` threads."""
+
+    def __init__(self, arm: ArmModel, threads: int = 1) -> None:
+        self.arm = arm
+        self.threads = check_threads(threads)
+        self._arm = _Batched(arm.model, self.threads)
+        self._twice_gravity: _Batched | None = None  # built on first use
+
+    def rnea(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
+        """Inverse dynamics τ = H(q) a + C(q, v) v + G(q) [N·m, N·m, N], shape (3, n)."""
+        return self._arm.rnea(*batches(q=q, v=v, a=a))
+
+    def aba(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """Forward dynamics q̈ = H(q)⁻¹ (τ − C(q, v) v − G(q)), shape (3, n)."""
+        return self._arm.aba(*batches(q=q, v=v, tau=tau))
+
+    def passivity_terms(
+        self, q: np.ndarray, v: np.ndarray, v_ref: np.ndarray, a_ref: np.ndarray
+    ) -> np.ndarray:
+        """H(q) a_ref + C(q, v) v_ref + G(q), Christoffel C, shape (3, n) (docs/adaptive.md)."""
+        q, v, v_ref, a_ref = batches(q=q, v=v, v_ref=v_ref, a_ref=a_ref)
+        if self._twice_gravity is None:
+            model = pin.Model(self.arm.model)
+            model.gravity = pin.Motion(2.0 * model.gravity.vector)
+            self._twice_gravity = _Batched(model, self.threads)
+        plus = self._twice_gravity.rnea(q, 0.5 * (v + v_ref), a_ref)
+        return plus - self._arm.rnea(q, 0.5 * (v - v_ref), np.zeros_like(q))
+
+    def gravity(self, q: np.ndarray) -> np.ndarray:
+        """Generalised gravity G(q), shape (3, n)."""
+        (q,) = batches(q=q)
+        return self._arm.rnea(q, np.zeros_like(q), np.zeros_like(q))
+
+
+def batches(**arrays: np.ndarray) -> list[np.ndarray]:
+    """The arrays as float batches of one shape (3, n), n the first one's columns.
+
+    Raises:
+        ShapeError: One is not numeric or not of that shape.
+        NonFiniteError: One holds NaN or infinite values.
+    """
+    out: list[np.ndarray] = []
+    for name, value in arrays.items():
+        try:
+            x = np.asarray(value, dtype=float)
+        except (TypeError, ValueError):
+            raise ShapeError(name, (3, -1), f"a non-numeric {type(value).__name__}") from None
+        n = out[0].shape[1] if out else (x.shape[1] if x.ndim == 2 and x.shape[1] else 1)
+        if x.shape != (3, n):
+            raise ShapeError(name, (3, n), x.shape)
+        out.append(x)
+    if not math.isfinite(sum(x.sum() for x in out)):  # one cheap test; which one only then
+        for name, x in zip(arrays, out, strict=True):
+            if not np.isfinite(x).all():
+                raise NonFiniteError(name, x)
+    return out
+
+
+class PayloadPlant:
+    """ABA on a (3, n) batch whose columns carry their own payloads [kg] (n,), each >= 0.
+
+    A column gets the bits of its payload's arm alone, whatever the batch (docs/control.md).
+    """
+
+    def __init__(self, arm: ArmModel, payloads: np.ndarray | list[float], threads: int = 1):
+        masses = np.asarray(payloads, dtype=float)
+        self.n = n = len(masses)
+        values, payload_of, counts = np.unique(masses, return_inverse=True, return_counts=True)
+        self._groups = []
+        for k in np.unique(counts):
+            members = np.flatnonzero(counts == k)
+            columns = np.array([np.flatnonzero(payload_of == p) for p in members])
+            # Entry (3 j + i, c) of the forest's batch is joint i of payload j's c-th column.
+            flat = (np.arange(3)[None, :, None] * n + columns[:, None, :]).reshape(-1, k)
+            trees = [with_payload(arm, values[p]).model for p in members]
+            self._groups.append(
+                (flat, np.ascontiguousarray(flat.T), _Batched(_forest(trees), threads))
+            )
+
+    def aba(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """Accelerations q̈ of every column [rad/s², rad/s², m/s²], shape (3, n) (unchecked)."""
+        qdd = np.empty((3, self.n))
+        for flat, flat_t, model in self._groups:
+            qdd.put(flat, model.aba(q.take(flat_t).T, v.take(flat_t).T, tau.take(flat_t).T))
+        return qdd
+
+
+def _forest(trees: list[pin.Model]) -> pin.Model:
+    """One model holding each of ``trees`` (chains of the same arm) as a tree of its own."""
+    if len(trees) == 1:
+        return trees[0]
+    forest = pin.Model()
+    forest.gravity = trees[0].gravity
+    for j, tree in enumerate(trees):
+        offset = forest.njoints - 1
+        for i in range(1, tree.njoints):
+            parent = tree.parents[i] + offset if tree.parents[i] else 0
+            name = f"{j}/{tree.names[i]}"
+            joint = forest.addJoint(parent, tree.joints[i], tree.jointPlacements[i], name)
+            forest.inertias[joint] = tree.inertias[i]  # as it is: no sum to round
+    return forest

@@ -1,7 +1,4 @@
-"""The one parameter set of the arm, where every physical number comes from, and its joint limits.
-
-The defaults are the report's (section 2), plus an assumed ``l4 = 0.10 m`` the report does not give.
-"""
+"""The arm's parameters (the report's section 2, plus an assumed l4 = 0.10 m) and joint limits."""
 
 from __future__ import annotations
 
@@ -9,7 +6,7 @@ import dataclasses
 import functools
 import math
 import sys
-from typing import Annotated, Any, TypeVar
+from typing import Annotated, Any
 
 import numpy as np
 from pydantic import ConfigDict, Strict, ValidationError, ValidationInfo, field_validator
@@ -19,17 +16,10 @@ from pydantic_core import ErrorDetails
 from rrp_arm._validation import declared, expected, key
 from rrp_arm.exceptions import ParameterError
 
-Number = Annotated[float, Strict()]
-"""A real number: an int or a float, never a bool or a string (finite: see the models' config)."""
-
-JOINT_NAMES: tuple[str, str, str] = ("theta1", "theta2", "d3")
-"""Names of the actuated joints, in the order of q [rad, rad, m]."""
-
-Q_LOWER: np.ndarray = np.array([-math.pi, -math.pi / 2, 0.0])
-"""Lower joint limits [rad, rad, m]."""
-
-Q_UPPER: np.ndarray = np.array([math.pi, math.pi / 2, 0.5])
-"""Upper joint limits [rad, rad, m]."""
+Number = Annotated[float, Strict()]  #: an int or a float, never a bool or a string
+JOINT_NAMES: tuple[str, str, str] = ("theta1", "theta2", "d3")  #: in the order of q
+Q_LOWER: np.ndarray = np.array([-math.pi, -math.pi / 2, 0.0])  #: joint limits [rad, rad, m]
+Q_UPPER: np.ndarray = np.array([math.pi, math.pi / 2, 0.5])  #: joint limits [rad, rad, m]
 
 for _limits in (Q_LOWER, Q_UPPER):
     _limits.setflags(write=False)
@@ -40,32 +30,12 @@ def rod_mass(length: float, d: float, rho: float) -> float:
     return rho * length * math.pi * (d * d) / 4.0  # d * d: inf on overflow, not an exception
 
 
-_T = TypeVar("_T")
-
-
-def _raising_parameter_errors(cls: type[_T]) -> type[_T]:
-    """Make the validating ``__init__`` raise :class:`ParameterError`, not pydantic's error."""
-    validate = cls.__init__
-
-    @functools.wraps(validate)
-    def __init__(self: Any, *args: Any, **kwargs: Any) -> None:
-        try:
-            validate(self, *args, **kwargs)
-        except ValidationError as exc:
-            raise _parameter_error(exc.errors()[0]) from None
-
-    cls.__init__ = __init__  # type: ignore[method-assign]
-    return cls
-
-
-@_raising_parameter_errors
 @dataclass(frozen=True, config=ConfigDict(extra="forbid", allow_inf_nan=False))
 class ArmParameters:
     """Geometry, materials and payload of the RRP arm: the ``[arm]`` table of a configuration.
 
     Raises:
-        ParameterError: A value is not a finite real number or is out of its bounds (``l4`` in
-            ``[0, l]``), or a rod's mass or inertia, or the weight's moment, is not a normal float.
+        ParameterError: A value is out of its bounds, or gives a rod mass or moment that overflows.
     """
 
     l1: Number = key(
@@ -102,8 +72,7 @@ class ArmParameters:
         return l4
 
     def __post_init__(self) -> None:
-        """Check what no single field's bounds say: the rods' masses and the weight's moment."""
-        # An overflow makes the dynamics NaN, an underflow to zero makes H singular.
+        """Refuse a rod mass or inertia that is 0 or not finite, or a weight moment not finite."""
         for name, mass in (("l1", self.m1), ("l2", self.m2), ("l", self.m3)):
             length = getattr(self, name)
             inertia = mass * (length * length) / 12.0
@@ -140,11 +109,7 @@ class ArmParameters:
         return rod_mass(self.l, self.d, self.rho)
 
     def replace(self, **changes: float) -> ArmParameters:
-        """Return a copy with some fields changed, validated like a new instance.
-
-        Raises:
-            ParameterError: A name is not a field, or a value is invalid.
-        """
+        """A copy with some fields changed, validated like a new instance (else ParameterError)."""
         return dataclasses.replace(self, **changes)
 
     def as_dict(self) -> dict[str, float]:
@@ -153,7 +118,6 @@ class ArmParameters:
 
 
 def _parameter_error(error: ErrorDetails) -> ParameterError:
-    """The :class:`ParameterError` for one of pydantic's errors on :class:`ArmParameters`."""
     cause = error.get("ctx", {}).get("error")
     if isinstance(cause, ParameterError):  # raised by a check of ours
         return cause
@@ -166,3 +130,18 @@ def _parameter_error(error: ErrorDetails) -> ParameterError:
     if error["type"] in ("float_type", "finite_number"):  # an int beyond floats, inf, nan
         return ParameterError(name, value, "a finite number")
     return ParameterError(name, float(value), expected(fields[name], noun=True))
+
+
+_validating_init = ArmParameters.__init__
+
+
+@functools.wraps(_validating_init)
+def _init(self: ArmParameters, *args: Any, **kwargs: Any) -> None:
+    """Pydantic's validating ``__init__``, raising :class:`ParameterError` instead of its error."""
+    try:
+        _validating_init(self, *args, **kwargs)
+    except ValidationError as exc:
+        raise _parameter_error(exc.errors()[0]) from None
+
+
+ArmParameters.__init__ = _init  # type: ignore[method-assign]

@@ -1,16 +1,12 @@
-"""Identities that any rigid-body model satisfies, checked with Pinocchio on any model.
-
-They hold whatever the robot, so a failure means a broken model or algorithm, not a wrong hand
-derivation. Ḣ and dE/dt are central differences, along q̇ and along the motion ABA gives for τ.
-"""
+"""Identities any rigid-body model satisfies, checked with Pinocchio (a failure: a broken model)."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
 import numpy as np
-import numpy.typing as npt
 import pinocchio as pin
+from numpy.typing import ArrayLike
 
 from rrp_arm._validation import as_count
 
@@ -18,35 +14,21 @@ EXACT_RTOL = 1e-10  # relative tolerance of the identities computed without fini
 FD_RTOL = 1e-6  # relative tolerance of the two identities that use central differences
 _TOLERANCES = dict.fromkeys(("symmetry", "aba_inverts_rnea", "nle_equals_rnea"), EXACT_RTOL)
 _TOLERANCES |= dict.fromkeys(("skew", "energy_balance"), FD_RTOL)
-
-# Steps of the central differences: truncation error ~ step², round-off ~ 1e-16 / step.
-HDOT_STEP = 1e-5  # [s]
-ENERGY_STEP = 1e-5  # [s]
+FD_STEP = 1e-5  # [s] of the central differences: truncation error ~ step², round-off ~ 1e-16/step
 
 
 @dataclass(frozen=True)
 class IdentityReport:
-    """Worst cases of the identities over the sampled states, each residual relative.
-
-    Attributes:
-        model_name: Name of the model checked.
-        states: Number of states sampled.
-        symmetry: ‖H − Hᵀ‖ / ‖H‖.
-        min_eigenvalue: Smallest eigenvalue of H over the states (must be > 0) [model units].
-        aba_inverts_rnea: ‖aba(q, v, rnea(q, v, a)) − a‖ / ‖a‖.
-        nle_equals_rnea: ‖nle(q, v) − rnea(q, v, 0)‖ / ‖rnea(q, v, 0)‖.
-        skew: ‖S + Sᵀ‖ / (‖Ḣ‖ + 2‖C‖) with S = Ḣ − 2C.
-        energy_balance: |dE/dt − q̇ᵀτ| / (‖q̇‖ ‖τ‖).
-    """
+    """Worst cases of the identities over the sampled states, each residual relative."""
 
     model_name: str
     states: int
-    symmetry: float
-    min_eigenvalue: float
-    aba_inverts_rnea: float
-    nle_equals_rnea: float
-    skew: float
-    energy_balance: float
+    symmetry: float  #: ‖H − Hᵀ‖ / ‖H‖
+    min_eigenvalue: float  #: of H over the states (must be > 0) [model units]
+    aba_inverts_rnea: float  #: ‖aba(q, v, rnea(q, v, a)) − a‖ / ‖a‖
+    nle_equals_rnea: float  #: ‖nle(q, v) − rnea(q, v, 0)‖ / ‖rnea(q, v, 0)‖
+    skew: float  #: ‖S + Sᵀ‖ / (‖Ḣ‖ + 2‖C‖) with S = Ḣ − 2C
+    energy_balance: float  #: |dE/dt − q̇ᵀτ| / (‖q̇‖ ‖τ‖)
 
     def failures(self) -> list[str]:
         """The identities that do not hold, one line each (empty if all hold)."""
@@ -65,17 +47,7 @@ class IdentityReport:
         return not self.failures()
 
 
-def _random_configuration(model: pin.Model, rng: np.random.Generator) -> np.ndarray:
-    lower, upper = model.lowerPositionLimit, model.upperPositionLimit
-    span = upper - lower
-    if model.nq == model.nv and np.all(np.isfinite(span)) and np.all((span > 0) & (span < 1e3)):
-        return rng.uniform(lower, upper)
-    # Joints with nq != nv (continuous, free-flyer, ...) or no limits: move away from the
-    # neutral configuration along the tangent space, which is valid for every joint type.
-    return pin.integrate(model, pin.neutral(model), rng.uniform(-1.0, 1.0, model.nv))
-
-
-def _relative(residual: npt.ArrayLike, reference: npt.ArrayLike) -> float:
+def _relative(residual: ArrayLike, reference: ArrayLike) -> float:
     """‖residual‖ / ‖reference‖, 0 when both are 0."""
     num, den = float(np.linalg.norm(residual)), float(np.linalg.norm(reference))
     if den > 0:
@@ -91,18 +63,20 @@ def _energy_along(model: pin.Model, data: pin.Data, q, v, qdd, t: float) -> floa
 
 
 def check_identities(model: pin.Model, *, samples: int = 20, seed: int = 0) -> IdentityReport:
-    """Check the identities on any Pinocchio model at ``samples`` random states of ``seed``.
-
-    Raises:
-        ParameterError: ``samples`` is not a positive integer.
-    """
+    """Check any Pinocchio model at ``samples`` >= 1 random states (else ParameterError)."""
     as_count("samples", samples, 1)
     rng = np.random.default_rng(seed)
     data = model.createData()
     worst = dict.fromkeys(_TOLERANCES, 0.0)
     min_eig = np.inf
+    lower, upper = model.lowerPositionLimit, model.upperPositionLimit
+    span = upper - lower
+    bounded = np.all(np.isfinite(span)) and np.all((span > 0) & (span < 1e3))
     for _ in range(samples):
-        q = _random_configuration(model, rng)
+        if model.nq == model.nv and bounded:
+            q = rng.uniform(lower, upper)
+        else:  # continuous, free-flyer, ... joints or no limits: from neutral, in the tangent space
+            q = pin.integrate(model, pin.neutral(model), rng.uniform(-1.0, 1.0, model.nv))
         v = rng.uniform(-1.0, 1.0, model.nv)
         a = rng.uniform(-1.0, 1.0, model.nv)
         # The matrix as the binding returns it: symmetry is part of what is checked.
@@ -114,17 +88,15 @@ def check_identities(model: pin.Model, *, samples: int = 20, seed: int = 0) -> I
         rnea0 = pin.rnea(model, data, q, v, np.zeros(model.nv)).copy()
         C = pin.computeCoriolisMatrix(model, data, q, v).copy()
         Hdot = (
-            pin.crba(model, data, pin.integrate(model, q, HDOT_STEP * v)).copy()
-            - pin.crba(model, data, pin.integrate(model, q, -HDOT_STEP * v)).copy()
-        ) / (2 * HDOT_STEP)
+            pin.crba(model, data, pin.integrate(model, q, FD_STEP * v)).copy()
+            - pin.crba(model, data, pin.integrate(model, q, -FD_STEP * v)).copy()
+        ) / (2 * FD_STEP)
         S = Hdot - 2 * C
-        # Along the motion that τ produces: q(t) and v(t) match the true motion to O(t³) and
-        # O(t²), and the symmetric errors cancel in the central difference.
+        # On the motion τ gives, to O(t³) in q and O(t²) in v: the central difference cancels both.
         tau_any = rng.uniform(-1.0, 1.0, model.nv)
         qdd = pin.aba(model, data, q, v, tau_any).copy()
-        k = ENERGY_STEP
-        e_plus, e_minus = (_energy_along(model, data, q, v, qdd, t) for t in (k, -k))
-        dE_dt_error = abs((e_plus - e_minus) / (2 * k) - float(v @ tau_any))
+        e_plus, e_minus = (_energy_along(model, data, q, v, qdd, t) for t in (FD_STEP, -FD_STEP))
+        dE_dt_error = abs((e_plus - e_minus) / (2 * FD_STEP) - float(v @ tau_any))
         residuals = {
             "symmetry": _relative(H - H.T, H),
             "aba_inverts_rnea": _relative(a_back - a, a),
