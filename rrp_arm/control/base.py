@@ -90,6 +90,11 @@ class Controller(ABC):
         """What the controller has estimated so far, per column, each of shape (n,)."""
         return {}
 
+    def feedforward(self, t: np.ndarray, refs: np.ndarray) -> np.ndarray:
+        """Feed-forward efforts (3, m) at times t [s] (m,), refs (m, 3, 3, 1) the plan there."""
+        pairs = zip(t.tolist(), refs, strict=True)
+        return np.hstack([self.efforts(s, ref[0], ref[1], ref) for s, ref in pairs])
+
     @abstractmethod
     def efforts(self, t: float, q: np.ndarray, qd: np.ndarray, ref: np.ndarray) -> np.ndarray:
         """Efforts at time t [s] for the states (q, q̇), each of shape (3, n).

@@ -21,3 +21,7 @@ class OpenLoop(Controller):
     def efforts(self, t: float, q: np.ndarray, qd: np.ndarray, ref: np.ndarray) -> np.ndarray:
         """τ_ff(t) for every column, shape (3, n) (read-only)."""
         return np.broadcast_to(self.nominal.rnea(*ref), q.shape)
+
+    def feedforward(self, t: np.ndarray, refs: np.ndarray) -> np.ndarray:
+        """τ_ff at every time t [s], shape (3, m): one RNEA call for them all."""
+        return self.nominal.rnea(*np.moveaxis(refs[..., 0], 0, -1))

@@ -6,6 +6,7 @@ evaluated at every stage time. A column that blows up is frozen; the others go o
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -144,23 +145,19 @@ def integrate(
     steps = (len(t) - 1) * per_output
     times: list[float] = []
     refs = np.empty((0, 3, 3, 1))
+    feedforward: list[tuple[slice | np.ndarray, np.ndarray]] = []
+    everyone = True  # alive
+    bound = np.repeat(_BOUND, n, axis=1)
     first = 0  # the step whose start is times[0]
-    held_stage = -1
 
-    def efforts(stage: int, qs: np.ndarray, vs: np.ndarray) -> np.ndarray:
-        # Within a step only the controllers without feedback change, with time alone: once per
-        # stage time (the two middle stages share one; a step's end is the next one's start).
-        nonlocal held_stage
-        if stage != held_stage:
-            for c, part in continuous:
-                ref = refs[stage]
-                held[:, part] = checked_efforts(c, times[stage], qs[:, part], vs[:, part], ref)
-            held_stage = stage
+    def efforts(stage: int) -> np.ndarray:
+        for part, table in feedforward:
+            held[:, part] = table[:, stage, None]
         return held
 
     def derivative(state: np.ndarray, stage: int) -> np.ndarray:
         qs, vs = state[:3], state[3:]
-        return np.concatenate([vs, plant.aba(qs, vs, efforts(stage, qs, vs))])
+        return np.concatenate([vs, plant.aba(qs, vs, efforts(stage))])
 
     start = time.perf_counter()
     for j in range(steps + 1):
@@ -168,15 +165,18 @@ def integrate(
             first, last = j, min(j + CHUNK_STEPS, steps)
             stage_times = t0 + h * (first + 0.5 * np.arange(2 * (last - first) + 1))
             times, refs = stage_times.tolist(), plan.reference(stage_times)
-            held_stage = -1
+            shape = (3, len(times))
+            feedforward = [
+                (part, _checked(c, c.feedforward(stage_times, refs), shape))
+                for c, part in continuous
+            ]
         i = 2 * (j - first)  # stages i, i + 1 (the middle) and i + 2 (the step's end)
         q, v = x[:3], x[3:]
         if j % per_sample == 0:
             for c, part in sampled:
                 held[:, part] = checked_efforts(c, times[i], q[:, part], v[:, part], refs[i])
-        tau1 = efforts(i, q, v)
         if observe is not None and j % per_output == 0:
-            observe(j // per_output, q, v, tau1, alive)
+            observe(j // per_output, q, v, efforts(i), alive)
         if j == steps:
             break
         with np.errstate(invalid="ignore", over="ignore"):
@@ -185,20 +185,24 @@ def integrate(
             k3 = derivative(x + 0.5 * h * k2, i + 1)
             k4 = derivative(x + h * k3, i + 2)
             x_new = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-            speed = np.sqrt(np.sum(x_new[3:] ** 2, axis=0))
-        finite = np.isfinite(x_new[:3]).all(axis=0) & np.isfinite(speed)
-        bad = alive & ~(finite & (speed <= QD_BLOWUP))  # NaN fails the comparison too
-        if bad.any():
-            blowup[bad] = t0 + (j + 1) * h
-            nonfinite |= bad & ~finite
-            alive &= ~bad
-        if not alive.all():  # a frozen column keeps its last state
-            x_new = np.where(alive, x_new, x)
-        _record_crossings(violation, limit_index, x[:3], x_new[:3], t0 + j * h, h)
+            # NaN fails the comparisons: only a step that may freeze or cross goes further.
+            if not (everyone and bool((np.abs(x_new - _CENTRE) <= bound).all())):
+                speed = np.sqrt(np.sum(x_new[3:] ** 2, axis=0))
+                finite = np.isfinite(x_new[:3]).all(axis=0) & np.isfinite(speed)
+                bad = alive & ~(finite & (speed <= QD_BLOWUP))
+                if bad.any():
+                    blowup[bad] = t0 + (j + 1) * h
+                    nonfinite |= bad & ~finite
+                    alive &= ~bad
+                    everyone = False
+                if not everyone:  # a frozen column keeps its last state
+                    x_new = np.where(alive, x_new, x)
+                _record_crossings(violation, limit_index, x[:3], x_new[:3], t0 + j * h, h)
+                bound[:3, ~np.isnan(violation)] = _FAR  # a column out is not watched again
         x = x_new
         if progress is not None and (j + 1) % 200 == 0:
             progress(j + 1, steps)
-        if not alive.any():  # every column frozen: the rest of the grid holds their last state
+        if not everyone and not alive.any():  # the rest of the grid holds their last state
             if observe is not None:
                 for k in range(j // per_output + 1, len(t)):
                     observe(k, x[:3], x[3:], held, alive)
@@ -214,13 +218,26 @@ def checked_efforts(
     c: Controller, t: float, q: np.ndarray, v: np.ndarray, ref: np.ndarray
 ) -> np.ndarray:
     """A controller's efforts, refused unless they have the states' shape."""
-    tau = c.efforts(t, q, v, ref)
-    if np.shape(tau) != q.shape:
-        raise ShapeError(f"the efforts of controller {c.name!r}", q.shape, np.shape(tau))
+    return _checked(c, c.efforts(t, q, v, ref), q.shape)
+
+
+def _checked(c: Controller, tau: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
+    if np.shape(tau) != shape:
+        raise ShapeError(f"the efforts of controller {c.name!r}", shape, np.shape(tau))
     return tau
 
 
 _LOWER, _UPPER = Q_LOWER[:, None] - LIMIT_TOL, Q_UPPER[:, None] + LIMIT_TOL
+# |x - centre| <= bound: surely within the limits (a margin of 1e-9 of the range against
+# rounding) and below the guard (per joint, so the norm is); _FAR for a column already out.
+_CENTRE = np.vstack([0.5 * (_LOWER + _UPPER), np.zeros((3, 1))])
+_BOUND = np.vstack(
+    [
+        0.5 * (_UPPER - _LOWER) * (1.0 - 1e-9),
+        np.full((3, 1), QD_BLOWUP / math.sqrt(3.0) * (1.0 - 1e-9)),
+    ]
+)
+_FAR = np.finfo(float).max
 
 
 def _as_slice(cols: np.ndarray) -> slice | np.ndarray:
