@@ -1,8 +1,4 @@
-"""Controllers: one interface on batches of states, one module per control law, one registry.
-
-A new controller is a :class:`~rrp_arm.control.base.Controller` subclass, decorated with
-:func:`~rrp_arm.control.registry.register`, in a module imported here.
-"""
+"""Controllers on batches of states: one module per control law, registered by name."""
 
 # isort: off
 # Import order is registration order: the order of --controller all, the sweeps and the tables.

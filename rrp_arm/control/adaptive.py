@@ -1,12 +1,4 @@
-r"""Adaptive control (Slotine–Li): the nominal model, with the payload mass M learnt on line.
-
-.. math::
-    \tau = Y_0 + \hat M\, y_M - K_D s, \qquad \dot{\hat M} = -\gamma\, y_M^\top s,
-
-with :math:`\dot q_r = \dot q_d - \Lambda (q - q_d)`, :math:`s = \dot q - \dot q_r`, :math:`Y_0`
-the payload-free arm's :math:`H\ddot q_r + C\dot q_r + G` and :math:`y_M` the same for a 1 kg
-payload alone (docs/adaptive.md). M̂ is advanced at every sample, held over the period, ≥ 0.
-"""
+"""Slotine–Li adaptive control: the nominal model with its payload mass learnt on line."""
 
 from __future__ import annotations
 
@@ -25,12 +17,7 @@ from rrp_arm.motion.plan import StraightLinePlan
 
 @register
 class Adaptive(PD):
-    """Slotine–Li adaptive control of the payload mass on the nominal model.
-
-    Args:
-        nominal: The nominal arm (its payload is the initial estimate M̂(0)).
-        plan: The plan.
-        gains: ω_n (Λ), ζ (K_D, PD's derivative gain) and γ (the adaptation gain).
+    """τ = Y_0 + M̂ y_M − K_D s and dM̂/dt = −γ y_Mᵀ s, M̂ ≥ 0 (docs/adaptive.md).
 
     Attributes:
         M_hat: The payload estimate of each column [kg], shape (n,).

@@ -1,8 +1,4 @@
-"""Controllers: efforts (3, n) [N·m, N·m, N] from time, a batch of states (3, n) and the plan.
-
-``feedback = False`` marks efforts that do not depend on the state (the feed-forward), evaluated
-at every integrator stage; a feedback controller is sampled every ``[control] period`` and held.
-"""
+"""The controllers' interface: efforts (3, n) [N·m, N·m, N] from time, states (3, n) and plan."""
 
 from __future__ import annotations
 
@@ -55,18 +51,14 @@ class Gains:
 
 
 class Controller(ABC):
-    """Efforts from time, a batch of measured states and the plan's state there.
+    """Efforts from time, a batch of measured states and the plan there, on the ``nominal`` arm.
 
     Subclasses set :attr:`name` (the registry key) and implement :meth:`efforts`.
-
-    Args:
-        nominal: The controller's model of the arm (the nominal payload), on batches.
-        plan: The plan to track (its start sets the gains of some laws).
-        gains: The feedback design.
     """
 
     name: ClassVar[str]
     feedback: ClassVar[bool] = True
+    """False: the efforts depend on time alone (a feed-forward), asked at every stage time."""
     stateful: ClassVar[bool] = False
     """Whether its efforts depend on its past (an estimate): it then runs sampled only."""
 
@@ -79,7 +71,7 @@ class Controller(ABC):
         """Prepare for a run of ``n`` simulations (controllers with internal state size it)."""
 
     def column_gains(self, gamma: np.ndarray) -> None:
-        """Give each column its own adaptation gain [kg²/J], shape (n,) (a γ sweep).
+        """Give each column its own adaptation gain [kg²/J], shape (n,).
 
         Raises:
             ParameterError: The controller does not adapt.
@@ -97,14 +89,7 @@ class Controller(ABC):
 
     @abstractmethod
     def efforts(self, t: float, q: np.ndarray, qd: np.ndarray, ref: np.ndarray) -> np.ndarray:
-        """Efforts at time t [s] for the states (q, q̇), each of shape (3, n).
+        """Efforts (3, n) at time t [s] for measured states q, q̇ (3, n).
 
-        Args:
-            t: Time [s].
-            q: Measured joint positions [rad, rad, m], shape (3, n).
-            qd: Measured joint velocities [rad/s, rad/s, m/s], shape (3, n).
-            ref: The plan's (q_d, q̇_d, q̈_d) at t, shape (3, 3, 1) (each broadcasts over n).
-
-        Returns:
-            Efforts [N·m, N·m, N], shape (3, n).
+        ``ref`` is the plan's (q_d, q̇_d, q̈_d) at t, shape (3, 3, 1) (each broadcasts over n).
         """

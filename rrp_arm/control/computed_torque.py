@@ -1,8 +1,4 @@
-r"""Computed torque on the nominal model, one RNEA call at the reference acceleration.
-
-:math:`\tau = H(q)(\ddot q_d + K_d \dot e + K_p e) + C(q, \dot q)\dot q + G(q)`: for a perfect
-model the error obeys ``ë + K_d ė + K_p e = 0``, with K_p = ω_n² and K_d = 2ζω_n.
-"""
+"""Computed torque on the nominal model: ë + K_d ė + K_p e = 0 for a perfect model."""
 
 from __future__ import annotations
 

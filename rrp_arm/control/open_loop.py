@@ -1,7 +1,4 @@
-r"""The open loop, what the report did: :math:`\tau = \tau_{ff}(t)`, the nominal RNEA on the plan.
-
-The report's interpolated efforts are :func:`~rrp_arm.sim.simulate.interpolated_efforts`.
-"""
+"""The open loop, what the report did: the nominal arm's RNEA along the plan."""
 
 from __future__ import annotations
 

@@ -1,8 +1,4 @@
-r"""PD with gravity compensation: :math:`\tau = K_p e + K_d \dot e + G(q)`, e = q_d − q.
-
-With no model inverse, ω_n² and 2ζω_n are scaled by the diagonal of the nominal H at the plan's
-start (:math:`K_{p,i} = \omega_n^2 H_{ii}`): the bandwidth each joint would have alone.
-"""
+"""PD with gravity compensation, its gains scaled joint by joint by the nominal inertia."""
 
 from __future__ import annotations
 
@@ -17,7 +13,7 @@ from rrp_arm.motion.plan import StraightLinePlan
 
 @register
 class PD(Controller):
-    """PD on the joint error, gains scaled by H's diagonal at the start, plus gravity."""
+    """K_p e + K_d ė + G(q), e = q_d − q, with K_p = ω_n² H_ii and K_d = 2ζω_n H_ii at the start."""
 
     name = "pd"
 

@@ -17,8 +17,7 @@ def register(cls: C) -> C:
     """Class decorator: make a controller available under ``cls.name``.
 
     Raises:
-        ParameterError: The name is taken by another class, or is ``"all"`` (the CLI's word for
-            every controller).
+        ParameterError: The name is taken by another class, or is ``"all"``.
     """
     name = getattr(cls, "name", None)
     if not isinstance(name, str) or not name or name == "all":
@@ -30,7 +29,7 @@ def register(cls: C) -> C:
 
 
 def unregister(name: str) -> None:
-    """Remove a controller (tests that register a toy one clean up with this)."""
+    """Remove a controller."""
     _REGISTRY.pop(name, None)
 
 
@@ -52,7 +51,7 @@ def check_controller(name: str) -> str:
     """Return ``name`` if it is a registered controller.
 
     Raises:
-        UnknownNameError: It is not (the message lists the registered ones).
+        UnknownNameError: It is not.
     """
     if name not in _REGISTRY:
         raise UnknownNameError("controller", name, controller_names())

@@ -26,14 +26,12 @@ def joint_axis(arm: ArmModel, name: str) -> np.ndarray:
 
 
 class PlanDynamics(NamedTuple):
-    """Efforts and the joint-2 reaction along the plan; arrays per sample.
+    """Efforts and the joint-2 reaction along the plan, per sample.
 
     Attributes:
         tau: Feed-forward efforts (τ1 [N·m], τ2 [N·m], f3 [N]), shape (n, 3).
-        wrench2: Wrench that link 1 exerts on link 2 at joint 2, in link 2's frame about joint
-            2's origin: (fx, fy, fz [N], mx, my, mz [N·m]), shape (n, 6).
-        f2_axis: Component of its force along joint 2's unit axis (0, −1, 0) [N], shape (n,).
-            The report's f2(2) is the +y component: f2(2) = −f2_axis.
+        wrench2: Wrench of link 1 on link 2 in link 2's frame at joint 2 [N, N·m], shape (n, 6).
+        f2_axis: Its force along joint 2's axis (0, −1, 0) [N], (n,); the report's f2(2) = −f2_axis.
     """
 
     tau: np.ndarray
@@ -51,7 +49,6 @@ def plan_dynamics(arm: ArmModel, samples: PlanSamples) -> PlanDynamics:
     wrench2 = np.empty((n, 6))
     for k in range(n):
         tau[k] = pin.rnea(model, data, samples.q[k], samples.qd[k], samples.qdd[k])
-        # The force through joint 2 on its child, weight and inertia of all beyond included.
         wrench2[k] = data.f[j2].vector  # (linear, angular)
     f2_axis = wrench2[:, :3] @ joint_axis(arm, JOINT2)
     return PlanDynamics(tau=tau, wrench2=wrench2, f2_axis=f2_axis)

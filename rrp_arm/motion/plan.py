@@ -1,9 +1,4 @@
-r"""Straight line ``p_d(t) = A + s(t/T) (B − A)`` in task space, mapped to the joints.
-
-The time scaling s(τ) is the quintic ``10τ³ − 15τ⁴ + 6τ⁵`` (at rest in velocity and acceleration
-at both ends) or the cubic ``3τ² − 2τ³`` (in velocity only). The joint rates are exact:
-:math:`\dot q = J_L^{-1} \dot p`, :math:`\ddot q = J_L^{-1} (\ddot p - \dot J_L \dot q)`.
-"""
+"""The straight line from A to B in task space, timed by a polynomial, and its joint states."""
 
 from __future__ import annotations
 
@@ -43,34 +38,24 @@ _NUMPY = SimpleNamespace(hypot=np.hypot, sqrt=np.sqrt, atan2=np.arctan2, cos=np.
 
 
 def time_scaling(profile: str, tau: npt.ArrayLike) -> tuple[Any, Any, Any]:
-    """Path parameter s and its derivatives with respect to normalised time, elementwise.
-
-    Args:
-        profile: One of :data:`PROFILES`.
-        tau: Normalised times t/T, a number (floats out) or an array. The polynomial on [0, 1],
-            ends included (the cubic's one-sided acceleration); held still outside; NaN stays.
-
-    Returns:
-        (s, ds/dτ, d²s/dτ²), each of the shape of ``tau``.
+    """(s, ds/dτ, d²s/dτ²) at normalised times tau = t/T (number or array), still outside [0, 1].
 
     Raises:
         UnknownNameError: The profile is not one of :data:`PROFILES`.
     """
     if profile not in PROFILES:
         raise UnknownNameError("profile", profile, PROFILES)
-    if np.ndim(tau) == 0:  # plain floats: the continuous integrators ask one time at a time
+    if np.ndim(tau) == 0:  # the continuous integrators ask one time at a time
         x = float(tau)  # type: ignore[arg-type]
         s, ds, dds = _polynomial(profile, min(max(x, 0.0), 1.0))
         return (s, 0.0, 0.0) if x < 0.0 or x > 1.0 else (s, ds, dds)
     tau = np.asarray(tau, dtype=float)
     held = (tau < 0.0) | (tau > 1.0)
-    # s(0) = 0 and s(1) = 1 exactly, so clipping holds s still outside; its rates are zero there.
     s, ds, dds = _polynomial(profile, np.clip(tau, 0.0, 1.0))
     return s, np.where(held, 0.0, ds), np.where(held, 0.0, dds)
 
 
 def _polynomial(profile: str, x: Any) -> tuple[Any, Any, Any]:
-    # Arithmetic only: the same operations on a float and on each element of an array.
     if profile == "quintic":
         return (
             x**3 * (10.0 - 15.0 * x + 6.0 * x**2),
@@ -81,17 +66,7 @@ def _polynomial(profile: str, x: Any) -> tuple[Any, Any, Any]:
 
 
 class PlanSamples(NamedTuple):
-    """The plan on a time grid; every array is read-only.
-
-    Attributes:
-        t: Times [s], shape (n,).
-        p: Tip positions [m], shape (n, 3).
-        pd: Tip velocities [m/s], shape (n, 3).
-        pdd: Tip accelerations [m/s²], shape (n, 3).
-        q: Joint positions [rad, rad, m], shape (n, 3).
-        qd: Joint velocities [rad/s, rad/s, m/s], shape (n, 3).
-        qdd: Joint accelerations [rad/s², rad/s², m/s²], shape (n, 3).
-    """
+    """The plan at times t (n,) [s], read-only: tip p, ṗ, p̈ [m, m/s, m/s²], joint q, q̇, q̈ (n, 3)."""
 
     t: np.ndarray
     p: np.ndarray
@@ -106,7 +81,7 @@ def _point(name: str, value: npt.ArrayLike) -> np.ndarray:
     try:
         point = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
-        raise ParameterError(name, value, "three finite coordinates [m]") from None
+        point = np.empty(0)
     if point.shape != (3,) or not np.all(np.isfinite(point)):
         raise ParameterError(name, value, "three finite coordinates [m]")
     return point
@@ -116,11 +91,11 @@ def grid_steps(T: float, dt: float) -> int:
     """How many steps of dt [s] make T [s].
 
     Raises:
-        ParameterError: dt is not positive, or T is not a whole number of steps (to 1e-9).
+        ParameterError: dt is not positive or does not divide T (to 1e-9).
     """
     dt = as_real("dt", dt, "a time step > 0 [s]", gt=0.0)
     ratio = T / dt
-    if ratio > MAX_GRID_STEPS:  # refused before anything the size of the grid is allocated
+    if ratio > MAX_GRID_STEPS:
         raise ParameterError(
             "dt", dt, f"a time step giving at most {MAX_GRID_STEPS} steps (T / dt = {ratio:.3g})"
         )
@@ -132,14 +107,7 @@ def grid_steps(T: float, dt: float) -> int:
 
 @dataclass(frozen=True)
 class StraightLinePlan:
-    """A straight line from A to B in task space, timed by a polynomial profile.
-
-    Attributes:
-        params: Arm parameters (for the inverse kinematics).
-        A: Start point in the world [m].
-        B: End point in the world [m].
-        T: Duration [s], > 0.
-        profile: ``"quintic"`` (default) or ``"cubic"``.
+    """A straight line from A to B [m, world] in T [s], timed by a profile of :data:`PROFILES`.
 
     Raises:
         ParameterError: A or B is not three finite numbers, or T is not a positive finite number.
@@ -162,7 +130,7 @@ class StraightLinePlan:
         object.__setattr__(self, "T", as_real("T", self.T, "a duration > 0 [s]", gt=0.0))
         if self.profile not in PROFILES:
             raise UnknownNameError("profile", self.profile, PROFILES)
-        if not math.hypot(*(B - A)) > 1e-9:  # the error ratio divides by the path's length
+        if not math.hypot(*(B - A)) > 1e-9:
             raise PlanError(f"A and B are the same point {format_point(A)}: the path has no length")
         for name, point in (("A", A), ("B", B)):
             try:
@@ -196,7 +164,6 @@ class StraightLinePlan:
             )
 
     def _time_of_path_parameter(self, s_target: float) -> float:
-        # s(τ) is monotonic on [0, 1]: bisect for the time at which the path reaches s_target.
         lo, hi = 0.0, 1.0
         for _ in range(60):
             mid = 0.5 * (lo + hi)
@@ -206,22 +173,8 @@ class StraightLinePlan:
                 hi = mid
         return hi * self.T
 
-    def task(self, t: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Tip (p [m], ṗ [m/s], p̈ [m/s²]) at times t [s], each ``t.shape + (3,)``.
-
-        The plan holds still outside [0, T].
-        """
-        s, ds, dds = time_scaling(self.profile, np.asarray(t, dtype=float) / self.T)
-        delta = np.subtract(self.B, self.A)
-        p = np.asarray(self.A) + s[..., None] * delta
-        pd = (ds / self.T)[..., None] * delta
-        pdd = (dds / self.T**2)[..., None] * delta
-        return p, pd, pdd
-
     def joint(self, t: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Joint (q [rad, rad, m], q̇, q̈) at times t [s], each ``t.shape + (3,)``.
-
-        The plan holds still outside [0, T].
 
         Raises:
             NonFiniteError: A time is NaN or infinite.
@@ -230,11 +183,7 @@ class StraightLinePlan:
         return q, qd, qdd
 
     def reference(self, t: npt.ArrayLike) -> np.ndarray:
-        """The plan's (q_d, q̇_d, q̈_d) at times t [s] as controllers take it, read-only.
-
-        Returns:
-            Shape ``t.shape + (3, 3, 1)``: per time, the three states as (3, 1) columns.
-        """
+        """The plan's (q_d, q̇_d, q̈_d) at times t [s] as (3, 1) columns, ``t.shape + (3, 3, 1)``."""
         states = self._states(t)
         if states.ndim > 2:
             states = np.ascontiguousarray(np.moveaxis(states, (0, 1), (-2, -1)))
@@ -245,7 +194,6 @@ class StraightLinePlan:
     def _states(self, t: npt.ArrayLike) -> np.ndarray:
         """(q, q̇, q̈) at times t, shape ``(3, 3) + t.shape``."""
         t = np.asarray(t, dtype=float)
-        # One time in plain floats and math (the continuous integrators' hot path), many in numpy.
         one = t.ndim == 0
         if not (math.isfinite(t) if one else np.isfinite(t).all()):
             raise NonFiniteError("t", t)
@@ -253,17 +201,16 @@ class StraightLinePlan:
         return np.array(self._joint_state(*scaling, _MATH if one else _NUMPY))
 
     def _joint_state(self, s: Any, ds: Any, dds: Any, f: SimpleNamespace) -> tuple[tuple, ...]:
-        # The closed-form inverse kinematics and its rates: J_L = Rz(θ1) K with
-        # K = [[0, −b, −s2], [a, 0, 0], [0, a, c2]], det K = a r, where a is the tip's reach,
-        # b = z − l1 its height above joint 2 and r = d3 + l4.
+        # J_L = Rz(θ1) K with K = [[0, −b, −s2], [a, 0, 0], [0, a, c2]], det K = a r, where a
+        # is the tip's reach, b = z − l1 its height above joint 2 and r = d3 + l4.
         p = self.params
         T = self.T
         ax, ay, az = self.A
         dx, dy, dz = self.B[0] - ax, self.B[1] - ay, self.B[2] - az
         x, y, z = ax + s * dx, ay + s * dy, az + s * dz
         k1, k2 = ds / T, dds / T**2
-        # Inverse kinematics (the report's branch: reach a > 0, r > 0). θ1 is the angle swept
-        # from A's direction: a path behind the base leaves [−π, π] instead of jumping by 2π.
+        # The report's branch (a > 0, r > 0). θ1 is swept from A's direction: a path behind the
+        # base leaves [−π, π] instead of jumping by 2π.
         a = f.hypot(x, y)
         b = z - p.l1
         r = f.sqrt(a * a + b * b - p.l2 * p.l2)
@@ -293,20 +240,20 @@ class StraightLinePlan:
         qdd = solve(k2 * dx - jdot_qd[0], k2 * dy - jdot_qd[1], k2 * dz - jdot_qd[2])
         return (theta1, theta2, r - p.l4), (w1, w2, v3), qdd
 
-    def time_grid(self, dt: float) -> np.ndarray:
-        """Times 0, dt, 2 dt, ..., T [s], both ends included.
+    def sample(self, dt: float) -> PlanSamples:
+        """The plan on the grid 0, dt, ..., T [s], read-only.
 
         Raises:
-            ParameterError: dt is not positive, or T is not a whole number of steps (to 1e-9).
+            ParameterError: dt is not positive or does not divide T (to 1e-9).
         """
         n = grid_steps(self.T, dt)
-        # Integer multiples, not cumulative sums: the grid times are exact to one rounding.
-        return np.arange(n + 1) * (self.T / n)
-
-    def sample(self, dt: float) -> PlanSamples:
-        """The plan on the grid 0, dt, ..., T [s], read-only."""
-        t = self.time_grid(dt)
-        arrays = [t, *self.task(t), *self.joint(t)]
+        t = np.arange(n + 1) * (self.T / n)  # multiples, not sums: each time to one rounding
+        s, ds, dds = time_scaling(self.profile, t / self.T)
+        delta = np.subtract(self.B, self.A)
+        p = np.asarray(self.A) + s[..., None] * delta
+        pd = (ds / self.T)[..., None] * delta
+        pdd = (dds / self.T**2)[..., None] * delta
+        arrays = [t, p, pd, pdd, *self.joint(t)]
         for a in arrays:
             a.setflags(write=False)
         return PlanSamples(*arrays)

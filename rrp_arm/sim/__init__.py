@@ -1,4 +1,1 @@
-"""Integrators: ``simulate`` (continuous time), ``fixed_step`` (RK4 on batches), ``linearise``.
-
-``result`` holds a simulated motion and the words for how a run ended.
-"""
+"""Integrators in continuous time and in fixed steps on batches, and the linearised open loop."""

@@ -1,12 +1,7 @@
-"""Fixed-step RK4 on a batch of simulations, each a column of one (3, n) array of states.
-
-Feedback is sampled every period and held between samples; a controller without feedback is
-evaluated at every stage time. A column that blows up is frozen; the others go on undisturbed.
-"""
+"""Fixed-step RK4 on a batch of simulations, each a column of one array of states."""
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -40,8 +35,7 @@ class FixedStepResult:
     Attributes:
         blowup_time: Time a column was frozen [s] (guard or non-finite), NaN if never, (n,).
         nonfinite: Whether it was frozen for non-finite accelerations, (n,).
-        limit_violation_time: First time it left the joint limits [s] (linear interpolation
-            within the step), NaN if never, (n,).
+        limit_violation_time: First time it left the joint limits [s], NaN if never, (n,).
         limit_index: Which limit, ``2 * joint + upper``, -1 if none, (n,).
         evaluations: State-derivative evaluations per column (4 per step).
         wall_s: Wall time [s].
@@ -67,8 +61,7 @@ def sampling_steps(dt: float, period: float, duration: float = 0.0) -> tuple[flo
     """The RK4 step h = min(dt, period) [s], the steps per output step and per sample period.
 
     Raises:
-        ParameterError: The period is not positive or longer than the ``duration`` [s] of the
-            motion, it and dt are not whole multiples of h, or the steps exceed :data:`MAX_STEPS`.
+        ParameterError: The period does not fit dt or the ``duration`` [s], or needs too many steps.
     """
     period = as_real("period", period, "a sample period > 0 [s]", gt=0.0)
     h = min(dt, period)
@@ -101,22 +94,14 @@ def integrate(
     observe: Observer | None = None,
     progress: Callable[[int, int], None] | None = None,
 ) -> FixedStepResult:
-    """Integrate a batch over the output grid t with fixed-step RK4.
+    """Integrate a batch from (q0, q̇0), each (3, n), over the uniform output grid t [s] with RK4.
 
-    Args:
-        plant: The simulated arms (one payload per column).
-        controllers: Each controller with the columns it drives; every column has exactly one.
-        plan: The plan the controllers track (evaluated at the stage times).
-        q0: Initial joint positions, shape (3, n).
-        qd0: Initial joint velocities, shape (3, n).
-        t: Output times [s], uniform, shape (T,).
-        period: Sample period of the feedback controllers [s].
-        observe: Called at every output sample (see :data:`Observer`).
-        progress: Called as ``progress(step, steps)`` now and then, and at the end.
+    Each controller drives its columns (every column has one); feedback is sampled every
+    ``period`` [s]. ``observe`` is called at every output sample (see :data:`Observer`),
+    ``progress(step, steps)`` now and then and at the end.
 
     Raises:
-        ShapeError: q0 or qd0 is not (3, n), the controllers do not cover each column once, or
-            a controller's efforts are not of its states' shape.
+        ShapeError: A start, the controllers' columns or a controller's efforts have a wrong shape.
         ParameterError: The grid or the period (see :func:`step_counts`).
     """
     n = plant.n
@@ -133,7 +118,7 @@ def integrate(
     continuous = [(c, _as_slice(cols)) for c, cols in controllers if not c.feedback]
     for c, cols in controllers:
         c.reset(len(cols))
-    # The state as one (6, n) array, q over q̇: RK4 then takes half as many numpy calls.
+    # One (6, n) array, q over q̇: RK4 then takes half as many numpy calls.
     x = np.concatenate([q0, qd0]).astype(float)
     alive = np.ones(n, dtype=bool)
     blowup = np.full(n, np.nan)
@@ -143,12 +128,8 @@ def integrate(
     _record_crossings(violation, limit_index, x[:3], x[:3], t0, 0.0)
     held = np.zeros((3, n))
     steps = (len(t) - 1) * per_output
-    times: list[float] = []
-    refs = np.empty((0, 3, 3, 1))
-    feedforward: list[tuple[slice | np.ndarray, np.ndarray]] = []
     everyone = True  # alive
     bound = np.repeat(_BOUND, n, axis=1)
-    first = 0  # the step whose start is times[0]
 
     def efforts(stage: int) -> np.ndarray:
         for part, table in feedforward:
@@ -228,14 +209,11 @@ def _checked(c: Controller, tau: np.ndarray, shape: tuple[int, ...]) -> np.ndarr
 
 
 _LOWER, _UPPER = Q_LOWER[:, None] - LIMIT_TOL, Q_UPPER[:, None] + LIMIT_TOL
-# |x - centre| <= bound: surely within the limits (a margin of 1e-9 of the range against
-# rounding) and below the guard (per joint, so the norm is); _FAR for a column already out.
+# |x − centre| <= bound: surely within the limits and below the guard (per joint, so in norm),
+# a margin of 1e-9 against rounding; _FAR for a column already out of its limits.
 _CENTRE = np.vstack([0.5 * (_LOWER + _UPPER), np.zeros((3, 1))])
-_BOUND = np.vstack(
-    [
-        0.5 * (_UPPER - _LOWER) * (1.0 - 1e-9),
-        np.full((3, 1), QD_BLOWUP / math.sqrt(3.0) * (1.0 - 1e-9)),
-    ]
+_BOUND = np.vstack([0.5 * (_UPPER - _LOWER), np.full((3, 1), QD_BLOWUP / np.sqrt(3.0))]) * (
+    1 - 1e-9
 )
 _FAR = np.finfo(float).max
 
@@ -255,10 +233,7 @@ def _record_crossings(
     t_prev: float,
     h: float,
 ) -> None:
-    """Record, for columns not yet out, the first crossing of a joint limit in this step.
-
-    The time is interpolated linearly within the step (h = 0: out at t_prev already).
-    """
+    """Record, for columns not yet out, the first crossing of a joint limit in this step [s]."""
     # Margins per bound, rows 2i (lower) and 2i + 1 (upper); negative is outside.
     margin = np.stack([q - _LOWER, _UPPER - q], axis=1).reshape(6, -1)
     outside = (margin < 0) & np.isnan(first)

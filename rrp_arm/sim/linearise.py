@@ -1,8 +1,4 @@
-"""The open loop linearised about the plan: the state-transition matrix Φ(t) of δx = (δq, δq̇).
-
-Φ̇ = A(t) Φ with A from Pinocchio's ABA derivatives under the feed-forward, Φ(0) = I; a start
-offset δz of the tip then predicts the tip error δp(t) = J_L(q_d(t)) Φ_qq(t) J_L(q_A)⁻¹ (0, 0, δz).
-"""
+"""The open loop linearised about the plan: the state-transition matrix Φ(t) of (δq, δq̇)."""
 
 from __future__ import annotations
 
@@ -24,13 +20,10 @@ class Linearisation:
     Attributes:
         t: Times [s], shape (T,).
         phi: Φ(t), shape (T, 6, 6), state (q, q̇).
-        tip_per_dz: Predicted tip error per metre of start offset along z, δp(t)/δz, shape
-            (T, 3) [m/m].
-        sigma_max: Largest singular value of the position block Φ_qq(T) (joint units mixed:
-            rad/rad, m/m, ...).
+        tip_per_dz: Predicted tip error per metre of start offset along z [m/m], shape (T, 3).
+        sigma_max: Largest singular value of the position block Φ_qq(T) (joint units mixed).
         direction: Its right singular vector: the start error in q that grows most, shape (3,).
-        sigma_max_task: Largest singular value of J_L(q_B) Φ_qq(T) J_L(q_A)⁻¹: the worst
-            amplification of a start offset of the tip into a final offset [m/m].
+        sigma_max_task: Largest singular value of J_L(q_B) Φ_qq(T) J_L(q_A)⁻¹ [m/m].
         direction_task: The start offset of the tip (world axes) that grows most, shape (3,).
         nfev: Right-hand-side evaluations of the integration.
     """
@@ -62,10 +55,7 @@ def linearise(
     rtol: float = 1e-10,
     atol: float = 1e-12,
 ) -> Linearisation:
-    """Φ(t) of the ``nominal`` arm under its own feed-forward, on the plan's ``samples`` grid.
-
-    ``rtol`` and ``atol`` are the tolerances of ``solve_ivp`` (DOP853).
-    """
+    """Φ(t) of the ``nominal`` arm under its own feed-forward on the ``samples`` grid (DOP853)."""
     model = nominal.model
     data = model.createData()
     ff_data = model.createData()

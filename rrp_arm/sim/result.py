@@ -28,10 +28,8 @@ class SimulationResult:
         nfev: Right-hand-side (state-derivative) evaluations.
         wall_s: Wall time of the integration [s].
         limit_violation_time: First time the state left the joint limits [s], or None.
-        limit_violation: Which limit, e.g. ``"theta2 went below its lower limit -1.5708 rad"``,
-            or None.
-        estimates: The controller's estimates at each sample, each of shape (n,):
-            ``{"M_hat": ...}`` [kg] for the adaptive controller, else empty.
+        limit_violation: Which limit (``"theta2 went below its lower limit -1.5708 rad"``), or None.
+        estimates: The controller's estimates per sample, (n,) each (adaptive: ``M_hat`` [kg]).
     """
 
     t: np.ndarray
@@ -65,11 +63,9 @@ def motion(
     crossing: tuple[float, str] | None,
     estimates: dict[str, np.ndarray] | None = None,
 ) -> SimulationResult:
-    """A simulation's result from its samples up to where it stopped, never holding NaN.
+    """A :class:`SimulationResult` of its fields, cut at the first non-finite sample (its status).
 
-    The arguments are :class:`SimulationResult`'s fields, ``crossing`` its limit-violation time
-    and limit (or None). A sample whose state or effort is not finite ends the motion there, with
-    its status; a crossing after the last sample kept is dropped.
+    ``crossing`` is the limit-violation time and limit, or None; dropped after the last sample.
     """
     n = len(t)
     finite = np.all(np.isfinite(np.concatenate([q, qd, tau], axis=1)), axis=1)
@@ -102,10 +98,7 @@ def blowup_status(t: float) -> str:
 
 
 def failure_status(model: pin.Model, t: float, q: np.ndarray) -> str:
-    """The status of a run whose accelerations became NaN or infinite at time t [s] and q.
-
-    It names a singular (or indefinite) mass matrix, the usual cause (a massless link).
-    """
+    """The status of a run whose accelerations became non-finite at t [s] and q: H singular?"""
     H = pin.crba(model, model.createData(), np.asarray(q, dtype=float))
     eigenvalues = np.linalg.eigvalsh(0.5 * (H + H.T)) if np.all(np.isfinite(H)) else [np.nan]
     if not eigenvalues[0] > 1e-12 * max(abs(eigenvalues[-1]), 1e-300):

@@ -1,8 +1,4 @@
-"""Forward dynamics in continuous time: ABA under given efforts, integrated with ``solve_ivp``.
-
-The arm has no joint stops: a run records the first time it leaves the joint limits and goes on.
-It ends early, with a status, at a blow-up or a solver failure; the outputs never hold NaN.
-"""
+"""Forward dynamics in continuous time: ABA under given efforts, integrated by ``solve_ivp``."""
 
 from __future__ import annotations
 
@@ -63,11 +59,9 @@ Efforts = Callable[[float, np.ndarray, np.ndarray], np.ndarray]
 
 
 def interpolated_efforts(t: np.ndarray, tau: np.ndarray) -> Efforts:
-    """The report's feed-forward: efforts sampled at times t, linearly interpolated.
+    """The report's feed-forward: efforts tau (m, 3) at increasing times t (m,) [s], interpolated.
 
-    Args:
-        t: Sample times [s], increasing, shape (m,).
-        tau: Efforts at those times [N·m, N·m, N], shape (m, 3); held outside the samples.
+    They are held outside the samples.
     """
     times, tau = np.asarray(t, dtype=float).tolist(), np.asarray(tau, dtype=float)
     slopes = np.diff(tau, axis=0) / np.diff(times)[:, None]
@@ -93,27 +87,14 @@ def simulate(
     method: str = "DOP853",
     max_step: float = math.inf,
 ) -> SimulationResult:
-    """Integrate ``q̈ = ABA(q, q̇, τ)`` from (q0, q̇0) over the grid.
+    """The motion ``q̈ = ABA(q, q̇, τ)`` of ``arm`` from (q0, q̇0), each (3,), on the grid t_grid [s].
 
-    Args:
-        arm: The simulated arm (its payload is the one that moves).
-        tau: Efforts from time and state; a feed-forward ignores the state.
-        q0: Initial joint positions, shape (3,).
-        qd0: Initial joint velocities, shape (3,).
-        t_grid: Output times [s], increasing, starting at the initial time.
-        rtol: Relative tolerance.
-        atol: Absolute tolerance.
-        method: One of :data:`METHODS`.
-        max_step: Largest step [s].
-
-    Returns:
-        The sampled motion, with how it ended and its cost.
+    ``method`` is one of :data:`METHODS`, ``max_step`` [s] its largest step.
 
     Raises:
         ShapeError: q0 or qd0 is not of shape (3,), or ``tau`` returns another shape.
         NonFiniteError: q0 or qd0 holds NaN or infinite values.
-        ParameterError: The grid is not increasing, a tolerance is outside (0, 1), or the
-            largest step is not > 0.
+        ParameterError: The grid is not increasing, a tolerance not in (0, 1), or max_step ≤ 0.
         UnknownNameError: The method is not one of :data:`METHODS`.
     """
     x0 = np.concatenate([as_vector(q0, 3, "q0"), as_vector(qd0, 3, "qd0")])
@@ -148,7 +129,7 @@ def simulate(
     grid, failure, sol = t_grid, None, None
     for _ in range(3):  # after a failure, integrate again up to the last sample before it
         try:
-            # Its error norms overflow at extreme tolerances: it fails; its message is the status.
+            # Its error norms overflow at extreme tolerances: it fails, with a message.
             with np.errstate(all="ignore"):
                 sol = solve_ivp(
                     rhs, (grid[0], grid[-1]), x0, t_eval=grid, events=_EVENTS, **options
