@@ -1,4 +1,4 @@
-"""Slotine–Li adaptive control: the nominal model with its payload mass learnt on line."""
+"""The registered control laws; their order here is the order of --controller all and the tables."""
 
 from __future__ import annotations
 
@@ -6,13 +6,61 @@ from typing import ClassVar
 
 import numpy as np
 
+from rrp_arm.arm.dynamics import ArmDynamics
 from rrp_arm.arm.model import unit_payload, with_payload
 from rrp_arm.arm.parallel import ParallelDynamics
-from rrp_arm.control.base import Gains
-from rrp_arm.control.pd import PD
+from rrp_arm.control.base import Controller, Gains
 from rrp_arm.control.registry import register
 from rrp_arm.exceptions import ParameterError, ShapeError
 from rrp_arm.motion.plan import StraightLinePlan
+
+
+@register
+class OpenLoop(Controller):
+    """The feed-forward efforts of the nominal arm, whatever the state (the gains are unused)."""
+
+    name = "open-loop"
+    feedback = False
+
+    def efforts(self, t: float, q: np.ndarray, qd: np.ndarray, ref: np.ndarray) -> np.ndarray:
+        """τ_ff(t) for every column, shape (3, n) (read-only)."""
+        return np.broadcast_to(self.nominal.rnea(*ref), q.shape)
+
+    def feedforward(self, t: np.ndarray, refs: np.ndarray) -> np.ndarray:
+        """τ_ff at every time t [s], shape (3, m): one RNEA call for them all."""
+        return self.nominal.rnea(*np.moveaxis(refs[..., 0], 0, -1))
+
+
+@register
+class PD(Controller):
+    """K_p e + K_d ė + G(q), e = q_d − q, with K_p = ω_n² H_ii and K_d = 2ζω_n H_ii at the start."""
+
+    name = "pd"
+
+    def __init__(self, nominal: ParallelDynamics, plan: StraightLinePlan, gains: Gains) -> None:
+        super().__init__(nominal, plan, gains)
+        H_diag = np.diag(ArmDynamics(nominal.arm).mass_matrix(plan.joint(0.0)[0]))
+        self.kp = gains.kp * H_diag
+        self.kd = gains.kd * H_diag
+
+    def efforts(self, t: float, q: np.ndarray, qd: np.ndarray, ref: np.ndarray) -> np.ndarray:
+        """K_p e + K_d ė + G(q), shape (3, n)."""
+        q_d, qd_d, _ = ref
+        gravity = self.nominal.gravity(q)
+        return self.kp[:, None] * (q_d - q) + self.kd[:, None] * (qd_d - qd) + gravity
+
+
+@register
+class ComputedTorque(Controller):
+    """Computed torque: RNEA of the nominal model at the reference acceleration."""
+
+    name = "computed-torque"
+
+    def efforts(self, t: float, q: np.ndarray, qd: np.ndarray, ref: np.ndarray) -> np.ndarray:
+        """H(q)(q̈_d + K_d ė + K_p e) + C(q, q̇)q̇ + G(q), shape (3, n)."""
+        q_d, qd_d, qdd_d = ref
+        a_ref = qdd_d + self.gains.kd * (qd_d - qd) + self.gains.kp * (q_d - q)
+        return self.nominal.rnea(q, qd, a_ref)
 
 
 @register
