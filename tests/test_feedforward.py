@@ -6,8 +6,7 @@ import pytest
 from rrp_arm.arm import closed_form as cf
 from rrp_arm.arm.parallel import ParallelDynamics
 from rrp_arm.control import make_controller
-from rrp_arm.motion.feedforward import joint_axis, plan_dynamics
-from rrp_arm.motion.plan import StraightLinePlan
+from rrp_arm.motion.plan import StraightLinePlan, joint_axis, plan_dynamics
 from rrp_arm.sim.simulate import interpolated_efforts
 
 sp = pytest.importorskip("sympy")

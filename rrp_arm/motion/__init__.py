@@ -1,1 +1,1 @@
-"""The motion to follow: the straight-line ``plan`` and the ``feedforward`` efforts along it."""
+"""The motion to follow: the straight-line plan and the efforts along it."""

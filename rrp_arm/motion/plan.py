@@ -1,4 +1,4 @@
-"""The straight line from A to B in task space, timed by a polynomial, and its joint states."""
+"""The straight line from A to B in task space, its joint states and the efforts along it."""
 
 from __future__ import annotations
 
@@ -9,6 +9,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 import numpy.typing as npt
+import pinocchio as pin
 
 from rrp_arm._validation import as_real
 from rrp_arm.arm.kinematics import (
@@ -19,14 +20,12 @@ from rrp_arm.arm.kinematics import (
     limit_violation,
     singularity,
 )
-from rrp_arm.arm.parameters import Q_LOWER, Q_UPPER, ArmParameters
+from rrp_arm.arm.model import ArmModel
+from rrp_arm.arm.parameters import JOINT_NAMES, Q_LOWER, Q_UPPER, ArmParameters
 from rrp_arm.exceptions import NonFiniteError, ParameterError, PlanError, UnknownNameError
 
 MAX_GRID_STEPS = 100_000
 """Most output steps a plan is sampled at (100 s at 1 ms)."""
-
-# The path is checked against the joint limits at this many points, finer than any output grid.
-PATH_CHECK_POINTS = 20001
 
 PROFILES: tuple[str, ...] = ("quintic", "cubic")
 
@@ -147,7 +146,7 @@ class StraightLinePlan:
         return float(np.linalg.norm(np.subtract(self.B, self.A)))
 
     def _check_path(self) -> None:
-        s = np.linspace(0.0, 1.0, PATH_CHECK_POINTS)
+        s = np.linspace(0.0, 1.0, 20001)  # finer than any output grid
         points = np.asarray(self.A) + s[:, None] * np.subtract(self.B, self.A)
         with np.errstate(divide="ignore", invalid="ignore"):  # unreachable: NaN
             q = np.stack(self._joint_state(s, 0.0, 0.0, _NUMPY)[0], axis=-1)
@@ -156,22 +155,18 @@ class StraightLinePlan:
         bad = ~np.all(np.isfinite(q), axis=1) | np.any(outside, axis=1) | on_axis
         if bad.any():
             k = int(np.argmax(bad))
-            t = self._time_of_path_parameter(s[k])
+            lo, hi = 0.0, 1.0  # s(τ) is monotonic: bisect for the time at which it is s[k]
+            for _ in range(60):
+                mid = 0.5 * (lo + hi)
+                if time_scaling(self.profile, mid)[0] < s[k]:
+                    lo = mid
+                else:
+                    hi = mid
             reason = singularity(self.params, points[k]) or limit_violation(q[k])
             raise PlanError(
-                f"the path from A to B is not feasible at t = {t:.4f} s, "
+                f"the path from A to B is not feasible at t = {hi * self.T:.4f} s, "
                 f"p = {format_point(points[k])}: {reason}"
             )
-
-    def _time_of_path_parameter(self, s_target: float) -> float:
-        lo, hi = 0.0, 1.0
-        for _ in range(60):
-            mid = 0.5 * (lo + hi)
-            if time_scaling(self.profile, mid)[0] < s_target:
-                lo = mid
-            else:
-                hi = mid
-        return hi * self.T
 
     def joint(self, t: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Joint (q [rad, rad, m], q̇, q̈) at times t [s], each ``t.shape + (3,)``.
@@ -257,3 +252,43 @@ class StraightLinePlan:
         for a in arrays:
             a.setflags(write=False)
         return PlanSamples(*arrays)
+
+
+def joint_axis(arm: ArmModel, name: str) -> np.ndarray:
+    """Unit axis (3,) of the joint ``name`` in its own frame, as the URDF declares it."""
+    model = arm.model
+    joint_id = model.getJointId(name)
+    data = model.createData()
+    pin.forwardKinematics(model, data, pin.neutral(model))
+    S = np.asarray(data.joints[joint_id].S).reshape(6)
+    axis = S[3:] if np.linalg.norm(S[3:]) > 0 else S[:3]
+    return axis / np.linalg.norm(axis)
+
+
+class PlanDynamics(NamedTuple):
+    """Efforts and the joint-2 reaction along the plan, per sample.
+
+    Attributes:
+        tau: Feed-forward efforts (τ1 [N·m], τ2 [N·m], f3 [N]), shape (n, 3).
+        wrench2: Wrench of link 1 on link 2 in link 2's frame at joint 2 [N, N·m], shape (n, 6).
+        f2_axis: Its force along joint 2's axis (0, −1, 0) [N], (n,); the report's f2(2) = −f2_axis.
+    """
+
+    tau: np.ndarray
+    wrench2: np.ndarray
+    f2_axis: np.ndarray
+
+
+def plan_dynamics(arm: ArmModel, samples: PlanSamples) -> PlanDynamics:
+    """RNEA at every plan sample of ``arm`` (the nominal payload): efforts and joint-2 wrench."""
+    model = arm.model
+    data = model.createData()
+    j2 = model.getJointId(JOINT_NAMES[1])
+    n = len(samples.t)
+    tau = np.empty((n, 3))
+    wrench2 = np.empty((n, 6))
+    for k in range(n):
+        tau[k] = pin.rnea(model, data, samples.q[k], samples.qd[k], samples.qdd[k])
+        wrench2[k] = data.f[j2].vector  # (linear, angular)
+    f2_axis = wrench2[:, :3] @ joint_axis(arm, JOINT_NAMES[1])
+    return PlanDynamics(tau=tau, wrench2=wrench2, f2_axis=f2_axis)

@@ -57,7 +57,7 @@ def step_counts(t: np.ndarray, period: float) -> tuple[float, int, int]:
     return sampling_steps(dt, period, float(t[-1] - t[0]))
 
 
-def sampling_steps(dt: float, period: float, duration: float = 0.0) -> tuple[float, int, int]:
+def sampling_steps(dt: float, period: float, duration: float) -> tuple[float, int, int]:
     """The RK4 step h = min(dt, period) [s], the steps per output step and per sample period.
 
     Raises:
@@ -65,7 +65,7 @@ def sampling_steps(dt: float, period: float, duration: float = 0.0) -> tuple[flo
     """
     period = as_real("period", period, "a sample period > 0 [s]", gt=0.0)
     h = min(dt, period)
-    if duration and period > duration:
+    if period > duration:
         raise ParameterError(
             "period", period, f"a period no longer than the motion ({duration:g} s)"
         )

@@ -47,14 +47,7 @@ class Linearisation:
         return abs(dz) * np.linalg.norm(self.tip_per_dz, axis=1) / length
 
 
-def linearise(
-    nominal: ArmModel,
-    plan: StraightLinePlan,
-    samples: PlanSamples,
-    *,
-    rtol: float = 1e-10,
-    atol: float = 1e-12,
-) -> Linearisation:
+def linearise(nominal: ArmModel, plan: StraightLinePlan, samples: PlanSamples) -> Linearisation:
     """Φ(t) of the ``nominal`` arm under its own feed-forward on the ``samples`` grid (DOP853)."""
     model = nominal.model
     data = model.createData()
@@ -69,7 +62,7 @@ def linearise(
 
     t = samples.t
     sol = solve_ivp(
-        rhs, (t[0], t[-1]), np.eye(6).ravel(), method="DOP853", t_eval=t, rtol=rtol, atol=atol
+        rhs, (t[0], t[-1]), np.eye(6).ravel(), method="DOP853", t_eval=t, rtol=1e-10, atol=1e-12
     )
     phi = sol.y.T.reshape(-1, 6, 6)
     params = plan.params

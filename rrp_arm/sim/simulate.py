@@ -185,7 +185,5 @@ def _first_violation(x0: np.ndarray, t_events: list[np.ndarray]) -> tuple[float,
     if (already := limit_violation(x0[:3])) is not None:
         return 0.0, already
     crossings = [(float(times[0]), k) for k, times in enumerate(t_events) if times.size]
-    if not crossings:
-        return None
-    t_first, k = min(crossings)
-    return t_first, describe_limit(k)
+    first = min(crossings, default=None)
+    return None if first is None else (first[0], describe_limit(first[1]))

@@ -7,7 +7,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from rrp_arm.arm.model import with_payload
-from rrp_arm.motion.feedforward import plan_dynamics
+from rrp_arm.motion.plan import plan_dynamics
 from rrp_arm.study.identify import Recording, identify_payload
 from rrp_arm.study.scenarios import Setup
 

@@ -10,8 +10,7 @@ import numpy as np
 
 from rrp_arm.arm.dynamics import check_consistent
 from rrp_arm.arm.model import ArmModel, load_arm
-from rrp_arm.motion.feedforward import PlanDynamics, plan_dynamics
-from rrp_arm.motion.plan import PlanSamples, StraightLinePlan
+from rrp_arm.motion.plan import PlanDynamics, PlanSamples, StraightLinePlan, plan_dynamics
 from rrp_arm.study.config import RunConfig
 
 
