@@ -4,8 +4,7 @@ import pytest
 
 from rrp_arm.arm.model import load_arm
 from rrp_arm.arm.parameters import Q_LOWER, Q_UPPER
-from rrp_arm.sim.result import QD_BLOWUP
-from rrp_arm.sim.simulate import simulate
+from rrp_arm.sim.simulate import QD_BLOWUP, simulate
 from rrp_arm.study.config import RunConfig
 from rrp_arm.study.scenarios import prepare, run_scenario
 

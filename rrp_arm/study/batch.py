@@ -14,7 +14,7 @@ from rrp_arm.arm.kinematics import ReachError, inverse_kinematics
 from rrp_arm.arm.parallel import check_threads
 from rrp_arm.control import check_controller
 from rrp_arm.exceptions import PlanError
-from rrp_arm.sim.result import SimulationResult
+from rrp_arm.sim.simulate import SimulationResult
 from rrp_arm.study.engine import Spec, run_share
 from rrp_arm.study.setup import Setup
 

@@ -15,14 +15,16 @@ from rrp_arm.arm.parallel import ParallelDynamics, PayloadPlant
 from rrp_arm.control import make_controller
 from rrp_arm.exceptions import ParameterError
 from rrp_arm.sim.fixed_step import FixedStepResult, checked_efforts, integrate, step_counts
-from rrp_arm.sim.result import (
+from rrp_arm.sim.simulate import (
+    REPORT_METHOD,
     SimulationResult,
     blowup_status,
     describe_limit,
     failure_status,
+    interpolated_efforts,
     motion,
+    simulate,
 )
-from rrp_arm.sim.simulate import REPORT_METHOD, interpolated_efforts, simulate
 from rrp_arm.study.setup import Setup
 
 

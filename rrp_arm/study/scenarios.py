@@ -16,7 +16,7 @@ from rrp_arm.arm.model import ArmModel, with_payload
 from rrp_arm.control import controller_class
 from rrp_arm.exceptions import UnknownNameError
 from rrp_arm.motion.plan import PlanSamples
-from rrp_arm.sim.result import SimulationResult
+from rrp_arm.sim.simulate import SimulationResult
 from rrp_arm.study.batch import Spec, run_batch
 from rrp_arm.study.config import RunConfig
 from rrp_arm.study.setup import Setup as Setup
