@@ -51,10 +51,7 @@ class Gains:
 
 
 class Controller(ABC):
-    """Efforts from time, a batch of measured states and the plan there, on the ``nominal`` arm.
-
-    Subclasses set :attr:`name` (the registry key) and implement :meth:`efforts`.
-    """
+    """Efforts on the ``nominal`` arm; subclasses set :attr:`name` and implement :meth:`efforts`."""
 
     name: ClassVar[str]
     feedback: ClassVar[bool] = True
