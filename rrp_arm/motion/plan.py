@@ -1,9 +1,4 @@
-r"""Straight line ``p_d(t) = A + s(t/T) (B − A)`` in task space, mapped to the joints.
-
-The time scaling s(τ) is the quintic ``10τ³ − 15τ⁴ + 6τ⁵`` (at rest in velocity and acceleration
-at both ends) or the cubic ``3τ² − 2τ³`` (in velocity only). The joint rates are exact:
-:math:`\dot q = J_L^{-1} \dot p`, :math:`\ddot q = J_L^{-1} (\ddot p - \dot J_L \dot q)`.
-"""
+"""The straight line from A to B in task space, its joint states and the efforts along it."""
 
 from __future__ import annotations
 
@@ -14,6 +9,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 import numpy.typing as npt
+import pinocchio as pin
 
 from rrp_arm._validation import as_real
 from rrp_arm.arm.closed_form import (
@@ -24,14 +20,12 @@ from rrp_arm.arm.closed_form import (
     limit_violation,
     singularity,
 )
-from rrp_arm.arm.parameters import Q_LOWER, Q_UPPER, ArmParameters
+from rrp_arm.arm.model import ArmModel
+from rrp_arm.arm.parameters import JOINT_NAMES, Q_LOWER, Q_UPPER, ArmParameters
 from rrp_arm.exceptions import NonFiniteError, ParameterError, PlanError, UnknownNameError
 
 MAX_GRID_STEPS = 100_000
 """Most output steps a plan is sampled at (100 s at 1 ms)."""
-
-# The path is checked against the joint limits at this many points, finer than any output grid.
-PATH_CHECK_POINTS = 20001
 
 PROFILES: tuple[str, ...] = ("quintic", "cubic")
 
@@ -43,34 +37,24 @@ _NUMPY = SimpleNamespace(hypot=np.hypot, sqrt=np.sqrt, atan2=np.arctan2, cos=np.
 
 
 def time_scaling(profile: str, tau: npt.ArrayLike) -> tuple[Any, Any, Any]:
-    """Path parameter s and its derivatives with respect to normalised time, elementwise.
-
-    Args:
-        profile: One of :data:`PROFILES`.
-        tau: Normalised times t/T, a number (floats out) or an array. The polynomial on [0, 1],
-            ends included (the cubic's one-sided acceleration); held still outside; NaN stays.
-
-    Returns:
-        (s, ds/dτ, d²s/dτ²), each of the shape of ``tau``.
+    """(s, ds/dτ, d²s/dτ²) at normalised times tau = t/T (number or array), still outside [0, 1].
 
     Raises:
         UnknownNameError: The profile is not one of :data:`PROFILES`.
     """
     if profile not in PROFILES:
         raise UnknownNameError("profile", profile, PROFILES)
-    if np.ndim(tau) == 0:  # plain floats: the continuous integrators ask one time at a time
+    if np.ndim(tau) == 0:  # the continuous integrators ask one time at a time
         x = float(tau)  # type: ignore[arg-type]
         s, ds, dds = _polynomial(profile, min(max(x, 0.0), 1.0))
         return (s, 0.0, 0.0) if x < 0.0 or x > 1.0 else (s, ds, dds)
     tau = np.asarray(tau, dtype=float)
     held = (tau < 0.0) | (tau > 1.0)
-    # s(0) = 0 and s(1) = 1 exactly, so clipping holds s still outside; its rates are zero there.
     s, ds, dds = _polynomial(profile, np.clip(tau, 0.0, 1.0))
     return s, np.where(held, 0.0, ds), np.where(held, 0.0, dds)
 
 
 def _polynomial(profile: str, x: Any) -> tuple[Any, Any, Any]:
-    # Arithmetic only: the same operations on a float and on each element of an array.
     if profile == "quintic":
         return (
             x**3 * (10.0 - 15.0 * x + 6.0 * x**2),
@@ -81,17 +65,7 @@ def _polynomial(profile: str, x: Any) -> tuple[Any, Any, Any]:
 
 
 class PlanSamples(NamedTuple):
-    """The plan on a time grid; every array is read-only.
-
-    Attributes:
-        t: Times [s], shape (n,).
-        p: Tip positions [m], shape (n, 3).
-        pd: Tip velocities [m/s], shape (n, 3).
-        pdd: Tip accelerations [m/s²], shape (n, 3).
-        q: Joint positions [rad, rad, m], shape (n, 3).
-        qd: Joint velocities [rad/s, rad/s, m/s], shape (n, 3).
-        qdd: Joint accelerations [rad/s², rad/s², m/s²], shape (n, 3).
-    """
+    """The plan at times t (n,) [s], read-only: tip p, ṗ, p̈ [m, m/s, m/s²], joint q, q̇, q̈ (n, 3)."""
 
     t: np.ndarray
     p: np.ndarray
@@ -106,7 +80,7 @@ def _point(name: str, value: npt.ArrayLike) -> np.ndarray:
     try:
         point = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
-        raise ParameterError(name, value, "three finite coordinates [m]") from None
+        point = np.empty(0)
     if point.shape != (3,) or not np.all(np.isfinite(point)):
         raise ParameterError(name, value, "three finite coordinates [m]")
     return point
@@ -116,11 +90,11 @@ def grid_steps(T: float, dt: float) -> int:
     """How many steps of dt [s] make T [s].
 
     Raises:
-        ParameterError: dt is not positive, or T is not a whole number of steps (to 1e-9).
+        ParameterError: dt is not positive or does not divide T (to 1e-9).
     """
     dt = as_real("dt", dt, "a time step > 0 [s]", gt=0.0)
     ratio = T / dt
-    if ratio > MAX_GRID_STEPS:  # refused before anything the size of the grid is allocated
+    if ratio > MAX_GRID_STEPS:
         raise ParameterError(
             "dt", dt, f"a time step giving at most {MAX_GRID_STEPS} steps (T / dt = {ratio:.3g})"
         )
@@ -132,14 +106,7 @@ def grid_steps(T: float, dt: float) -> int:
 
 @dataclass(frozen=True)
 class StraightLinePlan:
-    """A straight line from A to B in task space, timed by a polynomial profile.
-
-    Attributes:
-        params: Arm parameters (for the inverse kinematics).
-        A: Start point in the world [m].
-        B: End point in the world [m].
-        T: Duration [s], > 0.
-        profile: ``"quintic"`` (default) or ``"cubic"``.
+    """A straight line from A to B [m, world] in T [s], timed by a profile of :data:`PROFILES`.
 
     Raises:
         ParameterError: A or B is not three finite numbers, or T is not a positive finite number.
@@ -162,7 +129,7 @@ class StraightLinePlan:
         object.__setattr__(self, "T", as_real("T", self.T, "a duration > 0 [s]", gt=0.0))
         if self.profile not in PROFILES:
             raise UnknownNameError("profile", self.profile, PROFILES)
-        if not math.hypot(*(B - A)) > 1e-9:  # the error ratio divides by the path's length
+        if not math.hypot(*(B - A)) > 1e-9:
             raise PlanError(f"A and B are the same point {format_point(A)}: the path has no length")
         for name, point in (("A", A), ("B", B)):
             try:
@@ -179,7 +146,7 @@ class StraightLinePlan:
         return float(np.linalg.norm(np.subtract(self.B, self.A)))
 
     def _check_path(self) -> None:
-        s = np.linspace(0.0, 1.0, PATH_CHECK_POINTS)
+        s = np.linspace(0.0, 1.0, 20001)  # finer than any output grid
         points = np.asarray(self.A) + s[:, None] * np.subtract(self.B, self.A)
         with np.errstate(divide="ignore", invalid="ignore"):  # unreachable: NaN
             q = np.stack(self._joint_state(s, 0.0, 0.0, _NUMPY)[0], axis=-1)
@@ -188,40 +155,21 @@ class StraightLinePlan:
         bad = ~np.all(np.isfinite(q), axis=1) | np.any(outside, axis=1) | on_axis
         if bad.any():
             k = int(np.argmax(bad))
-            t = self._time_of_path_parameter(s[k])
+            lo, hi = 0.0, 1.0  # s(τ) is monotonic: bisect for the time at which it is s[k]
+            for _ in range(60):
+                mid = 0.5 * (lo + hi)
+                if time_scaling(self.profile, mid)[0] < s[k]:
+                    lo = mid
+                else:
+                    hi = mid
             reason = singularity(self.params, points[k]) or limit_violation(q[k])
             raise PlanError(
-                f"the path from A to B is not feasible at t = {t:.4f} s, "
+                f"the path from A to B is not feasible at t = {hi * self.T:.4f} s, "
                 f"p = {format_point(points[k])}: {reason}"
             )
 
-    def _time_of_path_parameter(self, s_target: float) -> float:
-        # s(τ) is monotonic on [0, 1]: bisect for the time at which the path reaches s_target.
-        lo, hi = 0.0, 1.0
-        for _ in range(60):
-            mid = 0.5 * (lo + hi)
-            if time_scaling(self.profile, mid)[0] < s_target:
-                lo = mid
-            else:
-                hi = mid
-        return hi * self.T
-
-    def task(self, t: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Tip (p [m], ṗ [m/s], p̈ [m/s²]) at times t [s], each ``t.shape + (3,)``.
-
-        The plan holds still outside [0, T].
-        """
-        s, ds, dds = time_scaling(self.profile, np.asarray(t, dtype=float) / self.T)
-        delta = np.subtract(self.B, self.A)
-        p = np.asarray(self.A) + s[..., None] * delta
-        pd = (ds / self.T)[..., None] * delta
-        pdd = (dds / self.T**2)[..., None] * delta
-        return p, pd, pdd
-
     def joint(self, t: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Joint (q [rad, rad, m], q̇, q̈) at times t [s], each ``t.shape + (3,)``.
-
-        The plan holds still outside [0, T].
 
         Raises:
             NonFiniteError: A time is NaN or infinite.
@@ -230,11 +178,7 @@ class StraightLinePlan:
         return q, qd, qdd
 
     def reference(self, t: npt.ArrayLike) -> np.ndarray:
-        """The plan's (q_d, q̇_d, q̈_d) at times t [s] as controllers take it, read-only.
-
-        Returns:
-            Shape ``t.shape + (3, 3, 1)``: per time, the three states as (3, 1) columns.
-        """
+        """The plan's (q_d, q̇_d, q̈_d) at times t [s] as (3, 1) columns, ``t.shape + (3, 3, 1)``."""
         states = self._states(t)
         if states.ndim > 2:
             states = np.ascontiguousarray(np.moveaxis(states, (0, 1), (-2, -1)))
@@ -245,7 +189,6 @@ class StraightLinePlan:
     def _states(self, t: npt.ArrayLike) -> np.ndarray:
         """(q, q̇, q̈) at times t, shape ``(3, 3) + t.shape``."""
         t = np.asarray(t, dtype=float)
-        # One time in plain floats and math (the continuous integrators' hot path), many in numpy.
         one = t.ndim == 0
         if not (math.isfinite(t) if one else np.isfinite(t).all()):
             raise NonFiniteError("t", t)
@@ -253,17 +196,16 @@ class StraightLinePlan:
         return np.array(self._joint_state(*scaling, _MATH if one else _NUMPY))
 
     def _joint_state(self, s: Any, ds: Any, dds: Any, f: SimpleNamespace) -> tuple[tuple, ...]:
-        # The closed-form inverse kinematics and its rates: J_L = Rz(θ1) K with
-        # K = [[0, −b, −s2], [a, 0, 0], [0, a, c2]], det K = a r, where a is the tip's reach,
-        # b = z − l1 its height above joint 2 and r = d3 + l4.
+        # J_L = Rz(θ1) K with K = [[0, −b, −s2], [a, 0, 0], [0, a, c2]], det K = a r, where a
+        # is the tip's reach, b = z − l1 its height above joint 2 and r = d3 + l4.
         p = self.params
         T = self.T
         ax, ay, az = self.A
         dx, dy, dz = self.B[0] - ax, self.B[1] - ay, self.B[2] - az
         x, y, z = ax + s * dx, ay + s * dy, az + s * dz
         k1, k2 = ds / T, dds / T**2
-        # Inverse kinematics (the report's branch: reach a > 0, r > 0). θ1 is the angle swept
-        # from A's direction: a path behind the base leaves [−π, π] instead of jumping by 2π.
+        # The report's branch (a > 0, r > 0). θ1 is swept from A's direction: a path behind the
+        # base leaves [−π, π] instead of jumping by 2π.
         a = f.hypot(x, y)
         b = z - p.l1
         r = f.sqrt(a * a + b * b - p.l2 * p.l2)
@@ -293,20 +235,60 @@ class StraightLinePlan:
         qdd = solve(k2 * dx - jdot_qd[0], k2 * dy - jdot_qd[1], k2 * dz - jdot_qd[2])
         return (theta1, theta2, r - p.l4), (w1, w2, v3), qdd
 
-    def time_grid(self, dt: float) -> np.ndarray:
-        """Times 0, dt, 2 dt, ..., T [s], both ends included.
+    def sample(self, dt: float) -> PlanSamples:
+        """The plan on the grid 0, dt, ..., T [s], read-only.
 
         Raises:
-            ParameterError: dt is not positive, or T is not a whole number of steps (to 1e-9).
+            ParameterError: dt is not positive or does not divide T (to 1e-9).
         """
         n = grid_steps(self.T, dt)
-        # Integer multiples, not cumulative sums: the grid times are exact to one rounding.
-        return np.arange(n + 1) * (self.T / n)
-
-    def sample(self, dt: float) -> PlanSamples:
-        """The plan on the grid 0, dt, ..., T [s], read-only."""
-        t = self.time_grid(dt)
-        arrays = [t, *self.task(t), *self.joint(t)]
+        t = np.arange(n + 1) * (self.T / n)  # multiples, not sums: each time to one rounding
+        s, ds, dds = time_scaling(self.profile, t / self.T)
+        delta = np.subtract(self.B, self.A)
+        p = np.asarray(self.A) + s[..., None] * delta
+        pd = (ds / self.T)[..., None] * delta
+        pdd = (dds / self.T**2)[..., None] * delta
+        arrays = [t, p, pd, pdd, *self.joint(t)]
         for a in arrays:
             a.setflags(write=False)
         return PlanSamples(*arrays)
+
+
+def joint_axis(arm: ArmModel, name: str) -> np.ndarray:
+    """Unit axis (3,) of the joint ``name`` in its own frame, as the URDF declares it."""
+    model = arm.model
+    joint_id = model.getJointId(name)
+    data = model.createData()
+    pin.forwardKinematics(model, data, pin.neutral(model))
+    S = np.asarray(data.joints[joint_id].S).reshape(6)
+    axis = S[3:] if np.linalg.norm(S[3:]) > 0 else S[:3]
+    return axis / np.linalg.norm(axis)
+
+
+class PlanDynamics(NamedTuple):
+    """Efforts and the joint-2 reaction along the plan, per sample.
+
+    Attributes:
+        tau: Feed-forward efforts (τ1 [N·m], τ2 [N·m], f3 [N]), shape (n, 3).
+        wrench2: Wrench of link 1 on link 2 in link 2's frame at joint 2 [N, N·m], shape (n, 6).
+        f2_axis: Its force along joint 2's axis (0, −1, 0) [N], (n,); the report's f2(2) = −f2_axis.
+    """
+
+    tau: np.ndarray
+    wrench2: np.ndarray
+    f2_axis: np.ndarray
+
+
+def plan_dynamics(arm: ArmModel, samples: PlanSamples) -> PlanDynamics:
+    """RNEA at every plan sample of ``arm`` (the nominal payload): efforts and joint-2 wrench."""
+    model = arm.model
+    data = model.createData()
+    j2 = model.getJointId(JOINT_NAMES[1])
+    n = len(samples.t)
+    tau = np.empty((n, 3))
+    wrench2 = np.empty((n, 6))
+    for k in range(n):
+        tau[k] = pin.rnea(model, data, samples.q[k], samples.qd[k], samples.qdd[k])
+        wrench2[k] = data.f[j2].vector  # (linear, angular)
+    f2_axis = wrench2[:, :3] @ joint_axis(arm, JOINT_NAMES[1])
+    return PlanDynamics(tau=tau, wrench2=wrench2, f2_axis=f2_axis)

@@ -1,8 +1,4 @@
-"""Fixed-step RK4 on a batch of simulations, each a column of one (3, n) array of states.
-
-Feedback is sampled every period and held between samples; a controller without feedback is
-evaluated at every stage time. A column that blows up is frozen; the others go on undisturbed.
-"""
+"""Fixed-step RK4 on a batch of simulations, each a column of one array of states."""
 
 from __future__ import annotations
 
@@ -19,7 +15,7 @@ from rrp_arm.arm.parameters import Q_LOWER, Q_UPPER
 from rrp_arm.control.base import Controller
 from rrp_arm.exceptions import ParameterError, ShapeError
 from rrp_arm.motion.plan import StraightLinePlan
-from rrp_arm.sim.result import QD_BLOWUP
+from rrp_arm.sim.simulate import QD_BLOWUP
 
 MAX_STEPS = 1_000_000
 """Most RK4 steps of one motion (1000 s at 1 ms): a bound on the time a run can take."""
@@ -39,8 +35,7 @@ class FixedStepResult:
     Attributes:
         blowup_time: Time a column was frozen [s] (guard or non-finite), NaN if never, (n,).
         nonfinite: Whether it was frozen for non-finite accelerations, (n,).
-        limit_violation_time: First time it left the joint limits [s] (linear interpolation
-            within the step), NaN if never, (n,).
+        limit_violation_time: First time it left the joint limits [s], NaN if never, (n,).
         limit_index: Which limit, ``2 * joint + upper``, -1 if none, (n,).
         evaluations: State-derivative evaluations per column (4 per step).
         wall_s: Wall time [s].
@@ -62,16 +57,15 @@ def step_counts(t: np.ndarray, period: float) -> tuple[float, int, int]:
     return sampling_steps(dt, period, float(t[-1] - t[0]))
 
 
-def sampling_steps(dt: float, period: float, duration: float = 0.0) -> tuple[float, int, int]:
+def sampling_steps(dt: float, period: float, duration: float) -> tuple[float, int, int]:
     """The RK4 step h = min(dt, period) [s], the steps per output step and per sample period.
 
     Raises:
-        ParameterError: The period is not positive or longer than the ``duration`` [s] of the
-            motion, it and dt are not whole multiples of h, or the steps exceed :data:`MAX_STEPS`.
+        ParameterError: The period does not fit dt or the ``duration`` [s], or needs too many steps.
     """
     period = as_real("period", period, "a sample period > 0 [s]", gt=0.0)
     h = min(dt, period)
-    if duration and period > duration:
+    if period > duration:
         raise ParameterError(
             "period", period, f"a period no longer than the motion ({duration:g} s)"
         )
@@ -100,22 +94,14 @@ def integrate(
     observe: Observer | None = None,
     progress: Callable[[int, int], None] | None = None,
 ) -> FixedStepResult:
-    """Integrate a batch over the output grid t with fixed-step RK4.
+    """Integrate a batch from (q0, q̇0), each (3, n), over the uniform output grid t [s] with RK4.
 
-    Args:
-        plant: The simulated arms (one payload per column).
-        controllers: Each controller with the columns it drives; every column has exactly one.
-        plan: The plan the controllers track (evaluated at the stage times).
-        q0: Initial joint positions, shape (3, n).
-        qd0: Initial joint velocities, shape (3, n).
-        t: Output times [s], uniform, shape (T,).
-        period: Sample period of the feedback controllers [s].
-        observe: Called at every output sample (see :data:`Observer`).
-        progress: Called as ``progress(step, steps)`` now and then, and at the end.
+    Each controller drives its columns (every column has one); feedback is sampled every
+    ``period`` [s]. ``observe`` is called at every output sample (see :data:`Observer`),
+    ``progress(step, steps)`` now and then and at the end.
 
     Raises:
-        ShapeError: q0 or qd0 is not (3, n), the controllers do not cover each column once, or
-            a controller's efforts are not of its states' shape.
+        ShapeError: A start, the controllers' columns or a controller's efforts have a wrong shape.
         ParameterError: The grid or the period (see :func:`step_counts`).
     """
     n = plant.n
@@ -132,7 +118,7 @@ def integrate(
     continuous = [(c, _as_slice(cols)) for c, cols in controllers if not c.feedback]
     for c, cols in controllers:
         c.reset(len(cols))
-    # The state as one (6, n) array, q over q̇: RK4 then takes half as many numpy calls.
+    # One (6, n) array, q over q̇: RK4 then takes half as many numpy calls.
     x = np.concatenate([q0, qd0]).astype(float)
     alive = np.ones(n, dtype=bool)
     blowup = np.full(n, np.nan)
@@ -142,25 +128,17 @@ def integrate(
     _record_crossings(violation, limit_index, x[:3], x[:3], t0, 0.0)
     held = np.zeros((3, n))
     steps = (len(t) - 1) * per_output
-    times: list[float] = []
-    refs = np.empty((0, 3, 3, 1))
-    first = 0  # the step whose start is times[0]
-    held_stage = -1
+    everyone = True  # alive
+    bound = np.repeat(_BOUND, n, axis=1)
 
-    def efforts(stage: int, qs: np.ndarray, vs: np.ndarray) -> np.ndarray:
-        # Within a step only the controllers without feedback change, with time alone: once per
-        # stage time (the two middle stages share one; a step's end is the next one's start).
-        nonlocal held_stage
-        if stage != held_stage:
-            for c, part in continuous:
-                ref = refs[stage]
-                held[:, part] = checked_efforts(c, times[stage], qs[:, part], vs[:, part], ref)
-            held_stage = stage
+    def efforts(stage: int) -> np.ndarray:
+        for part, table in feedforward:
+            held[:, part] = table[:, stage, None]
         return held
 
     def derivative(state: np.ndarray, stage: int) -> np.ndarray:
         qs, vs = state[:3], state[3:]
-        return np.concatenate([vs, plant.aba(qs, vs, efforts(stage, qs, vs))])
+        return np.concatenate([vs, plant.aba(qs, vs, efforts(stage))])
 
     start = time.perf_counter()
     for j in range(steps + 1):
@@ -168,15 +146,18 @@ def integrate(
             first, last = j, min(j + CHUNK_STEPS, steps)
             stage_times = t0 + h * (first + 0.5 * np.arange(2 * (last - first) + 1))
             times, refs = stage_times.tolist(), plan.reference(stage_times)
-            held_stage = -1
+            shape = (3, len(times))
+            feedforward = [
+                (part, _checked(c, c.feedforward(stage_times, refs), shape))
+                for c, part in continuous
+            ]
         i = 2 * (j - first)  # stages i, i + 1 (the middle) and i + 2 (the step's end)
         q, v = x[:3], x[3:]
         if j % per_sample == 0:
             for c, part in sampled:
                 held[:, part] = checked_efforts(c, times[i], q[:, part], v[:, part], refs[i])
-        tau1 = efforts(i, q, v)
         if observe is not None and j % per_output == 0:
-            observe(j // per_output, q, v, tau1, alive)
+            observe(j // per_output, q, v, efforts(i), alive)
         if j == steps:
             break
         with np.errstate(invalid="ignore", over="ignore"):
@@ -185,20 +166,24 @@ def integrate(
             k3 = derivative(x + 0.5 * h * k2, i + 1)
             k4 = derivative(x + h * k3, i + 2)
             x_new = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-            speed = np.sqrt(np.sum(x_new[3:] ** 2, axis=0))
-        finite = np.isfinite(x_new[:3]).all(axis=0) & np.isfinite(speed)
-        bad = alive & ~(finite & (speed <= QD_BLOWUP))  # NaN fails the comparison too
-        if bad.any():
-            blowup[bad] = t0 + (j + 1) * h
-            nonfinite |= bad & ~finite
-            alive &= ~bad
-        if not alive.all():  # a frozen column keeps its last state
-            x_new = np.where(alive, x_new, x)
-        _record_crossings(violation, limit_index, x[:3], x_new[:3], t0 + j * h, h)
+            # NaN fails the comparisons: only a step that may freeze or cross goes further.
+            if not (everyone and bool((np.abs(x_new - _CENTRE) <= bound).all())):
+                speed = np.sqrt(np.sum(x_new[3:] ** 2, axis=0))
+                finite = np.isfinite(x_new[:3]).all(axis=0) & np.isfinite(speed)
+                bad = alive & ~(finite & (speed <= QD_BLOWUP))
+                if bad.any():
+                    blowup[bad] = t0 + (j + 1) * h
+                    nonfinite |= bad & ~finite
+                    alive &= ~bad
+                    everyone = False
+                if not everyone:  # a frozen column keeps its last state
+                    x_new = np.where(alive, x_new, x)
+                _record_crossings(violation, limit_index, x[:3], x_new[:3], t0 + j * h, h)
+                bound[:3, ~np.isnan(violation)] = _FAR  # a column out is not watched again
         x = x_new
         if progress is not None and (j + 1) % 200 == 0:
             progress(j + 1, steps)
-        if not alive.any():  # every column frozen: the rest of the grid holds their last state
+        if not everyone and not alive.any():  # the rest of the grid holds their last state
             if observe is not None:
                 for k in range(j // per_output + 1, len(t)):
                     observe(k, x[:3], x[3:], held, alive)
@@ -214,13 +199,23 @@ def checked_efforts(
     c: Controller, t: float, q: np.ndarray, v: np.ndarray, ref: np.ndarray
 ) -> np.ndarray:
     """A controller's efforts, refused unless they have the states' shape."""
-    tau = c.efforts(t, q, v, ref)
-    if np.shape(tau) != q.shape:
-        raise ShapeError(f"the efforts of controller {c.name!r}", q.shape, np.shape(tau))
+    return _checked(c, c.efforts(t, q, v, ref), q.shape)
+
+
+def _checked(c: Controller, tau: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
+    if np.shape(tau) != shape:
+        raise ShapeError(f"the efforts of controller {c.name!r}", shape, np.shape(tau))
     return tau
 
 
 _LOWER, _UPPER = Q_LOWER[:, None] - LIMIT_TOL, Q_UPPER[:, None] + LIMIT_TOL
+# |x − centre| <= bound: surely within the limits and below the guard (per joint, so in norm),
+# a margin of 1e-9 against rounding; _FAR for a column already out of its limits.
+_CENTRE = np.vstack([0.5 * (_LOWER + _UPPER), np.zeros((3, 1))])
+_BOUND = np.vstack([0.5 * (_UPPER - _LOWER), np.full((3, 1), QD_BLOWUP / np.sqrt(3.0))]) * (
+    1 - 1e-9
+)
+_FAR = np.finfo(float).max
 
 
 def _as_slice(cols: np.ndarray) -> slice | np.ndarray:
@@ -238,10 +233,7 @@ def _record_crossings(
     t_prev: float,
     h: float,
 ) -> None:
-    """Record, for columns not yet out, the first crossing of a joint limit in this step.
-
-    The time is interpolated linearly within the step (h = 0: out at t_prev already).
-    """
+    """Record, for columns not yet out, the first crossing of a joint limit in this step [s]."""
     # Margins per bound, rows 2i (lower) and 2i + 1 (upper); negative is outside.
     margin = np.stack([q - _LOWER, _UPPER - q], axis=1).reshape(6, -1)
     outside = (margin < 0) & np.isnan(first)

@@ -1,8 +1,4 @@
-"""Forward dynamics in continuous time: ABA under given efforts, integrated with ``solve_ivp``.
-
-The arm has no joint stops: a run records the first time it leaves the joint limits and goes on.
-It ends early, with a status, at a blow-up or a solver failure; the outputs never hold NaN.
-"""
+"""Continuous-time forward dynamics by ``solve_ivp``; the simulated motion of both integrators."""
 
 from __future__ import annotations
 
@@ -10,7 +6,7 @@ import bisect
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -19,18 +15,116 @@ import pinocchio as pin
 from scipy.integrate import solve_ivp
 
 from rrp_arm._validation import as_real, as_vector
-from rrp_arm.arm.closed_form import limit_violation
+from rrp_arm.arm.closed_form import UNITS, limit_violation
 from rrp_arm.arm.model import ArmModel
-from rrp_arm.arm.parameters import Q_LOWER, Q_UPPER
+from rrp_arm.arm.parameters import JOINT_NAMES, Q_LOWER, Q_UPPER
 from rrp_arm.exceptions import ParameterError, ShapeError, UnknownNameError
-from rrp_arm.sim.result import (
-    QD_BLOWUP,
-    SimulationResult,
-    blowup_status,
-    describe_limit,
-    failure_status,
-    motion,
-)
+
+QD_BLOWUP = 1e3
+"""Blow-up guard on ‖q̇‖ [rad/s, m/s mixed]: a run past it has blown up and stops."""
+
+
+@dataclass(frozen=True)
+class SimulationResult:
+    """A forward simulation sampled on the output grid, up to where it ended.
+
+    Attributes:
+        t: Times [s], shape (n,).
+        q: Joint positions, shape (n, 3).
+        qd: Joint velocities, shape (n, 3).
+        tau: Efforts applied from those times on [N·m, N·m, N], shape (n, 3).
+        stop_reason: Why it stopped before the end of the grid (with the time), or None.
+        end_time: Time the integration reached [s].
+        nfev: Right-hand-side (state-derivative) evaluations.
+        wall_s: Wall time of the integration [s].
+        limit_violation_time: First time the state left the joint limits [s], or None.
+        limit_violation: Which limit (``"theta2 went below its lower limit -1.5708 rad"``), or None.
+        estimates: The controller's estimates per sample, (n,) each (adaptive: ``M_hat`` [kg]).
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    tau: np.ndarray
+    stop_reason: str | None
+    end_time: float
+    nfev: int
+    wall_s: float
+    limit_violation_time: float | None
+    limit_violation: str | None
+    estimates: dict[str, np.ndarray] = field(default_factory=dict)
+
+    @property
+    def completed(self) -> bool:
+        """Whether the integration reached the end of the grid."""
+        return self.stop_reason is None
+
+
+def motion(
+    t: np.ndarray,
+    q: np.ndarray,
+    qd: np.ndarray,
+    tau: np.ndarray,
+    *,
+    stop_reason: str | None,
+    end_time: float,
+    nfev: int,
+    wall_s: float,
+    crossing: tuple[float, str] | None,
+    estimates: dict[str, np.ndarray] | None = None,
+) -> SimulationResult:
+    """A :class:`SimulationResult` of its fields, cut at the first non-finite sample (its status).
+
+    ``crossing`` is the limit-violation time and limit, or None; dropped after the last sample.
+    """
+    n = len(t)
+    finite = np.all(np.isfinite(np.concatenate([q, qd, tau], axis=1)), axis=1)
+    if not finite.all():
+        first = int(np.argmin(finite))
+        n, end_time = max(first, 1), float(t[first])
+        state = np.concatenate([q[first], qd[first]])
+        what = "efforts" if np.all(np.isfinite(state)) else "state"
+        stop_reason = f"non-finite {what} at t = {end_time:.4f} s"
+    if crossing is not None and crossing[0] > t[n - 1] + 1e-12:
+        crossing = None
+    return SimulationResult(
+        t=t[:n].copy(),
+        q=q[:n].copy(),
+        qd=qd[:n].copy(),
+        tau=tau[:n].copy(),
+        stop_reason=stop_reason,
+        end_time=end_time,
+        nfev=nfev,
+        wall_s=wall_s,
+        limit_violation_time=None if crossing is None else crossing[0],
+        limit_violation=None if crossing is None else crossing[1],
+        estimates={name: values[:n].copy() for name, values in (estimates or {}).items()},
+    )
+
+
+def blowup_status(t: float) -> str:
+    """The status of a run stopped by the ‖q̇‖ guard at time t [s]."""
+    return f"blow-up at t = {t:.4f} s: |qd| > {QD_BLOWUP:g}"
+
+
+def failure_status(model: pin.Model, t: float, q: np.ndarray) -> str:
+    """The status of a run whose accelerations became non-finite at t [s] and q: H singular?"""
+    H = pin.crba(model, model.createData(), np.asarray(q, dtype=float))
+    eigenvalues = np.linalg.eigvalsh(0.5 * (H + H.T)) if np.all(np.isfinite(H)) else [np.nan]
+    if not eigenvalues[0] > 1e-12 * max(abs(eigenvalues[-1]), 1e-300):
+        smallest = f"smallest eigenvalue {eigenvalues[0]:.3g}"
+        return f"singular mass matrix at t = {t:.4f} s ({smallest})"
+    return f"non-finite accelerations at t = {t:.4f} s"
+
+
+def describe_limit(index: int) -> str:
+    """Which limit a crossing index names: ``2 * joint + (1 if upper else 0)``."""
+    joint, upper = divmod(int(index), 2)
+    side, bound = (
+        ("above its upper", Q_UPPER[joint]) if upper else ("below its lower", Q_LOWER[joint])
+    )
+    return f"{JOINT_NAMES[joint]} went {side} limit {bound:.6g} {UNITS[joint]}"
+
 
 METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
 """The ``solve_ivp`` methods :func:`simulate` takes."""
@@ -63,11 +157,9 @@ Efforts = Callable[[float, np.ndarray, np.ndarray], np.ndarray]
 
 
 def interpolated_efforts(t: np.ndarray, tau: np.ndarray) -> Efforts:
-    """The report's feed-forward: efforts sampled at times t, linearly interpolated.
+    """The report's feed-forward: efforts tau (m, 3) at increasing times t (m,) [s], interpolated.
 
-    Args:
-        t: Sample times [s], increasing, shape (m,).
-        tau: Efforts at those times [N·m, N·m, N], shape (m, 3); held outside the samples.
+    They are held outside the samples.
     """
     times, tau = np.asarray(t, dtype=float).tolist(), np.asarray(tau, dtype=float)
     slopes = np.diff(tau, axis=0) / np.diff(times)[:, None]
@@ -93,27 +185,14 @@ def simulate(
     method: str = "DOP853",
     max_step: float = math.inf,
 ) -> SimulationResult:
-    """Integrate ``q̈ = ABA(q, q̇, τ)`` from (q0, q̇0) over the grid.
+    """The motion ``q̈ = ABA(q, q̇, τ)`` of ``arm`` from (q0, q̇0), each (3,), on the grid t_grid [s].
 
-    Args:
-        arm: The simulated arm (its payload is the one that moves).
-        tau: Efforts from time and state; a feed-forward ignores the state.
-        q0: Initial joint positions, shape (3,).
-        qd0: Initial joint velocities, shape (3,).
-        t_grid: Output times [s], increasing, starting at the initial time.
-        rtol: Relative tolerance.
-        atol: Absolute tolerance.
-        method: One of :data:`METHODS`.
-        max_step: Largest step [s].
-
-    Returns:
-        The sampled motion, with how it ended and its cost.
+    ``method`` is one of :data:`METHODS`, ``max_step`` [s] its largest step.
 
     Raises:
         ShapeError: q0 or qd0 is not of shape (3,), or ``tau`` returns another shape.
         NonFiniteError: q0 or qd0 holds NaN or infinite values.
-        ParameterError: The grid is not increasing, a tolerance is outside (0, 1), or the
-            largest step is not > 0.
+        ParameterError: The grid is not increasing, a tolerance not in (0, 1), or max_step ≤ 0.
         UnknownNameError: The method is not one of :data:`METHODS`.
     """
     x0 = np.concatenate([as_vector(q0, 3, "q0"), as_vector(qd0, 3, "qd0")])
@@ -148,7 +227,7 @@ def simulate(
     grid, failure, sol = t_grid, None, None
     for _ in range(3):  # after a failure, integrate again up to the last sample before it
         try:
-            # Its error norms overflow at extreme tolerances: it fails; its message is the status.
+            # Its error norms overflow at extreme tolerances: it fails, with a message.
             with np.errstate(all="ignore"):
                 sol = solve_ivp(
                     rhs, (grid[0], grid[-1]), x0, t_eval=grid, events=_EVENTS, **options
@@ -204,7 +283,5 @@ def _first_violation(x0: np.ndarray, t_events: list[np.ndarray]) -> tuple[float,
     if (already := limit_violation(x0[:3])) is not None:
         return 0.0, already
     crossings = [(float(times[0]), k) for k, times in enumerate(t_events) if times.size]
-    if not crossings:
-        return None
-    t_first, k = min(crossings)
-    return t_first, describe_limit(k)
+    first = min(crossings, default=None)
+    return None if first is None else (first[0], describe_limit(first[1]))
