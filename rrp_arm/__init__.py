@@ -5,7 +5,7 @@ The layers, from the bottom up (each imports only from those below it)::
     arm/      parameters, URDF, Pinocchio model, dynamics, closed form, kinematics
     verify/   Pinocchio against the closed form; rigid-body identities
     motion/   the straight-line plan; feed-forward efforts and the joint-2 reaction
-    control/  controllers on batches of states, one module each, and their registry
+    control/  controllers on batches of states: the interface, the laws and their registry
     sim/      continuous (solve_ivp) and fixed-step (RK4, batched) integrators; Φ(t)
     study/    configuration, the batch engine, scenarios, sweeps: results as plain data
     io/       file layout, tables, the output folder, figures, animations, the report
