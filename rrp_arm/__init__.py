@@ -1,25 +1,10 @@
-"""rrp_arm: model, check and simulate the dynamics of a 3-DoF RRP serial arm with Pinocchio.
-
-The layers, from the bottom up (each imports only from those below it)::
-
-    arm/      parameters, URDF, Pinocchio model, dynamics, closed form, kinematics
-    verify/   Pinocchio against the closed form; rigid-body identities
-    motion/   the straight-line plan; feed-forward efforts and the joint-2 reaction
-    control/  controllers on batches of states, one module each, and their registry
-    sim/      continuous (solve_ivp) and fixed-step (RK4, batched) integrators; Φ(t)
-    study/    configuration, the batch engine, scenarios, sweeps: results as plain data
-    io/       file layout, tables, the output folder, figures, animations, the report
-    app/      the command line and the live viewer
-
-The names a user touches are importable from here; each is loaded on first use, so that
-``import rrp_arm`` and the command line's start-up stay light.
-"""
+"""rrp_arm: dynamics of a 3-DoF RRP arm with Pinocchio; the public names, loaded on first use."""
 
 import importlib
 import os
 
-# OpenMP's idle threads spin by default: on busy cores, each of Pinocchio's small parallel calls
-# then waits for a time slice. GNU OpenMP reads this once, when it loads: before Pinocchio.
+# Spinning idle OpenMP threads starve Pinocchio's small parallel calls on busy cores; GNU OpenMP
+# reads this once, when it loads (before Pinocchio).
 os.environ.setdefault("OMP_WAIT_POLICY", "passive")
 
 _PUBLIC = {

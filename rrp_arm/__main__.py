@@ -6,8 +6,8 @@ import sys
 
 def main() -> int:
     """Run ``rrp_arm.app.cli.main``; a Ctrl-C while it loads ends in one line, exit 130."""
-    # A Ctrl-C raised inside an extension's import would come out as that library's ImportError
-    # with a traceback: while the libraries load, it is only noted.
+    # A Ctrl-C inside an extension's import would come out as that library's ImportError, with a
+    # traceback: while the libraries load, it is only noted.
     received: list[int] = []
     previous = signal.signal(signal.SIGINT, lambda signum, frame: received.append(signum))
     try:

@@ -10,13 +10,10 @@ MAX_INPUT_BYTES = 16 * 2**20
 
 
 def read_input_text(path: str | os.PathLike[str], limit: int = MAX_INPUT_BYTES) -> str:
-    """Read a UTF-8 text file of at most ``limit`` bytes (default :data:`MAX_INPUT_BYTES`).
-
-    A device or a FIFO is read like a file (``/dev/null`` is an empty configuration), but never
-    past the limit: ``/dev/zero`` is refused as too large, not read forever.
+    """Read a UTF-8 text file of at most ``limit`` bytes (a device or FIFO too, never past it).
 
     Raises:
-        OSError: It cannot be opened or read (``strerror`` says why).
+        OSError: It cannot be opened or read.
         UnicodeDecodeError: It is not UTF-8 text.
         ValueError: It is a folder, or too large; the message says which.
     """

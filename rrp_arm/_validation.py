@@ -1,7 +1,4 @@
-"""Checks of a public function's arguments, and the declaration of a validated pydantic field.
-
-:func:`key` declares a field once; :func:`expected` words what it takes, for errors and the docs.
-"""
+"""Checks of a public function's arguments, and the declaration of a validated pydantic field."""
 
 from __future__ import annotations
 
@@ -46,13 +43,7 @@ def as_real(
 ) -> float:
     """Return ``value`` as a float if it is a finite real number (not a bool) within the bounds.
 
-    Args:
-        name: Argument name, for the error message.
-        value: The value.
-        expected: What is allowed, in words, e.g. ``"a duration > 0 [s]"``.
-        gt: Exclusive lower bound.
-        ge: Inclusive lower bound.
-        lt: Exclusive upper bound.
+    ``expected`` says what is allowed, in words: ``"a duration > 0 [s]"``.
 
     Raises:
         ParameterError: Not a real number, not finite, or out of bounds (naming ``expected``).
@@ -81,8 +72,7 @@ def key(
 ) -> Any:
     """A pydantic field: its default (or a factory), meaning, ASCII unit, noun and bounds.
 
-    The noun names a value in the API's errors (``"a length"``); the bounds are pydantic's
-    ``gt``, ``ge``, ``lt``, ``le``.
+    The noun names a value in the API's errors (``"a length"``); bounds are pydantic's ``gt``, ...
     """
     extra: dict[str, JsonValue] = {k: v for k, v in (("unit", unit), ("noun", noun)) if v}
     if callable(default):
@@ -99,10 +89,9 @@ _BOUNDS = {"gt": ">", "ge": ">=", "lt": "<", "le": "<="}
 
 
 def expected(field: FieldInfo, noun: bool = False) -> str:
-    """What a declared field takes, in words: kind, bounds and unit, from its declaration.
+    """What a declared field takes, in words: ``"a finite number in (0, 10000] [rad/s]"``.
 
-    The configuration's errors and docs say ``"a finite number in (0, 10000] [rad/s]"``; with
-    ``noun``, the API's errors say ``"a length > 0 [m]"`` (the field's noun, units in superscript).
+    With ``noun``, as the API's errors say it: ``"a length > 0 [m]"`` (units in superscript).
     """
     words = meta(field, "noun") if noun else _kind(field.annotation)
     bound = {b: getattr(m, b) for b in _BOUNDS for m in field.metadata if hasattr(m, b)}

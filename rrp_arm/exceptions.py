@@ -1,8 +1,4 @@
-"""Exceptions raised by rrp_arm: all derive from :class:`RRPArmError`, one line each.
-
-Each keeps the offending value and what was expected as attributes, and pickles with them, so an
-error raised in a worker process reaches the caller as it was.
-"""
+"""Exceptions raised by rrp_arm: one base, :class:`RRPArmError`; each pickles as it is."""
 
 from __future__ import annotations
 
@@ -87,8 +83,7 @@ class UnknownNameError(RRPArmError, KeyError):
 class OutputError(RRPArmError, OSError):
     """An output file or folder ``path`` cannot be written, for ``reason``.
 
-    ``storage`` is true when the storage refused the data (a full disk or quota, a file-size
-    limit, a read-only file system) rather than the location being wrong.
+    ``storage``: the storage refused the data (full disk or quota, file-size limit, read-only).
     """
 
     def __init__(self, path: Any, reason: str, *, storage: bool = False) -> None:
@@ -96,10 +91,6 @@ class OutputError(RRPArmError, OSError):
         self.reason = reason
         self.storage = storage
         super().__init__(f"cannot write {path}: {reason}")
-
-    def __str__(self) -> str:
-        """One-line message (OSError would format its args otherwise)."""
-        return f"cannot write {self.path}: {self.reason}"
 
 
 class ConfigError(_SourceReason, RRPArmError, ValueError):
@@ -133,11 +124,7 @@ class ViewerError(RRPArmError):
 
 
 class Interrupted(KeyboardInterrupt):
-    """A signal (SIGINT, SIGTERM, SIGHUP, its number in ``signum``) asked the run to stop.
-
-    Not an :class:`RRPArmError`: like ``KeyboardInterrupt`` it passes through every
-    ``except Exception`` to the command line, which exits with 128 + the signal number.
-    """
+    """A signal (its number in ``signum``) asked the run to stop; it passes ``except Exception``."""
 
     def __init__(self, signum: int) -> None:
         self.signum = signum
