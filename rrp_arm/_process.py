@@ -1,8 +1,4 @@
-"""Forked worker processes that die with their parent, and the signals that stop a run.
-
-A worker's result, or its exception (its traceback in a note), comes back pickled, so an error
-reads the same whichever process raised it.
-"""
+"""Forked worker processes that die with their parent, and the signals that stop a run."""
 
 from __future__ import annotations
 
@@ -21,20 +17,13 @@ from rrp_arm.exceptions import Interrupted, RRPArmError
 
 HANDLED = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
-WORKER_NOTE = "in the worker process:\n"
 
 T = TypeVar("T")
 R = TypeVar("R")
 
-# Signals received while handled. The handler raises, but Python swallows an exception raised
-# inside a weakref callback or a __del__; recorded here, such a signal still stops the run at
-# its next check (before an output folder commits, and when the run ends).
+# Signals received while handled: Python swallows an exception raised in a weakref callback or a
+# __del__, and such a signal must still stop the run (before an output folder commits).
 _RECEIVED: list[int] = []
-
-
-def note_signal(signum: int) -> None:
-    """Record that a handled signal arrived (what the handler does before it raises)."""
-    _RECEIVED.append(signum)
 
 
 def pending_signal() -> int | None:
@@ -46,15 +35,12 @@ def pending_signal() -> int | None:
 def signals_raise() -> Iterator[None]:
     """Turn SIGINT, SIGTERM and SIGHUP into :class:`~rrp_arm.exceptions.Interrupted`.
 
-    The exception unwinds the stack, so every ``with`` block cleans up. A signal whose exception
-    Python swallowed (in a weakref callback or a ``__del__``) is raised when the block ends.
-
     Raises:
-        Interrupted: A signal arrived (its number in ``signum``).
+        Interrupted: A signal arrived, even one whose exception Python swallowed (then at the end).
     """
 
     def handler(signum: int, frame: object) -> None:
-        note_signal(signum)
+        _RECEIVED.append(signum)
         raise Interrupted(signum)
 
     def unraisable(u: Any) -> None:
@@ -66,8 +52,8 @@ def signals_raise() -> Iterator[None]:
     previous = {s: signal.signal(s, handler) for s in HANDLED}
     try:
         yield
-        if _RECEIVED:
-            raise Interrupted(_RECEIVED[0])
+        if signum := pending_signal():
+            raise Interrupted(signum)
     finally:
         for s, old in previous.items():
             signal.signal(s, old)
@@ -75,11 +61,7 @@ def signals_raise() -> Iterator[None]:
 
 
 def die_with_parent(parent_pid: int) -> None:
-    """In a child process: ask the kernel for SIGKILL when the parent dies (Linux).
-
-    Call it first thing in the child: the handled signals get their default action back (the
-    parent cleans up), and if the parent is already gone, the child exits at once.
-    """
+    """First thing in a child process: die when the parent does (Linux), on signals by default."""
     for s in HANDLED:
         signal.signal(s, signal.SIG_DFL)
     with contextlib.suppress(OSError, AttributeError):
@@ -92,9 +74,7 @@ def die_with_parent(parent_pid: int) -> None:
 class Worker:
     """``function(item)`` in a forked child that dies with this process; killed and reaped on exit.
 
-    Args:
-        function: What to run; its result must pickle.
-        item: Its argument (inherited by the fork, not pickled).
+    ``item`` is inherited by the fork; the result must pickle.
     """
 
     def __init__(self, function: Callable[[T], R], item: T) -> None:
@@ -107,7 +87,7 @@ class Worker:
         send.close()
 
     def result(self) -> Any:
-        """Wait for the result.
+        """Wait for the child's result.
 
         Raises:
             Exception: The child's own exception, its traceback in a note.
@@ -142,7 +122,7 @@ def _child(send: Any, parent: int, function: Callable[[Any], Any], item: Any) ->
     try:
         outcome = pickle.dumps(("ok", function(item)))
     except Exception as exc:
-        exc.add_note(WORKER_NOTE + traceback.format_exc())
+        exc.add_note("in the worker process:\n" + traceback.format_exc())
         try:
             outcome = pickle.dumps(("error", exc))
             pickle.loads(outcome)  # an exception whose constructor takes other arguments
@@ -159,16 +139,11 @@ def fork_map(
 ) -> list[R]:
     """``[function(item) for item in items]`` on forked processes, this one among them.
 
-    By default each item has a process of its own. With ``processes``, each takes the next item
-    when it is free (put the longest first). Once an item fails, no process takes a new one.
-
-    Args:
-        function: Applied to each item; its results must pickle.
-        items: The items (inherited by the forks, not pickled).
-        processes: Processes in all, taking items as they come (default: one per item).
+    The forks inherit the items; the results must pickle. With ``processes``, that many each take
+    the next item when free (put the longest first); by default, each item has a process.
 
     Raises:
-        Exception: The first error of an item, as it was raised (see :meth:`Worker.result`).
+        Exception: The first error of an item, as it was raised; no process takes a new item then.
     """
     workers = min(len(items) if processes is None else processes, len(items))
     if workers <= 1:

@@ -144,7 +144,7 @@ def test_a_signal_whose_exception_python_swallowed_still_stops_the_run(
 
     def swallowed(*args, **kwargs):
         real(*args, **kwargs)
-        _process.note_signal(signal.SIGTERM)  # as the handler does, its exception then lost
+        _process._RECEIVED.append(signal.SIGTERM)  # as the handler does, its exception then lost
 
     monkeypatch.setattr(writers, "write_study", swallowed)
     out = tmp_path / "out"
