@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import signal
 import sys
@@ -14,7 +15,6 @@ from typing import NoReturn, get_args
 from rrp_arm._process import signals_raise
 from rrp_arm._version import __version__
 from rrp_arm.app import commands
-from rrp_arm.app.argtypes import int_at_least, not_applying, positive_float
 from rrp_arm.app.commands import EXIT_INTERNAL, EXIT_STORAGE, EXIT_USAGE
 from rrp_arm.control import controller_names
 from rrp_arm.exceptions import Interrupted, OutputError, RRPArmError
@@ -23,7 +23,7 @@ from rrp_arm.verify.checker import DEFAULT_SAMPLES, DEFAULT_SEED
 
 
 class _Parser(argparse.ArgumentParser):
-    """An argparse parser whose errors are one line (argparse prints the usage too)."""
+    """An argparse parser whose errors are one line, without the usage."""
 
     def error(self, message: str) -> NoReturn:
         """Print ``rrp-arm: error: [SUBCOMMAND: ]...`` on one line and exit 2."""
@@ -62,7 +62,6 @@ def _build_parser() -> argparse.ArgumentParser:
     _add_force(check, "FILE")
     _add_file(check, "--urdf", "URDF for Pinocchio (default: rendered)")
     _add_file(check, "--config", "TOML file whose [arm] is checked")
-    check.set_defaults(handler=commands.cmd_check)
 
     urdf = sub.add_parser(
         "urdf",
@@ -72,7 +71,6 @@ def _build_parser() -> argparse.ArgumentParser:
     _add_file(urdf, "--out", "write to FILE (default: stdout)")
     _add_file(urdf, "--config", "TOML file with an [arm] table")
     _add_force(urdf, "FILE")
-    urdf.set_defaults(handler=commands.cmd_urdf)
 
     run = sub.add_parser(
         "run",
@@ -88,7 +86,7 @@ def _build_parser() -> argparse.ArgumentParser:
         help=f"scenarios of the configuration (default: all; built in: {scenarios}; more "
         "from [scenarios.NAME] tables)",
     )
-    _add_run_options(run, default_out="out-run")
+    _add_output(run, "out-run", torque_interp=True)
     run.add_argument(
         "--controller",
         choices=(*controllers, "all"),
@@ -96,7 +94,6 @@ def _build_parser() -> argparse.ArgumentParser:
         help="controller of the simulated arm (default open-loop; all: every one)",
     )
     _add_tables_only(run, "figures, no animation pages")
-    run.set_defaults(handler=commands.cmd_run)
 
     report = sub.add_parser(
         "report",
@@ -104,9 +101,7 @@ def _build_parser() -> argparse.ArgumentParser:
         description="Run the checker, every scenario under every controller, the sweeps and the "
         "identification's noise study; write their outputs, check.json and report.md into DIR.",
     )
-    _add_run_options(report, default_out="out")
-    _add_threads(report)
-    report.set_defaults(handler=commands.cmd_report, scenarios=[])
+    _add_output(report, "out", torque_interp=True, threads=True)
 
     view = sub.add_parser(
         "view",
@@ -129,7 +124,6 @@ def _build_parser() -> argparse.ArgumentParser:
     view.add_argument("--no-open", action="store_true", help="do not open a browser")
     view.add_argument("--speed", type=positive_float, help="playback speed (default 1: real time)")
     _add_inputs(view)
-    view.set_defaults(handler=commands.cmd_view, torque_interp=None)
 
     sweep = sub.add_parser(
         "sweep",
@@ -140,10 +134,8 @@ def _build_parser() -> argparse.ArgumentParser:
         "values from 0.1 to 1e4 kg²/J, when [sweep] controllers has adaptive), and linearise the "
         "open loop along the plan. Writes CSV files, figures and summary.json into DIR.",
     )
-    _add_output(sweep, "out-sweep")
-    _add_threads(sweep)
+    _add_output(sweep, "out-sweep", threads=True)
     _add_tables_only(sweep, "figures")
-    sweep.set_defaults(handler=commands.cmd_sweep, torque_interp=None)
 
     identify = sub.add_parser(
         "identify",
@@ -165,7 +157,6 @@ def _build_parser() -> argparse.ArgumentParser:
         urdf="URDF of the arm whose links are known (default: rendered from [arm]; with "
         "--config, its [arm] must agree with the URDF's kinematics)",
     )
-    identify.set_defaults(handler=commands.cmd_identify)
 
     config = sub.add_parser(
         "config",
@@ -174,38 +165,43 @@ def _build_parser() -> argparse.ArgumentParser:
         "TOML, every key with its unit.",
     )
     _add_file(config, "--config", "apply FILE to the defaults")
-    config.set_defaults(handler=commands.cmd_config)
     return parser
 
 
-def _add_file(parser: argparse.ArgumentParser, flag: str, text: str) -> None:
+def _add_file(parser: _Parser, flag: str, text: str) -> None:
     parser.add_argument(flag, type=Path, metavar="FILE", help=text)
 
 
-def _add_inputs(
-    parser: argparse.ArgumentParser, urdf: str = "URDF to use (default: rendered from [arm])"
-) -> None:
+def _add_inputs(parser: _Parser, urdf: str = "URDF to use (default: rendered from [arm])") -> None:
     _add_file(parser, "--config", "TOML file over the defaults")
     _add_file(parser, "--urdf", urdf)
 
 
-def _add_output(parser: argparse.ArgumentParser, default_out: str) -> None:
-    text = f"output folder (default: {default_out})"
-    parser.add_argument("--out", type=Path, default=Path(default_out), metavar="DIR", help=text)
+def _add_output(
+    parser: _Parser, out: str, torque_interp: bool = False, threads: bool = False
+) -> None:
+    """Add ``--out DIR``, the inputs and ``--force`` (and ``--torque-interp``, ``--threads``)."""
+    text = f"output folder (default: {out})"
+    parser.add_argument("--out", type=Path, default=Path(out), metavar="DIR", help=text)
     _add_inputs(parser)
     _add_force(parser, "DIR")
+    if torque_interp:
+        parser.add_argument(
+            "--torque-interp",
+            choices=get_args(SolverConfig.model_fields["torque_interp"].annotation),
+            help="override [solver] torque_interp: exact, or linear (the report's method)",
+        )
+    if threads:
+        parser.add_argument(
+            "--threads",
+            type=int_at_least(0, MAX_THREADS),
+            metavar="N",
+            help="processes sharing the sweeps and the figures (0: the cores this process may "
+            "run on; default: [sweep] threads)",
+        )
 
 
-def _add_run_options(parser: argparse.ArgumentParser, default_out: str) -> None:
-    _add_output(parser, default_out)
-    parser.add_argument(
-        "--torque-interp",
-        choices=get_args(SolverConfig.model_fields["torque_interp"].annotation),
-        help="override [solver] torque_interp: exact, or linear (the report's method)",
-    )
-
-
-def _add_force(parser: argparse.ArgumentParser, what: str) -> None:
+def _add_force(parser: _Parser, what: str) -> None:
     parser.add_argument(
         "--force",
         action="store_true",
@@ -213,17 +209,7 @@ def _add_force(parser: argparse.ArgumentParser, what: str) -> None:
     )
 
 
-def _add_threads(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument(
-        "--threads",
-        type=int_at_least(0, MAX_THREADS),
-        metavar="N",
-        help="processes sharing the sweeps and the figures (0: the cores this process may run "
-        "on; default: [sweep] threads)",
-    )
-
-
-def _add_tables_only(parser: argparse.ArgumentParser, what: str) -> None:
+def _add_tables_only(parser: _Parser, what: str) -> None:
     parser.add_argument(
         "--tables-only",
         action="store_true",
@@ -232,38 +218,79 @@ def _add_tables_only(parser: argparse.ArgumentParser, what: str) -> None:
     )
 
 
+def int_at_least(minimum: int, maximum: int | None = None):
+    """A parser of integers in ``[minimum, maximum]`` (no upper bound if ``maximum`` is None)."""
+    expected = f"an integer in [{minimum}, {maximum}]"
+    if maximum is None:
+        expected = f"an integer >= {minimum}"
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected {expected}, got {text!r}") from None
+        if value < minimum or (maximum is not None and value > maximum):
+            raise argparse.ArgumentTypeError(f"expected {expected}, got {value}")
+        return value
+
+    return parse
+
+
+def positive_float(text: str) -> float:
+    """Parse a finite number > 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number > 0, got {text!r}") from None
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"expected a number > 0, got {text}")
+    return value
+
+
+def not_applying(args: argparse.Namespace) -> str | None:
+    """Why a flag given means nothing with the rest of the command line, if it does not."""
+    if args.command == "run" and args.torque_interp and args.controller not in ("open-loop", "all"):
+        return "argument --torque-interp: applies to the open loop only, not to --controller " + (
+            args.controller
+        )
+    file = {"check": "json_out", "urdf": "out"}.get(args.command)
+    if file is not None and args.force and getattr(args, file) is None:
+        return f"argument --force: applies to --{file.replace('_', '-')} FILE, not given"
+    if args.command == "view":
+        if args.zmq_url is not None and args.port is not None:
+            return "argument --port: the server at --zmq-url has its own port"
+        for flag in ("controller", "speed"):
+            if args.scenario is None and getattr(args, flag) is not None:
+                return f"argument --{flag}: applies to a scenario's motion: name a SCENARIO"
+        args.controller = args.controller or "open-loop"
+        args.speed = args.speed or 1.0
+    return None
+
+
 def one_line(text: str) -> str:
     """Escape control characters (a newline in a path or a name must not break the line)."""
     return "".join(c if c.isprintable() or c == " " else repr(c)[1:-1] for c in text)
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run the command line.
+    """Run the command line on ``argv`` (default ``sys.argv[1:]``); return the exit code.
 
-    Args:
-        argv: Arguments without the program name (default: ``sys.argv[1:]``).
-
-    Returns:
-        The exit code: 0 success, 1 a check failed, 2 bad input, 3 an internal error, 4 the
-        storage refused the data (a full disk or quota, a file-size limit, a read-only file
-        system), 128 + N for signal N (130 SIGINT, 143 SIGTERM, 129 SIGHUP; 141 when stdout's
-        reader is gone).
+    0 success, 1 a check failed, 2 bad input, 3 an internal error, 4 the storage refused the data,
+    128 + N for signal N (141 when stdout's reader is gone).
     """
     parser = _build_parser()
     args = parser.parse_args(argv)
     reason = not_applying(args)
     if reason is not None:
         parser.exit(EXIT_USAGE, f"rrp-arm: error: {args.command}: {one_line(reason)}\n")
-    debug = args.debug or os.environ.get("RRP_ARM_DEBUG", "") not in ("", "0")
     try:
         with warnings.catch_warnings(), signals_raise():
-            # The package's warnings (a skipped animation, ...) as one line each; numpy's
-            # floating-point warnings are not the user's business (results say what failed).
+            # numpy's floating-point warnings are not the user's business: results say what failed.
             warnings.simplefilter("ignore", RuntimeWarning)
             warnings.formatwarning = lambda message, *_, **__: (
                 f"rrp-arm: warning: {one_line(str(message))}\n"
             )
-            return int(args.handler(args))
+            return getattr(commands, f"cmd_{args.command}")(args)
     except RRPArmError as exc:
         print(f"rrp-arm: error: {one_line(str(exc))}", file=sys.stderr)
         storage = isinstance(exc, OutputError) and exc.storage
@@ -273,12 +300,11 @@ def main(argv: list[str] | None = None) -> int:
         print(f"rrp-arm: interrupted by {signal.Signals(signum).name}", file=sys.stderr)
         return 128 + signum
     except BrokenPipeError:
-        # The reader of stdout went away (``| head``): like any Unix tool, end quietly; point
-        # stdout at /dev/null so that the interpreter's last flush does not fail again.
+        # stdout's reader is gone (``| head``): end quietly, and let the last flush not fail again.
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 128 + signal.SIGPIPE
     except Exception as exc:
-        if debug:
+        if args.debug or os.environ.get("RRP_ARM_DEBUG", "") not in ("", "0"):
             traceback.print_exc()  # a worker's error: its own traceback is the note
         print(
             f"rrp-arm: internal error: {one_line(f'{type(exc).__name__}: {exc}')} (please "

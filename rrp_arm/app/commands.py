@@ -6,7 +6,6 @@ import argparse
 import sys
 import time
 import webbrowser
-from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, NoReturn
 
@@ -15,7 +14,7 @@ from tqdm import tqdm
 from rrp_arm._process import Worker
 from rrp_arm.arm.parallel import resolve_threads
 from rrp_arm.arm.urdf import render_urdf
-from rrp_arm.exceptions import DataError
+from rrp_arm.exceptions import DataError, ViewerError
 from rrp_arm.io.layout import CHECK_FILE, PLAN_FOLDER, REPORT_FILE, SUMMARY_FILE, run_folder
 from rrp_arm.io.output import OutputFolder
 from rrp_arm.io.output_file import check_output_file, write_output_file
@@ -37,35 +36,15 @@ EXIT_INTERNAL = 3
 EXIT_STORAGE = 4
 
 
-def _load_run_config(args: argparse.Namespace) -> RunConfig:
+def _load_config(args: argparse.Namespace) -> RunConfig:
     config = load_config(args.config)
     if getattr(args, "torque_interp", None) is not None:
         config = config.with_changes(solver={"torque_interp": args.torque_interp})
     return config
 
 
-def terminal_progress() -> Callable[[str, int, int], None] | None:
-    """A ``progress(label, done, total)`` callback drawing tqdm bars on stderr, if a terminal.
-
-    Returns None when stderr is not a terminal: CI logs and pipes stay clean.
-    """
-    if not sys.stderr.isatty():
-        return None
-    bars: dict[str, tqdm] = {}
-
-    def show(label: str, done: int, total: int) -> None:
-        bar = bars.get(label)
-        if bar is None:
-            bar = bars[label] = tqdm(total=total, desc=f"{label:<13}", unit="step", leave=True)
-        bar.update(done - bar.n)
-        if done >= total:
-            bar.close()
-
-    return show
-
-
 def _print_results(summary: dict, out: Path) -> None:
-    """One line per run, from the ``summary.json`` document that was written."""
+    """Print one line per run of a ``summary.json`` document."""
     for name, scenario in summary["scenarios"].items():
         for controller, s in scenario["controllers"].items():
             violation = s["limit_violation_time"]
@@ -85,7 +64,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     from rrp_arm.study.run import resolve_controllers, run_study
     from rrp_arm.study.scenarios import check_scenarios
 
-    config = _load_run_config(args)
+    config = _load_config(args)
     names = tuple(args.scenarios) or tuple(config.scenarios)
     check_scenarios(config, names)
     controllers = resolve_controllers(args.controller, config.control.continuous)
@@ -108,7 +87,7 @@ def cmd_report(args: argparse.Namespace) -> int:
     from rrp_arm.io.writers import write_report
     from rrp_arm.study.run import resolve_controllers, run_study
 
-    config = _load_run_config(args)
+    config = _load_config(args)
     threads = resolve_threads(args.threads, config.sweep.threads)
     expected = [SUMMARY_FILE, CHECK_FILE, REPORT_FILE, f"{SWEEP_FOLDER}/{SUMMARY_FILE}"]
     with (
@@ -129,20 +108,32 @@ def cmd_report(args: argparse.Namespace) -> int:
 
 
 def _sweeps(job: tuple[RunConfig, Path | None, int]) -> SweepResults:
+    """Run the sweeps, drawing tqdm bars on stderr if it is a terminal (not in CI logs, pipes)."""
     from rrp_arm.study.scenarios import prepare
     from rrp_arm.study.sweep import run_sweeps
 
     config, urdf, threads = job
-    return run_sweeps(prepare(config, urdf), terminal_progress(), threads=threads)
+    bars: dict[str, tqdm] = {}
+
+    def show(label: str, done: int, total: int) -> None:
+        bar = bars.get(label)
+        if bar is None:
+            bar = bars[label] = tqdm(total=total, desc=f"{label:<13}", unit="step", leave=True)
+        bar.update(done - bar.n)
+        if done >= total:
+            bar.close()
+
+    progress = show if sys.stderr.isatty() else None
+    return run_sweeps(prepare(config, urdf), progress, threads=threads)
 
 
 def cmd_view(args: argparse.Namespace) -> int:
     """``rrp-arm view``: the live meshcat viewer, until Ctrl-C."""
-    from rrp_arm.app.live import LiveViewer, ViewerError, check_zmq_url
+    from rrp_arm.app.live import LiveViewer, check_zmq_url
     from rrp_arm.io.animation import meshcat_available
     from rrp_arm.study.scenarios import check_scenarios, prepare, run_scenario
 
-    config = _load_run_config(args)
+    config = _load_config(args)
     if args.scenario is not None:
         check_scenarios(config, [args.scenario])
     if args.zmq_url is not None:
@@ -151,8 +142,7 @@ def cmd_view(args: argparse.Namespace) -> int:
         raise ViewerError("meshcat is not installed: install the 'viz' extra")
     setup = prepare(config, args.urdf)
     result = run_scenario(setup, args.scenario, args.controller) if args.scenario else None
-    # A signal (Ctrl-C included) unwinds through the ``with``: the server stops, and the command
-    # line exits with 128 + the signal's number.
+    # A signal (Ctrl-C included) unwinds through the ``with``: the server stops.
     with LiveViewer(setup.arm, zmq_url=args.zmq_url, port=args.port) as viewer:
         print(f"meshcat viewer: {viewer.url}", flush=True)
         if not args.no_open:
@@ -183,7 +173,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     """``rrp-arm sweep``: the sensitivity sweeps and the linearisation; write DIR."""
     from rrp_arm.io.writers import write_sweeps
 
-    config = _load_run_config(args)
+    config = _load_config(args)
     threads = resolve_threads(args.threads, config.sweep.threads)
     with OutputFolder(args.out, force=args.force, expected=[SUMMARY_FILE]) as output:
         results = _sweeps((config, args.urdf, threads))
@@ -208,13 +198,13 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 def cmd_config(args: argparse.Namespace) -> int:
     """``rrp-arm config``: print the complete configuration as TOML."""
-    sys.stdout.write(dump_toml(load_config(args.config)))
+    sys.stdout.write(dump_toml(_load_config(args)))
     return EXIT_OK
 
 
 def cmd_check(args: argparse.Namespace) -> int:
     """``rrp-arm check``: Pinocchio against the closed form; exit 1 if a check fails."""
-    params = load_config(args.config).arm
+    params = _load_config(args).arm
     if args.json_out is not None:
         check_output_file(args.json_out, force=args.force)  # before the work: fail fast
     report = run_check(params=params, urdf=args.urdf, samples=args.samples, seed=args.seed)
@@ -227,7 +217,7 @@ def cmd_check(args: argparse.Namespace) -> int:
 
 def cmd_urdf(args: argparse.Namespace) -> int:
     """``rrp-arm urdf``: render the URDF to stdout or a file."""
-    text = render_urdf(load_config(args.config).arm)
+    text = render_urdf(_load_config(args).arm)
     if args.out is None:
         sys.stdout.write(text)
     else:
@@ -243,7 +233,7 @@ def cmd_identify(args: argparse.Namespace) -> int:
     from rrp_arm.io.recorded import read_recording
     from rrp_arm.study.identify import identify, min_samples
 
-    config = load_config(args.config)
+    config = _load_config(args)
     arm = load_arm(args.urdf, params=config.arm)
     if args.urdf is not None and args.config is not None:
         # Both describe the links: refuse an [arm] whose kinematics the URDF contradicts.

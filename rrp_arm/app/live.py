@@ -24,22 +24,8 @@ START_TIMEOUT = 10.0
 """Seconds to wait for the server this process starts [s]."""
 
 
-def check_port_free(port: int) -> None:
-    """Raise :class:`ViewerError` if ``port`` is not in 1..65535 or is in use on loopback."""
-    if not 1 <= port <= 65535:
-        raise ViewerError(f"invalid port {port}: expected 1 to 65535")
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as probe:
-        try:
-            probe.bind(("127.0.0.1", port))
-        except OSError:
-            raise ViewerError(f"port {port} is already in use on 127.0.0.1") from None
-
-
 def check_zmq_url(zmq_url: str) -> None:
-    """Raise :class:`ViewerError` unless ``zmq_url`` is ``tcp://HOST:PORT`` (or ``ipc://PATH``).
-
-    ZeroMQ itself would only fail to connect, later.
-    """
+    """Raise :class:`ViewerError` unless ``zmq_url`` is ``tcp://HOST:PORT`` (or ``ipc://PATH``)."""
     try:
         parts = urlsplit(zmq_url)
         tcp = parts.scheme == "tcp" and bool(parts.hostname) and parts.port is not None
@@ -75,20 +61,23 @@ def check_server(zmq_url: str) -> str:
 
 
 def start_server(port: int | None = None) -> tuple[subprocess.Popen[str], str, str]:
-    """Start ``rrp_arm.app.meshcat_server`` as a child process and wait for its addresses.
-
-    Args:
-        port: Web port (default: the first free one from 7000).
+    """Start ``rrp_arm.app.meshcat_server`` on ``port`` (default: the first free from 7000).
 
     Returns:
         (process, zmq_url, web_url).
 
     Raises:
-        ViewerError: The port is busy, or the server did not start.
+        ViewerError: The port is invalid or busy, or the server did not start.
     """
     args = [sys.executable, "-u", "-m", "rrp_arm.app.meshcat_server", "--parent", str(os.getpid())]
     if port is not None:
-        check_port_free(port)
+        if not 1 <= port <= 65535:
+            raise ViewerError(f"invalid port {port}: expected 1 to 65535")
+        with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as probe:
+            try:
+                probe.bind(("127.0.0.1", port))
+            except OSError:
+                raise ViewerError(f"port {port} is already in use on 127.0.0.1") from None
         args += ["--port", str(port)]
     proc = subprocess.Popen(
         args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True
@@ -116,13 +105,8 @@ def start_server(port: int | None = None) -> tuple[subprocess.Popen[str], str, s
 class LiveViewer:
     """The arm in a live meshcat viewer, with the plan's ghost and the tip paths.
 
-    Args:
-        arm: The arm to show.
-        zmq_url: Connect to this running meshcat server instead of starting one.
-        port: Web port of the server to start (ignored with ``zmq_url``).
-
-    Raises:
-        ViewerError: See :func:`check_server` and :func:`start_server`.
+    It starts a server on ``port`` (see :func:`start_server`), or uses the one at ``zmq_url``
+    (see :func:`check_server`) and leaves it running; both raise :class:`ViewerError`.
     """
 
     def __init__(self, arm: ArmModel, *, zmq_url: str | None = None, port: int | None = None):
@@ -135,7 +119,6 @@ class LiveViewer:
             atexit.register(self.close)
         else:
             self.url = check_server(zmq_url)
-        self.zmq_url = zmq_url
         # meshcat prints its own "You can open the visualizer..." line; the CLI prints the URL.
         with contextlib.redirect_stdout(io.StringIO()):
             self.vis = meshcat.Visualizer(zmq_url=zmq_url)
@@ -146,11 +129,7 @@ class LiveViewer:
         self.scene.display(q, q_plan)
 
     def play(self, result: ScenarioResult, speed: float = 1.0) -> float:
-        """Play a scenario (the simulated arm, the plan's ghost, both tip paths) at ``speed``.
-
-        Returns:
-            How long the playback lasts [s] (``speed`` 1 is real time).
-        """
+        """Play a scenario at ``speed`` (1: real time); return how long the playback lasts [s]."""
         dt = float(result.samples.t[1] - result.samples.t[0])
         stride = max(1, round(1.0 / (ANIMATION_FPS * dt)))
         self.scene.draw_paths(result.samples.p, result.p_world_ee)

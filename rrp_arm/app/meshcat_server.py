@@ -1,8 +1,4 @@
-"""Start meshcat's server (the ZeroMQ-to-WebSocket bridge) on loopback, on a chosen web port.
-
-Unlike ``meshcat-server``, its web server listens on loopback only, and with ``--parent PID`` it
-dies with that process. It prints ``zmq_url=...`` and ``web_url=...`` as meshcat's does.
-"""
+"""Start meshcat's server (the ZeroMQ-to-WebSocket bridge) on loopback, on a chosen web port."""
 
 from __future__ import annotations
 
@@ -24,7 +20,7 @@ def main() -> None:
     from meshcat.servers.zmqserver import ZMQWebSocketBridge
 
     class LoopbackBridge(ZMQWebSocketBridge):
-        """meshcat's bridge with its web server on loopback only (it listens on all interfaces)."""
+        """meshcat's bridge with its web server on loopback only, not on all interfaces."""
 
         def make_app(self):
             app = super().make_app()
