@@ -72,10 +72,7 @@ def die_with_parent(parent_pid: int) -> None:
 
 
 class Worker:
-    """``function(item)`` in a forked child that dies with this process; killed and reaped on exit.
-
-    ``item`` is inherited by the fork; the result must pickle.
-    """
+    """``function(item)`` in a forked child (inheriting ``item``) that dies with this process."""
 
     def __init__(self, function: Callable[[T], R], item: T) -> None:
         context = multiprocessing.get_context("fork")
@@ -87,7 +84,7 @@ class Worker:
         send.close()
 
     def result(self) -> Any:
-        """Wait for the child's result.
+        """Wait for the child's result (it must pickle).
 
         Raises:
             Exception: The child's own exception, its traceback in a note.
@@ -97,8 +94,9 @@ class Worker:
             kind, payload = pickle.loads(self._receive.recv_bytes())
         except EOFError:
             self._process.join(5)
-            code = self._process.exitcode
-            raise RRPArmError(f"a worker process died (exit code {code})") from None
+            raise RRPArmError(
+                f"a worker process died (exit code {self._process.exitcode})"
+            ) from None
         if kind == "error":
             raise payload
         return payload

@@ -1,9 +1,11 @@
-"""Checks of a public function's arguments, and the declaration of a validated pydantic field."""
+"""Checks of what comes in: a function's arguments, an input file, a validated pydantic field."""
 
 from __future__ import annotations
 
 import math
+import os
 from numbers import Real
+from pathlib import Path
 from typing import Any, Literal, get_args, get_origin
 
 import numpy as np
@@ -12,6 +14,27 @@ from pydantic import Field, JsonValue
 from pydantic.fields import FieldInfo
 
 from rrp_arm.exceptions import NonFiniteError, ParameterError, ShapeError
+
+MAX_INPUT_BYTES = 16 * 2**20
+"""Largest input file read [bytes]: far above any configuration or URDF of this arm."""
+
+
+def read_input_text(path: str | os.PathLike[str], limit: int = MAX_INPUT_BYTES) -> str:
+    """Read a UTF-8 text file of at most ``limit`` bytes (a device or FIFO too, never past it).
+
+    Raises:
+        OSError: It cannot be opened or read.
+        UnicodeDecodeError: It is not UTF-8 text.
+        ValueError: It is a folder, or too large; the message says which.
+    """
+    path = Path(path)
+    if path.is_dir():
+        raise ValueError("it is a folder")
+    with path.open("rb") as fh:
+        data = fh.read(limit + 1)
+    if len(data) > limit:
+        raise ValueError(f"larger than {limit // 2**20} MiB")
+    return data.decode("utf-8-sig")  # a byte-order mark is no part of the text
 
 
 def as_vector(value: npt.ArrayLike, size: int, name: str) -> np.ndarray:
@@ -70,10 +93,7 @@ def as_count(name: str, value: object, minimum: int) -> int:
 def key(
     default: Any, description: str, unit: str | None = None, noun: str | None = None, **bounds: Any
 ) -> Any:
-    """A pydantic field: its default (or a factory), meaning, ASCII unit, noun and bounds.
-
-    The noun names a value in the API's errors (``"a length"``); bounds are pydantic's ``gt``, ...
-    """
+    """A pydantic field: default (or factory), meaning, ASCII unit, noun ("a length"), bounds."""
     extra: dict[str, JsonValue] = {k: v for k, v in (("unit", unit), ("noun", noun)) if v}
     if callable(default):
         return Field(default_factory=default, description=description, json_schema_extra=extra)
@@ -89,9 +109,9 @@ _BOUNDS = {"gt": ">", "ge": ">=", "lt": "<", "le": "<="}
 
 
 def expected(field: FieldInfo, noun: bool = False) -> str:
-    """What a declared field takes, in words: ``"a finite number in (0, 10000] [rad/s]"``.
+    """What a field takes, in words: ``"a finite number in (0, 10000] [rad/s]"``.
 
-    With ``noun``, as the API's errors say it: ``"a length > 0 [m]"`` (units in superscript).
+    With ``noun``, as the API's errors say it: ``"a length > 0 [m]"``.
     """
     words = meta(field, "noun") if noun else _kind(field.annotation)
     bound = {b: getattr(m, b) for b in _BOUNDS for m in field.metadata if hasattr(m, b)}

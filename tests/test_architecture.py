@@ -14,7 +14,7 @@ from rrp_arm import exceptions
 PACKAGE = Path(rrp_arm.__file__).parent
 LAYERS = ("arm", "verify", "motion", "control", "sim", "study", "io", "app")
 """Subpackages from the bottom up: each may import only from those before it (and itself)."""
-FOUNDATION = ("_version", "_validation", "_files", "_process", "exceptions")
+FOUNDATION = ("_version", "_validation", "_process", "exceptions")
 """Top-level modules every layer may use; they import no layer."""
 MAX_LINES = 330  # "about 300": the closed form and the checker are one concept each, near it
 

@@ -262,8 +262,6 @@ def not_applying(args: argparse.Namespace) -> str | None:
         for flag in ("controller", "speed"):
             if args.scenario is None and getattr(args, flag) is not None:
                 return f"argument --{flag}: applies to a scenario's motion: name a SCENARIO"
-        args.controller = args.controller or "open-loop"
-        args.speed = args.speed or 1.0
     return None
 
 
@@ -273,11 +271,7 @@ def one_line(text: str) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run the command line on ``argv`` (default ``sys.argv[1:]``); return the exit code.
-
-    0 success, 1 a check failed, 2 bad input, 3 an internal error, 4 the storage refused the data,
-    128 + N for signal N (141 when stdout's reader is gone).
-    """
+    """Run the command line on ``argv`` (default: ``sys.argv[1:]``); return the exit code."""
     parser = _build_parser()
     args = parser.parse_args(argv)
     reason = not_applying(args)

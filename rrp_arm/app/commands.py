@@ -141,7 +141,8 @@ def cmd_view(args: argparse.Namespace) -> int:
     if not meshcat_available():
         raise ViewerError("meshcat is not installed: install the 'viz' extra")
     setup = prepare(config, args.urdf)
-    result = run_scenario(setup, args.scenario, args.controller) if args.scenario else None
+    controller = args.controller or "open-loop"
+    result = run_scenario(setup, args.scenario, controller) if args.scenario else None
     # A signal (Ctrl-C included) unwinds through the ``with``: the server stops.
     with LiveViewer(setup.arm, zmq_url=args.zmq_url, port=args.port) as viewer:
         print(f"meshcat viewer: {viewer.url}", flush=True)
@@ -152,7 +153,7 @@ def cmd_view(args: argparse.Namespace) -> int:
             print("showing the arm at the plan's start; Ctrl-C quits", flush=True)
             _wait_forever()
         while True:
-            seconds = viewer.play(result, speed=args.speed)
+            seconds = viewer.play(result, speed=args.speed or 1.0)
             print(
                 f"playing {result.name} ({result.status}, {seconds:.1f} s); "
                 "Enter replays, Ctrl-C quits",

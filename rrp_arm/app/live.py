@@ -18,10 +18,8 @@ from rrp_arm.exceptions import ViewerError
 from rrp_arm.io.animation import ANIMATION_FPS, ArmScene
 from rrp_arm.study.scenarios import ScenarioResult
 
-SERVER_TIMEOUT = 3.0
-"""Seconds to wait for a meshcat server to answer [s]."""
-START_TIMEOUT = 10.0
-"""Seconds to wait for the server this process starts [s]."""
+SERVER_TIMEOUT = 3.0  # for a meshcat server to answer [s]
+START_TIMEOUT = 10.0  # for the server this process starts [s]
 
 
 def check_zmq_url(zmq_url: str) -> None:
@@ -40,7 +38,7 @@ def check_server(zmq_url: str) -> str:
     """Return the web URL of the meshcat server at ``zmq_url`` (meshcat's client would hang).
 
     Raises:
-        ViewerError: The address is malformed or nothing answers within :data:`SERVER_TIMEOUT`.
+        ViewerError: The address is malformed or nothing answers within ``SERVER_TIMEOUT``.
     """
     import zmq
 
@@ -61,10 +59,7 @@ def check_server(zmq_url: str) -> str:
 
 
 def start_server(port: int | None = None) -> tuple[subprocess.Popen[str], str, str]:
-    """Start ``rrp_arm.app.meshcat_server`` on ``port`` (default: the first free from 7000).
-
-    Returns:
-        (process, zmq_url, web_url).
+    """Start ``rrp_arm.app.meshcat_server`` on ``port``; return (process, zmq_url, web_url).
 
     Raises:
         ViewerError: The port is invalid or busy, or the server did not start.
@@ -90,9 +85,8 @@ def start_server(port: int | None = None) -> tuple[subprocess.Popen[str], str, s
         if not line:
             err = proc.stderr.read().strip().splitlines()
             proc.wait()
-            raise ViewerError(
-                f"the meshcat server did not start: {err[-1] if err else 'no output'}"
-            )
+            last = err[-1] if err else "no output"
+            raise ViewerError(f"the meshcat server did not start: {last}")
         key, _, value = line.strip().partition("=")
         if key in ("zmq_url", "web_url"):
             urls[key] = value
@@ -103,10 +97,10 @@ def start_server(port: int | None = None) -> tuple[subprocess.Popen[str], str, s
 
 
 class LiveViewer:
-    """The arm in a live meshcat viewer, with the plan's ghost and the tip paths.
+    """The arm, the plan's ghost and the tip paths in meshcat (a server on ``port`` or ``zmq_url``).
 
-    It starts a server on ``port`` (see :func:`start_server`), or uses the one at ``zmq_url``
-    (see :func:`check_server`) and leaves it running; both raise :class:`ViewerError`.
+    Raises:
+        ViewerError: See :func:`start_server` and :func:`check_server`.
     """
 
     def __init__(self, arm: ArmModel, *, zmq_url: str | None = None, port: int | None = None):

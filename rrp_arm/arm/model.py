@@ -15,8 +15,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from rrp_arm._files import read_input_text
-from rrp_arm._validation import as_real
+from rrp_arm._validation import as_real, read_input_text
 from rrp_arm.arm.parameters import JOINT_NAMES, ArmParameters
 from rrp_arm.arm.urdf import EE_FRAME, PAYLOAD_LINK, render_urdf
 from rrp_arm.exceptions import ModelError

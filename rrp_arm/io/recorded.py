@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from rrp_arm._files import read_input_text
+from rrp_arm._validation import read_input_text
 from rrp_arm.exceptions import DataError
 from rrp_arm.study.identify import Recording
 

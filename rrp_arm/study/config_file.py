@@ -11,8 +11,7 @@ from typing import Any
 
 import tomlkit
 
-from rrp_arm._files import read_input_text
-from rrp_arm._validation import declared, expected, meta
+from rrp_arm._validation import declared, expected, meta, read_input_text
 from rrp_arm.arm.parameters import ArmParameters
 from rrp_arm.exceptions import ConfigError
 from rrp_arm.study.config import RunConfig, from_dict
