@@ -68,8 +68,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     names = tuple(args.scenarios) or tuple(config.scenarios)
     check_scenarios(config, names)
     controllers = resolve_controllers(args.controller, config.control.continuous)
-    expected = [SUMMARY_FILE, f"{PLAN_FOLDER}/plan.csv"]
-    expected += [
+    expected = [SUMMARY_FILE, f"{PLAN_FOLDER}/plan.csv"] + [
         (run_folder(n, c) / "simulation.csv").as_posix() for n in names for c in controllers
     ]
     with OutputFolder(args.out, force=args.force, expected=expected) as output:  # fail fast
