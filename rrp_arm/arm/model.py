@@ -12,8 +12,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from rrp_arm._files import read_input_text
-from rrp_arm._validation import as_real
+from rrp_arm._validation import as_real, read_input_text
 from rrp_arm.arm.parameters import JOINT_NAMES, Q_LOWER, Q_UPPER, ArmParameters
 from rrp_arm.exceptions import ModelError
 
