@@ -10,16 +10,10 @@ from rrp_arm.arm.parameters import ArmParameters
 from rrp_arm.arm.urdf import render_urdf
 
 
-def run(*args):
-    return subprocess.run(
-        [sys.executable, "-m", "rrp_arm", *args], capture_output=True, text=True, check=False
-    )
-
-
-def test_check_json_passes():
-    result = run("check", "--samples", "100", "--seed", "3", "--json")
-    assert result.returncode == 0, result.stderr
-    doc = json.loads(result.stdout)
+def test_check_json_passes(capsys):
+    code, out, err = in_process(capsys, ["check", "--samples", "100", "--seed", "3", "--json"])
+    assert code == 0, err
+    doc = json.loads(out)
     assert (doc["samples"], doc["seed"], doc["passed"]) == (100, 3, True)
     assert all(entry["max_rel"] <= 1e-10 for entry in doc["checks"].values())
 
@@ -62,10 +56,10 @@ def test_check_against_a_different_urdf_exits_1(tmp_path, capsys):
     assert json.loads(out)["passed"] is False
 
 
-def test_urdf_to_stdout_and_file(tmp_path):
-    result = run("urdf")
-    assert result.returncode == 0
-    assert result.stdout == COMMITTED_URDF.read_text()
+def test_urdf_to_stdout_and_file(tmp_path, capsys):
+    code, stdout, _ = in_process(capsys, ["urdf"])
+    assert code == 0
+    assert stdout == COMMITTED_URDF.read_text()
     out = tmp_path / "arm.urdf"
     assert main(["urdf", "--out", str(out)]) == 0
     assert out.read_text() == COMMITTED_URDF.read_text()

@@ -1,11 +1,11 @@
 """`rrp-arm run`, `config` and `report`: the output layout, documents, atomic folders, bad input."""
 
+import contextlib
 import csv
+import io
 import json
 import os
 import re
-import subprocess
-import sys
 import time
 import tomllib
 from functools import partial
@@ -15,6 +15,7 @@ import pytest
 from conftest import in_process
 
 import rrp_arm
+from rrp_arm.app.cli import main
 from rrp_arm.arm.parameters import ArmParameters
 from rrp_arm.arm.urdf import render_urdf
 from rrp_arm.io import writers
@@ -31,14 +32,12 @@ def figures(names):
     return {f"{f}.{ext}" for f in names for ext in ("png", "svg")}
 
 
-def cli(*args, cwd=None):
-    return subprocess.run(
-        [sys.executable, "-m", "rrp_arm", *args],
-        capture_output=True,
-        text=True,
-        check=False,
-        cwd=cwd,
-    )
+def quiet_main(argv: list[str]) -> tuple[int, str]:
+    """The command line in this process, its output kept: (exit code, stderr)."""
+    stderr = io.StringIO()
+    with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(stderr):
+        code = main(argv)
+    return code, stderr.getvalue()
 
 
 @pytest.fixture(scope="module")
@@ -50,8 +49,8 @@ def results():
 def out(tmp_path_factory):
     """One `rrp-arm run` through the command line, tables only (the report has the figures)."""
     folder = tmp_path_factory.mktemp("run") / "out"
-    result = cli("run", "--tables-only", "--out", str(folder))
-    assert result.returncode == 0, result.stderr
+    code, err = quiet_main(["run", "--tables-only", "--out", str(folder)])
+    assert code == 0, err
     return folder
 
 
@@ -300,14 +299,16 @@ def _without_timing(document):
     return document
 
 
-def test_run_and_check_write_the_reports_csv_and_json_bytes(report_dir, report_config, tmp_path):
-    # The report's study and checker, made again by `run --controller all` and `check`, in other
-    # processes: the same bytes (the sweeps' own reproducibility, whatever the process count, is
-    # test_batch's).
+def test_run_and_check_write_the_reports_csv_and_json_bytes(
+    report_dir, report_config, tmp_path, capsys
+):
+    # The report's study and checker, made again by `run --controller all` and `check` in this
+    # process, not the report's: the same bytes (the sweeps' own reproducibility, whatever the
+    # process count, is test_batch's).
     again = tmp_path / "again"
-    result = cli("run", "--controller", "all", "--tables-only", "--config", str(report_config),
-                 "--out", str(again))  # fmt: skip
-    assert result.returncode == 0, result.stderr
+    code, _, err = in_process(capsys, ["run", "--controller", "all", "--tables-only", "--config",
+                                       str(report_config), "--out", str(again)])  # fmt: skip
+    assert code == 0, err
     files = sorted(
         p.relative_to(report_dir)
         for p in report_dir.rglob("*.csv")
@@ -318,7 +319,7 @@ def test_run_and_check_write_the_reports_csv_and_json_bytes(report_dir, report_c
     for name in files:
         assert (again / name).read_bytes() == (report_dir / name).read_bytes(), name
     check = tmp_path / "check.json"
-    assert cli("check", "--json-out", str(check)).returncode == 0
+    assert in_process(capsys, ["check", "--json-out", str(check)])[0] == 0
     for name, b in (("summary.json", again / "summary.json"), ("check.json", check)):
         a = json.loads((report_dir / name).read_text())
         b = json.loads(b.read_text())
