@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import signal
 import socket
 import subprocess
@@ -10,6 +11,7 @@ import time
 from pathlib import Path
 
 import pytest
+from conftest import in_process
 
 EXIT = {signal.SIGINT: 130, signal.SIGTERM: 143, signal.SIGHUP: 129}
 
@@ -36,6 +38,15 @@ def alive(pid: int) -> bool:
     return state != "Z"
 
 
+def cpu_seconds(pid: int) -> float:
+    """User and system time pid has used so far (0 once it is gone)."""
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except OSError:
+        return 0.0
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
 def wait_until(condition, seconds: float) -> bool:
     deadline = time.monotonic() + seconds
     while time.monotonic() < deadline:
@@ -59,7 +70,9 @@ def test_killing_report_leaves_no_sweep_worker_and_no_folder(tmp_path, signum):
     # Wait for the forked sweep worker, then interrupt the report in the middle of its work.
     assert wait_until(lambda: children(proc.pid), 30), "no sweep worker started"
     workers = children(proc.pid)
-    time.sleep(1.0)
+    # Not a fixed delay: the workers are at work once they have used some CPU of their own.
+    assert wait_until(lambda: sum(map(cpu_seconds, workers)) >= 0.2, 60), "no worker computed"
+    assert proc.poll() is None, "the report ended before it could be interrupted"
     proc.send_signal(signum)
     # communicate() reaches EOF only when every holder of the pipes is gone (a `| tee` waits
     # for the same).
@@ -114,16 +127,17 @@ def test_a_live_viewer_left_open_stops_its_server_at_exit():
     assert wait_until(lambda: not listening(port), 5), "the server outlived the script"
 
 
-def test_a_signal_during_a_run_leaves_the_previous_results_whole(tmp_path):
+def test_a_signal_during_a_run_leaves_the_previous_results_whole(tmp_path, capsys):
     out = tmp_path / "out"
-    argv = [sys.executable, "-m", "rrp_arm", "run", "nominal", "--tables-only", "--out", str(out)]
-    first = subprocess.run(argv, capture_output=True, text=True)
-    assert first.returncode == 0, first.stderr
+    # The previous results: the command line in this process; the interrupted run in its own.
+    code, _, err = in_process(capsys, ["run", "nominal", "--tables-only", "--out", str(out)])
+    assert code == 0, err
     before = {p: p.read_bytes() for p in out.rglob("*.csv")}
     proc = start("run", "--controller", "all", "--out", str(out), "--force")
     # Once it has locked the folder and staged, it is computing: interrupt it there.
-    assert wait_until(lambda: (out / ".rrp-arm" / "stage").exists(), 60)
-    time.sleep(0.5)
+    stage = out / ".rrp-arm" / "stage"
+    assert wait_until(lambda: stage.exists() or proc.poll() is not None, 60), "never staged"
+    assert proc.poll() is None, "the run ended before it could be interrupted"
     proc.send_signal(signal.SIGTERM)
     proc.communicate(timeout=10)
     assert proc.returncode == 143
