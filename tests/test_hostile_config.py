@@ -9,9 +9,6 @@ ConfigError, ParameterError or UnknownNameError, never pydantic's, numpy's or Py
 
 from __future__ import annotations
 
-import tempfile
-from pathlib import Path
-
 import pytest
 import tomlkit
 from hypothesis import HealthCheck, given, settings
@@ -95,15 +92,16 @@ QUIET = [HealthCheck.too_slow, HealthCheck.function_scoped_fixture]
 
 @settings(max_examples=EXAMPLES, derandomize=True, deadline=None, suppress_health_check=QUIET)
 @given(doc=tables())
-def test_any_configuration_is_accepted_or_refused_in_one_line(capsys, doc):
+def test_any_configuration_is_accepted_or_refused_in_one_line(capsys, tmp_path, doc):
     try:
         text = toml_text(doc)
     except Exception:  # not expressible as TOML (a key tomlkit refuses): nothing to test
         return
-    with tempfile.TemporaryDirectory() as folder:
-        path = Path(folder) / "hostile.toml"
-        path.write_text(text, encoding="utf-8")
-        code, out, err = answer(capsys, ["config", "--config", str(path)])
+    # One file, written anew for each example (a folder made and removed each time costs more
+    # than the command).
+    path = tmp_path / "hostile.toml"
+    path.write_text(text, encoding="utf-8")
+    code, out, err = answer(capsys, ["config", "--config", str(path)])
     assert code in (0, 2), (text, err)
     assert "Traceback" not in err
     if code == 2:
@@ -113,14 +111,13 @@ def test_any_configuration_is_accepted_or_refused_in_one_line(capsys, doc):
 
 @settings(max_examples=40, derandomize=True, deadline=None, suppress_health_check=QUIET)
 @given(arm=table_of(REAL_KEYS["arm"]))
-def test_any_arm_is_checked_or_refused_in_one_line(capsys, arm):
-    with tempfile.TemporaryDirectory() as folder:
-        path = Path(folder) / "arm.toml"
-        try:
-            path.write_text(toml_text({"arm": arm}), encoding="utf-8")
-        except Exception:
-            return
-        code, out, err = answer(capsys, ["check", "--samples", "2", "--config", str(path)])
+def test_any_arm_is_checked_or_refused_in_one_line(capsys, tmp_path, arm):
+    path = tmp_path / "arm.toml"  # one file, written anew for each example
+    try:
+        path.write_text(toml_text({"arm": arm}), encoding="utf-8")
+    except Exception:
+        return
+    code, out, err = answer(capsys, ["check", "--samples", "2", "--config", str(path)])
     assert code in (0, 1, 2), err  # 1: a check failed for an extreme arm, reported as such
     assert "Traceback" not in err and "internal error" not in err
     if code == 2:
