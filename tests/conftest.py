@@ -88,13 +88,24 @@ def in_process(capsys, argv: list[str]) -> tuple[int, str, str]:
 
 # Fixtures made once per worker that asks for them: keep their readers on one worker.
 SHARED_FIXTURES = {"report_dir": "report", "out": "run"}
+# Module-scoped fixtures that take seconds to make (a sympy derivation, a study): their
+# module's readers on one worker too, unless a test already goes with a fixture above.
+MODULE_FIXTURES = {
+    "test_symbolic": "lagrangian",
+    "test_outputs": "results",
+    "test_simulate": "results",
+}
 
 
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
     for item in items:
-        for fixture, group in SHARED_FIXTURES.items():
-            if fixture in getattr(item, "fixturenames", ()):
-                item.add_marker(pytest.mark.xdist_group(group))
+        names = getattr(item, "fixturenames", ())
+        groups = [group for fixture, group in SHARED_FIXTURES.items() if fixture in names]
+        module = getattr(getattr(item, "module", None), "__name__", "")
+        if not groups and MODULE_FIXTURES.get(module) in names:
+            groups = [f"{module}.{MODULE_FIXTURES[module]}"]
+        for group in groups:
+            item.add_marker(pytest.mark.xdist_group(group))
 
 
 # The report the tests read: every stage, the γ sweep whole (its margin is asserted), the other
