@@ -1,6 +1,7 @@
 """The package's shape: one-way layers, no import cycle, small modules, one error base."""
 
 import ast
+import functools
 import importlib
 import inspect
 import pkgutil
@@ -19,6 +20,7 @@ FOUNDATION = ("_version", "_validation", "_files", "_process", "exceptions")
 MAX_LINES = 330  # "about 300": the closed form and the checker are one concept each, near it
 
 
+@functools.cache  # the package's files do not change during a run: one walk of its tree
 def modules() -> dict[str, Path]:
     return {
         ".".join(path.relative_to(PACKAGE.parent).with_suffix("").parts): path
@@ -38,6 +40,7 @@ def imports(path: Path) -> set[str]:
     return {m for m in found if m in modules() or m.removesuffix(".__init__") in _packages()}
 
 
+@functools.cache
 def _packages() -> set[str]:
     return {m.removesuffix(".__init__") for m in modules() if m.endswith("__init__")}
 
