@@ -31,6 +31,7 @@ CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 SHOTS = REPO / "out" / "screenshots"
 WIDTH, HEIGHT = 800, 600
 FOV_DEG = 75.0  # meshcat's default camera
+SCREENSHOT_TIMEOUT = 600  # [s] of real time for one screenshot, a generous deadline
 
 pytestmark = [
     pytest.mark.browser,
@@ -43,28 +44,28 @@ def screenshot(url: str, name: str, budget_ms: int, tmp_path: Path) -> np.ndarra
     SHOTS.mkdir(parents=True, exist_ok=True)
     out = SHOTS / f"{name}.png"
     out.unlink(missing_ok=True)
-    subprocess.run(
-        [
-            CHROMIUM,
-            "--headless",
-            "--no-sandbox",
-            "--disable-gpu",
-            "--use-angle=swiftshader",
-            "--enable-unsafe-swiftshader",
-            "--disable-background-networking",
-            "--disable-component-update",
-            "--disable-sync",
-            "--no-first-run",
-            f"--user-data-dir={tmp_path / f'profile-{name}'}",
-            f"--window-size={WIDTH},{HEIGHT}",
-            f"--virtual-time-budget={budget_ms}",
-            f"--screenshot={out}",
-            url,
-        ],
-        capture_output=True,
-        timeout=120,
-        check=False,
-    )
+    command = [
+        CHROMIUM,
+        "--headless",
+        "--no-sandbox",
+        "--disable-gpu",
+        "--use-angle=swiftshader",
+        "--enable-unsafe-swiftshader",
+        "--disable-background-networking",
+        "--disable-component-update",
+        "--disable-sync",
+        "--no-first-run",
+        f"--user-data-dir={tmp_path / f'profile-{name}'}",
+        f"--window-size={WIDTH},{HEIGHT}",
+        f"--virtual-time-budget={budget_ms}",
+        f"--screenshot={out}",
+        url,
+    ]
+    # The budget is virtual time; in real time a loaded machine may take minutes to render it.
+    try:
+        subprocess.run(command, capture_output=True, timeout=SCREENSHOT_TIMEOUT, check=False)
+    except subprocess.TimeoutExpired:
+        pytest.fail(f"Chromium wrote no screenshot of {url} within {SCREENSHOT_TIMEOUT} s")
     assert out.exists(), f"Chromium wrote no screenshot of {url}"
     return mpimg.imread(out)[..., :3]
 
