@@ -10,8 +10,7 @@ from pathlib import Path
 
 from rrp_arm.exceptions import OutputError, RRPArmError
 from rrp_arm.io.writers import write_output
-from rrp_arm.study.config import RunConfig
-from rrp_arm.study.config_file import load_config
+from rrp_arm.study.config import RunConfig, load_config
 
 
 @contextmanager

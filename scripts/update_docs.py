@@ -22,7 +22,7 @@ from rrp_arm.io.report import (
     results_table,
     sweep_markdown,
 )
-from rrp_arm.study.config_file import config_markdown
+from rrp_arm.study.config import config_markdown
 
 DOCS_FIGURES = (
     ("plan", "torques"),

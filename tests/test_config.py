@@ -5,8 +5,7 @@ import pytest
 
 from rrp_arm._validation import declared
 from rrp_arm.exceptions import ConfigError
-from rrp_arm.study.config import RunConfig, from_dict
-from rrp_arm.study.config_file import config_markdown, dump_toml, load_config
+from rrp_arm.study.config import RunConfig, config_markdown, dump_toml, from_dict, load_config
 from rrp_arm.study.schema import DEFAULT_SCENARIOS, TABLES
 
 REPO = Path(__file__).resolve().parent.parent

@@ -21,8 +21,7 @@ from rrp_arm._validation import as_real, declared
 from rrp_arm.app.cli import main
 from rrp_arm.arm.parameters import ArmParameters
 from rrp_arm.exceptions import ConfigError, ParameterError, UnknownNameError
-from rrp_arm.study.config import RunConfig, from_dict
-from rrp_arm.study.config_file import load_config
+from rrp_arm.study.config import RunConfig, from_dict, load_config
 from rrp_arm.study.schema import TABLES
 
 REAL_KEYS = {name.split(".")[0]: list(declared(schema)) for name, schema in TABLES.items()}

@@ -20,8 +20,7 @@ from rrp_arm.io.layout import CHECK_FILE, PLAN_FOLDER, REPORT_FILE, SUMMARY_FILE
 from rrp_arm.io.output import OutputFolder
 from rrp_arm.io.output_file import check_output_file, write_output_file
 from rrp_arm.io.tables import json_text
-from rrp_arm.study.config import RunConfig
-from rrp_arm.study.config_file import dump_toml, load_config
+from rrp_arm.study.config import RunConfig, dump_toml, load_config
 from rrp_arm.verify.checker import run_check
 
 if TYPE_CHECKING:

@@ -15,8 +15,7 @@ from rrp_arm.arm.parallel import check_threads
 from rrp_arm.control import check_controller
 from rrp_arm.exceptions import PlanError
 from rrp_arm.sim.result import SimulationResult
-from rrp_arm.study.engine import Spec, run_share
-from rrp_arm.study.setup import Setup
+from rrp_arm.study.engine import Setup, Spec, run_share
 
 __all__ = ["BatchResult", "Spec", "process_shares", "run_batch", "start_state"]
 

@@ -1,16 +1,17 @@
-"""Run configuration: the validated whole, from TOML data on top of the defaults.
-
-The checks across tables are here; :func:`explain` words every refusal from the schema.
-"""
+"""The validated run configuration: TOML files read and written, every refusal worded once."""
 
 from __future__ import annotations
 
+import os
+import tomllib
 from typing import Any
 
+import tomlkit
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 from pydantic_core import ErrorDetails, PydanticCustomError
 
-from rrp_arm._validation import declared, expected
+from rrp_arm._files import read_input_text
+from rrp_arm._validation import declared, expected, meta
 from rrp_arm.arm.parameters import ArmParameters
 from rrp_arm.exceptions import ConfigError, ParameterError, UnknownNameError
 from rrp_arm.motion.plan import grid_steps
@@ -26,24 +27,24 @@ from rrp_arm.study.schema import (
     ScenarioConfig,
     SolverConfig,
     SweepConfig,
+    Table,
 )
 
 MAX_SWEEP_BYTES = 2 * 2**30
 """Most memory a sweep's batch may need for its error ratios [bytes]."""
+HEADER = "rrp-arm run configuration: every key, with its value. Units in brackets."
 
 
 def _refuse(message: str) -> PydanticCustomError:
-    """An error whose message is whole: :func:`explain` passes it on as it is."""
+    """An error whose message :func:`explain` passes on as it is."""
     return PydanticCustomError("explained", message)
 
 
 class RunConfig(BaseModel):
-    """Everything a run depends on: one attribute per table of the schema.
-
-    ``scenarios`` holds the scenarios by name, in file order (the three defaults first).
+    """Everything a run depends on: one attribute per table, ``scenarios`` by name in file order.
 
     Raises:
-        ConfigError: A table or key is unknown, or a value is refused (see :func:`from_dict`).
+        ConfigError: A table or key is unknown, or a value is refused.
     """
 
     model_config = ConfigDict(extra="forbid", frozen=True)
@@ -101,8 +102,7 @@ class RunConfig(BaseModel):
             sampling_steps(dt, period, T)
         except ParameterError as exc:
             # A hold is stable only for omega_n·period < 2: when even a period that long
-            # takes too many steps, the motion is too long, not the period too short. (At dt
-            # or at T, the steps are few: the grid's own bound is lower.)
+            # takes too many steps, the motion is too long, not the period too short.
             stable = min(dt, 2.0 / self.control.omega_n, T)
             try:
                 sampling_steps(stable, stable, T)
@@ -145,13 +145,10 @@ class RunConfig(BaseModel):
         return self.arm.M if M is None else M
 
     def with_changes(self, **tables: dict[str, Any]) -> RunConfig:
-        """A copy with some keys of some tables changed, validated like a file.
-
-        Example: ``config.with_changes(control={"continuous": True})``; in ``scenarios``, the
-        keys are scenario names and the changes their tables.
+        """A copy with some keys of some tables changed (``scenarios``: tables by name).
 
         Raises:
-            ConfigError: As :func:`from_dict` does.
+            ConfigError: A table or key is unknown, or a value is refused.
         """
         current = dict(self)
         for name, keys in tables.items():
@@ -168,11 +165,10 @@ class RunConfig(BaseModel):
 
 
 def from_dict(data: Any, source: str = "<config>") -> RunConfig:
-    """Build a configuration from parsed TOML, on top of the defaults (``source``: for messages).
+    """A configuration from parsed TOML, on top of the defaults (``source``: for messages).
 
     Raises:
-        ConfigError: An unknown table or key, a wrong type, or a value out of range; the message
-            names the table and key, the value and what was expected.
+        ConfigError: An unknown table or key, a wrong type, or a value out of range.
     """
     if not (isinstance(data, dict) and all(isinstance(name, str) for name in data)):
         raise ConfigError(source, "expected a TOML document of tables")
@@ -183,12 +179,7 @@ def from_dict(data: Any, source: str = "<config>") -> RunConfig:
 
 
 def explain(error: ErrorDetails, data: dict[str, Any]) -> str:
-    """One line for a pydantic error, from the schema: ``[table] key = value: expected ...``.
-
-    Args:
-        error: The first of ``ValidationError.errors()``.
-        data: The tables validated, which the error's location points into.
-    """
+    """A pydantic error of validating ``data`` in one line: ``[table] key = value: expected …``."""
     loc, kind, cause = list(error["loc"]), error["type"], error.get("ctx", {}).get("error")
     reason = str(cause or error["msg"])  # a check's own words
     if kind == "explained":
@@ -217,6 +208,76 @@ def explain(error: ErrorDetails, data: dict[str, Any]) -> str:
 
 
 def _show(value: Any) -> str:
-    """A value on one short line (repr escapes newlines)."""
+    """A value on one short line."""
     text = repr(value)
     return text if len(text) <= 60 else text[:57] + "..."
+
+
+def load_config(path: str | os.PathLike[str] | None) -> RunConfig:
+    """Read a TOML configuration file (the defaults when ``path`` is None).
+
+    Raises:
+        ConfigError: The file cannot be read, is not TOML, or holds a bad value.
+    """
+    if path is None:
+        return RunConfig()
+    if not isinstance(path, str | os.PathLike):
+        raise ConfigError(repr(path), "expected the path of a TOML file")
+    source = str(path)
+    try:
+        text = read_input_text(path)
+    except OSError as exc:
+        raise ConfigError(source, f"cannot read it: {exc.strerror or exc}") from None
+    except UnicodeDecodeError:
+        raise ConfigError(source, "not a TOML file: not UTF-8 text") from None
+    except ValueError as exc:
+        raise ConfigError(source, f"cannot read it: {exc}") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(source, f"not valid TOML: {exc}") from None
+    except RecursionError:
+        raise ConfigError(source, "not valid TOML: nested too deeply") from None
+    return from_dict(data, source)
+
+
+def _table(schema: type[Table] | type[ArmParameters], values: dict[str, Any]) -> Any:
+    """A TOML table of the values, each commented with its meaning and unit."""
+    table = tomlkit.table()
+    for name, value in values.items():
+        field = declared(schema)[name]
+        unit = f" [{meta(field, 'unit')}]" if meta(field, "unit") else ""
+        table.add(name, tomlkit.item(value).comment(f"{field.description}{unit}"))
+    return table
+
+
+def dump_toml(config: RunConfig) -> str:
+    """The complete configuration as TOML, which :func:`load_config` reads back, keys commented."""
+    data = config.as_dict()
+    doc = tomlkit.document()
+    doc.add(tomlkit.comment(HEADER))
+    for name, schema in TABLES.items():
+        if name != "scenarios.NAME":
+            doc.add(name, _table(schema, data[name]))
+    scenarios = tomlkit.table(is_super_table=True)
+    for name, scenario in config.scenarios.items():
+        # A payload left to [arm] M stays so: editing [arm] M in the printed file moves it too.
+        values = scenario.model_dump(mode="json", exclude_none=True)
+        scenarios.add(name, _table(TABLES["scenarios.NAME"], values))
+    doc.add("scenarios", scenarios)
+    return tomlkit.dumps(doc)
+
+
+def config_markdown() -> list[str]:
+    """Every key of every table as Markdown table lines: default, what it takes, meaning."""
+    defaults = RunConfig().as_dict()
+    lines = ["| key | default | takes | meaning |", "|---|---|---|---|"]
+    for table, schema in TABLES.items():
+        for name, field in declared(schema).items():
+            if table == "scenarios.NAME":
+                default = "see below"
+            else:
+                default = f"`{tomlkit.item(defaults[table][name]).as_string()}`"
+            takes = expected(field).replace("|", "\\|")
+            lines.append(f"| `[{table}] {name}` | {default} | {takes} | {field.description} |")
+    return lines

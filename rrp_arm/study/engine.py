@@ -1,19 +1,24 @@
-"""One process's share of a batch: its fixed-step columns together, its continuous ones alone."""
+"""What a run's simulations share, and one process's share of a batch on the two integrators."""
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from rrp_arm._validation import as_real, as_vector
 from rrp_arm.arm import closed_form as cf
+from rrp_arm.arm.dynamics import check_consistent
 from rrp_arm.arm.kinematics import limit_violation
-from rrp_arm.arm.model import with_payload
+from rrp_arm.arm.model import ArmModel, load_arm, with_payload
 from rrp_arm.arm.parallel import ParallelDynamics, PayloadPlant
 from rrp_arm.control import make_controller
 from rrp_arm.exceptions import ParameterError
+from rrp_arm.motion.feedforward import PlanDynamics, plan_dynamics
+from rrp_arm.motion.plan import PlanSamples, StraightLinePlan
 from rrp_arm.sim.fixed_step import FixedStepResult, checked_efforts, integrate, step_counts
 from rrp_arm.sim.result import (
     SimulationResult,
@@ -23,7 +28,49 @@ from rrp_arm.sim.result import (
     motion,
 )
 from rrp_arm.sim.simulate import REPORT_METHOD, interpolated_efforts, simulate
-from rrp_arm.study.setup import Setup
+from rrp_arm.study.config import RunConfig
+
+
+@dataclass(frozen=True)
+class Setup:
+    """What a run's simulations share.
+
+    Attributes:
+        arm: The nominal arm (payload ``[arm] M``).
+        samples: The plan on the output grid.
+        dynamics: Efforts and joint-2 reaction along the plan, for the nominal arm.
+    """
+
+    config: RunConfig
+    arm: ArmModel
+    plan: StraightLinePlan
+    samples: PlanSamples
+    dynamics: PlanDynamics
+
+    def to_document(self) -> dict[str, Any]:
+        """The plan's facts for ``summary.json`` (its definition is in the configuration)."""
+        return {
+            "length": self.plan.length,
+            "samples": len(self.samples.t),
+            "max_abs_tau": [float(v) for v in np.abs(self.dynamics.tau).max(axis=0)],
+            "max_abs_f2_axis": float(np.abs(self.dynamics.f2_axis).max()),
+        }
+
+
+def prepare(config: RunConfig, urdf: str | os.PathLike[str] | None = None) -> Setup:
+    """Load the arm (``urdf``, which must agree with ``config.arm``, or rendered), plan, efforts.
+
+    Raises:
+        PlanError: A or B is unreachable, or the path crosses a joint limit.
+        ModelError: The URDF cannot be loaded, or disagrees with the parameters.
+    """
+    arm = load_arm(urdf, params=config.arm)
+    if urdf is not None:
+        check_consistent(arm, config.arm)
+    p = config.plan
+    plan = StraightLinePlan(config.arm, p.A, p.B, p.T, p.profile)
+    samples = plan.sample(p.dt)
+    return Setup(config, arm, plan, samples, plan_dynamics(arm, samples))
 
 
 @dataclass(frozen=True)
@@ -31,14 +78,16 @@ class Spec:
     """One simulation of a batch.
 
     Attributes:
-        controller: A registered controller.
-        offset: Start offset of the tip from A, world frame [m]: three coordinates, or one
-            number for an offset along z. Non-zero starts at rest at IK(A + offset).
+        offset: Start offset of the tip from A, world frame [m] (a number: along z).
         M: Payload of the simulated arm [kg].
         gamma: Adaptation gain of an adaptive controller [kg²/J]; None: ``[control] gamma``.
-        continuous: Integrate with ``solve_ivp`` (the controller evaluated at every solver
-            time) instead of fixed-step RK4 with sampled feedback.
+        continuous: Integrate with ``solve_ivp`` instead of fixed-step RK4, sampled feedback.
         name: What the simulation is, for messages (a scenario's name).
+
+    Raises:
+        ParameterError: The payload or γ is negative or not finite.
+        ShapeError: The offset is not one number or three.
+        NonFiniteError: It holds NaN or infinite values.
     """
 
     controller: str
@@ -49,13 +98,7 @@ class Spec:
     name: str = ""
 
     def __post_init__(self) -> None:
-        """Store the offset as three floats.
-
-        Raises:
-            ParameterError: The payload or γ is negative or not finite.
-            ShapeError: The offset is not one number or three.
-            NonFiniteError: It holds NaN or infinite values.
-        """
+        """Store the offset as three floats."""
         offset = [0.0, 0.0, self.offset] if np.ndim(self.offset) == 0 else self.offset
         object.__setattr__(self, "offset", tuple(map(float, as_vector(offset, 3, "offset"))))
         object.__setattr__(self, "M", as_real("M", self.M, "a payload mass >= 0 [kg]", ge=0.0))

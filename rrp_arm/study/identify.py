@@ -1,10 +1,4 @@
-"""Identification from recorded motion and efforts: the payload mass, and the base parameters.
-
-The dynamics are linear in the inertial parameters, τ = Y(q, q̇, q̈) π (Pinocchio's regressor).
-The links being known, τ − Y π_free = M y_M, with y_M the regressor of a 1 kg point mass at the
-payload frame: M is its least-squares fit, each joint weighted by the inverse variance of its
-residual, with a Newey–West standard error (the differentiator correlates neighbouring samples).
-"""
+"""The payload mass and the base parameters from recorded motion and efforts (docs/adaptive.md)."""
 
 from __future__ import annotations
 
@@ -16,11 +10,12 @@ import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 from scipy.interpolate import make_smoothing_spline
+from scipy.linalg import qr
 from scipy.signal import savgol_filter
 
 from rrp_arm.arm.model import ArmModel, unit_payload, with_payload
+from rrp_arm.arm.parameters import JOINT_NAMES
 from rrp_arm.exceptions import DataError, NonFiniteError, ShapeError
-from rrp_arm.study.base_parameters import base_parameters
 from rrp_arm.study.schema import IdentifyConfig
 
 MIN_STEP = 1e-7  # [s] (10 MHz): a shorter step means the times are not in seconds
@@ -28,6 +23,9 @@ MAX_SPAN = 1e6  # longest recording [s]
 MAX_POSITION = 1e3  # largest joint position of a recording [rad, m]: beyond it, not this arm's
 MAX_EFFORT = 1e6  # largest effort of a recording [N·m, N]: far beyond any arm of this size
 MIN_EXCITATION = 1e-6  # [N·m/kg, N/kg]: a smaller peak of y_M says nothing about M
+RANK_TOL = 1e-8  # relative tolerance of the pivoted QR (of the column-scaled regressor) on the rank
+PARAMETER_NAMES = ("m", "mx", "my", "mz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
+"""Pinocchio's dynamic parameters of one body, in order (inertia at the joint frame)."""
 
 
 @dataclass(frozen=True)
@@ -140,7 +138,7 @@ def min_samples(config: IdentifyConfig) -> int:
     return 2 * (config.window // 2) + config.window
 
 
-def derivatives(rec: Recording, config: IdentifyConfig) -> tuple[np.ndarray, np.ndarray, str]:
+def _derivatives(rec: Recording, config: IdentifyConfig) -> tuple[np.ndarray, np.ndarray, str]:
     """(q̇, q̈) of the recording, recorded or differentiated, and how."""
     if rec.qd is not None and rec.qdd is not None:
         return rec.qd, rec.qdd, "recorded"
@@ -193,10 +191,9 @@ def _newey_west(score: np.ndarray, lags: int) -> float:
 
 
 def identify(arm: ArmModel, rec: Recording, config: IdentifyConfig | None = None) -> Identification:
-    """Identify the payload mass and the base parameters from a recording.
+    """The payload mass of ``arm`` (its links known) and the base parameters, from a recording.
 
-    The links of ``arm`` are known; its payload is what is estimated. A UserWarning says when M
-    comes out negative beyond its error bar.
+    A UserWarning says when M comes out negative beyond its error bar.
 
     Raises:
         DataError: The recording is too short, overflows the model or does not excite the payload.
@@ -210,7 +207,7 @@ def identify(arm: ArmModel, rec: Recording, config: IdentifyConfig | None = None
             "arm carrying a payload (check their units and signs, and the URDF or [arm])",
             stacklevel=2,
         )
-    base = base_parameters(Y.reshape(-1, Y.shape[2]), tau.reshape(-1))
+    base = _base_parameters(Y.reshape(-1, Y.shape[2]), tau.reshape(-1))
     return Identification(
         M=M,
         M_stderr=stderr,
@@ -237,7 +234,7 @@ def _regression(
     if len(rec.t) < min_samples(config):
         expected = f"at least {min_samples(config)} (the differentiator's window and its edges)"
         raise DataError("recording", f"{len(rec.t)} samples: expected {expected}")
-    qd, qdd, how = derivatives(rec, config)
+    qd, qdd, how = _derivatives(rec, config)
     edge = 0 if how == "recorded" else config.window // 2  # the filters' edges are least sure
     keep = slice(edge, len(rec.t) - edge)
     q, qd, qdd, tau = rec.q[keep], qd[keep], qdd[keep], rec.tau[keep]
@@ -286,3 +283,38 @@ def _fit_payload(
             "recording", "the least-squares fit is not finite: expected physical values (SI units)"
         )
     return M, stderr, residual
+
+
+def _base_parameters(W: np.ndarray, tau: np.ndarray) -> dict[str, Any]:
+    """The fields of :class:`Identification` that the stacked regressor (3N, 30) gives."""
+    names = [f"{p}_{joint}" for joint in JOINT_NAMES for p in PARAMETER_NAMES]
+    norms = np.linalg.norm(W, axis=0)
+    seen = norms > RANK_TOL * norms.max()
+    if not seen.any():  # nothing moves: the payload fit has refused this already
+        raise DataError("recording", "the regressor is zero: expected a motion")
+    Ws = W[:, seen] / norms[seen]
+    _, R, order = qr(Ws, mode="economic", pivoting=True)
+    diag = np.abs(np.diag(R))
+    rank = int(np.sum(diag > RANK_TOL * diag[0]))
+    cols = np.flatnonzero(seen)
+    independent, dependent = cols[order[:rank]], cols[order[rank:]]
+    # W_dep = W_ind K: each base parameter is π_ind + K π_dep.
+    W_base = W[:, independent]
+    K = np.linalg.lstsq(W_base, W[:, dependent], rcond=None)[0]
+    values, *_ = np.linalg.lstsq(W_base, tau, rcond=None)
+    residual = tau - W_base @ values
+    dof = max(len(tau) - rank, 1)
+    covariance = np.linalg.pinv(W_base.T @ W_base) * float(residual @ residual) / dof
+    base = {}
+    for i, col in enumerate(independent):
+        terms = [
+            f"{K[i, j]:+.6g} {names[d]}" for j, d in enumerate(dependent) if abs(K[i, j]) > 1e-9
+        ]
+        combination = " ".join([names[col], *terms])
+        base[names[col]] = (float(values[i]), float(np.sqrt(covariance[i, i])), combination)
+    return {
+        "rank": rank,
+        "condition_number": float(np.linalg.cond(W_base / np.linalg.norm(W_base, axis=0))),
+        "base_parameters": base,
+        "unidentifiable": tuple(names[c] for c in np.flatnonzero(~seen)),
+    }

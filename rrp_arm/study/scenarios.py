@@ -19,8 +19,8 @@ from rrp_arm.motion.plan import PlanSamples
 from rrp_arm.sim.result import SimulationResult
 from rrp_arm.study.batch import Spec, run_batch
 from rrp_arm.study.config import RunConfig
-from rrp_arm.study.setup import Setup as Setup
-from rrp_arm.study.setup import prepare as prepare
+from rrp_arm.study.engine import Setup as Setup
+from rrp_arm.study.engine import prepare as prepare
 
 TRACKING_THRESHOLD = 0.01
 """Error ratio that separates tracking from losing the plan (1 % of the path length)."""
