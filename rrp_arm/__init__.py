@@ -52,8 +52,7 @@ _PUBLIC = {
     "rrp_arm.study.config": ["RunConfig", "dump_toml", "from_dict", "load_config"],
     "rrp_arm.study.engine": ["Setup", "prepare"],
     "rrp_arm.study.batch": ["BatchResult", "Spec", "run_batch"],
-    "rrp_arm.study.scenarios": ["ScenarioResult", "run_scenario"],
-    "rrp_arm.study.run": ["StudyResults", "run_study"],
+    "rrp_arm.study.scenarios": ["ScenarioResult", "StudyResults", "run_scenario", "run_study"],
     "rrp_arm.study.sweep": ["SweepResults", "run_sweeps"],
     "rrp_arm.study.identify": ["Identification", "Recording", "identify"],
 }

@@ -9,7 +9,7 @@ from pathlib import Path
 from _common import parse, write
 
 from rrp_arm.io.plots import plot_ee_error, plot_joints
-from rrp_arm.study.run import run_study
+from rrp_arm.study.scenarios import run_study
 
 
 def draw(folder: Path) -> list[Path]:

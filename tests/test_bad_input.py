@@ -359,6 +359,6 @@ def test_flags_that_do_not_apply_are_refused(capsys, monkeypatch, argv, message)
     def never(*args, **kwargs):
         raise AssertionError("the work started")
 
-    monkeypatch.setattr("rrp_arm.study.run.run_study", never)
+    monkeypatch.setattr("rrp_arm.study.scenarios.run_study", never)
     monkeypatch.setattr("rrp_arm.study.scenarios.prepare", never)
     assert message in refused(capsys, [*argv, "--out", "x"] if argv[0] == "run" else argv)

@@ -25,7 +25,7 @@ from rrp_arm.io.animation import CAMERA_OFFSET, CAMERA_TARGET
 from rrp_arm.io.writers import write_output, write_study
 from rrp_arm.motion.plan import StraightLinePlan
 from rrp_arm.study.config import RunConfig
-from rrp_arm.study.run import run_study
+from rrp_arm.study.scenarios import run_study
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 SHOTS = REPO / "out" / "screenshots"

@@ -272,7 +272,7 @@ def test_failing_late_is_gone_the_output_is_checked_before_the_work(monkeypatch,
 
     # The simulating commands import their work when they run: patch where it is defined.
     monkeypatch.setattr("rrp_arm.study.sweep.run_sweeps", never)
-    monkeypatch.setattr("rrp_arm.study.run.run_study", never)
+    monkeypatch.setattr("rrp_arm.study.scenarios.run_study", never)
     monkeypatch.setattr(commands, "run_check", never)
     for argv in (["sweep", "--out", "/nonexistent/x"], ["report", "--out", "/proc/x"],
                  ["run", "--out", "/nonexistent/x"],
@@ -567,7 +567,7 @@ def test_an_edited_file_is_the_users_and_refused_before_computing(tmp_path, caps
     def never(*args, **kwargs):
         raise AssertionError("the work started before the folder was checked")
 
-    monkeypatch.setattr("rrp_arm.study.run.run_study", never)
+    monkeypatch.setattr("rrp_arm.study.scenarios.run_study", never)
     monkeypatch.setattr("rrp_arm.study.sweep.run_sweeps", never)
     out, copy = tmp_path / "out", tmp_path / "copy"
     write_run(out, OLD)
@@ -589,7 +589,7 @@ def test_everything_that_can_refuse_is_checked_before_computing(
     def never(*args, **kwargs):
         raise AssertionError("the work started before the folder was checked")
 
-    monkeypatch.setattr("rrp_arm.study.run.run_study", never)
+    monkeypatch.setattr("rrp_arm.study.scenarios.run_study", never)
     monkeypatch.setattr("rrp_arm.study.sweep.run_sweeps", never)
     monkeypatch.setattr("rrp_arm.app.commands.run_check", never)
     out = tmp_path / "out"

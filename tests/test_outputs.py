@@ -21,7 +21,7 @@ from rrp_arm.io import writers
 from rrp_arm.io.layout import ESTIMATE_FIGURES, PLAN_FIGURES, SIMULATION_FIGURES
 from rrp_arm.io.tables import PLAN_COLUMNS, SIMULATION_COLUMNS, json_text
 from rrp_arm.study.config import RunConfig
-from rrp_arm.study.run import TIMING_FIELDS, StudyResults, run_study
+from rrp_arm.study.scenarios import TIMING_FIELDS, StudyResults, run_study
 
 SCENARIOS = ("nominal", "perturbed-start", "heavy-payload")
 CONTROLLERS = ("open-loop", "pd", "computed-torque", "adaptive")

@@ -13,7 +13,7 @@ from conftest import in_process
 from rrp_arm.io.animation import ANIMATION_FPS, ArmScene, RecordingWindow, recorded_visualizer
 from rrp_arm.io.writers import scenario_animation
 from rrp_arm.study.config import RunConfig
-from rrp_arm.study.run import run_study
+from rrp_arm.study.scenarios import run_study
 
 
 @pytest.fixture(scope="module")

@@ -81,8 +81,7 @@ def _print_results(summary: dict, out: Path) -> None:
 def cmd_run(args: argparse.Namespace) -> int:
     """``rrp-arm run``: simulate the scenarios under the controllers; write DIR."""
     from rrp_arm.io.writers import write_study
-    from rrp_arm.study.run import resolve_controllers, run_study
-    from rrp_arm.study.scenarios import check_scenarios
+    from rrp_arm.study.scenarios import check_scenarios, resolve_controllers, run_study
 
     config = _load_run_config(args)
     names = tuple(args.scenarios) or tuple(config.scenarios)
@@ -105,7 +104,7 @@ def cmd_report(args: argparse.Namespace) -> int:
     """``rrp-arm report``: checker, scenarios, controllers and sweeps; write DIR and report.md."""
     from rrp_arm.io.layout import SWEEP_FOLDER
     from rrp_arm.io.writers import write_report
-    from rrp_arm.study.run import resolve_controllers, run_study
+    from rrp_arm.study.scenarios import resolve_controllers, run_study
 
     config = _load_run_config(args)
     threads = resolve_threads(args.threads, config.sweep.threads)

@@ -38,8 +38,7 @@ from rrp_arm.io.tables import (
     simulation_table,
 )
 from rrp_arm.study.identify_noise import NOISE_COLUMNS, NoiseStudy
-from rrp_arm.study.run import StudyResults
-from rrp_arm.study.scenarios import ScenarioResult
+from rrp_arm.study.scenarios import ScenarioResult, StudyResults
 from rrp_arm.study.sweep import SweepResults
 from rrp_arm.verify.checker import CheckReport
 

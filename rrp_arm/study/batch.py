@@ -17,7 +17,7 @@ from rrp_arm.exceptions import PlanError
 from rrp_arm.sim.result import SimulationResult
 from rrp_arm.study.engine import Setup, Spec, run_share
 
-__all__ = ["BatchResult", "Spec", "process_shares", "run_batch", "start_state"]
+__all__ = ["BatchResult", "Spec", "run_batch", "start_state"]
 
 
 @dataclass(frozen=True)
@@ -25,16 +25,13 @@ class BatchResult:
     """What a batch produced, one column per simulation.
 
     Attributes:
-        specs: The simulations, in column order.
         t: Output times [s], shape (T,).
-        ee_error_ratio: ‖p − p_d‖ / ‖B − A‖, shape (T, n); after a column stopped, its last
-            value is held.
+        ee_error_ratio: ‖p − p_d‖ / ‖B − A‖, shape (T, n), held after a column stopped.
         blowup_time: Time each simulation stopped early [s], NaN if never, shape (n,).
         limit_violation_time: First time each left the joint limits [s], NaN if never, (n,).
         wall_s: Wall time of the integration [s] (of the whole batch, for a part of one).
         evaluations: State-derivative evaluations per fixed-step simulation (4 per step).
-        final_estimates: What the controllers estimated by the end, by name (``M_hat`` [kg]),
-            shape (n,), NaN for the columns of controllers that do not estimate it.
+        final_estimates: The controllers' estimates at the end by name, (n,), NaN where none.
         runs: Each simulation's motion, cut where it stopped, when trajectories were kept.
         p_world_ee: Each run's tip positions [m], shape (len(run.t), 3), likewise.
     """
@@ -107,23 +104,15 @@ def run_batch(
     trajectories: bool = False,
     progress: Callable[[int, int], None] | None = None,
 ) -> BatchResult:
-    """Simulate every spec over the plan's grid.
+    """Simulate every spec over the plan's grid in ``threads`` processes (forked, single-threaded).
 
-    Args:
-        setup: The plan and the nominal arm (the controllers' model).
-        specs: The simulations.
-        threads: Processes sharing the columns (forked; each runs Pinocchio on one thread).
-        trajectories: Keep each simulation's whole motion (``runs``), not only its tip error.
-        progress: Called as ``progress(step, steps)`` (by the first process's fixed steps).
-
-    Returns:
-        The batch's results.
+    ``trajectories`` keeps each whole motion (``runs``), not only its tip error; the first
+    process calls ``progress(step, steps)`` as it steps.
 
     Raises:
         UnknownNameError: A controller is not registered.
         PlanError: A start offset is unreachable.
-        ParameterError: ``threads`` is not an integer in [1, 256], or a controller that
-            updates an estimate at every sample is asked to run continuously.
+        ParameterError: ``threads`` is not in [1, 256], or a stateful controller runs continuously.
     """
     specs = tuple(specs)
     threads = check_threads(threads)
@@ -132,7 +121,7 @@ def run_batch(
     starts = [start_state(setup, s) for s in specs]
     q0 = np.array([q for q, _ in starts]).T.reshape(3, -1)
     qd0 = np.array([qd for _, qd in starts]).T.reshape(3, -1)
-    shares = process_shares(specs, threads)
+    shares = _process_shares(specs, threads)
 
     def share(cols: np.ndarray) -> Any:
         report = progress if cols is shares[0] else None
@@ -167,12 +156,8 @@ def run_batch(
     )
 
 
-def process_shares(specs: Sequence[Spec], processes: int) -> list[np.ndarray]:
-    """The columns each process integrates, as index arrays into ``specs``.
-
-    Sorted by payload, cut in one share per process; within a share, each controller's columns
-    stand side by side (it reads views of the state, not copies).
-    """
+def _process_shares(specs: Sequence[Spec], processes: int) -> list[np.ndarray]:
+    """Each process's columns by payload, a controller's side by side (it reads views of them)."""
     order = np.argsort([s.M for s in specs], kind="stable")
     split = np.array_split(order, max(1, min(processes, len(specs))))
     controller_of = np.array([s.controller for s in specs])

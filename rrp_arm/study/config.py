@@ -30,8 +30,7 @@ from rrp_arm.study.schema import (
     Table,
 )
 
-MAX_SWEEP_BYTES = 2 * 2**30
-"""Most memory a sweep's batch may need for its error ratios [bytes]."""
+MAX_SWEEP_BYTES = 2 * 2**30  # most memory a sweep's batch may need for its error ratios
 HEADER = "rrp-arm run configuration: every key, with its value. Units in brackets."
 
 

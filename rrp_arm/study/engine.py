@@ -130,15 +130,7 @@ def run_share(
     share = _Share(setup, trajectories, n)
     stepped = np.array([k for k, s in enumerate(specs) if not s.continuous], dtype=int)
     if stepped.size:
-        share.evaluations = _fixed_step(
-            setup,
-            [specs[k] for k in stepped],
-            q0[:, stepped],
-            qd0[:, stepped],
-            stepped,
-            share,
-            progress,
-        )
+        share.evaluations = _fixed_step(share, specs, q0, qd0, stepped, progress)
     for k, spec in enumerate(specs):
         if spec.continuous:
             share.store(k, _continuous(setup, spec, q0[:, k], qd0[:, k]))
@@ -178,15 +170,16 @@ def error_ratio(setup: Setup, p_world_ee: np.ndarray, p_planned: np.ndarray) -> 
 
 
 def _fixed_step(
-    setup: Setup,
+    share: _Share,
     specs: list[Spec],
     q0: np.ndarray,
     qd0: np.ndarray,
     columns: np.ndarray,
-    share: _Share,
     progress: Callable[[int, int], None] | None,
 ) -> int:
-    """The share's fixed-step columns, integrated together, into ``share``."""
+    """The share's ``columns`` (fixed-step), integrated together, into ``share``."""
+    setup, specs = share.setup, [specs[k] for k in columns]
+    q0, qd0 = q0[:, columns], qd0[:, columns]
     nominal = ParallelDynamics(setup.arm)
     gains = setup.config.control.gains
     names = np.array([s.controller for s in specs])
@@ -202,8 +195,7 @@ def _fixed_step(
     error = np.empty((len(t), m))
     kept = np.empty((3, len(t), m, 3)) if share.trajectories else None
     history: dict[str, np.ndarray] = {}
-    final: dict[str, np.ndarray] = {}
-    estimating = [(c, cols) for c, cols in controllers if c.estimates()]
+    estimating = [(c, cols, columns[cols]) for c, cols in controllers if c.estimates()]
 
     def observe(k: int, q: np.ndarray, v: np.ndarray, tau: np.ndarray, alive: np.ndarray) -> None:
         if kept is not None:
@@ -212,10 +204,10 @@ def _fixed_step(
             e = error_ratio(setup, tip_positions(setup, q).T, setup.samples.p[k])
             error[k] = e if alive.all() else np.where(alive, e, error[k - 1])
         # An estimate as of the last sample at which its column moved, as a single run ends it.
-        for c, cols in estimating:
+        for c, cols, in_share in estimating:
             for name, value in c.estimates().items():
-                held = final.setdefault(name, np.full(m, np.nan))
-                held[cols] = np.where(alive[cols], value, held[cols])
+                held = share.estimates.setdefault(name, np.full(len(share.blowup), np.nan))
+                held[in_share] = np.where(alive[cols], value, held[in_share])
                 if kept is not None:
                     history.setdefault(name, np.full((len(t), m), np.nan))[k, cols] = value
 
@@ -226,8 +218,6 @@ def _fixed_step(
         result.blowup_time,
         result.limit_violation_time,
     )
-    for name, values in final.items():
-        share.estimates.setdefault(name, np.full(len(share.blowup), np.nan))[columns] = values
     if kept is None:
         share.error[:, columns] = error
         return result.evaluations

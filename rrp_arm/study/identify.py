@@ -24,8 +24,8 @@ MAX_POSITION = 1e3  # largest joint position of a recording [rad, m]: beyond it,
 MAX_EFFORT = 1e6  # largest effort of a recording [N·m, N]: far beyond any arm of this size
 MIN_EXCITATION = 1e-6  # [N·m/kg, N/kg]: a smaller peak of y_M says nothing about M
 RANK_TOL = 1e-8  # relative tolerance of the pivoted QR (of the column-scaled regressor) on the rank
+# Pinocchio's dynamic parameters of one body, in order (inertia at the joint frame)
 PARAMETER_NAMES = ("m", "mx", "my", "mz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
-"""Pinocchio's dynamic parameters of one body, in order (inertia at the joint frame)."""
 
 
 @dataclass(frozen=True)

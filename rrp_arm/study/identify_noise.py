@@ -20,12 +20,7 @@ NOISE_COLUMNS = (
     "coverage_2sigma",
 )
 """The columns of :attr:`NoiseStudy.rows` (and of ``identify/noise.csv``)."""
-M_IDENTIFIED = 0.6
-"""Payload the study's efforts carry [kg] (the heavy payload)."""
-SIGMAS = (1e-7, 1e-6, 1e-5, 1e-4)
-"""Position noise levels [rad, m]; the efforts get 1000 times as much [N·m, N]."""
-TRIALS = 10
-"""Seeded trials per noise level."""
+M_IDENTIFIED = 0.6  # the payload the study's efforts carry [kg]: the heavy payload
 
 
 class NoiseStudy(NamedTuple):
@@ -33,10 +28,7 @@ class NoiseStudy(NamedTuple):
 
     Attributes:
         M: The payload that produced the efforts [kg].
-        trials: Seeded trials per level.
-        rows: One row per level in the order of :data:`NOISE_COLUMNS`: σ_q [rad, m], σ_τ
-            [N·m, N], mean and max of |M̂ − M| / M, mean standard error / M, and the share of
-            trials whose 2σ interval covers M; shape (levels, 6), read-only.
+        rows: One row per level, :data:`NOISE_COLUMNS` (σ_q [rad, m], σ_τ [N·m, N]), read-only.
     """
 
     M: float
@@ -50,17 +42,11 @@ class NoiseStudy(NamedTuple):
 
 
 def noise_study(
-    setup: Setup, sigmas: tuple[float, ...] = SIGMAS, trials: int = TRIALS
+    setup: Setup, sigmas: tuple[float, ...] = (1e-7, 1e-6, 1e-5, 1e-4), trials: int = 10
 ) -> NoiseStudy:
-    """Identify the payload of the planned motion under seeded Gaussian noise, level by level.
+    """Identify the payload the plan's efforts carry under ``trials`` seeded noises per level.
 
-    The efforts are the inverse dynamics of the plan carrying :data:`M_IDENTIFIED`; each trial
-    adds noise of σ on q and 1000 σ on τ and identifies with ``[identify]``'s differentiator.
-
-    Args:
-        setup: The arm (links known), the plan on its grid and the configuration.
-        sigmas: Position noise levels [rad, m].
-        trials: Seeded trials per level.
+    A level σ [rad, m] adds Gaussian noise of σ on q and 1000 σ on τ; ``[identify]`` applies.
     """
     M, s = M_IDENTIFIED, setup.samples
     tau = plan_dynamics(with_payload(setup.arm, M), s).tau

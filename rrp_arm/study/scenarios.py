@@ -1,19 +1,19 @@
-"""Scenarios: one simulation of the arm per scenario and controller, on the one engine.
-
-A scenario (``[scenarios.NAME]``) departs from the plan in where the simulated arm starts
-(``start_offset``) and what it carries (``M``).
-"""
+"""A study: every asked scenario under every asked controller, in one batch; ``summary.json``."""
 
 from __future__ import annotations
 
+import os
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
+from importlib.metadata import version
 from typing import Any
 
 import numpy as np
 
+from rrp_arm._version import __version__
 from rrp_arm.arm.model import ArmModel, with_payload
-from rrp_arm.control import controller_class
+from rrp_arm.control import check_controller, controller_class, controller_names
 from rrp_arm.exceptions import UnknownNameError
 from rrp_arm.motion.plan import PlanSamples
 from rrp_arm.sim.result import SimulationResult
@@ -22,8 +22,7 @@ from rrp_arm.study.config import RunConfig
 from rrp_arm.study.engine import Setup as Setup
 from rrp_arm.study.engine import prepare as prepare
 
-TRACKING_THRESHOLD = 0.01
-"""Error ratio that separates tracking from losing the plan (1 % of the path length)."""
+TRACKING_THRESHOLD = 0.01  # the error ratio between tracking and losing the plan
 
 _LIMIT = f"{100 * TRACKING_THRESHOLD:g} %"
 STATUS_MEANINGS = {
@@ -31,7 +30,7 @@ STATUS_MEANINGS = {
     "converged": f"it rose above {_LIMIT} (a perturbed start) and was back within it at the end",
     "diverged": f"it ended above {_LIMIT}",
 }
-"""What each tracking status means."""
+TIMING_FIELDS = ("wall_s",)  # the keys, at any depth of the summaries, that vary run to run
 
 
 def check_scenarios(config: RunConfig, names: Sequence[str]) -> tuple[str, ...]:
@@ -52,16 +51,11 @@ class ScenarioResult:
     """One scenario simulated under one controller.
 
     Attributes:
-        name: Scenario name.
-        controller: Controller name.
-        arm: The simulated arm.
         payload: Payload of the simulated arm [kg].
         samples: The plan on the output grid.
-        simulation: The simulated motion.
         p_world_ee: Simulated tip positions [m], shape (n, 3) (n: samples simulated).
         ee_error_ratio: ‖p − p_d‖ / ‖B − A‖ at each simulated sample, shape (n,).
-        status: ``"tracked"``, ``"converged"``, ``"diverged"`` (see :data:`STATUS_MEANINGS`),
-            or the simulator's reason for stopping early.
+        status: A key of :data:`STATUS_MEANINGS`, or the simulator's reason for stopping early.
     """
 
     name: str
@@ -99,10 +93,7 @@ class ScenarioResult:
 
 
 def run_scenario(setup: Setup, name: str, controller: str = "open-loop") -> ScenarioResult:
-    """Simulate one scenario of the configuration under one registered controller.
-
-    The open loop is integrated continuously (``[solver]``); feedback is sampled every
-    ``[control] period``, or evaluated continuously with ``[control] continuous``.
+    """Simulate one scenario under one controller (the open loop continuously, as ``[solver]``).
 
     Raises:
         UnknownNameError: The scenario or the controller is not known.
@@ -113,11 +104,7 @@ def run_scenario(setup: Setup, name: str, controller: str = "open-loop") -> Scen
 
 
 def run_scenarios(setup: Setup, runs: Sequence[tuple[str, str]]) -> list[ScenarioResult]:
-    """Simulate each (scenario, controller) pair as :func:`run_scenario` does, in one batch.
-
-    Returns:
-        The results, in the order of ``runs``.
-    """
+    """Simulate each (scenario, controller) pair as :func:`run_scenario` does, in one batch."""
     config = setup.config
     check_scenarios(config, [name for name, _ in runs])
     specs = [
@@ -159,3 +146,78 @@ def tracking_status(stop_reason: str | None, ee_error_ratio: np.ndarray) -> str:
     if ee_error_ratio[-1] > TRACKING_THRESHOLD:
         return "diverged"
     return "converged" if ee_error_ratio.max() > TRACKING_THRESHOLD else "tracked"
+
+
+@dataclass(frozen=True)
+class StudyResults:
+    """The scenarios of one study (``runs``: by scenario, then by controller, as asked)."""
+
+    setup: Setup
+    runs: dict[str, dict[str, ScenarioResult]]
+
+    def results(self) -> list[ScenarioResult]:
+        """Every run, scenario-major."""
+        return [r for by_controller in self.runs.values() for r in by_controller.values()]
+
+    def to_document(self) -> dict[str, Any]:
+        """The ``summary.json`` document: ``config``, ``plan``, ``scenarios`` and ``versions``."""
+        config = self.setup.config.as_dict()
+        packages = ("pin", "numpy", "scipy", "matplotlib")
+        return {
+            "config": config,
+            "plan": self.setup.to_document(),
+            "scenarios": {
+                name: config["scenarios"][name]
+                | {"controllers": {c: r.to_document() for c, r in by_controller.items()}}
+                for name, by_controller in self.runs.items()
+            },
+            "versions": {"rrp_arm": __version__} | {name: version(name) for name in packages},
+        }
+
+
+def resolve_controllers(
+    choice: str | tuple[str, ...] | list[str], continuous: bool = False
+) -> tuple[str, ...]:
+    """Controller names from a CLI choice: ``"all"`` (every registered one), a name or names.
+
+    Under ``[control] continuous``, ``"all"`` leaves out with a warning those run sampled only.
+
+    Raises:
+        UnknownNameError: A name is not registered.
+    """
+    if choice == "all":
+        names = controller_names()
+        if not continuous:
+            return names
+        skipped = [name for name in names if controller_class(name).stateful]
+        if skipped:
+            warnings.warn(
+                f"[control] continuous = true: {', '.join(skipped)} left out (sampled only)",
+                stacklevel=2,
+            )
+        return tuple(name for name in names if name not in skipped)
+    names = (choice,) if isinstance(choice, str) else tuple(choice)
+    return tuple(check_controller(name) for name in names)
+
+
+def run_study(
+    config: RunConfig,
+    names: tuple[str, ...] | list[str] | None = None,
+    controllers: tuple[str, ...] | list[str] = ("open-loop",),
+    urdf: str | os.PathLike[str] | None = None,
+) -> StudyResults:
+    """Simulate each scenario (default: all) under each controller; ``urdf`` as :func:`prepare`.
+
+    Raises:
+        UnknownNameError: A scenario or controller name is unknown.
+        PlanError: The plan or a start point is infeasible.
+        ModelError: The URDF is unusable.
+    """
+    names = check_scenarios(config, tuple(config.scenarios) if names is None else names)
+    controllers = resolve_controllers(tuple(controllers))
+    setup = prepare(config, urdf)
+    pairs = [(name, c) for name in names for c in controllers]
+    runs: dict[str, dict[str, ScenarioResult]] = {name: {} for name in names}
+    for (name, c), result in zip(pairs, run_scenarios(setup, pairs), strict=True):
+        runs[name][c] = result
+    return StudyResults(setup, runs)

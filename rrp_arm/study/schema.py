@@ -1,7 +1,4 @@
-"""The configuration's schema: every TOML key once, with its type, bounds, unit and meaning.
-
-Validation, its errors, the commented ``rrp-arm config`` dump and the README's table read it.
-"""
+"""The configuration's schema: every TOML key once, with its type, bounds, unit and meaning."""
 
 from __future__ import annotations
 
@@ -20,12 +17,8 @@ Count = Annotated[int, Strict()]
 Flag = Annotated[bool, Strict()]
 Point = tuple[Number, Number, Number]
 
-
-MAX_COUNT = 100_000
-"""Most values a sweep's axis takes."""
-MAX_M = 1e6
-"""Largest payload a scenario or a sweep takes [kg]: far beyond the arm, short of overflow."""
-
+MAX_COUNT = 100_000  # most values a sweep's axis takes
+MAX_M = 1e6  # largest payload [kg]: far beyond the arm, short of overflow
 SCENARIO_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,99}")
 RESERVED_NAMES = ("plan", "sweep", "identify", "summary.json", "report.md", "check.json")
 """Folder names of a run's output that a scenario cannot take."""
@@ -69,13 +62,10 @@ class SolverConfig(Table):
 
 
 class ControlConfig(Table):
-    """``[control]``: the feedback controllers' design and sampling.
-
-    50 rad/s is fast against the 2 s motion and slow against 1 kHz sampling (ω_n T = 0.05).
-    """
+    """``[control]``: the feedback controllers' design and sampling."""
 
     # Bounded far above any loop the 1 kHz hold keeps stable (ω_n T < 2), so that a continuous
-    # run cannot turn stiff enough to integrate for hours (and the gains stay finite).
+    # run cannot turn stiff enough to integrate for hours.
     omega_n: Number = key(50.0, "natural frequency of the error dynamics", "rad/s", gt=0, le=1e4)
     zeta: Number = key(1.0, "damping ratio of the error dynamics", "-", gt=0, le=1e3)
     period: Number = key(
@@ -96,7 +86,7 @@ class ControlConfig(Table):
 
     @property
     def gains(self) -> Gains:
-        """The error-dynamics design the controllers take."""
+        """The controllers' error-dynamics design."""
         return Gains(omega_n=self.omega_n, zeta=self.zeta, gamma=self.gamma)
 
 
@@ -167,10 +157,7 @@ class SweepConfig(Table):
 
 
 class IdentifyConfig(Table):
-    """``[identify]``: how ``rrp-arm identify`` differentiates positions it was not given rates of.
-
-    A wider Savitzky–Golay window averages more noise out, at the cost of bias on fast motions.
-    """
+    """``[identify]``: how ``rrp-arm identify`` differentiates positions without recorded rates."""
 
     method: Literal["auto", "savgol", "spline"] = key(
         "auto",

@@ -1,7 +1,4 @@
-"""Sensitivity sweeps: how the start offset and the payload spoil tracking, per controller.
-
-The grids of ``[sweep]`` run as one batch; the open loop is also linearised along the plan.
-"""
+"""Sensitivity sweeps of ``[sweep]`` in one batch, per controller, and the open loop linearised."""
 
 from __future__ import annotations
 
@@ -18,11 +15,8 @@ from rrp_arm.study.batch import BatchResult, Spec, run_batch
 from rrp_arm.study.scenarios import Setup
 from rrp_arm.study.schema import SweepConfig
 
-Progress = Callable[[str, int, int], None]
-"""Called as ``progress(label, done, total)`` while a sweep runs."""
-
-ERRORS = ("final_ee_error_ratio", "max_ee_error_ratio")
-"""The columns every sweep table has after its swept values."""
+Progress = Callable[[str, int, int], None]  # called as progress(label, done, total)
+ERRORS = ("final_ee_error_ratio", "max_ee_error_ratio")  # every table's, after its axes
 
 
 def grid(low: float, high: float, count: int) -> np.ndarray:
@@ -38,18 +32,12 @@ def gamma_grid(config: SweepConfig) -> np.ndarray:
 
 @dataclass(frozen=True)
 class SweepResults:
-    """The three sweeps and the linearisation.
+    """The sweeps and the linearisation; columns controller-major, then M, then δz.
 
     Attributes:
-        config: The grids and controllers.
-        dz: The start-offset sweep (columns: controller-major, then δz).
-        M: The payload sweep (columns: controller-major, then M).
-        map: The (δz, M) map (columns: controller-major, then M-major, then δz).
         linearisation: Φ(t) along the plan.
         length: Path length ‖B − A‖ [m].
-        threads: Threads the batch ran on.
-        gamma: The adaptive controller's γ sweep on the ``gamma_M`` payload (columns: γ), or
-            None when the sweeps leave the adaptive controller out.
+        gamma: The adaptive controller's γ sweep on the ``gamma_M`` payload, or None without it.
         gamma_default: ``[control] gamma`` [kg²/J], which the other sweeps ran with.
     """
 
@@ -76,11 +64,7 @@ class SweepResults:
         )
 
     def gamma_margin(self) -> dict[str, Any]:
-        """The γ range that meets the targets, and the first γ past it that does not.
-
-        A γ meets them when the final error ratio is at most 1e-5 and M̂(T) is within 1 %
-        (relative) of the simulated payload.
-        """
+        """The γ range whose final error ratio is ≤ 1e-5 and M̂(T) within 1 %, the γ past it."""
         error, estimate = 1e-5, 0.01
         table = self.gamma_table()
         good = [*((table[:, 1] <= error) & (table[:, 4] <= estimate)), False]
@@ -97,14 +81,12 @@ class SweepResults:
     @property
     def map_dz(self) -> np.ndarray:
         """The map's start offsets [m]."""
-        c = self.config
-        return grid(c.dz_min, c.dz_max, c.map_dz_count)
+        return grid(self.config.dz_min, self.config.dz_max, self.config.map_dz_count)
 
     @property
     def map_M(self) -> np.ndarray:
         """The map's payloads [kg]."""
-        c = self.config
-        return grid(c.M_min, c.M_max, c.map_M_count)
+        return grid(self.config.M_min, self.config.M_max, self.config.map_M_count)
 
     def to_document(self) -> dict[str, Any]:
         """``sweep/summary.json``: the grids, worst cases per controller, the linearisation."""
@@ -147,13 +129,7 @@ class SweepResults:
         }
 
     def tables(self) -> dict[str, tuple[tuple[str, ...], np.ndarray]]:
-        """The sweeps as tables by file name: (columns, rows).
-
-        ``dz_<controller>.csv`` and ``M_<controller>.csv``: the swept value, the final and max
-        error ratio, and the first time out of the joint limits (empty if never);
-        ``map_<controller>.csv``: δz, M, final and max error ratio; ``linearisation.csv``: δz,
-        the linear prediction of the open loop's final error ratio and the simulated one.
-        """
+        """The sweeps as tables by file name: (columns, rows)."""
         tables: dict[str, tuple[tuple[str, ...], np.ndarray]] = {}
         for controller in self.config.controllers:
             for key, result in (("dz", self.dz), ("M", self.M)):
@@ -194,7 +170,7 @@ class SweepResults:
 
 
 def _rows(result: BatchResult, controller: str, *keys: str) -> np.ndarray:
-    """A controller's columns: the specs' ``keys``, final and max error ratio, violation time."""
+    """A controller's rows: the specs' ``keys``, final and max error ratio, violation time."""
     cols = result.columns(controller)
     values = [[getattr(result.specs[i], key) for i in cols] for key in keys]
     errors = (result.final_error[cols], result.max_error[cols], result.limit_violation_time[cols])
@@ -202,12 +178,7 @@ def _rows(result: BatchResult, controller: str, *keys: str) -> np.ndarray:
 
 
 def sweep_parts(c: SweepConfig, M0: float) -> tuple[list[Spec], ...]:
-    """The simulations of each sweep: start offset, payload, map, γ (empty without adaptive).
-
-    Args:
-        c: The sweeps' grids and controllers.
-        M0: The nominal payload [kg] (the start-offset sweep's).
-    """
+    """The simulations of each sweep: δz (on payload ``M0`` [kg]), M, map, γ (or none)."""
     dz_values, M_values = grid(c.dz_min, c.dz_max, c.dz_count), grid(c.M_min, c.M_max, c.M_count)
     map_dz, map_M = grid(c.dz_min, c.dz_max, c.map_dz_count), grid(c.M_min, c.M_max, c.map_M_count)
     return (
@@ -223,14 +194,7 @@ def sweep_parts(c: SweepConfig, M0: float) -> tuple[list[Spec], ...]:
 def run_sweeps(
     setup: Setup, progress: Progress | None = None, threads: int | None = None
 ) -> SweepResults:
-    """Run the sweeps of ``[sweep]`` (δz, M, the map, γ) as one batch; linearise the open loop.
-
-    Args:
-        setup: The plan and the nominal arm (the configuration's ``[control]`` gains apply).
-        progress: Progress callback.
-        threads: Processes sharing the batch; None or 0 for ``[sweep] threads`` (whose 0 means
-            the cores this process may run on).
-    """
+    """The sweeps of ``[sweep]`` as one batch on ``threads`` (None, 0: its own), and Φ(t)."""
     c = setup.config.sweep
     threads = resolve_threads(threads, c.threads)
     parts = sweep_parts(c, setup.config.arm.M)
