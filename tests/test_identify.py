@@ -14,9 +14,9 @@ from rrp_arm.exceptions import DataError, NonFiniteError, ShapeError
 from rrp_arm.io.report import noise_table
 from rrp_arm.study.config import RunConfig
 from rrp_arm.study.identify import Recording, identify, identify_payload
-from rrp_arm.study.identify_noise import NOISE_COLUMNS, noise_study
 from rrp_arm.study.scenarios import prepare
 from rrp_arm.study.schema import IdentifyConfig
+from rrp_arm.study.sweep import NOISE_COLUMNS, noise_study
 
 M_TRUE = 0.6
 DOCS = Path(__file__).resolve().parent.parent / "docs"

@@ -8,9 +8,8 @@ from matplotlib.figure import Figure
 
 from rrp_arm.io import identify_plots, plots, sweep_plots
 from rrp_arm.study.config import RunConfig, from_dict
-from rrp_arm.study.identify_noise import noise_study
 from rrp_arm.study.scenarios import prepare, run_scenario
-from rrp_arm.study.sweep import run_sweeps
+from rrp_arm.study.sweep import noise_study, run_sweeps
 
 TOLERANCE_PX = 2.0
 """How far [px] a label may stray past the figure's edge or into another before it counts."""

@@ -5,7 +5,7 @@ from __future__ import annotations
 from matplotlib.figure import Figure
 
 from rrp_arm.io.plots import legend_below
-from rrp_arm.study.identify_noise import NoiseStudy
+from rrp_arm.study.sweep import NoiseStudy
 
 
 def noise_figure(study: NoiseStudy) -> Figure:

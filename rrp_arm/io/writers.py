@@ -37,9 +37,8 @@ from rrp_arm.io.tables import (
     plan_table,
     simulation_table,
 )
-from rrp_arm.study.identify_noise import NOISE_COLUMNS, NoiseStudy
 from rrp_arm.study.scenarios import ScenarioResult, StudyResults
-from rrp_arm.study.sweep import SweepResults
+from rrp_arm.study.sweep import NOISE_COLUMNS, NoiseStudy, SweepResults
 from rrp_arm.verify.checker import CheckReport
 
 
@@ -188,7 +187,7 @@ def write_report(
 ) -> Document:
     """Write the study, its noise study, ``check.json``, the sweeps and ``report.md``.
 
-    The noise study (:func:`rrp_arm.study.identify_noise.noise_study`) goes to ``identify/``,
+    The noise study (:func:`rrp_arm.study.sweep.noise_study`) goes to ``identify/``,
     the sweeps to ``sweep/``.
 
     Args:
@@ -202,7 +201,7 @@ def write_report(
     Returns:
         The study's document, as ``summary.json`` holds it.
     """
-    from rrp_arm.study.identify_noise import noise_study
+    from rrp_arm.study.sweep import noise_study
 
     summary = results.to_document()
     write_text(folder, SUMMARY_FILE, json_text(summary))

@@ -5,7 +5,6 @@ from __future__ import annotations
 import os
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
@@ -46,15 +45,6 @@ class Setup:
     plan: StraightLinePlan
     samples: PlanSamples
     dynamics: PlanDynamics
-
-    def to_document(self) -> dict[str, Any]:
-        """The plan's facts for ``summary.json`` (its definition is in the configuration)."""
-        return {
-            "length": self.plan.length,
-            "samples": len(self.samples.t),
-            "max_abs_tau": [float(v) for v in np.abs(self.dynamics.tau).max(axis=0)],
-            "max_abs_f2_axis": float(np.abs(self.dynamics.f2_axis).max()),
-        }
 
 
 def prepare(config: RunConfig, urdf: str | os.PathLike[str] | None = None) -> Setup:
@@ -126,8 +116,7 @@ def run_share(
     progress: Callable[[int, int], None] | None,
 ) -> _Share:
     """One process's columns, on single-threaded Pinocchio."""
-    n = len(specs)
-    share = _Share(setup, trajectories, n)
+    share = _Share(setup, trajectories, len(specs))
     stepped = np.array([k for k, s in enumerate(specs) if not s.continuous], dtype=int)
     if stepped.size:
         share.evaluations = _fixed_step(share, specs, q0, qd0, stepped, progress)

@@ -289,9 +289,7 @@ def _base_parameters(W: np.ndarray, tau: np.ndarray) -> dict[str, Any]:
     """The fields of :class:`Identification` that the stacked regressor (3N, 30) gives."""
     names = [f"{p}_{joint}" for joint in JOINT_NAMES for p in PARAMETER_NAMES]
     norms = np.linalg.norm(W, axis=0)
-    seen = norms > RANK_TOL * norms.max()
-    if not seen.any():  # nothing moves: the payload fit has refused this already
-        raise DataError("recording", "the regressor is zero: expected a motion")
+    seen = norms > RANK_TOL * norms.max()  # not empty: the payload fit refuses a zero regressor
     Ws = W[:, seen] / norms[seen]
     _, R, order = qr(Ws, mode="economic", pivoting=True)
     diag = np.abs(np.diag(R))

@@ -161,11 +161,16 @@ class StudyResults:
 
     def to_document(self) -> dict[str, Any]:
         """The ``summary.json`` document: ``config``, ``plan``, ``scenarios`` and ``versions``."""
-        config = self.setup.config.as_dict()
+        config, dynamics = self.setup.config.as_dict(), self.setup.dynamics
         packages = ("pin", "numpy", "scipy", "matplotlib")
         return {
             "config": config,
-            "plan": self.setup.to_document(),
+            "plan": {
+                "length": self.setup.plan.length,
+                "samples": len(self.setup.samples.t),
+                "max_abs_tau": [float(v) for v in np.abs(dynamics.tau).max(axis=0)],
+                "max_abs_f2_axis": float(np.abs(dynamics.f2_axis).max()),
+            },
             "scenarios": {
                 name: config["scenarios"][name]
                 | {"controllers": {c: r.to_document() for c, r in by_controller.items()}}

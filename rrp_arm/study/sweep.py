@@ -1,17 +1,20 @@
-"""Sensitivity sweeps of ``[sweep]`` in one batch, per controller, and the open loop linearised."""
+"""Sensitivity studies: the sweeps of ``[sweep]`` in one batch, and identification against noise."""
 
 from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
 from itertools import pairwise
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
+from rrp_arm.arm.model import with_payload
 from rrp_arm.arm.parallel import resolve_threads
+from rrp_arm.motion.feedforward import plan_dynamics
 from rrp_arm.sim.linearise import Linearisation, linearise
 from rrp_arm.study.batch import BatchResult, Spec, run_batch
+from rrp_arm.study.identify import Recording, identify_payload
 from rrp_arm.study.scenarios import Setup
 from rrp_arm.study.schema import SweepConfig
 
@@ -22,12 +25,6 @@ ERRORS = ("final_ee_error_ratio", "max_ee_error_ratio")  # every table's, after 
 def grid(low: float, high: float, count: int) -> np.ndarray:
     """``count`` evenly spaced values from low to high, rounded to 12 decimals (clean CSVs)."""
     return np.round(np.linspace(low, high, count), 12)
-
-
-def gamma_grid(config: SweepConfig) -> np.ndarray:
-    """The γ sweep's adaptation gains [kg²/J], log-spaced, 6 significant digits (clean CSVs)."""
-    values = np.geomspace(config.gamma_min, config.gamma_max, config.gamma_count)
-    return np.array([float(f"{v:.6g}") for v in values])
 
 
 @dataclass(frozen=True)
@@ -181,11 +178,12 @@ def sweep_parts(c: SweepConfig, M0: float) -> tuple[list[Spec], ...]:
     """The simulations of each sweep: δz (on payload ``M0`` [kg]), M, map, γ (or none)."""
     dz_values, M_values = grid(c.dz_min, c.dz_max, c.dz_count), grid(c.M_min, c.M_max, c.M_count)
     map_dz, map_M = grid(c.dz_min, c.dz_max, c.map_dz_count), grid(c.M_min, c.M_max, c.map_M_count)
+    gammas = np.geomspace(c.gamma_min, c.gamma_max, c.gamma_count)  # 6 digits: clean CSVs
     return (
         [Spec(k, float(v), M0) for k in c.controllers for v in dz_values],
         [Spec(k, 0.0, float(v)) for k in c.controllers for v in M_values],
         [Spec(k, float(d), float(m)) for k in c.map_controllers for m in map_M for d in map_dz],
-        [Spec("adaptive", 0.0, c.gamma_M, float(g)) for g in gamma_grid(c)]
+        [Spec("adaptive", 0.0, c.gamma_M, float(f"{g:.6g}")) for g in gammas]
         if "adaptive" in c.controllers
         else [],
     )
@@ -207,3 +205,65 @@ def run_sweeps(
     return SweepResults(
         c, dz, M, plane, lin, setup.plan.length, threads, gamma_sweep, setup.config.control.gamma
     )
+
+
+NOISE_COLUMNS = (
+    "sigma_q",
+    "sigma_tau",
+    "mean_relative_error",
+    "max_relative_error",
+    "mean_relative_stderr",
+    "coverage_2sigma",
+)
+"""The columns of :attr:`NoiseStudy.rows` (and of ``identify/noise.csv``)."""
+M_IDENTIFIED = 0.6  # the payload the study's efforts carry [kg]: the heavy payload
+
+
+class NoiseStudy(NamedTuple):
+    """The payload estimate's accuracy at each noise level.
+
+    Attributes:
+        M: The payload that produced the efforts [kg].
+        rows: One row per level, :data:`NOISE_COLUMNS` (σ_q [rad, m], σ_τ [N·m, N]), read-only.
+    """
+
+    M: float
+    trials: int
+    rows: np.ndarray
+
+    def to_document(self) -> dict[str, Any]:
+        """Plain data: ``M``, ``trials``, and ``levels``, one record per row keyed by column."""
+        levels = [dict(zip(NOISE_COLUMNS, map(float, row), strict=True)) for row in self.rows]
+        return {"M": self.M, "trials": self.trials, "levels": levels}
+
+
+def noise_study(
+    setup: Setup, sigmas: tuple[float, ...] = (1e-7, 1e-6, 1e-5, 1e-4), trials: int = 10
+) -> NoiseStudy:
+    """Identify the payload the plan's efforts carry under ``trials`` seeded noises per level.
+
+    A level σ [rad, m] adds Gaussian noise of σ on q and 1000 σ on τ; ``[identify]`` applies.
+    """
+    M, s = M_IDENTIFIED, setup.samples
+    tau = plan_dynamics(with_payload(setup.arm, M), s).tau
+    rows = []
+    for level, sigma in enumerate(sigmas):
+        errors, stderrs, covered = [], [], 0
+        for trial in range(trials):
+            rng = np.random.default_rng([level, trial])
+            q = s.q + rng.normal(0.0, sigma, s.q.shape)
+            noisy_tau = tau + rng.normal(0.0, 1e3 * sigma, tau.shape)
+            M_hat, stderr = identify_payload(
+                setup.arm, Recording(s.t, q, noisy_tau), setup.config.identify
+            )
+            errors.append(abs(M_hat - M) / M)
+            stderrs.append(stderr / M)
+            covered += abs(M_hat - M) <= 2.0 * stderr
+        # Rounded for the table only (0.0001, not 9.999999999999999e-05).
+        sigma_tau = float(f"{1e3 * sigma:.12g}")
+        rows.append(
+            [sigma, sigma_tau, np.mean(errors), np.max(errors), np.mean(stderrs), covered / trials]
+        )
+    table = np.array(rows)
+    table.setflags(write=False)
+    return NoiseStudy(M, trials, table)
