@@ -231,8 +231,7 @@ def _stepped_run(
     """Column c of a fixed-step batch as one motion (``kept``: its q, q̇, τ), until it stopped."""
     t = setup.samples.t
     q, qd, tau = kept
-    end, stop, end_time = len(t), None, float(t[-1])
-    nfev = result.evaluations
+    end, stop, end_time, nfev = len(t), None, float(t[-1]), result.evaluations
     t_stop = float(result.blowup_time[c])
     if not np.isnan(t_stop):
         nfev = 4 * round((t_stop - float(t[0])) / h)  # the steps this column took

@@ -52,9 +52,8 @@ class SweepResults:
         """γ [kg²/J], final and max error ratio, final M̂ [kg] and its relative error, per γ."""
         if self.gamma is None:
             return np.empty((0, 5))
-        g = self.gamma
+        g, M = self.gamma, self.config.gamma_M
         M_hat = g.final_estimates["M_hat"]
-        M = self.config.gamma_M
         relative = np.abs(M_hat - M) / M if M > 0 else np.abs(M_hat)
         return np.column_stack(
             [[s.gamma for s in g.specs], g.final_error, g.max_error, M_hat, relative]
