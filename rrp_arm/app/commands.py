@@ -19,8 +19,7 @@ from rrp_arm.io.layout import CHECK_FILE, PLAN_FOLDER, REPORT_FILE, SUMMARY_FILE
 from rrp_arm.io.output import OutputFolder
 from rrp_arm.io.output_file import check_output_file, write_output_file
 from rrp_arm.io.tables import json_text
-from rrp_arm.study.config import RunConfig
-from rrp_arm.study.config_file import dump_toml, load_config
+from rrp_arm.study.config import RunConfig, dump_toml, load_config
 from rrp_arm.verify.checker import run_check
 
 if TYPE_CHECKING:
@@ -61,8 +60,7 @@ def _print_results(summary: dict, out: Path) -> None:
 def cmd_run(args: argparse.Namespace) -> int:
     """``rrp-arm run``: simulate the scenarios under the controllers; write DIR."""
     from rrp_arm.io.writers import write_study
-    from rrp_arm.study.run import resolve_controllers, run_study
-    from rrp_arm.study.scenarios import check_scenarios
+    from rrp_arm.study.scenarios import check_scenarios, resolve_controllers, run_study
 
     config = _load_config(args)
     names = tuple(args.scenarios) or tuple(config.scenarios)
@@ -84,7 +82,7 @@ def cmd_report(args: argparse.Namespace) -> int:
     """``rrp-arm report``: checker, scenarios, controllers and sweeps; write DIR and report.md."""
     from rrp_arm.io.layout import SWEEP_FOLDER
     from rrp_arm.io.writers import write_report
-    from rrp_arm.study.run import resolve_controllers, run_study
+    from rrp_arm.study.scenarios import resolve_controllers, run_study
 
     config = _load_config(args)
     threads = resolve_threads(args.threads, config.sweep.threads)

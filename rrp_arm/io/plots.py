@@ -21,7 +21,7 @@ from rrp_arm.arm.parameters import Q_LOWER, Q_UPPER
 from rrp_arm.study.scenarios import TRACKING_THRESHOLD, ScenarioResult, Setup
 
 if TYPE_CHECKING:
-    from rrp_arm.study.identify_noise import NoiseStudy
+    from rrp_arm.study.sweep import NoiseStudy
 
 # SVG ids and metadata fixed, so that a figure's file does not change from run to run.
 matplotlib.rcParams["svg.hashsalt"] = "rrp_arm"

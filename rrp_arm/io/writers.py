@@ -33,10 +33,8 @@ from rrp_arm.io.tables import (
     plan_table,
     simulation_table,
 )
-from rrp_arm.study.identify_noise import NOISE_COLUMNS
-from rrp_arm.study.run import StudyResults
-from rrp_arm.study.scenarios import ScenarioResult
-from rrp_arm.study.sweep import SweepResults
+from rrp_arm.study.scenarios import ScenarioResult, StudyResults
+from rrp_arm.study.sweep import NOISE_COLUMNS, SweepResults
 from rrp_arm.verify.checker import CheckReport
 
 # A slow, independent piece of output (a figure, an animation page) that writes its files. The
@@ -159,7 +157,7 @@ def write_report(
     Returns:
         The study's document, as ``summary.json`` holds it.
     """
-    from rrp_arm.study.identify_noise import noise_study
+    from rrp_arm.study.sweep import noise_study
 
     def write_noise_study() -> None:  # in identify/: noise.csv, summary.json, its figure
         from rrp_arm.io.plots import noise_figure, save

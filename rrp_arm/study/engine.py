@@ -1,7 +1,8 @@
-"""One process's share of a batch: its fixed-step columns together, its continuous ones alone."""
+"""What a run's simulations share, and one process's share of a batch on the two integrators."""
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -10,10 +11,11 @@ import numpy as np
 from rrp_arm._validation import as_real, as_vector
 from rrp_arm.arm import closed_form as cf
 from rrp_arm.arm.closed_form import limit_violation
-from rrp_arm.arm.dynamics import ParallelDynamics, PayloadPlant
-from rrp_arm.arm.model import with_payload
+from rrp_arm.arm.dynamics import ParallelDynamics, PayloadPlant, check_consistent
+from rrp_arm.arm.model import ArmModel, load_arm, with_payload
 from rrp_arm.control import make_controller
 from rrp_arm.exceptions import ParameterError
+from rrp_arm.motion.plan import PlanDynamics, PlanSamples, StraightLinePlan, plan_dynamics
 from rrp_arm.sim.fixed_step import FixedStepResult, checked_efforts, integrate, step_counts
 from rrp_arm.sim.simulate import (
     REPORT_METHOD,
@@ -25,7 +27,40 @@ from rrp_arm.sim.simulate import (
     motion,
     simulate,
 )
-from rrp_arm.study.setup import Setup
+from rrp_arm.study.config import RunConfig
+
+
+@dataclass(frozen=True)
+class Setup:
+    """What a run's simulations share.
+
+    Attributes:
+        arm: The nominal arm (payload ``[arm] M``).
+        samples: The plan on the output grid.
+        dynamics: Efforts and joint-2 reaction along the plan, for the nominal arm.
+    """
+
+    config: RunConfig
+    arm: ArmModel
+    plan: StraightLinePlan
+    samples: PlanSamples
+    dynamics: PlanDynamics
+
+
+def prepare(config: RunConfig, urdf: str | os.PathLike[str] | None = None) -> Setup:
+    """Load the arm (``urdf``, which must agree with ``config.arm``, or rendered), plan, efforts.
+
+    Raises:
+        PlanError: A or B is unreachable, or the path crosses a joint limit.
+        ModelError: The URDF cannot be loaded, or disagrees with the parameters.
+    """
+    arm = load_arm(urdf, params=config.arm)
+    if urdf is not None:
+        check_consistent(arm, config.arm)
+    p = config.plan
+    plan = StraightLinePlan(config.arm, p.A, p.B, p.T, p.profile)
+    samples = plan.sample(p.dt)
+    return Setup(config, arm, plan, samples, plan_dynamics(arm, samples))
 
 
 @dataclass(frozen=True)
@@ -33,14 +68,16 @@ class Spec:
     """One simulation of a batch.
 
     Attributes:
-        controller: A registered controller.
-        offset: Start offset of the tip from A, world frame [m]: three coordinates, or one
-            number for an offset along z. Non-zero starts at rest at IK(A + offset).
+        offset: Start offset of the tip from A, world frame [m] (a number: along z).
         M: Payload of the simulated arm [kg].
         gamma: Adaptation gain of an adaptive controller [kg²/J]; None: ``[control] gamma``.
-        continuous: Integrate with ``solve_ivp`` (the controller evaluated at every solver
-            time) instead of fixed-step RK4 with sampled feedback.
+        continuous: Integrate with ``solve_ivp`` instead of fixed-step RK4, sampled feedback.
         name: What the simulation is, for messages (a scenario's name).
+
+    Raises:
+        ParameterError: The payload or γ is negative or not finite.
+        ShapeError: The offset is not one number or three.
+        NonFiniteError: It holds NaN or infinite values.
     """
 
     controller: str
@@ -51,13 +88,7 @@ class Spec:
     name: str = ""
 
     def __post_init__(self) -> None:
-        """Store the offset as three floats.
-
-        Raises:
-            ParameterError: The payload or γ is negative or not finite.
-            ShapeError: The offset is not one number or three.
-            NonFiniteError: It holds NaN or infinite values.
-        """
+        """Store the offset as three floats."""
         offset = [0.0, 0.0, self.offset] if np.ndim(self.offset) == 0 else self.offset
         object.__setattr__(self, "offset", tuple(map(float, as_vector(offset, 3, "offset"))))
         object.__setattr__(self, "M", as_real("M", self.M, "a payload mass >= 0 [kg]", ge=0.0))
@@ -85,19 +116,10 @@ def run_share(
     progress: Callable[[int, int], None] | None,
 ) -> _Share:
     """One process's columns, on single-threaded Pinocchio."""
-    n = len(specs)
-    share = _Share(setup, trajectories, n)
+    share = _Share(setup, trajectories, len(specs))
     stepped = np.array([k for k, s in enumerate(specs) if not s.continuous], dtype=int)
     if stepped.size:
-        share.evaluations = _fixed_step(
-            setup,
-            [specs[k] for k in stepped],
-            q0[:, stepped],
-            qd0[:, stepped],
-            stepped,
-            share,
-            progress,
-        )
+        share.evaluations = _fixed_step(share, specs, q0, qd0, stepped, progress)
     for k, spec in enumerate(specs):
         if spec.continuous:
             share.store(k, _continuous(setup, spec, q0[:, k], qd0[:, k]))
@@ -137,15 +159,16 @@ def error_ratio(setup: Setup, p_world_ee: np.ndarray, p_planned: np.ndarray) -> 
 
 
 def _fixed_step(
-    setup: Setup,
+    share: _Share,
     specs: list[Spec],
     q0: np.ndarray,
     qd0: np.ndarray,
     columns: np.ndarray,
-    share: _Share,
     progress: Callable[[int, int], None] | None,
 ) -> int:
-    """The share's fixed-step columns, integrated together, into ``share``."""
+    """The share's ``columns`` (fixed-step), integrated together, into ``share``."""
+    setup, specs = share.setup, [specs[k] for k in columns]
+    q0, qd0 = q0[:, columns], qd0[:, columns]
     nominal = ParallelDynamics(setup.arm)
     gains = setup.config.control.gains
     names = np.array([s.controller for s in specs])
@@ -161,8 +184,7 @@ def _fixed_step(
     error = np.empty((len(t), m))
     kept = np.empty((3, len(t), m, 3)) if share.trajectories else None
     history: dict[str, np.ndarray] = {}
-    final: dict[str, np.ndarray] = {}
-    estimating = [(c, cols) for c, cols in controllers if c.estimates()]
+    estimating = [(c, cols, columns[cols]) for c, cols in controllers if c.estimates()]
 
     def observe(k: int, q: np.ndarray, v: np.ndarray, tau: np.ndarray, alive: np.ndarray) -> None:
         if kept is not None:
@@ -171,10 +193,10 @@ def _fixed_step(
             e = error_ratio(setup, tip_positions(setup, q).T, setup.samples.p[k])
             error[k] = e if alive.all() else np.where(alive, e, error[k - 1])
         # An estimate as of the last sample at which its column moved, as a single run ends it.
-        for c, cols in estimating:
+        for c, cols, in_share in estimating:
             for name, value in c.estimates().items():
-                held = final.setdefault(name, np.full(m, np.nan))
-                held[cols] = np.where(alive[cols], value, held[cols])
+                held = share.estimates.setdefault(name, np.full(len(share.blowup), np.nan))
+                held[in_share] = np.where(alive[cols], value, held[in_share])
                 if kept is not None:
                     history.setdefault(name, np.full((len(t), m), np.nan))[k, cols] = value
 
@@ -185,8 +207,6 @@ def _fixed_step(
         result.blowup_time,
         result.limit_violation_time,
     )
-    for name, values in final.items():
-        share.estimates.setdefault(name, np.full(len(share.blowup), np.nan))[columns] = values
     if kept is None:
         share.error[:, columns] = error
         return result.evaluations
@@ -211,8 +231,7 @@ def _stepped_run(
     """Column c of a fixed-step batch as one motion (``kept``: its q, q̇, τ), until it stopped."""
     t = setup.samples.t
     q, qd, tau = kept
-    end, stop, end_time = len(t), None, float(t[-1])
-    nfev = result.evaluations
+    end, stop, end_time, nfev = len(t), None, float(t[-1]), result.evaluations
     t_stop = float(result.blowup_time[c])
     if not np.isnan(t_stop):
         nfev = 4 * round((t_stop - float(t[0])) / h)  # the steps this column took

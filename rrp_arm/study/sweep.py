@@ -1,28 +1,25 @@
-"""Sensitivity sweeps: how the start offset and the payload spoil tracking, per controller.
-
-The grids of ``[sweep]`` run as one batch; the open loop is also linearised along the plan.
-"""
+"""Sensitivity studies: the sweeps of ``[sweep]`` in one batch, and identification against noise."""
 
 from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
 from itertools import pairwise
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
 from rrp_arm.arm.dynamics import resolve_threads
+from rrp_arm.arm.model import with_payload
+from rrp_arm.motion.plan import plan_dynamics
 from rrp_arm.sim.linearise import Linearisation, linearise
 from rrp_arm.study.batch import BatchResult, Spec, run_batch
+from rrp_arm.study.identify import Recording, identify_payload
 from rrp_arm.study.scenarios import Setup
 from rrp_arm.study.schema import SweepConfig
 
-Progress = Callable[[str, int, int], None]
-"""Called as ``progress(label, done, total)`` while a sweep runs."""
-
-ERRORS = ("final_ee_error_ratio", "max_ee_error_ratio")
-"""The columns every sweep table has after its swept values."""
+Progress = Callable[[str, int, int], None]  # called as progress(label, done, total)
+ERRORS = ("final_ee_error_ratio", "max_ee_error_ratio")  # every table's, after its axes
 
 
 def grid(low: float, high: float, count: int) -> np.ndarray:
@@ -30,26 +27,14 @@ def grid(low: float, high: float, count: int) -> np.ndarray:
     return np.round(np.linspace(low, high, count), 12)
 
 
-def gamma_grid(config: SweepConfig) -> np.ndarray:
-    """The γ sweep's adaptation gains [kg²/J], log-spaced, 6 significant digits (clean CSVs)."""
-    values = np.geomspace(config.gamma_min, config.gamma_max, config.gamma_count)
-    return np.array([float(f"{v:.6g}") for v in values])
-
-
 @dataclass(frozen=True)
 class SweepResults:
-    """The three sweeps and the linearisation.
+    """The sweeps and the linearisation; columns controller-major, then M, then δz.
 
     Attributes:
-        config: The grids and controllers.
-        dz: The start-offset sweep (columns: controller-major, then δz).
-        M: The payload sweep (columns: controller-major, then M).
-        map: The (δz, M) map (columns: controller-major, then M-major, then δz).
         linearisation: Φ(t) along the plan.
         length: Path length ‖B − A‖ [m].
-        threads: Threads the batch ran on.
-        gamma: The adaptive controller's γ sweep on the ``gamma_M`` payload (columns: γ), or
-            None when the sweeps leave the adaptive controller out.
+        gamma: The adaptive controller's γ sweep on the ``gamma_M`` payload, or None without it.
         gamma_default: ``[control] gamma`` [kg²/J], which the other sweeps ran with.
     """
 
@@ -67,20 +52,15 @@ class SweepResults:
         """γ [kg²/J], final and max error ratio, final M̂ [kg] and its relative error, per γ."""
         if self.gamma is None:
             return np.empty((0, 5))
-        g = self.gamma
+        g, M = self.gamma, self.config.gamma_M
         M_hat = g.final_estimates["M_hat"]
-        M = self.config.gamma_M
         relative = np.abs(M_hat - M) / M if M > 0 else np.abs(M_hat)
         return np.column_stack(
             [[s.gamma for s in g.specs], g.final_error, g.max_error, M_hat, relative]
         )
 
     def gamma_margin(self) -> dict[str, Any]:
-        """The γ range that meets the targets, and the first γ past it that does not.
-
-        A γ meets them when the final error ratio is at most 1e-5 and M̂(T) is within 1 %
-        (relative) of the simulated payload.
-        """
+        """The γ range whose final error ratio is ≤ 1e-5 and M̂(T) within 1 %, the γ past it."""
         error, estimate = 1e-5, 0.01
         table = self.gamma_table()
         good = [*((table[:, 1] <= error) & (table[:, 4] <= estimate)), False]
@@ -97,14 +77,12 @@ class SweepResults:
     @property
     def map_dz(self) -> np.ndarray:
         """The map's start offsets [m]."""
-        c = self.config
-        return grid(c.dz_min, c.dz_max, c.map_dz_count)
+        return grid(self.config.dz_min, self.config.dz_max, self.config.map_dz_count)
 
     @property
     def map_M(self) -> np.ndarray:
         """The map's payloads [kg]."""
-        c = self.config
-        return grid(c.M_min, c.M_max, c.map_M_count)
+        return grid(self.config.M_min, self.config.M_max, self.config.map_M_count)
 
     def to_document(self) -> dict[str, Any]:
         """``sweep/summary.json``: the grids, worst cases per controller, the linearisation."""
@@ -147,13 +125,7 @@ class SweepResults:
         }
 
     def tables(self) -> dict[str, tuple[tuple[str, ...], np.ndarray]]:
-        """The sweeps as tables by file name: (columns, rows).
-
-        ``dz_<controller>.csv`` and ``M_<controller>.csv``: the swept value, the final and max
-        error ratio, and the first time out of the joint limits (empty if never);
-        ``map_<controller>.csv``: δz, M, final and max error ratio; ``linearisation.csv``: δz,
-        the linear prediction of the open loop's final error ratio and the simulated one.
-        """
+        """The sweeps as tables by file name: (columns, rows)."""
         tables: dict[str, tuple[tuple[str, ...], np.ndarray]] = {}
         for controller in self.config.controllers:
             for key, result in (("dz", self.dz), ("M", self.M)):
@@ -194,7 +166,7 @@ class SweepResults:
 
 
 def _rows(result: BatchResult, controller: str, *keys: str) -> np.ndarray:
-    """A controller's columns: the specs' ``keys``, final and max error ratio, violation time."""
+    """A controller's rows: the specs' ``keys``, final and max error ratio, violation time."""
     cols = result.columns(controller)
     values = [[getattr(result.specs[i], key) for i in cols] for key in keys]
     errors = (result.final_error[cols], result.max_error[cols], result.limit_violation_time[cols])
@@ -202,19 +174,15 @@ def _rows(result: BatchResult, controller: str, *keys: str) -> np.ndarray:
 
 
 def sweep_parts(c: SweepConfig, M0: float) -> tuple[list[Spec], ...]:
-    """The simulations of each sweep: start offset, payload, map, γ (empty without adaptive).
-
-    Args:
-        c: The sweeps' grids and controllers.
-        M0: The nominal payload [kg] (the start-offset sweep's).
-    """
+    """The simulations of each sweep: δz (on payload ``M0`` [kg]), M, map, γ (or none)."""
     dz_values, M_values = grid(c.dz_min, c.dz_max, c.dz_count), grid(c.M_min, c.M_max, c.M_count)
     map_dz, map_M = grid(c.dz_min, c.dz_max, c.map_dz_count), grid(c.M_min, c.M_max, c.map_M_count)
+    gammas = np.geomspace(c.gamma_min, c.gamma_max, c.gamma_count)  # 6 digits: clean CSVs
     return (
         [Spec(k, float(v), M0) for k in c.controllers for v in dz_values],
         [Spec(k, 0.0, float(v)) for k in c.controllers for v in M_values],
         [Spec(k, float(d), float(m)) for k in c.map_controllers for m in map_M for d in map_dz],
-        [Spec("adaptive", 0.0, c.gamma_M, float(g)) for g in gamma_grid(c)]
+        [Spec("adaptive", 0.0, c.gamma_M, float(f"{g:.6g}")) for g in gammas]
         if "adaptive" in c.controllers
         else [],
     )
@@ -223,14 +191,7 @@ def sweep_parts(c: SweepConfig, M0: float) -> tuple[list[Spec], ...]:
 def run_sweeps(
     setup: Setup, progress: Progress | None = None, threads: int | None = None
 ) -> SweepResults:
-    """Run the sweeps of ``[sweep]`` (δz, M, the map, γ) as one batch; linearise the open loop.
-
-    Args:
-        setup: The plan and the nominal arm (the configuration's ``[control]`` gains apply).
-        progress: Progress callback.
-        threads: Processes sharing the batch; None or 0 for ``[sweep] threads`` (whose 0 means
-            the cores this process may run on).
-    """
+    """The sweeps of ``[sweep]`` as one batch on ``threads`` (None, 0: its own), and Φ(t)."""
     c = setup.config.sweep
     threads = resolve_threads(threads, c.threads)
     parts = sweep_parts(c, setup.config.arm.M)
@@ -243,3 +204,65 @@ def run_sweeps(
     return SweepResults(
         c, dz, M, plane, lin, setup.plan.length, threads, gamma_sweep, setup.config.control.gamma
     )
+
+
+NOISE_COLUMNS = (
+    "sigma_q",
+    "sigma_tau",
+    "mean_relative_error",
+    "max_relative_error",
+    "mean_relative_stderr",
+    "coverage_2sigma",
+)
+"""The columns of :attr:`NoiseStudy.rows` (and of ``identify/noise.csv``)."""
+M_IDENTIFIED = 0.6  # the payload the study's efforts carry [kg]: the heavy payload
+
+
+class NoiseStudy(NamedTuple):
+    """The payload estimate's accuracy at each noise level.
+
+    Attributes:
+        M: The payload that produced the efforts [kg].
+        rows: One row per level, :data:`NOISE_COLUMNS` (σ_q [rad, m], σ_τ [N·m, N]), read-only.
+    """
+
+    M: float
+    trials: int
+    rows: np.ndarray
+
+    def to_document(self) -> dict[str, Any]:
+        """Plain data: ``M``, ``trials``, and ``levels``, one record per row keyed by column."""
+        levels = [dict(zip(NOISE_COLUMNS, map(float, row), strict=True)) for row in self.rows]
+        return {"M": self.M, "trials": self.trials, "levels": levels}
+
+
+def noise_study(
+    setup: Setup, sigmas: tuple[float, ...] = (1e-7, 1e-6, 1e-5, 1e-4), trials: int = 10
+) -> NoiseStudy:
+    """Identify the payload the plan's efforts carry under ``trials`` seeded noises per level.
+
+    A level σ [rad, m] adds Gaussian noise of σ on q and 1000 σ on τ; ``[identify]`` applies.
+    """
+    M, s = M_IDENTIFIED, setup.samples
+    tau = plan_dynamics(with_payload(setup.arm, M), s).tau
+    rows = []
+    for level, sigma in enumerate(sigmas):
+        errors, stderrs, covered = [], [], 0
+        for trial in range(trials):
+            rng = np.random.default_rng([level, trial])
+            q = s.q + rng.normal(0.0, sigma, s.q.shape)
+            noisy_tau = tau + rng.normal(0.0, 1e3 * sigma, tau.shape)
+            M_hat, stderr = identify_payload(
+                setup.arm, Recording(s.t, q, noisy_tau), setup.config.identify
+            )
+            errors.append(abs(M_hat - M) / M)
+            stderrs.append(stderr / M)
+            covered += abs(M_hat - M) <= 2.0 * stderr
+        # Rounded for the table only (0.0001, not 9.999999999999999e-05).
+        sigma_tau = float(f"{1e3 * sigma:.12g}")
+        rows.append(
+            [sigma, sigma_tau, np.mean(errors), np.max(errors), np.mean(stderrs), covered / trials]
+        )
+    table = np.array(rows)
+    table.setflags(write=False)
+    return NoiseStudy(M, trials, table)
