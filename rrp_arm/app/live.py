@@ -15,7 +15,7 @@ from urllib.parse import urlsplit
 
 from rrp_arm.arm.model import ArmModel
 from rrp_arm.exceptions import ViewerError
-from rrp_arm.io.animation import ANIMATION_FPS, ArmScene
+from rrp_arm.io.animation import ArmScene
 from rrp_arm.study.scenarios import ScenarioResult
 
 SERVER_TIMEOUT = 3.0
@@ -151,15 +151,7 @@ class LiveViewer:
         Returns:
             How long the playback lasts [s] (``speed`` 1 is real time).
         """
-        dt = float(result.samples.t[1] - result.samples.t[0])
-        stride = max(1, round(1.0 / (ANIMATION_FPS * dt)))
-        self.scene.draw_paths(result.samples.p, result.p_world_ee)
-        self.scene.display(result.simulation.q[0], result.samples.q[0])
-        anim = self.scene.animation(
-            result.simulation.q, result.samples.q, stride=stride, fps=speed / (stride * dt)
-        )
-        self.vis.set_animation(anim, play=True, repetitions=1)
-        return float(result.samples.t[-1] - result.samples.t[0]) / speed
+        return self.scene.play(result, speed=speed)
 
     def close(self) -> None:
         """Stop the server this viewer started (a server given by ``zmq_url`` is left alone)."""

@@ -1,7 +1,4 @@
-"""The arm against the plan's ghost in meshcat: a live scene, or a self-contained page.
-
-The pages are recorded without any server (docs/visualisation.md).
-"""
+"""The arm against the plan's ghost in meshcat: a live scene, or a self-contained page."""
 
 from __future__ import annotations
 
@@ -10,17 +7,19 @@ import re
 import uuid
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from rrp_arm.arm.model import ArmModel
 
+if TYPE_CHECKING:
+    from rrp_arm.study.scenarios import ScenarioResult
+
 GHOST_RGBA = (0.55, 0.65, 0.80, 0.35)  # the plan's ghost arm, translucent
 PLAN_PATH_COLOR = 0x2A6FDB  # planned tip path (blue)
 SIM_PATH_COLOR = 0xD6336C  # simulated tip path (pink: not the orange of link 3)
-ANIMATION_FPS = 50
-"""Frames per second of an animation: every 20th sample of the 1 ms grid."""
+ANIMATION_FPS = 50  # frames per second of an animation: every 20th sample of the 1 ms grid
 CAMERA_TARGET = (0.15, 0.15, 0.40)  # [m], world
 SCENE_NODES = ("arm", "plan", "paths", "/Grid", "/Axes")  # the floor and axes are absolute
 CAMERA_OFFSET = (0.9, -0.4, 0.3)  # [m], from the target, world axes
@@ -36,10 +35,7 @@ def meshcat_available() -> bool:
 
 
 class RecordingWindow:
-    """A stand-in for meshcat's ``ViewerWindow``: it keeps the scene tree as meshcat's server does.
-
-    Its ids are numbered, so that the same scene gives the same page, byte for byte.
-    """
+    """A stand-in for meshcat's ``ViewerWindow`` keeping the scene tree as its server does."""
 
     def __init__(self) -> None:
         from meshcat.servers.tree import SceneTree
@@ -54,7 +50,7 @@ class RecordingWindow:
 
         data = command.lower()
         kind = data["type"]
-        if kind == "set_object":
+        if kind == "set_object":  # numbered ids: the same scene gives the same page
             data["object"] = _numbered_ids(data["object"], self._ids)
         packed = umsgpack.packb(data)
         path = [p for p in data["path"].split("/") if p]
@@ -94,10 +90,7 @@ _UUID = re.compile(r"[0-9a-f]{8}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{12
 
 
 def _numbered_ids(tree: Any, ids: dict[str, str]) -> Any:
-    """A copy of a lowered meshcat object with each UUID replaced by its number in ``ids``.
-
-    Copied, not changed: some of its dicts are the caller's own (a material's options).
-    """
+    """A copy (some of its dicts are the caller's) of a meshcat object, UUIDs numbered by ids."""
     if isinstance(tree, dict):
         return {key: _numbered_ids(value, ids) for key, value in tree.items()}
     if isinstance(tree, list):
@@ -127,18 +120,12 @@ var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));
 
 
 class ArmScene:
-    """The simulated arm, the plan's ghost and the tip paths in one meshcat visualizer.
-
-    Args:
-        arm: The arm to draw (its visual geometry).
-        visualizer: A ``meshcat.Visualizer`` (live, or on a :class:`RecordingWindow`).
-    """
+    """The arm, the plan's ghost and the tip paths in a (live or recorded) meshcat visualizer."""
 
     def __init__(self, arm: ArmModel, visualizer) -> None:
         import meshcat.transformations as tf
         from pinocchio.visualize import MeshcatVisualizer
 
-        self.arm = arm
         self.vis = visualizer
         self.robot = MeshcatVisualizer(arm.model, None, arm.visual_model)
         self.robot.initViewer(viewer=visualizer)
@@ -177,12 +164,8 @@ class ArmScene:
     def animation(self, q: np.ndarray, q_plan: np.ndarray, *, stride: int, fps: float):
         """A ``meshcat.animation.Animation`` of the arm along ``q`` and the ghost along ``q_plan``.
 
-        Args:
-            q: Simulated joint positions, shape (n, 3).
-            q_plan: Planned joint positions, shape (m, 3), m >= n (after a run that stopped
-                early, the arm holds its last state while the ghost finishes the plan).
-            stride: Samples per frame.
-            fps: Frames per second of playback.
+        ``q`` (n, 3) and ``q_plan`` (m, 3), m >= n: the arm holds its last state while the ghost
+        finishes the plan; a frame every ``stride`` samples, ``fps`` of them a second.
         """
         import meshcat.animation
 
@@ -199,6 +182,18 @@ class ArmScene:
                         viz.viewer = live
         return anim
 
+    def play(self, result: ScenarioResult, *, speed: float = 1.0, repetitions: float = 1) -> float:
+        """Play a simulation, its plan's ghost and both tip paths; return how long it lasts [s]."""
+        dt = float(result.samples.t[1] - result.samples.t[0])
+        stride = max(1, round(1.0 / (ANIMATION_FPS * dt)))
+        self.draw_paths(result.samples.p, result.p_world_ee)
+        self.display(result.simulation.q[0], result.samples.q[0])
+        anim = self.animation(
+            result.simulation.q, result.samples.q, stride=stride, fps=speed / (stride * dt)
+        )
+        self.vis.set_animation(anim, play=True, repetitions=repetitions)
+        return float(result.samples.t[-1] - result.samples.t[0]) / speed
+
 
 def recorded_visualizer():
     """A ``meshcat.Visualizer`` on a :class:`RecordingWindow` (no server, no network)."""
@@ -207,25 +202,8 @@ def recorded_visualizer():
     return meshcat.Visualizer(window=RecordingWindow())
 
 
-def animation_html(
-    arm: ArmModel,
-    q: np.ndarray,
-    q_plan: np.ndarray,
-    p_simulated: np.ndarray,
-    p_plan: np.ndarray,
-    *,
-    dt: float,
-) -> str:
-    """A self-contained page that plays the simulated arm against the plan's ghost, looping.
-
-    ``q`` and ``p_simulated`` (n, 3) are simulated, ``q_plan`` and ``p_plan`` (m, 3) planned,
-    on the same grid of step ``dt`` [s] (decimated to about :data:`ANIMATION_FPS`); p in [m].
-    """
+def scenario_animation(result: ScenarioResult) -> str:
+    """The self-contained page that plays a simulation against the plan's ghost, looping."""
     vis = recorded_visualizer()
-    scene = ArmScene(arm, vis)
-    scene.draw_paths(p_plan, p_simulated)
-    scene.display(q[0], q_plan[0])
-    stride = max(1, round(1.0 / (ANIMATION_FPS * dt)))
-    anim = scene.animation(q, q_plan, stride=stride, fps=1.0 / (stride * dt))
-    vis.set_animation(anim, play=True, repetitions=math.inf)  # three.js counts repetitions
+    ArmScene(result.arm, vis).play(result, repetitions=math.inf)  # three.js counts repetitions
     return vis.window.static_html()

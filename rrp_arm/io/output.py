@@ -1,8 +1,4 @@
-"""The output folder, shared file by file with its user, under the contract in README.md.
-
-Its lock, manifest (each file's stat and SHA-256), journal and staging sit in ``.rrp-arm/``,
-which is never reached through a symbolic link.
-"""
+"""The output folder, shared file by file with its user, under README.md's output contract."""
 
 from __future__ import annotations
 
@@ -68,17 +64,14 @@ def _remove(path: Path) -> None:
 
 
 class OutputFolder:
-    """Lock an output folder, stage a run's files in :attr:`stage`, and :meth:`commit` them.
+    """A context that locks an output folder, stages a run's files in :attr:`stage`, commits them.
 
-    Use as a context manager. Leaving the block without committing discards the staging (and
-    the folder, if this run created it); a storage :class:`OSError` (a full disk) leaving it
-    becomes an :class:`OutputError` naming the folder.
+    Leaving it uncommitted discards the staging (and a folder this run created); a storage
+    :class:`OSError` (a full disk) leaving it becomes an :class:`OutputError` naming the folder.
 
     Args:
-        path: The output folder.
-        force: Replace the outputs of an earlier run (without it, a folder holding anything is
-            refused).
-        expected: Paths (relative, POSIX) the run will write, checked on entry.
+        force: Replace the outputs of an earlier run (else a folder holding anything is refused).
+        expected: Relative POSIX paths the run will write, checked on entry.
 
     Raises:
         OutputError: On entry, the folder cannot be used (the message says why).
@@ -96,7 +89,7 @@ class OutputFolder:
         self._created = self._created_internal = self._staged = False
 
     def __enter__(self) -> OutputFolder:
-        """Lock the folder (creating it if needed), recover, check everything, then stage."""
+        """Lock the folder (creating it if needed), recover, check, then stage."""
         self._lock()
         try:
             recover(self.path)
@@ -151,7 +144,7 @@ class OutputFolder:
                 fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
             except OSError:
                 os.close(fd)
-                raise OutputError(self.path, "another rrp-arm run is writing it") from None
+                break
             with contextlib.suppress(OSError):
                 if os.path.samestat(os.fstat(fd), lock.lstat()):
                     self._fd = fd
@@ -163,7 +156,7 @@ class OutputFolder:
         """Move the staged files into place, replacing exactly the previous run's outputs.
 
         Raises:
-            OutputError: A user's file or folder stands where an output must go (nothing moved).
+            OutputError: A user's entry stands where an output must go (nothing moved).
         """
         manifest = read_record(self.internal / "manifest.json", _MANIFEST)
         manifest = manifest or {"files": {}, "folders": []}
@@ -197,9 +190,8 @@ class OutputFolder:
     def __exit__(self, kind: object, exc: BaseException | None, tb: object) -> None:
         """Discard what was not committed; release the lock; name a storage error's folder."""
         self._discard()
-        if isinstance(exc, OSError) and not isinstance(exc, OutputError):
-            if exc.errno in STORAGE_ERRNOS:
-                raise output_error(self.path, exc) from None
+        if isinstance(exc, OSError) and exc.errno in STORAGE_ERRNOS:  # an OutputError has none
+            raise output_error(self.path, exc) from None
 
     def _discard(self) -> None:
         if self._fd is None:  # another run holds the folder: touch nothing of it
@@ -235,33 +227,24 @@ def _check_target(root: Path, rel: str, ours: set[str]) -> None:
 
 
 def _refuse(root: Path, rel: str) -> None:
-    """Refuse the entry root/rel in an output's way, naming the rrp-arm output it belongs to."""
-    owner = _owner(root, rel)
-    if owner is not None:
-        raise OutputError(
-            root / rel,
-            f"it belongs to the rrp-arm output {owner} (listed in "
-            "its manifest); write this run elsewhere (--out)",
-        )
-    raise OutputError(root / rel, _NOT_OURS)
-
-
-def _owner(root: Path, rel: str) -> Path | None:
-    """Another output folder whose manifest lists file ``rel`` of ``root``, as written, if any.
-
-    The candidates: the folders between ``root`` and the file, then the nearest output folder
-    holding ``root`` (a report's, around its sweep/). An unreadable record claims nothing.
-    """
-    root = root.resolve()
-    path = root / rel
-    outer = next((f for f in root.parents if (f / INTERNAL).is_dir()), None)
-    for folder in [*(root / p for p in Path(rel).parents[:-1]), *([outer] if outer else [])]:
-        with contextlib.suppress(OSError):  # OutputError included
+    """Refuse root/rel, naming the output (inside ``root`` or nearest around it) that wrote it."""
+    real = root.resolve()
+    outer = next((f for f in real.parents if (f / INTERNAL).is_dir()), None)
+    owner = None
+    for folder in [*(real / p for p in Path(rel).parents[:-1]), *([outer] if outer else [])]:
+        with contextlib.suppress(OSError):  # an unreadable record (OutputError) claims nothing
             files = read_record(folder / INTERNAL / "manifest.json", _MANIFEST) or {}
-            name = path.relative_to(folder).as_posix()
+            name = (real / rel).relative_to(folder).as_posix()
             if name in files.get("files", {}) and _is_ours(folder, name, files["files"][name]):
-                return folder
-    return None
+                owner = folder
+                break
+    if owner is None:
+        raise OutputError(root / rel, _NOT_OURS)
+    raise OutputError(
+        root / rel,
+        f"it belongs to the rrp-arm output {owner} (listed in "
+        "its manifest); write this run elsewhere (--out)",
+    )
 
 
 def _roll_forward(root: Path, journal: dict[str, Any]) -> None:

@@ -1,8 +1,4 @@
-"""Files written whole: single-file outputs (README.md's output contract), and the records.
-
-The records (an output folder's manifest and journal) are JSON, written durably and atomically,
-and read with suspicion, never through a symbolic link: they sit in folders others may write.
-"""
+"""Files written whole and atomically: single-file outputs, and an output folder's records."""
 
 from __future__ import annotations
 
@@ -21,6 +17,7 @@ MAX_RECORD_BYTES = 64 * 2**20
 """Largest record read [bytes]: a manifest of a million files (rrp-arm's are kilobytes)."""
 STORAGE_ERRNOS = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EFBIG, errno.EROFS})
 """The storage refusing data (full, over quota, a file-size limit, read-only), not a bad path."""
+_FD_LINK = re.compile(r"/(?:proc/(?:self|thread-self|\d+)|dev)/fd/(\d+)")
 
 
 def output_error(path: Any, exc: OSError) -> OutputError:
@@ -29,16 +26,19 @@ def output_error(path: Any, exc: OSError) -> OutputError:
     return OutputError(path, reason, storage=exc.errno in STORAGE_ERRNOS)
 
 
-def write_record(path: Path, document: dict[str, Any]) -> None:
-    """Write JSON durably and atomically; an entry planted at the temporary name is replaced."""
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.unlink(missing_ok=True)  # a link planted there goes; its target is never written
-    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW | os.O_CLOEXEC, 0o644)
-    with os.fdopen(fd, "w", encoding="utf-8") as fh:
-        json.dump(document, fh, indent=1)
-        fh.flush()
-        os.fsync(fd)
-    tmp.replace(path)
+def _replace(path: Path, fd: int, tmp: Path, data: bytes, mode: int | None = None) -> None:
+    """Write ``data`` durably into the new file ``tmp`` (open as ``fd``), then rename it to path."""
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            if mode is not None:
+                os.fchmod(fd, mode)
+            fh.write(data)
+            fh.flush()
+            os.fsync(fd)
+        tmp.replace(path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
     folder = os.open(path.parent, os.O_RDONLY | os.O_CLOEXEC)
     try:
         os.fsync(folder)
@@ -46,11 +46,19 @@ def write_record(path: Path, document: dict[str, Any]) -> None:
         os.close(folder)
 
 
+def write_record(path: Path, document: dict[str, Any]) -> None:
+    """Write JSON durably and atomically; an entry planted at the temporary name is replaced."""
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.unlink(missing_ok=True)  # a link planted there goes; its target is never written
+    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW | os.O_CLOEXEC, 0o644)
+    _replace(path, fd, tmp, json.dumps(document, indent=1).encode("utf-8"))
+
+
 def read_record(path: Path, shape: dict[str, type]) -> dict[str, Any] | None:
     """Read one of rrp-arm's records (None if absent), refusing one not as rrp-arm writes it.
 
-    A record must be a regular file of at most :data:`MAX_RECORD_BYTES` (a FIFO is refused
-    unopened, ``/dev/zero`` unread), whose entries have ``shape``'s types.
+    A record is a regular file of at most :data:`MAX_RECORD_BYTES` whose entries have
+    ``shape``'s types; a FIFO is refused unopened, a device unread.
     """
     try:
         fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | os.O_NOFOLLOW | os.O_CLOEXEC)
@@ -66,20 +74,21 @@ def read_record(path: Path, shape: dict[str, type]) -> dict[str, Any] | None:
     except (OSError, ValueError, RecursionError) as exc:  # JSON nested too deep: RecursionError
         why = "a symbolic link" if getattr(exc, "errno", None) == errno.ELOOP else exc
         raise OutputError(path, f"rrp-arm's record is unreadable ({why}); remove it") from None
-    if not (
-        isinstance(document, dict) and all(isinstance(document.get(k), t) for k, t in shape.items())
-    ):
-        raise OutputError(path, "rrp-arm's record is not as rrp-arm writes it; remove it")
-    entries = [document[k] for k in shape if k != "folders"]
-    names = [*document["folders"], *(n for entry in entries for n in entry)]
-    idents = [ident for entry in entries for ident in entry.values()]
-    if not (all(isinstance(n, str) and _plain_name(n) for n in names) and all(map(_valid, idents))):
+    valid = isinstance(document, dict) and all(
+        isinstance(document.get(k), t) for k, t in shape.items()
+    )
+    if valid:
+        entries = [document[k] for k in shape if k != "folders"]
+        names = [*document["folders"], *(n for entry in entries for n in entry)]
+        idents = [ident for entry in entries for ident in entry.values()]
+        valid = all(map(_plain_name, names)) and all(map(_valid, idents))
+    if not valid:
         raise OutputError(path, "rrp-arm's record is not as rrp-arm writes it; remove it")
     return document
 
 
-def _plain_name(name: str) -> bool:
-    parts = Path(name).parts
+def _plain_name(name: Any) -> bool:
+    parts = Path(name).parts if isinstance(name, str) else ()
     return bool(parts) and not Path(name).is_absolute() and ".." not in parts
 
 
@@ -94,17 +103,13 @@ def _valid(ident: Any) -> bool:
 
 
 def check_output_file(path: str | os.PathLike[str], *, force: bool = False) -> Path:
-    """Refuse, before any work, a single-file output that cannot be written.
+    """Refuse, before any work, a single-file output that cannot be written; return where it goes.
 
-    ``/dev/stdout`` and ``/dev/fd/N`` go through the descriptor already open; a FIFO or a device
-    is written into; a link keeps being a link (its target is written); a folder is refused.
-
-    Returns:
-        Where the text will go: the path itself, or the target of a symbolic link.
+    ``/dev/stdout`` and ``/dev/fd/N`` are written through the open descriptor, a FIFO or a device
+    into, a symbolic link's target in its place (the returned path).
 
     Raises:
-        OutputError: It is a folder, an existing file without ``force``, its folder does not
-            exist, or it cannot be written.
+        OutputError: It is a folder, an existing file without ``force``, or cannot be written.
     """
     dest = Path(path)
     if _open_descriptor(dest) is not None:
@@ -131,7 +136,7 @@ def check_output_file(path: str | os.PathLike[str], *, force: bool = False) -> P
 
 
 def write_output_file(path: str | os.PathLike[str], text: str, *, force: bool = False) -> Path:
-    """Write a text file (UTF-8) as :func:`check_output_file` says; return the path written.
+    """Write a UTF-8 text file where :func:`check_output_file` says; return the path written.
 
     An existing regular file is replaced atomically, keeping its permissions.
 
@@ -141,9 +146,9 @@ def write_output_file(path: str | os.PathLike[str], text: str, *, force: bool = 
     real = check_output_file(path, force=force)
     fd = _open_descriptor(real)
     try:
-        if fd is not None:  # /dev/stdout and the like: through the open descriptor
+        if fd is not None:
             os.write(fd, text.encode("utf-8"))
-        elif real.exists() and not real.is_file():  # a FIFO or a device: write into it
+        elif real.exists() and not real.is_file():
             with real.open("w", encoding="utf-8") as fh:
                 fh.write(text)
         else:
@@ -152,20 +157,10 @@ def write_output_file(path: str | os.PathLike[str], text: str, *, force: bool = 
             os.umask(umask)
             mode = stat.S_IMODE(real.stat().st_mode) if real.is_file() else 0o666 & ~umask
             fd, tmp = tempfile.mkstemp(dir=real.parent, prefix=".rrp-arm.", suffix=".tmp")
-            try:
-                with os.fdopen(fd, "w", encoding="utf-8") as fh:
-                    fh.write(text)
-                Path(tmp).chmod(mode)
-                Path(tmp).replace(real)
-            except BaseException:
-                Path(tmp).unlink(missing_ok=True)
-                raise
+            _replace(real, fd, Path(tmp), text.encode("utf-8"), mode)
     except OSError as exc:
         raise output_error(path, exc) from None
     return real
-
-
-_FD_LINK = re.compile(r"/(?:proc/(?:self|thread-self|\d+)|dev)/fd/(\d+)")
 
 
 def _open_descriptor(path: Path) -> int | None:

@@ -1,13 +1,10 @@
-"""Figures of the plan, a simulation and the identification, as PNG and SVG, legends outside.
-
-Figures are ``matplotlib.figure.Figure`` objects (no pyplot state, no display needed).
-"""
+"""Figures of the plan, a simulation and the identification (no pyplot state), as PNG and SVG."""
 
 from __future__ import annotations
 
 import textwrap
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Literal
 
 import matplotlib
 import numpy as np
@@ -54,6 +51,13 @@ def save(fig: Figure, folder: Path, name: str) -> list[Path]:
     fig.savefig(paths[0], dpi=100, metadata={"Software": None})
     fig.savefig(paths[1], metadata={"Date": None})
     return paths
+
+
+def labelled(ax: Axes, xlabel: str, ylabel: str, which: Literal["major", "both"] = "major") -> None:
+    """Label the axes and grid them lightly (``which="both"`` on a log axis)."""
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.grid(True, which=which, alpha=0.3)
 
 
 def legend_below(fig: FigureBase, handles: list, labels: list[str], ncol: int) -> None:
@@ -108,9 +112,7 @@ def plot_reaction_force(setup: Setup, folder: Path) -> list[Path]:
     fig = Figure(figsize=(8, 4.4), layout="constrained")
     ax = fig.subplots()
     lines = ax.plot(t, f2, color="C3") + ax.plot(t, -f2, color="C7", ls="--", lw=1)
-    ax.set_xlabel("t [s]")
-    ax.set_ylabel("force [N]")
-    ax.grid(True, alpha=0.3)
+    labelled(ax, "t [s]", "force [N]")
     labels = ["f2_axis (along (0, −1, 0) of link 2)", "report's f2(2) = −f2_axis (along +y)"]
     legend_below(fig, lines, labels, ncol=2)
     ax.set_title("Reaction force at joint 2 along its axis (link 2 frame)")
@@ -118,11 +120,7 @@ def plot_reaction_force(setup: Setup, folder: Path) -> list[Path]:
 
 
 def _y_range(shown: list[np.ndarray], lowest: float, highest: float) -> tuple[float, float]:
-    """What ``shown`` spans within ``[lowest, highest]``, padded by 5 %, never past that range.
-
-    Clipped before padding, so that a curve running far out does not widen the padding; NaN (a
-    failed simulation) is ignored.
-    """
+    """The span of ``shown`` clipped to ``[lowest, highest]`` (NaN ignored), padded 5 % inside."""
     bottom = max(min(float(np.nanmin(a)) for a in shown), lowest)
     top = min(max(float(np.nanmax(a)) for a in shown), highest)
     pad = 0.05 * max(top - bottom, 1e-9)
@@ -130,11 +128,7 @@ def _y_range(shown: list[np.ndarray], lowest: float, highest: float) -> tuple[fl
 
 
 def _position_range(k: int, planned: np.ndarray, simulated: np.ndarray) -> tuple[float, float]:
-    """The view of joint k: the plan, the simulated curve and the limits near the plan.
-
-    It never reaches further than ``LIMIT_MARGIN`` past a limit, so that a joint that runs far
-    out does not squash the plan.
-    """
+    """The view of joint k: the plan, the simulated curve and the limits near the plan."""
     lower, upper = float(Q_LOWER[k]), float(Q_UPPER[k])
     margin, near = LIMIT_MARGIN * (upper - lower), LIMIT_NEAR * (upper - lower)
     shown = [planned, simulated]
@@ -166,8 +160,7 @@ def _note_off_axis(
     first = int(np.argmax(outside))
     farthest = y[int(np.argmax(np.maximum(y - top, bottom - y)))]
     above = bool(y[first] > top)
-    # A triangle on the edge where the curve leaves, pointing the way it goes; the note is the
-    # axes' title, as inside the plotting area it would cover some curve.
+    # The note is the axes' title, as inside the plotting area it would cover some curve.
     marker = "^" if above else "v"
     edge = ax.get_xaxis_transform()
     ax.plot(t[first], float(above), marker, color=color, ms=6, transform=edge, clip_on=False)
@@ -180,11 +173,7 @@ def _note_off_axis(
 
 
 def plot_joints(result: ScenarioResult, folder: Path) -> list[Path]:
-    """Simulated joint positions and velocities against the plan (dots), limits shaded.
-
-    Each axis is clipped around the plan (velocities: one plan span either side); a simulated
-    curve that leaves it is marked on the edge with a note of how far it goes.
-    """
+    """Simulated joint positions and velocities against the plan (dots), limits shaded."""
     s, sim = result.samples, result.simulation
     dots = slice(None, None, PLAN_DOT_EVERY)
     fig = Figure(figsize=(11, 7), layout="constrained")
@@ -234,9 +223,7 @@ def plot_ee_error(result: ScenarioResult, folder: Path) -> list[Path]:
     lines = ax.semilogy(sim.t, np.maximum(result.ee_error_ratio, ERROR_FLOOR), color="C0")
     lines.append(ax.axhline(TRACKING_THRESHOLD, color="0.4", ls="--", lw=1))
     violation = _mark_violation([ax], result)
-    ax.set_xlabel("t [s]")
-    ax.set_ylabel(r"$e = \Vert p - p_d \Vert \,/\, \Vert B - A \Vert$ [-]")
-    ax.grid(True, which="both", alpha=0.3)
+    labelled(ax, "t [s]", r"$e = \Vert p - p_d \Vert \,/\, \Vert B - A \Vert$ [-]", "both")
     labels = ["e(t)", THRESHOLD_LABEL] + violation[1]
     legend_below(fig, lines + violation[0], labels, ncol=2)
     title = (
@@ -263,9 +250,7 @@ def plot_payload_estimate(result: ScenarioResult, folder: Path) -> list[Path]:
     ax_M.grid(True, alpha=0.3)
     relative = np.maximum(np.abs(M_hat - result.payload) / max(result.payload, 1e-300), ERROR_FLOOR)
     ax_error.semilogy(sim.t, relative, color="C1")
-    ax_error.set_ylabel(r"$|\hat M - M| \,/\, M$ [-]")
-    ax_error.set_xlabel("t [s]")
-    ax_error.grid(True, which="both", alpha=0.3)
+    labelled(ax_error, "t [s]", r"$|\hat M - M| \,/\, M$ [-]", "both")
     labels = [r"estimate $\hat M(t)$", f"simulated payload M = {result.payload:g} kg"]
     legend_below(fig, lines, labels, ncol=2)
     return save(fig, folder, "payload_estimate")
@@ -286,9 +271,8 @@ def noise_figure(study: NoiseStudy) -> Figure:
     handles += ax.loglog(sigma, rows[:, 4], "s:", color="C1")
     handles.append(ax.axhline(0.02, color="0.5", lw=0.8, ls="-."))
     labels = ["mean |M̂ − M| / M", "max |M̂ − M| / M", "mean standard error / M", "2 % target"]
-    ax.set_xlabel("position noise σ_q [rad, m]  (effort noise 1000 σ_q [N·m, N])")
-    ax.set_ylabel("relative to M [-]")
-    ax.grid(True, which="both", alpha=0.3)
+    noise = "position noise σ_q [rad, m]  (effort noise 1000 σ_q [N·m, N])"
+    labelled(ax, noise, "relative to M [-]", "both")
     legend_below(fig, handles, labels, ncol=4)
     ax.set_title(
         f"Payload identification from the planned motion ({study.M:g} kg), "

@@ -1,9 +1,4 @@
-"""Read a recording for identification: a CSV file, or a run folder ``<scenario>/<controller>/``.
-
-A CSV needs the columns ``t, q1, q2, q3, tau1, tau2, tau3`` (any order, others ignored), and may
-give ``dq1..3`` and ``ddq1..3`` (each set whole); a run folder's ``simulation.csv`` and
-``efforts.csv`` are joined on t.
-"""
+"""Read a recording for identification: a CSV file, or a run folder ``<scenario>/<controller>/``."""
 
 from __future__ import annotations
 

@@ -1,20 +1,10 @@
-"""The Markdown of ``report.md`` and of the docs' tables, from a run's JSON documents only.
-
-So the report and the committed docs are built from the same numbers by the same code.
-"""
+"""The Markdown of ``report.md`` and of the docs' tables, from a run's JSON documents only."""
 
 from __future__ import annotations
 
 from typing import Any
 
-from rrp_arm.io.layout import (
-    ANIMATION_FILE,
-    CHECK_FILE,
-    PLAN_FOLDER,
-    SUMMARY_FILE,
-    SWEEP_FOLDER,
-    run_folder,
-)
+from rrp_arm.io import layout
 from rrp_arm.study.scenarios import STATUS_MEANINGS
 
 Document = dict[str, Any]
@@ -151,7 +141,7 @@ def _sweep_figures(sweep: Document) -> list[str]:
         figures.append(("linearisation", "linearised prediction against simulation"))
     if "gamma" in sweep:
         figures.append(("gamma_adaptive", "adaptive control against its gain γ"))
-    return [f"![{caption}]({SWEEP_FOLDER}/{name}.png)" for name, caption in figures]
+    return [f"![{caption}]({layout.SWEEP_FOLDER}/{name}.png)" for name, caption in figures]
 
 
 def _scenario_section(name: str, record: Document) -> list[str]:
@@ -164,7 +154,7 @@ def _scenario_section(name: str, record: Document) -> list[str]:
         "",
     ]
     for controller, c in record["controllers"].items():
-        folder = run_folder(name, controller).as_posix()
+        folder = layout.run_folder(name, controller).as_posix()
         if c["limit_violation_time"] is None:
             limits = "stays within the joint limits"
         else:
@@ -177,7 +167,7 @@ def _scenario_section(name: str, record: Document) -> list[str]:
         lines += [
             f"**{controller}**: {c['status']}; final error ratio "
             f"{c['final_ee_error_ratio']:.3e}{estimate}; {limits}. Animation, offline in a "
-            f"browser: [{folder}/{ANIMATION_FILE}]({folder}/{ANIMATION_FILE})",
+            f"browser: [{folder}/{layout.ANIMATION_FILE}]({folder}/{layout.ANIMATION_FILE})",
             "",
             f"![{name}, {controller}: joints against the plan]({folder}/joints.png)",
             f"![{name}, {controller}: end-effector error ratio]({folder}/ee_error.png)",
@@ -193,7 +183,6 @@ def _scenario_section(name: str, record: Document) -> list[str]:
 def report_markdown(summary: Document, check: Document, sweep: Document | None = None) -> str:
     """``report.md`` from ``summary.json``, ``check.json`` and ``sweep/summary.json`` (if run)."""
     rows = {**check["checks"], **check["skew"]}
-    # A row whose error is not finite (null in JSON) is the worst one.
     worst_name = max(rows, key=lambda k: _or_inf(rows[k]["max_rel"]))
     worst = rows[worst_name]
     config = summary["config"]
@@ -206,7 +195,8 @@ def report_markdown(summary: Document, check: Document, sweep: Document | None =
         "# rrp_arm report",
         "",
         f"Written by `rrp-arm report` with {versions}; every number below comes from this run, "
-        f"whose configuration and wall times are in [{SUMMARY_FILE}]({SUMMARY_FILE}).",
+        "whose configuration and wall times are in "
+        f"[{layout.SUMMARY_FILE}]({layout.SUMMARY_FILE}).",
         "",
         "## Pinocchio against the report's closed form",
         "",
@@ -214,7 +204,7 @@ def report_markdown(summary: Document, check: Document, sweep: Document | None =
         f"{check['edge_states']} edge states; "
         f"{'every check passed' if check['passed'] else 'SOME CHECKS FAILED'}. Largest relative "
         f"error: {_or_inf(worst['max_rel']):.2e} ({worst_name}), tolerance {worst['tol']:.0e}. "
-        f"Details: [{CHECK_FILE}]({CHECK_FILE}).",
+        f"Details: [{layout.CHECK_FILE}]({layout.CHECK_FILE}).",
         "",
         "## The plan",
         "",
@@ -224,8 +214,8 @@ def report_markdown(summary: Document, check: Document, sweep: Document | None =
         "feed-forward efforts are the nominal model's RNEA along it; every controller uses that "
         f"nominal model ({config['arm']['M']:g} kg payload), whatever the simulated arm carries.",
         "",
-        f"![feed-forward efforts]({PLAN_FOLDER}/torques.png)",
-        f"![reaction force at joint 2]({PLAN_FOLDER}/reaction_force.png)",
+        f"![feed-forward efforts]({layout.PLAN_FOLDER}/torques.png)",
+        f"![reaction force at joint 2]({layout.PLAN_FOLDER}/reaction_force.png)",
         "",
         "## Scenarios",
         "",

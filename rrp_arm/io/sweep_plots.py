@@ -1,8 +1,4 @@
-"""Figures of the sweeps: error against δz and M per controller, the maps, the linearisation, γ.
-
-The linear prediction of the open loop is exactly 0 at δz = 0, which a log axis cannot show: its
-two branches (δz < 0 and δz > 0) are drawn apart.
-"""
+"""Figures of the sweeps: error against δz and M per controller, the maps, the linearisation, γ."""
 
 from __future__ import annotations
 
@@ -15,13 +11,13 @@ from matplotlib.axes import Axes
 from matplotlib.colors import LogNorm
 from matplotlib.figure import Figure
 
-from rrp_arm.io.plots import ERROR_FLOOR, legend_below, save
+from rrp_arm.io.plots import ERROR_FLOOR, labelled, legend_below, save
 from rrp_arm.study.scenarios import TRACKING_THRESHOLD
 from rrp_arm.study.sweep import SweepResults
 
 
 def _branches(ax: Axes, dz: np.ndarray, values: np.ndarray, *args, **kwargs) -> list:
-    """Plot the δz < 0 and δz > 0 branches as two curves, so that none joins them across 0."""
+    """Plot the δz < 0 and δz > 0 branches apart: a log axis cannot show the 0 at δz = 0."""
     lines = []
     for side in (dz < 0.0, dz > 0.0):
         if np.any(side):
@@ -52,9 +48,7 @@ def _error_figure(results: SweepResults, key: str, unit: str, scale: float) -> F
         labels += ["open-loop, final, linearised (0 at δz = 0)"] * len(branch)
     handles.append(ax.axhline(TRACKING_THRESHOLD, color="0.5", lw=0.8, ls="-."))
     labels.append(f"{TRACKING_THRESHOLD * 100:g} % threshold")
-    ax.set_xlabel(unit)
-    ax.set_ylabel("end-effector error ratio [-]")
-    ax.grid(True, which="both", alpha=0.3)
+    labelled(ax, unit, "end-effector error ratio [-]", "both")
     # Two entries a column: a controller's final and max, then the linearisation and threshold.
     legend_below(fig, handles, labels, ncol=ceil(len(handles) / 2))
     duration = float(result.t[-1] - result.t[0])
@@ -102,7 +96,6 @@ def _linearisation_figure(results: SweepResults) -> Figure:
     """Open loop: e(t) simulated and linearised at a few δz, and e(T) against δz."""
     histories = results.open_loop_histories((0.001, 0.005, 0.01, 0.02))
     fig = Figure(figsize=(12, 5.6), layout="constrained")
-    # A panel each, with its legend below its axes.
     left, right = fig.subfigures(1, 2, squeeze=False)[0]
     ax_t, ax_dz = left.subplots(), right.subplots()
     t = results.dz.t
@@ -115,10 +108,8 @@ def _linearisation_figure(results: SweepResults) -> Figure:
             continue
         handles += ax_t.semilogy(t, np.maximum(predicted, ERROR_FLOOR), "--", color=f"C{k}")
         labels.append(f"δz = {dz * 100:g} cm, linearised")
-    ax_t.set_xlabel("t [s]")
-    ax_t.set_ylabel("open-loop error ratio [-]")
+    labelled(ax_t, "t [s]", "open-loop error ratio [-]", "both")
     ax_t.set_title("Linear growth until the nonlinearity takes over")
-    ax_t.grid(True, which="both", alpha=0.3)
     legend_below(left, handles, labels, ncol=2)
 
     table = results.linear_comparison()
@@ -140,10 +131,8 @@ def _linearisation_figure(results: SweepResults) -> Figure:
         labels.append(
             f"δz = 0: e(T) = {simulated[~off][0]:.1e}, on the plan (below the axis); linearised: 0"
         )
-    ax_dz.set_xlabel("start offset δz [cm]")
-    ax_dz.set_ylabel("final error ratio at t = T [-]")
+    labelled(ax_dz, "start offset δz [cm]", "final error ratio at t = T [-]", "both")
     ax_dz.set_title("Final error: prediction against simulation")
-    ax_dz.grid(True, which="both", alpha=0.3)
     legend_below(right, handles, labels, ncol=1)
     return fig
 
@@ -165,9 +154,7 @@ def _gamma_figure(results: SweepResults) -> Figure:
     if margin["fails_again_at"] is not None:
         handles.append(ax.axvline(margin["fails_again_at"], color="C3", lw=1.2, ls="--"))
         labels.append(f"targets lost from γ = {margin['fails_again_at']:g} (the held update)")
-    ax.set_xlabel("adaptation gain γ [kg²/J]")
-    ax.set_ylabel("[-]")
-    ax.grid(True, which="both", alpha=0.3)
+    labelled(ax, "adaptation gain γ [kg²/J]", "[-]", "both")
     legend_below(fig, handles, labels, ncol=2)
     ax.set_title(
         f"Adaptive control, {results.config.gamma_M:g} kg payload: the end of the motion against γ"

@@ -29,35 +29,31 @@ def _number(x: float) -> str:
 
 
 def csv_text(columns: Sequence[str], table: np.ndarray) -> str:
-    """A CSV table: a header row of ``columns``, then ``table``'s rows, as many values each."""
-    if table.shape[1] != len(columns):
-        raise ValueError(f"expected {len(columns)} columns, got {table.shape[1]}")
+    """A CSV table: a header row of ``columns``, then ``table``'s rows."""
     lines = [",".join(columns)]
     lines.extend(",".join(_number(v) for v in row) for row in table)
     return "\n".join(lines) + "\n"
 
 
-def plan_table(setup: Setup) -> np.ndarray:
-    """The ``plan.csv`` table (see :data:`PLAN_COLUMNS`)."""
+def plan_csv(setup: Setup) -> str:
+    """The text of ``plan.csv`` (see :data:`PLAN_COLUMNS`)."""
     s, d = setup.samples, setup.dynamics
-    return np.column_stack([s.t, s.q, s.qd, s.qdd, d.tau, d.f2_axis, d.wrench2])
+    table = np.column_stack([s.t, s.q, s.qd, s.qdd, d.tau, d.f2_axis, d.wrench2])
+    return csv_text(PLAN_COLUMNS, table)
 
 
-def simulation_table(result: ScenarioResult) -> np.ndarray:
-    """The ``simulation.csv`` table of a scenario (see :data:`SIMULATION_COLUMNS`)."""
+def simulation_csv(result: ScenarioResult) -> str:
+    """The text of a simulation's ``simulation.csv`` (see :data:`SIMULATION_COLUMNS`)."""
     sim = result.simulation
-    return np.column_stack([sim.t, sim.q, sim.qd, result.p_world_ee, result.ee_error_ratio])
+    table = np.column_stack([sim.t, sim.q, sim.qd, result.p_world_ee, result.ee_error_ratio])
+    return csv_text(SIMULATION_COLUMNS, table)
 
 
-def effort_columns(result: ScenarioResult) -> tuple[str, ...]:
-    """The ``efforts.csv`` header: t, the efforts, then the controller's estimates (M_hat)."""
-    return EFFORT_COLUMNS + tuple(result.simulation.estimates)
-
-
-def efforts_table(result: ScenarioResult) -> np.ndarray:
-    """The ``efforts.csv`` table: the efforts applied at each simulated sample, then estimates."""
+def efforts_csv(result: ScenarioResult) -> str:
+    """The text of ``efforts.csv``: t, the efforts applied, then the controller's estimates."""
     sim = result.simulation
-    return np.column_stack([sim.t, sim.tau, *sim.estimates.values()])
+    columns = EFFORT_COLUMNS + tuple(sim.estimates)
+    return csv_text(columns, np.column_stack([sim.t, sim.tau, *sim.estimates.values()]))
 
 
 def json_text(document: Any, indent: int | None = 2) -> str:
