@@ -50,24 +50,20 @@ class RecordingWindow:
 
         data = command.lower()
         kind = data["type"]
-        if kind == "set_object":  # numbered ids: the same scene gives the same page
-            data["object"] = _numbered_ids(data["object"], self._ids)
-        packed = umsgpack.packb(data)
         path = [p for p in data["path"].split("/") if p]
-        if kind == "set_object":
-            node = find_node(self.tree, path)
-            node.object = packed
-            node.properties = []
-        elif kind == "set_transform":
-            find_node(self.tree, path).transform = packed
-        elif kind == "set_property":
-            find_node(self.tree, path).properties.append(packed)
-        elif kind == "set_animation":
-            find_node(self.tree, path).animation = packed
-        elif kind == "delete" and path:
+        if kind == "delete" and path:
             find_node(self.tree, path[:-1]).pop(path[-1], None)
         elif kind == "delete":
             self.tree = SceneTree()
+        elif kind == "set_object":  # numbered ids: the same scene gives the same page
+            data["object"] = _numbered_ids(data["object"], self._ids)
+            node = find_node(self.tree, path)
+            node.object = umsgpack.packb(data)
+            node.properties = []
+        elif kind == "set_property":
+            find_node(self.tree, path).properties.append(umsgpack.packb(data))
+        elif kind in ("set_transform", "set_animation"):
+            setattr(find_node(self.tree, path), kind.removeprefix("set_"), umsgpack.packb(data))
 
     def get_image(self):
         """Images need a browser; a recording has none."""

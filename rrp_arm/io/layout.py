@@ -1,8 +1,4 @@
-"""Where a run's files go: the one place that knows file and folder names.
-
-The layout of an output folder is a contract other tools read (README.md's table of outputs):
-every controller's files sit in ``<scenario>/<controller>/``.
-"""
+"""Where a run's files go (README.md's table of outputs): the one place that names them."""
 
 from __future__ import annotations
 
@@ -15,8 +11,7 @@ IDENTIFY_FOLDER = "identify"
 ANIMATION_FILE = "animation.html"
 REPORT_FILE = "report.md"
 CHECK_FILE = "check.json"
-# Base names of the figures, each written as .png and .svg; a controller that estimates
-# (adaptive) adds ESTIMATE_FIGURES to its runs.
+# Base names of the figures, each written as .png and .svg.
 PLAN_FIGURES: tuple[str, ...] = ("torques", "reaction_force")
 SIMULATION_FIGURES: tuple[str, ...] = ("joints", "ee_error")
 ESTIMATE_FIGURES: tuple[str, ...] = ("payload_estimate",)

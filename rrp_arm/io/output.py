@@ -17,8 +17,7 @@ from rrp_arm._process import HANDLED, pending_signal
 from rrp_arm.exceptions import Interrupted, OutputError
 from rrp_arm.io.output_file import STORAGE_ERRNOS, output_error, read_record, write_record
 
-INTERNAL = ".rrp-arm"
-"""rrp-arm's own folder inside an output folder (lock, manifest, journal, staging)."""
+INTERNAL = ".rrp-arm"  # rrp-arm's own folder in an output folder: lock, manifest, journal, stage
 _MANIFEST: dict[str, type] = {"files": dict, "folders": list}
 _JOURNAL: dict[str, type] = {"old": dict, "new": dict, "folders": list}
 _NOT_OURS = "a file rrp-arm did not write (or changed since) is in the way"
@@ -68,10 +67,7 @@ class OutputFolder:
 
     Leaving it uncommitted discards the staging (and a folder this run created); a storage
     :class:`OSError` (a full disk) leaving it becomes an :class:`OutputError` naming the folder.
-
-    Args:
-        force: Replace the outputs of an earlier run (else a folder holding anything is refused).
-        expected: Relative POSIX paths the run will write, checked on entry.
+    ``force`` replaces an earlier run's outputs; the ``expected`` paths are checked on entry.
 
     Raises:
         OutputError: On entry, the folder cannot be used (the message says why).
@@ -86,7 +82,7 @@ class OutputFolder:
         self.internal = self.path / INTERNAL
         self.stage = self.internal / "stage"
         self._fd: int | None = None
-        self._created = self._created_internal = self._staged = False
+        self._created = self._created_internal = False
 
     def __enter__(self) -> OutputFolder:
         """Lock the folder (creating it if needed), recover, check, then stage."""
@@ -105,7 +101,6 @@ class OutputFolder:
             for rel in self.expected:
                 _check_target(self.path, rel, set(files))
             self.stage.mkdir()
-            self._staged = True
         except BaseException:
             self._discard()
             raise
@@ -200,7 +195,7 @@ class OutputFolder:
         if os.path.lexists(journal):  # killed after the commit point: finish it now, or later
             with contextlib.suppress(Exception):
                 recover(self.path)
-        elif self._staged:
+        else:
             _remove(self.stage)
         if not os.path.lexists(journal) and not os.path.lexists(self.internal / "manifest.json"):
             if self._created_internal or self._created:  # leave a user's folder as it was

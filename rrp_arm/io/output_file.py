@@ -13,8 +13,7 @@ from typing import Any
 
 from rrp_arm.exceptions import OutputError
 
-MAX_RECORD_BYTES = 64 * 2**20
-"""Largest record read [bytes]: a manifest of a million files (rrp-arm's are kilobytes)."""
+MAX_RECORD_BYTES = 64 * 2**20  # largest record read [bytes]: a manifest of a million files
 STORAGE_ERRNOS = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EFBIG, errno.EROFS})
 """The storage refusing data (full, over quota, a file-size limit, read-only), not a bad path."""
 _FD_LINK = re.compile(r"/(?:proc/(?:self|thread-self|\d+)|dev)/fd/(\d+)")
@@ -55,11 +54,7 @@ def write_record(path: Path, document: dict[str, Any]) -> None:
 
 
 def read_record(path: Path, shape: dict[str, type]) -> dict[str, Any] | None:
-    """Read one of rrp-arm's records (None if absent), refusing one not as rrp-arm writes it.
-
-    A record is a regular file of at most :data:`MAX_RECORD_BYTES` whose entries have
-    ``shape``'s types; a FIFO is refused unopened, a device unread.
-    """
+    """Read a record (None if absent): a regular file whose entries have ``shape``'s types."""
     try:
         fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | os.O_NOFOLLOW | os.O_CLOEXEC)
         with os.fdopen(fd, "rb") as fh:
@@ -105,9 +100,6 @@ def _valid(ident: Any) -> bool:
 def check_output_file(path: str | os.PathLike[str], *, force: bool = False) -> Path:
     """Refuse, before any work, a single-file output that cannot be written; return where it goes.
 
-    ``/dev/stdout`` and ``/dev/fd/N`` are written through the open descriptor, a FIFO or a device
-    into, a symbolic link's target in its place (the returned path).
-
     Raises:
         OutputError: It is a folder, an existing file without ``force``, or cannot be written.
     """
@@ -138,7 +130,8 @@ def check_output_file(path: str | os.PathLike[str], *, force: bool = False) -> P
 def write_output_file(path: str | os.PathLike[str], text: str, *, force: bool = False) -> Path:
     """Write a UTF-8 text file where :func:`check_output_file` says; return the path written.
 
-    An existing regular file is replaced atomically, keeping its permissions.
+    A regular file is replaced atomically (keeping its permissions), an open descriptor such as
+    ``/dev/stdout`` written through, a FIFO or a device written into.
 
     Raises:
         OutputError: It cannot be written (``storage`` set when the storage refused the data).
@@ -164,10 +157,7 @@ def write_output_file(path: str | os.PathLike[str], text: str, *, force: bool = 
 
 
 def _open_descriptor(path: Path) -> int | None:
-    """The descriptor behind ``/dev/stdout``, ``/dev/fd/N`` or ``/proc/self/fd/N``, if any.
-
-    It may be in append mode or a pipe: it is written through, never reopened or replaced.
-    """
+    """The descriptor behind ``/dev/stdout``, ``/dev/fd/N`` or ``/proc/self/fd/N``, if any."""
     here = Path(path)
     for _ in range(40):  # the kernel's own limit on nested links
         name = here.as_posix()

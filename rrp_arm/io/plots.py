@@ -199,7 +199,6 @@ def plot_joints(result: ScenarioResult, folder: Path) -> list[Path]:
             ax.set_ylabel(names[k])
             ax.grid(True, alpha=0.3)
         axes[1, k].set_xlabel("t [s]")
-    # One "simulated" entry drawn in the three joints' colours.
     handles = [tuple(position_lines), plan_dots]
     labels = [r"simulated ($\theta_1$, $\theta_2$, $d_3$)", "plan"]
     if shaded:

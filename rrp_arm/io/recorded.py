@@ -94,7 +94,7 @@ def read_recording(source: str | Path, min_samples: int) -> Recording:
     """Read a recording of at least ``min_samples`` samples from a CSV file or a run folder.
 
     Raises:
-        DataError: The file or folder cannot be used (the message names the file, row, column).
+        DataError: The file or folder cannot be used.
     """
     path = Path(source)
     if path.is_dir():

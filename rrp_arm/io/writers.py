@@ -21,10 +21,6 @@ from rrp_arm.study.scenarios import ScenarioResult
 from rrp_arm.study.sweep import SweepResults
 from rrp_arm.verify.checker import CheckReport
 
-# A slow, independent piece of output (a figure, an animation page) that writes its files. The
-# figure modules are imported where they draw: writing tables only does not pay matplotlib's import.
-Job = Callable[[], object]
-
 
 def write_text(folder: Path, name: str | Path, text: str) -> None:
     """Write a UTF-8 text file into a (staging) folder, creating sub-folders."""
@@ -33,8 +29,8 @@ def write_text(folder: Path, name: str | Path, text: str) -> None:
     path.write_text(text, encoding="utf-8")
 
 
-def run_jobs(jobs: Sequence[Job], processes: int = 1) -> None:
-    """Run the jobs on ``processes`` forked processes, the longest first; one failing fails all."""
+def run_jobs(jobs: Sequence[Callable[[], object]], processes: int = 1) -> None:
+    """Run the jobs (the longest first) on ``processes`` forked processes; one failing fails all."""
     fork_map(operator.call, jobs, processes)
 
 
@@ -45,7 +41,7 @@ def write_study(
     plots: bool = True,
     animations: bool = True,
     processes: int = 1,
-    first: Sequence[Job] = (),
+    first: Sequence[Callable[[], object]] = (),
 ) -> Document:
     """Write ``summary.json``, the plan, every simulation's files; return the study's document.
 
@@ -62,7 +58,7 @@ def write_study(
     plan = folder / layout.PLAN_FOLDER
     write_text(plan, "plan.csv", plan_csv(results.setup))
     jobs = list(first)
-    if plots:
+    if plots:  # imported here: writing tables only does not pay matplotlib's import
         from rrp_arm.io import plots as figures
 
         jobs.append(partial(figures.plot_plan, results.setup, plan))
@@ -146,7 +142,7 @@ def write_output(
     """Lock the output folder ``out``, fill its staging with ``write(stage)``, commit; return it.
 
     Raises:
-        OutputError: As :class:`~rrp_arm.io.output.OutputFolder` raises it.
+        OutputError: The folder cannot be used, or a user's entry stands where an output goes.
     """
     with OutputFolder(out, force=force, expected=expected) as folder:
         write(folder.stage)
