@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import signal
 import stat
 import sys
@@ -107,6 +108,23 @@ def test_force_refuses_an_output_the_user_changed(tmp_path):
     assert (out / "summary.json").read_text() == "edited by hand"
 
 
+def test_an_edit_with_the_same_stat_is_still_the_users(tmp_path):
+    # On a file system that keeps whole seconds, an edit in the second of the write keeps the
+    # inode, the size and the time: only the content tells.
+    out = tmp_path / "out"
+    write_run(out, OLD)
+    path = out / "summary.json"
+    before = path.stat()
+    with path.open("r+") as fh:
+        fh.write("OLD")
+    os.utime(path, ns=(before.st_atime_ns, before.st_mtime_ns))
+    same = (path.stat().st_ino, path.stat().st_size, path.stat().st_mtime_ns)
+    assert same == (before.st_ino, before.st_size, before.st_mtime_ns)
+    with pytest.raises(OutputError, match="did not write \\(or changed since\\)"):
+        write_run(out, NEW)
+    assert path.read_text() == "OLD"
+
+
 def test_force_refuses_another_runs_outputs_naming_that_run(tmp_path):
     # A report's sweep/ is the report's (its manifest lists the files): a sweep run into it
     # with --force must leave them, and say whose they are.
@@ -168,10 +186,13 @@ def test_records_of_folders_around_claim_nothing_and_never_hang(tmp_path, monkey
     assert (out / "summary.json").read_text() == "edited by hand"
 
 
-@pytest.mark.parametrize("step", range(1, 12))
-def test_a_commit_interrupted_at_any_step_recovers_whole(tmp_path, monkeypatch, step):
+@pytest.mark.parametrize("copied", [False, True], ids=["in-place", "copied-then-recovered"])
+@pytest.mark.parametrize("step", range(1, 14))
+def test_a_commit_interrupted_at_any_step_recovers_whole(tmp_path, monkeypatch, step, copied):
+    # A file the two runs write alike must survive too: once moved in, it is the new one.
+    old, new = OLD | {"same.csv": "same"}, NEW | {"same.csv": "same"}
     out = tmp_path / "out"
-    write_run(out, OLD)
+    write_run(out, old)
     (out / "nominal" / "my_notes.txt").write_text("mine")
     calls = {"n": 0}
     real_replace, real_unlink = Path.replace, Path.unlink
@@ -187,14 +208,19 @@ def test_a_commit_interrupted_at_any_step_recovers_whole(tmp_path, monkeypatch, 
 
     monkeypatch.setattr(Path, "replace", failing(real_replace))
     monkeypatch.setattr(Path, "unlink", failing(real_unlink))
+    if copied:  # killed outright: the run does not finish its commit on the way out
+        monkeypatch.setattr(output, "recover", lambda root: None)
     with pytest.raises(KeyboardInterrupt):
-        write_run(out, NEW)
+        write_run(out, new)
     monkeypatch.setattr(Path, "replace", real_replace)
     monkeypatch.setattr(Path, "unlink", real_unlink)
+    if copied:  # as cp -a copies it: new inodes, the same bytes and times
+        shutil.copytree(out, tmp_path / "copy", symlinks=True)
+        out = tmp_path / "copy"
     recover(out)  # what the next rrp-arm command on the folder does first
     after = tree(out)
     mine = {"nominal/my_notes.txt": "mine"}
-    assert after in (OLD | mine, NEW | mine), after
+    assert after in (old | mine, new | mine), after
     assert sorted(p.name for p in (out / INTERNAL).iterdir()) == ["lock", "manifest.json"]
     manifest = json.loads((out / INTERNAL / "manifest.json").read_text())
     assert set(manifest["files"]) == set(after) - set(mine)

@@ -45,13 +45,16 @@ def _plain_file(root: Path, rel: str) -> bool:
 
 
 def _is_ours(root: Path, rel: str, ident: list[Any]) -> bool:
-    """Whether root/rel is the recorded file: the same stat, or else the same content."""
+    """Whether root/rel is the recorded file: a plain file with the recorded content.
+
+    Content, not the stat: a file system that keeps whole seconds gives an edit made in the
+    second of the write the same stat, and a copy gives every file a new inode.
+    """
     if not _plain_file(root, rel):
         return False
-    now = _stat(root / rel)
-    return now == ident[:3] or (
-        len(ident) == 4 and now[1] == ident[1] and _sha256(root / rel) == ident[3]
-    )
+    if len(ident) < 4:  # recorded before content identity
+        return _stat(root / rel) == ident[:3]
+    return (root / rel).lstat().st_size == ident[1] and _sha256(root / rel) == ident[3]
 
 
 def _remove(path: Path) -> None:
@@ -156,7 +159,7 @@ class OutputFolder:
         manifest = read_record(self.internal / "manifest.json", _MANIFEST)
         manifest = manifest or {"files": {}, "folders": []}
         old = {
-            rel: _stat(self.path / rel)
+            rel: ident
             for rel, ident in manifest["files"].items()
             if _is_ours(self.path, rel, ident)
         }
@@ -246,8 +249,9 @@ def _roll_forward(root: Path, journal: dict[str, Any]) -> None:
     """Finish a journalled commit; every step can be repeated after a kill."""
     internal = root / INTERNAL
     for rel, ident in journal["old"].items():
-        # Only the old file itself: after a kill, the new one may already stand there.
-        if _plain_file(root, rel) and _stat(root / rel) == ident[:3]:
+        # Only the old file itself: once its new one has left the stage, that is what stands.
+        moved = rel in journal["new"] and not (internal / "stage" / rel).is_file()
+        if not moved and _is_ours(root, rel, ident):
             (root / rel).unlink()
     for rel in journal["new"]:
         source, target = internal / "stage" / rel, root / rel
@@ -258,9 +262,9 @@ def _roll_forward(root: Path, journal: dict[str, Any]) -> None:
                 target.parent.mkdir(parents=True, exist_ok=True)
                 source.replace(target)
     new = {
-        rel: ident
+        rel: [*_stat(root / rel), ident[3]]
         for rel, ident in journal["new"].items()
-        if (root / rel).is_file() and _stat(root / rel) == ident[:3]
+        if _is_ours(root, rel, ident)
     }
     # Folders rrp-arm made and no longer uses go, if nothing of the user's is in them.
     for folder in sorted(journal["folders"], key=lambda f: -f.count("/")):
