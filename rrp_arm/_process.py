@@ -58,6 +58,7 @@ def signals_raise() -> Iterator[None]:
         for s, old in previous.items():
             signal.signal(s, old)
         sys.unraisablehook = hook
+        _RECEIVED.clear()  # a later write outside this block was not interrupted
 
 
 def die_with_parent(parent_pid: int) -> None:

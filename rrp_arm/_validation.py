@@ -63,6 +63,7 @@ def as_real(
     gt: float | None = None,
     ge: float | None = None,
     lt: float | None = None,
+    le: float | None = None,
 ) -> float:
     """Return ``value`` as a float if it is a finite real number (not a bool) within the bounds.
 
@@ -78,6 +79,7 @@ def as_real(
     except OverflowError:  # an int beyond floats
         x = math.inf
     in_bounds = (gt is None or x > gt) and (ge is None or x >= ge) and (lt is None or x < lt)
+    in_bounds = in_bounds and (le is None or x <= le)
     if not (math.isfinite(x) and in_bounds):
         raise ParameterError(name, value, expected)
     return x

@@ -76,7 +76,7 @@ def test_scenario_payload_follows_the_nominal_one_unless_given(tmp_path):
         ("[solver]\natol = -1e-9\n", "[solver] atol = -1e-09: expected a finite number in (0, 1)"),
         ("[solver]\nrtol = 2.0\n", "[solver] rtol = 2.0: expected a finite number in [1e-13, 1)"),
         ("[arm]\nl1 = -0.4\n", "[arm] l1 = -0.4: expected a finite number > 0 [m]"),
-        ("[arm]\nM = inf\n", "[arm] M = inf: expected a finite number >= 0 [kg]"),
+        ("[arm]\nM = inf\n", "[arm] M = inf: expected a finite number in [0, 1e+06] [kg]"),
         ("[scenarios.sweep]\n", "scenario name 'sweep' is reserved for an output folder"),
         ("[scenarios.identify]\n", "scenario name 'identify' is reserved for an output folder"),
         ('[sweep]\ncontrollers = ["pid"]\n', "[sweep] controllers: unknown controller 'pid'"),

@@ -187,3 +187,17 @@ def test_ctrl_c_while_the_libraries_load_is_one_line(tmp_path):
     assert "Traceback" not in stderr
     assert len(stderr.splitlines()) <= 1, stderr
     assert not (tmp_path / "out").exists()
+
+
+def test_a_signal_handled_once_does_not_interrupt_a_later_write(tmp_path):
+    from rrp_arm._process import pending_signal, signals_raise
+    from rrp_arm.exceptions import Interrupted
+    from rrp_arm.io.output import OutputFolder
+
+    with pytest.raises(Interrupted), signals_raise():
+        os.kill(os.getpid(), signal.SIGTERM)
+    assert pending_signal() is None
+    with OutputFolder(tmp_path / "out") as folder:  # its commit asks for a pending signal
+        (folder.stage / "summary.json").write_text("{}")
+        folder.commit()
+    assert (tmp_path / "out" / "summary.json").read_text() == "{}"

@@ -298,6 +298,13 @@ def main(argv: list[str] | None = None) -> int:
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 128 + signal.SIGPIPE
     except Exception as exc:
+        from rrp_arm.io.output_file import STORAGE_ERRNOS
+
+        if isinstance(exc, OSError) and exc.errno in STORAGE_ERRNOS:  # stdout on a full disk
+            where = exc.filename or "the standard output"
+            print(f"rrp-arm: error: cannot write {where}: {exc.strerror}", file=sys.stderr)
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # no second failure
+            return EXIT_STORAGE
         if args.debug or os.environ.get("RRP_ARM_DEBUG", "") not in ("", "0"):
             traceback.print_exc()  # a worker's error: its own traceback is the note
         print(

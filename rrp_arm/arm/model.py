@@ -13,7 +13,7 @@ import numpy as np
 import pinocchio as pin
 
 from rrp_arm._validation import as_real, read_input_text
-from rrp_arm.arm.parameters import JOINT_NAMES, Q_LOWER, Q_UPPER, ArmParameters
+from rrp_arm.arm.parameters import JOINT_NAMES, MAX_M, Q_LOWER, Q_UPPER, ArmParameters
 from rrp_arm.exceptions import ModelError
 
 ROBOT_NAME = "rrp_arm"
@@ -265,7 +265,7 @@ def load_arm(
 
 def with_payload(arm: ArmModel, M: float) -> ArmModel:
     """A copy of the arm carrying a point-mass payload of ``M`` >= 0 [kg] (else ParameterError)."""
-    M = as_real("M", M, "a payload mass >= 0 [kg]", ge=0.0)
+    M = as_real("M", M, f"a payload mass in [0, {MAX_M:g}] [kg]", ge=0.0, le=MAX_M)
     return _payload_variant(arm, M, f"{arm.source} (payload {M!r} kg)")
 
 

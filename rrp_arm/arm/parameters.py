@@ -24,6 +24,8 @@ Q_UPPER: np.ndarray = np.array([math.pi, math.pi / 2, 0.5])  #: joint limits [ra
 for _limits in (Q_LOWER, Q_UPPER):
     _limits.setflags(write=False)
 
+MAX_M = 1e6  # largest payload [kg]: far beyond the arm, short of overflow
+
 
 def rod_mass(length: float, d: float, rho: float) -> float:
     """Mass [kg] of a solid round rod of ``length`` [m], diameter ``d`` [m], density ``rho``."""
@@ -58,6 +60,7 @@ class ArmParameters:
         "kg",
         "a payload mass",
         ge=0,
+        le=MAX_M,
     )
     g: Number = key(9.81, "gravity along -z of the world", "m/s^2", "a gravity magnitude", ge=0)
 

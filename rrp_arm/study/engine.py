@@ -13,6 +13,7 @@ from rrp_arm.arm import closed_form as cf
 from rrp_arm.arm.closed_form import limit_violation
 from rrp_arm.arm.dynamics import ParallelDynamics, PayloadPlant, check_consistent
 from rrp_arm.arm.model import ArmModel, load_arm, with_payload
+from rrp_arm.arm.parameters import MAX_M
 from rrp_arm.control import make_controller
 from rrp_arm.exceptions import ParameterError
 from rrp_arm.motion.plan import PlanDynamics, PlanSamples, StraightLinePlan, plan_dynamics
@@ -91,7 +92,8 @@ class Spec:
         """Store the offset as three floats."""
         offset = [0.0, 0.0, self.offset] if np.ndim(self.offset) == 0 else self.offset
         object.__setattr__(self, "offset", tuple(map(float, as_vector(offset, 3, "offset"))))
-        object.__setattr__(self, "M", as_real("M", self.M, "a payload mass >= 0 [kg]", ge=0.0))
+        M = as_real("M", self.M, f"a payload mass in [0, {MAX_M:g}] [kg]", ge=0.0, le=MAX_M)
+        object.__setattr__(self, "M", M)
         if self.gamma is not None:
             as_real("gamma", self.gamma, "an adaptation gain >= 0 [kg²/J]", ge=0.0)
 

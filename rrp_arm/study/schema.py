@@ -9,7 +9,7 @@ from pydantic import BaseModel, ConfigDict, Strict, field_validator, model_valid
 
 from rrp_arm._validation import key
 from rrp_arm.arm.dynamics import MAX_THREADS
-from rrp_arm.arm.parameters import ArmParameters, Number
+from rrp_arm.arm.parameters import MAX_M, ArmParameters, Number
 from rrp_arm.control import Gains, check_controller, controller_names
 from rrp_arm.exceptions import RRPArmError
 
@@ -18,7 +18,6 @@ Flag = Annotated[bool, Strict()]
 Point = tuple[Number, Number, Number]
 
 MAX_COUNT = 100_000  # most values a sweep's axis takes
-MAX_M = 1e6  # largest payload [kg]: far beyond the arm, short of overflow
 SCENARIO_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,99}")
 RESERVED_NAMES = ("plan", "sweep", "identify", "summary.json", "report.md", "check.json")
 """Folder names of a run's output that a scenario cannot take."""
