@@ -317,7 +317,7 @@ def test_scenarios_run_together_move_as_each_alone(changes):
     [
         ({"offset": np.nan}, "expected finite values in offset"),
         ({"offset": (0.1, 0.2)}, r"expected offset of shape \(3,\), got \(2,\)"),
-        ({"M": -1.0}, "invalid parameter M=-1.0: expected a payload mass in [0, 1e+06]"),
+        ({"M": -1.0}, r"invalid parameter M=-1.0: expected a payload mass in \[0, 1e\+06\]"),
         ({"M": np.inf}, "invalid parameter M=inf"),
         ({"gamma": np.nan}, "invalid parameter gamma=nan: expected an adaptation gain >= 0"),
     ],

@@ -52,7 +52,7 @@ def test_joint_limits_are_read_only():
         ("l", math.nan, "invalid parameter l=nan: expected a finite number"),
         ("d", -1.0, "invalid parameter d=-1.0: expected a diameter > 0 [m]"),
         ("rho", 0, "invalid parameter rho=0.0: expected a density > 0 [kg/m³]"),
-        ("M", -0.1, "invalid parameter M=-0.1: expected a payload mass >= 0 [kg]"),
+        ("M", -0.1, "invalid parameter M=-0.1: expected a payload mass in [0, 1e+06] [kg]"),
         ("g", math.inf, "invalid parameter g=inf: expected a finite number"),
         ("l4", 0.7, "invalid parameter l4=0.7: expected a tip offset in [0, l=0.6] [m]"),
         ("l4", -0.01, "invalid parameter l4=-0.01: expected a tip offset in [0, l=0.6] [m]"),
@@ -95,7 +95,7 @@ def test_hashable_and_equal_by_value(params):
         ("l1", -0.4, "[arm] l1 = -0.4: expected a finite number > 0 [m]"),
         ("rho", 0.0, "[arm] rho = 0.0: expected a finite number > 0 [kg/m^3]"),
         ("l4", 0.7, "[arm] invalid parameter l4=0.7: expected a tip offset in [0, l=0.6] [m]"),
-        ("M", 1e308, "[arm] invalid parameter M=1e+308: expected a value whose weight moment"),
+        ("M", 1e308, "[arm] M = 1e+308: expected a finite number in [0, 1e+06] [kg]"),
     ],
 )
 def test_the_arm_table_is_this_declaration(field, value, message):
