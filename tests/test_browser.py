@@ -31,7 +31,10 @@ CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 SHOTS = REPO / "out" / "screenshots"
 WIDTH, HEIGHT = 800, 600
 FOV_DEG = 75.0  # meshcat's default camera
-SCREENSHOT_TIMEOUT = 600  # [s] of real time for one screenshot, a generous deadline
+# [s] of real time for each try of a screenshot: Chromium now and then never ends a virtual-time
+# budget on a page with an open websocket; a fresh try renders it, and later tries wait longer
+# for a loaded machine.
+SCREENSHOT_TRIES = (60, 180, 360)
 
 pytestmark = [
     pytest.mark.browser,
@@ -44,7 +47,26 @@ def screenshot(url: str, name: str, budget_ms: int, tmp_path: Path) -> np.ndarra
     SHOTS.mkdir(parents=True, exist_ok=True)
     out = SHOTS / f"{name}.png"
     out.unlink(missing_ok=True)
-    command = [
+    for timeout in SCREENSHOT_TRIES:
+        try:
+            subprocess.run(
+                command(url, out, budget_ms, tmp_path / f"profile-{name}-{timeout}"),
+                capture_output=True,
+                timeout=timeout,
+                check=False,
+            )
+            break
+        except subprocess.TimeoutExpired:
+            continue
+    else:
+        pytest.fail(f"Chromium wrote no screenshot of {url} in {len(SCREENSHOT_TRIES)} tries")
+    assert out.exists(), f"Chromium wrote no screenshot of {url}"
+    return mpimg.imread(out)[..., :3]
+
+
+def command(url: str, out: Path, budget_ms: int, profile: Path) -> list[str]:
+    """Headless Chromium rendering ``url`` for ``budget_ms`` of virtual time into ``out``."""
+    return [
         CHROMIUM,
         "--headless",
         "--no-sandbox",
@@ -55,19 +77,12 @@ def screenshot(url: str, name: str, budget_ms: int, tmp_path: Path) -> np.ndarra
         "--disable-component-update",
         "--disable-sync",
         "--no-first-run",
-        f"--user-data-dir={tmp_path / f'profile-{name}'}",
+        f"--user-data-dir={profile}",
         f"--window-size={WIDTH},{HEIGHT}",
         f"--virtual-time-budget={budget_ms}",
         f"--screenshot={out}",
         url,
     ]
-    # The budget is virtual time; in real time a loaded machine may take minutes to render it.
-    try:
-        subprocess.run(command, capture_output=True, timeout=SCREENSHOT_TIMEOUT, check=False)
-    except subprocess.TimeoutExpired:
-        pytest.fail(f"Chromium wrote no screenshot of {url} within {SCREENSHOT_TIMEOUT} s")
-    assert out.exists(), f"Chromium wrote no screenshot of {url}"
-    return mpimg.imread(out)[..., :3]
 
 
 def link3_mask(image: np.ndarray) -> np.ndarray:
