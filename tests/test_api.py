@@ -28,3 +28,11 @@ def test_unknown_name_lists_the_valid_ones():
     error = UnknownNameError("scenario", "nominl", ["nominal", "heavy-payload"])
     assert str(error) == "unknown scenario 'nominl': expected one of nominal, heavy-payload"
     assert error.valid == ("nominal", "heavy-payload")
+
+
+def test_a_name_given_as_a_str_is_one_name_not_its_letters():
+    study = rrp_arm.run_study(rrp_arm.RunConfig(), "nominal", "pd")
+    assert list(study.runs) == ["nominal"]
+    assert list(study.runs["nominal"]) == ["pd"]
+    # README's table: nominal under PD ends at an error ratio of 1.099e-04
+    assert abs(study.runs["nominal"]["pd"].ee_error_ratio[-1] - 1.099e-4) < 1e-7

@@ -208,10 +208,12 @@ def resolve_controllers(
 def run_study(
     config: RunConfig,
     names: tuple[str, ...] | list[str] | None = None,
-    controllers: tuple[str, ...] | list[str] = ("open-loop",),
+    controllers: str | tuple[str, ...] | list[str] = ("open-loop",),
     urdf: str | os.PathLike[str] | None = None,
 ) -> StudyResults:
     """Simulate each scenario (default: all) under each controller; ``urdf`` as :func:`prepare`.
+
+    A str is one scenario name, or one controller name (``"all"``: every registered one).
 
     Raises:
         UnknownNameError: A scenario or controller name is unknown.
@@ -219,7 +221,7 @@ def run_study(
         ModelError: The URDF is unusable.
     """
     names = check_scenarios(config, tuple(config.scenarios) if names is None else names)
-    controllers = resolve_controllers(tuple(controllers))
+    controllers = resolve_controllers(controllers)
     setup = prepare(config, urdf)
     pairs = [(name, c) for name in names for c in controllers]
     runs: dict[str, dict[str, ScenarioResult]] = {name: {} for name in names}
