@@ -81,3 +81,13 @@ def test_threads_are_bounded(arm):
         ParallelDynamics(arm, threads=10**9)
     with pytest.raises(ParameterError, match="threads"):
         ParallelDynamics(arm, threads=0)
+
+
+def test_a_model_argument_of_another_type_is_refused_in_the_packages_words():
+    from rrp_arm.arm.model import load_arm
+    from rrp_arm.verify.identities import check_identities
+
+    with pytest.raises(ParameterError, match="urdf=5: expected a path to a URDF file"):
+        load_arm(5)  # type: ignore[arg-type]
+    with pytest.raises(ParameterError, match="model='x': expected a pinocchio.Model"):
+        check_identities("x")  # type: ignore[arg-type]

@@ -14,7 +14,7 @@ import pinocchio as pin
 
 from rrp_arm._validation import as_real, read_input_text
 from rrp_arm.arm.parameters import JOINT_NAMES, MAX_M, Q_LOWER, Q_UPPER, ArmParameters
-from rrp_arm.exceptions import ModelError
+from rrp_arm.exceptions import ModelError, ParameterError
 
 ROBOT_NAME = "rrp_arm"
 BASE_LINK = "base_link"
@@ -244,6 +244,8 @@ def load_arm(
         ModelError: The file is missing, is not a URDF, or is not this arm.
         ParameterError: ``gravity`` (along −z [m/s²], default ``params.g``) is < 0 or not finite.
     """
+    if urdf is not None and not isinstance(urdf, str | os.PathLike):
+        raise ParameterError("urdf", urdf, "a path to a URDF file, or None")
     p = params if params is not None else ArmParameters()
     g = as_real("g", p.g if gravity is None else gravity, "a gravity magnitude >= 0 [m/s²]", ge=0)
     source = "<rendered>" if urdf is None else str(urdf)

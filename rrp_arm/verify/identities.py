@@ -9,6 +9,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike
 
 from rrp_arm._validation import as_count
+from rrp_arm.exceptions import ParameterError
 
 EXACT_RTOL = 1e-10  # relative tolerance of the identities computed without finite differences
 FD_RTOL = 1e-6  # relative tolerance of the two identities that use central differences
@@ -64,6 +65,8 @@ def _energy_along(model: pin.Model, data: pin.Data, q, v, qdd, t: float) -> floa
 
 def check_identities(model: pin.Model, *, samples: int = 20, seed: int = 0) -> IdentityReport:
     """Check any Pinocchio model at ``samples`` >= 1 random states (else ParameterError)."""
+    if not isinstance(model, pin.Model):
+        raise ParameterError("model", model, "a pinocchio.Model")
     as_count("samples", samples, 1)
     rng = np.random.default_rng(seed)
     data = model.createData()
