@@ -253,6 +253,9 @@ def batches(**arrays: np.ndarray) -> list[np.ndarray]:
     return out
 
 
+FOREST_TREES = 16  # arms per forest model at most
+
+
 class PayloadPlant:
     """ABA on a (3, n) batch whose columns carry their own payloads [kg] (n,), each >= 0.
 
@@ -265,14 +268,16 @@ class PayloadPlant:
         values, payload_of, counts = np.unique(masses, return_inverse=True, return_counts=True)
         self._groups = []
         for k in np.unique(counts):
-            members = np.flatnonzero(counts == k)
-            columns = np.array([np.flatnonzero(payload_of == p) for p in members])
-            # Entry (3 j + i, c) of the forest's batch is joint i of payload j's c-th column.
-            flat = (np.arange(3)[None, :, None] * n + columns[:, None, :]).reshape(-1, k)
-            trees = [with_payload(arm, values[p]).model for p in members]
-            self._groups.append(
-                (flat, np.ascontiguousarray(flat.T), _Batched(_forest(trees), threads))
-            )
+            alike = np.flatnonzero(counts == k)
+            # A forest's Data grows with the square of its joints: at most FOREST_TREES arms each.
+            for members in np.array_split(alike, -(-len(alike) // FOREST_TREES)):
+                columns = np.array([np.flatnonzero(payload_of == p) for p in members])
+                # Entry (3 j + i, c) of the forest's batch is joint i of payload j's c-th column.
+                flat = (np.arange(3)[None, :, None] * n + columns[:, None, :]).reshape(-1, k)
+                trees = [with_payload(arm, values[p]).model for p in members]
+                self._groups.append(
+                    (flat, np.ascontiguousarray(flat.T), _Batched(_forest(trees), threads))
+                )
 
     def aba(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """Accelerations q̈ of every column [rad/s², rad/s², m/s²], shape (3, n) (unchecked)."""

@@ -140,9 +140,12 @@ class OutputFolder:
                 raise output_error(self.internal, exc) from None
             try:
                 fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            except OSError:
+            except BlockingIOError:  # another run holds it
                 os.close(fd)
                 break
+            except OSError as exc:  # a file system without locks, say
+                os.close(fd)
+                raise output_error(self.internal, exc) from None
             with contextlib.suppress(OSError):
                 if os.path.samestat(os.fstat(fd), lock.lstat()):
                     self._fd = fd

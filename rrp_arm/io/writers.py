@@ -135,14 +135,13 @@ def write_output(
     write: Callable[[Path], None],
     *,
     force: bool = False,
-    expected: Sequence[str] = (),
 ) -> Path:
     """Lock the output folder ``out``, fill its staging with ``write(stage)``, commit; return it.
 
     Raises:
         OutputError: The folder cannot be used, or a user's entry stands where an output goes.
     """
-    with OutputFolder(out, force=force, expected=expected) as folder:
+    with OutputFolder(out, force=force) as folder:
         write(folder.stage)
         folder.commit()
     return Path(out)

@@ -12,8 +12,8 @@ import numpy as np
 from rrp_arm._process import fork_map
 from rrp_arm.arm.closed_form import ReachError, inverse_kinematics
 from rrp_arm.arm.dynamics import check_threads
-from rrp_arm.control import check_controller
-from rrp_arm.exceptions import PlanError
+from rrp_arm.control import controller_class
+from rrp_arm.exceptions import ParameterError, PlanError
 from rrp_arm.sim.simulate import SimulationResult
 from rrp_arm.study.engine import Setup, Spec, run_share
 
@@ -117,7 +117,12 @@ def run_batch(
     specs = tuple(specs)
     threads = check_threads(threads)
     for s in specs:
-        check_controller(s.controller)
+        if controller_class(s.controller).stateful and s.continuous:  # unknown: UnknownNameError
+            raise ParameterError(
+                "[control] continuous",
+                "true",
+                f"false for controller {s.controller!r} (it updates an estimate at every sample)",
+            )
     starts = [start_state(setup, s) for s in specs]
     q0 = np.array([q for q, _ in starts]).T.reshape(3, -1)
     qd0 = np.array([qd for _, qd in starts]).T.reshape(3, -1)

@@ -15,7 +15,6 @@ from rrp_arm.arm.dynamics import ParallelDynamics, PayloadPlant, check_consisten
 from rrp_arm.arm.model import ArmModel, load_arm, with_payload
 from rrp_arm.arm.parameters import MAX_M
 from rrp_arm.control import make_controller
-from rrp_arm.exceptions import ParameterError
 from rrp_arm.motion.plan import PlanDynamics, PlanSamples, StraightLinePlan, plan_dynamics
 from rrp_arm.sim.fixed_step import FixedStepResult, checked_efforts, integrate, step_counts
 from rrp_arm.sim.simulate import (
@@ -187,6 +186,11 @@ def _fixed_step(
     kept = np.empty((3, len(t), m, 3)) if share.trajectories else None
     history: dict[str, np.ndarray] = {}
     estimating = [(c, cols, columns[cols]) for c, cols in controllers if c.estimates()]
+    for estimator, _, _ in estimating:
+        for name in estimator.estimates():
+            share.estimates.setdefault(name, np.full(len(share.blowup), np.nan))
+            if kept is not None:
+                history[name] = np.full((len(t), m), np.nan)
 
     def observe(k: int, q: np.ndarray, v: np.ndarray, tau: np.ndarray, alive: np.ndarray) -> None:
         if kept is not None:
@@ -197,10 +201,10 @@ def _fixed_step(
         # An estimate as of the last sample at which its column moved, as a single run ends it.
         for c, cols, in_share in estimating:
             for name, value in c.estimates().items():
-                held = share.estimates.setdefault(name, np.full(len(share.blowup), np.nan))
+                held = share.estimates[name]
                 held[in_share] = np.where(alive[cols], value, held[in_share])
                 if kept is not None:
-                    history.setdefault(name, np.full((len(t), m), np.nan))[k, cols] = value
+                    history[name][k, cols] = value
 
     plant = PayloadPlant(setup.arm, [s.M for s in specs])
     period = setup.config.control.period
@@ -265,12 +269,6 @@ def _continuous(setup: Setup, spec: Spec, q0: np.ndarray, qd0: np.ndarray) -> Si
     config, plan = setup.config, setup.plan
     nominal = ParallelDynamics(setup.arm)
     controller = make_controller(spec.controller, nominal, plan, config.control.gains)
-    if controller.stateful:
-        raise ParameterError(
-            "[control] continuous",
-            "true",
-            f"false for controller {spec.controller!r} (it updates an estimate at every sample)",
-        )
     solver = config.solver
     arm = setup.arm if spec.M == setup.arm.payload_mass else with_payload(setup.arm, spec.M)
     t = setup.samples.t

@@ -221,7 +221,7 @@ def run_study(
         ModelError: The URDF is unusable.
     """
     names = check_scenarios(config, tuple(config.scenarios) if names is None else names)
-    controllers = resolve_controllers(controllers)
+    controllers = resolve_controllers(controllers, config.control.continuous)
     setup = prepare(config, urdf)
     pairs = [(name, c) for name in names for c in controllers]
     runs: dict[str, dict[str, ScenarioResult]] = {name: {} for name in names}
