@@ -2,9 +2,10 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from rrp_arm.arm.closed_form import QD_BLOWUP
 from rrp_arm.arm.model import load_arm
 from rrp_arm.arm.parameters import Q_LOWER, Q_UPPER
-from rrp_arm.sim.simulate import QD_BLOWUP, simulate
+from rrp_arm.sim.simulate import simulate
 from rrp_arm.study.config import RunConfig
 from rrp_arm.study.scenarios import prepare, run_scenario
 

@@ -15,6 +15,7 @@ UNITS = ("rad", "rad", "m")
 FAR_AWAY = 1e6  # [m]: a point this far from joint 2 is refused before its squares are taken
 SINGULAR_TOL = 1e-9  # [m]: a point this close to where J is singular (base axis, r = 0) is refused
 LIMIT_TOL = 1e-12  # [rad] or [m]: q computed back from a point on a limit may be ulps outside it
+QD_BLOWUP = 1e3  # [rad/s, m/s mixed]: a run whose ‖q̇‖ passes it has blown up and stops
 
 
 def format_point(p: ArrayLike) -> str:

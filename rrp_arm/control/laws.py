@@ -22,8 +22,9 @@ class OpenLoop(Controller):
     feedback = False
 
     def efforts(self, t: float, q: np.ndarray, qd: np.ndarray, ref: np.ndarray) -> np.ndarray:
-        """τ_ff(t) for every column, shape (3, n) (read-only)."""
-        return np.broadcast_to(self.nominal.rnea(*ref), q.shape)
+        """τ_ff(t) for every column, shape (3, n) (read-only when n > 1)."""
+        tau_ff = self.nominal.rnea(*ref)
+        return tau_ff if tau_ff.shape == q.shape else np.broadcast_to(tau_ff, q.shape)
 
     def feedforward(self, t: np.ndarray, refs: np.ndarray) -> np.ndarray:
         """τ_ff at every time t [s], shape (3, m): one RNEA call for them all."""

@@ -15,13 +15,10 @@ import pinocchio as pin
 from scipy.integrate import solve_ivp
 
 from rrp_arm._validation import as_real, as_vector
-from rrp_arm.arm.closed_form import UNITS, limit_violation
+from rrp_arm.arm.closed_form import QD_BLOWUP, UNITS, limit_violation
 from rrp_arm.arm.model import ArmModel
 from rrp_arm.arm.parameters import JOINT_NAMES, Q_LOWER, Q_UPPER
 from rrp_arm.exceptions import ParameterError, ShapeError, UnknownNameError
-
-QD_BLOWUP = 1e3
-"""Blow-up guard on ‖q̇‖ [rad/s, m/s mixed]: a run past it has blown up and stops."""
 
 
 @dataclass(frozen=True)

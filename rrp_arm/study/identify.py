@@ -11,7 +11,6 @@ import numpy.typing as npt
 import pinocchio as pin
 from scipy.interpolate import make_smoothing_spline
 from scipy.linalg import qr
-from scipy.signal import savgol_filter
 
 from rrp_arm.arm.model import ArmModel, unit_payload, with_payload
 from rrp_arm.arm.parameters import JOINT_NAMES
@@ -152,6 +151,8 @@ def _derivatives(rec: Recording, config: IdentifyConfig) -> tuple[np.ndarray, np
                 "samples not uniform in time: expected uniform ones for "
                 '[identify] method = "savgol" (or "spline", "auto")',
             )
+        from scipy.signal import savgol_filter  # half a second to import: only when used
+
         w, p, h = config.window, config.polyorder, float(dt.mean())
         qd = savgol_filter(rec.q, w, p, deriv=1, delta=h, axis=0)
         qdd = savgol_filter(rec.q, w, p, deriv=2, delta=h, axis=0)
