@@ -1,3 +1,5 @@
+import re
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -103,3 +105,17 @@ def test_nan_is_refused_not_propagated(dyn):
         NonFiniteError, match=r"^expected finite values in tau, got \[ 0. nan  0.\]$"
     ):
         dyn.forward_dynamics(np.zeros(3), np.zeros(3), [0.0, np.nan, 0.0])
+
+
+@pytest.mark.parametrize(
+    ("call", "what"),
+    [
+        (lambda d: d.mass_matrix([0.0, 0.0, 1e200]), "H(q)"),
+        (lambda d: d.coriolis_matrix([0.0, 0.0, 1e200], [1.0, 1.0, 1.0]), "C(q, q̇)"),
+        (lambda d: d.inverse_dynamics([0.0, 0.0, 1e200], np.ones(3), np.zeros(3)), "τ"),
+        (lambda d: d.forward_dynamics(np.zeros(3), [1e300, 0.0, 0.0], np.zeros(3)), "q̈"),
+    ],
+)
+def test_huge_finite_inputs_that_overflow_are_refused_not_returned_as_nan(dyn, call, what):
+    with pytest.raises(NonFiniteError, match=rf"^expected finite values in {re.escape(what)} "):
+        call(dyn)

@@ -28,6 +28,14 @@ def _checked(**vectors: ArrayLike) -> list[np.ndarray]:
     return [as_vector(value, NV, name) for name, value in vectors.items()]
 
 
+def _finite(result: np.ndarray, what: str, *inputs: np.ndarray) -> np.ndarray:
+    """``result``, unless finite inputs overflowed in it (huge ones): then NonFiniteError."""
+    if not np.isfinite(result).all():
+        given = ", ".join(str(x.tolist()) for x in inputs)
+        raise NonFiniteError(f"{what} of the inputs {given} (they overflow)", result.tolist())
+    return result
+
+
 class JointWrench(NamedTuple):
     """Force [N] and torque [N·m] a parent body exerts on its child, in the child's joint frame."""
 
@@ -55,9 +63,10 @@ class ArmDynamics:
 
     def mass_matrix(self, q: ArrayLike) -> np.ndarray:
         """Joint-space inertia matrix H(q) [kg·m², kg·m, kg] by CRBA, shape (3, 3), symmetric."""
-        H = pin.crba(self.model, self.data, as_vector(q, NV, "q"))
+        q = as_vector(q, NV, "q")
+        H = pin.crba(self.model, self.data, q)
         # The C++ CRBA fills only the upper triangle: mirror it rather than rely on the binding.
-        return np.triu(H) + np.triu(H, 1).T
+        return _finite(np.triu(H) + np.triu(H, 1).T, "H(q)", q)
 
     def mass_matrix_derivative(self, q: ArrayLike, qd: ArrayLike) -> np.ndarray:
         """Time derivative Ḣ(q, q̇) = Σ_k ∂H/∂q_k q̇_k, exact (no finite differences), (3, 3)."""
@@ -67,15 +76,18 @@ class ArmDynamics:
             # Without gravity and at rest, RNEA is H(q) a: at a = e_j its q-derivative is ∂H e_j/∂q.
             dtau_dq, _, _ = pin.computeRNEADerivatives(*self._no_gravity, q, np.zeros(NV), e_j)
             Hdot[:, j] = dtau_dq @ qd
-        return Hdot
+        return _finite(Hdot, "Ḣ(q, q̇)", q, qd)
 
     def coriolis_matrix(self, q: ArrayLike, qd: ArrayLike) -> np.ndarray:
         """Pinocchio's C(q, q̇), for which Ḣ − 2C is skew-symmetric; C q̇ is the Coriolis effort."""
-        return pin.computeCoriolisMatrix(self.model, self.data, *_checked(q=q, qd=qd)).copy()
+        q, qd = _checked(q=q, qd=qd)
+        C = pin.computeCoriolisMatrix(self.model, self.data, q, qd).copy()
+        return _finite(C, "C(q, q̇)", q, qd)
 
     def gravity(self, q: ArrayLike) -> np.ndarray:
         """Generalised gravity G(q) [N·m, N·m, N], shape (3,)."""
-        return pin.computeGeneralizedGravity(self.model, self.data, as_vector(q, NV, "q")).copy()
+        q = as_vector(q, NV, "q")
+        return _finite(pin.computeGeneralizedGravity(self.model, self.data, q).copy(), "G(q)", q)
 
     def _fext(self, q: np.ndarray, f_world_ee: ArrayLike | None) -> tuple:
         """``rnea``'s and ``aba``'s trailing fext argument, if any."""
@@ -94,31 +106,31 @@ class ArmDynamics:
     ) -> np.ndarray:
         """Efforts τ = Hq̈ + Cq̇ + G − J_Lᵀ F_e by RNEA, with an optional tip force [N]."""
         q, qd, qdd = _checked(q=q, qd=qd, qdd=qdd)
-        return pin.rnea(self.model, self.data, q, qd, qdd, *self._fext(q, f_world_ee)).copy()
+        tau = pin.rnea(self.model, self.data, q, qd, qdd, *self._fext(q, f_world_ee)).copy()
+        return _finite(tau, "τ", q, qd, qdd)
 
     def forward_dynamics(
         self, q: ArrayLike, qd: ArrayLike, tau: ArrayLike, f_world_ee: ArrayLike | None = None
     ) -> np.ndarray:
         """Accelerations q̈ under efforts τ by ABA, with an optional tip force [N]."""
         q, qd, tau = _checked(q=q, qd=qd, tau=tau)
-        return pin.aba(self.model, self.data, q, qd, tau, *self._fext(q, f_world_ee)).copy()
+        qdd = pin.aba(self.model, self.data, q, qd, tau, *self._fext(q, f_world_ee)).copy()
+        return _finite(qdd, "q̈", q, qd, tau)
 
     def ee_position(self, q: ArrayLike) -> np.ndarray:
         """Position of the end effector in the world, ``p_world_ee`` [m], shape (3,)."""
-        pin.framesForwardKinematics(self.model, self.data, as_vector(q, NV, "q"))
-        return self.data.oMf[self.arm.ee_frame_id].translation.copy()
+        q = as_vector(q, NV, "q")
+        pin.framesForwardKinematics(self.model, self.data, q)
+        return _finite(self.data.oMf[self.arm.ee_frame_id].translation.copy(), "p_world_ee", q)
 
     def ee_jacobian(self, q: ArrayLike) -> np.ndarray:
         """Linear Jacobian of the end-effector point in world axes, J_L(q), shape (3, 3)."""
         # LOCAL_WORLD_ALIGNED: the velocity of the ee point itself (WORLD's is the world origin's).
+        q = as_vector(q, NV, "q")
         J = pin.computeFrameJacobian(
-            self.model,
-            self.data,
-            as_vector(q, NV, "q"),
-            self.arm.ee_frame_id,
-            pin.LOCAL_WORLD_ALIGNED,
+            self.model, self.data, q, self.arm.ee_frame_id, pin.LOCAL_WORLD_ALIGNED
         )
-        return J[:3, :].copy()
+        return _finite(J[:3, :].copy(), "J_L(q)", q)
 
     def joint_wrenches(
         self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, f_world_ee: ArrayLike | None = None

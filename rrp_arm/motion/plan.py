@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from types import SimpleNamespace
@@ -140,7 +141,7 @@ class StraightLinePlan:
                 ) from None
         self._check_path()
 
-    @property
+    @functools.cached_property  # read at every output sample of every run
     def length(self) -> float:
         """Length of the path ‖B − A‖ [m]."""
         return float(np.linalg.norm(np.subtract(self.B, self.A)))
