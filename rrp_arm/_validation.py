@@ -116,7 +116,10 @@ def expected(field: FieldInfo, noun: bool = False) -> str:
     With ``noun``, as the API's errors say it: ``"a length > 0 [m]"``.
     """
     words = meta(field, "noun") if noun else _kind(field.annotation)
-    bound = {b: getattr(m, b) for b in _BOUNDS for m in field.metadata if hasattr(m, b)}
+    metadata = list(field.metadata)
+    if get_origin(field.annotation) is tuple:  # a triple's bounds are its entries'
+        metadata += getattr(get_args(field.annotation)[0], "__metadata__", ())
+    bound = {b: getattr(m, b) for b in _BOUNDS for m in metadata if hasattr(m, b)}
     if len(bound) == 2:
         (low, lo), (high, hi) = bound.items()
         words += f" in {'(' if low == 'gt' else '['}{lo:g}, {hi:g}{')' if high == 'lt' else ']'}"

@@ -247,9 +247,9 @@ def test_simulate_checks_its_arguments(kwargs, message):
     ],
 )
 def test_the_fixed_step_engine_checks_its_arguments(kwargs, message):
-    from rrp_arm.arm.dynamics import PayloadPlant
     from rrp_arm.exceptions import RRPArmError
     from rrp_arm.sim.fixed_step import integrate
+    from rrp_arm.sim.plant import PayloadPlant
 
     plan = StraightLinePlan(ArmParameters(), (0.35, 0.0, 0.5), (0.0, 0.35, 0.7))
     arm = load_arm()

@@ -8,11 +8,12 @@ import pytest
 from conftest import in_process
 from scipy.integrate import solve_ivp
 
-from rrp_arm.arm.dynamics import ParallelDynamics, PayloadPlant
+from rrp_arm.arm.dynamics import ParallelDynamics
 from rrp_arm.control import Controller, make_controller
 from rrp_arm.exceptions import ParameterError, PlanError, UnknownNameError
 from rrp_arm.sim.fixed_step import CHUNK_STEPS, integrate
 from rrp_arm.sim.linearise import linearise
+from rrp_arm.sim.plant import PayloadPlant
 from rrp_arm.sim.simulate import simulate
 from rrp_arm.study.batch import Spec, run_batch, start_state
 from rrp_arm.study.config import RunConfig, from_dict
@@ -83,7 +84,9 @@ def test_sampled_runs_match_the_previous_integrator(setup, name):
 def test_blow_up_is_frozen_and_reported():
     # ω_n T = 3 at 1 kHz: the sampled computed torque is unstable (the hold needs ω_n T < 2)
     # and blows up within milliseconds; the open-loop column beside it must not be disturbed.
-    setup = prepare(from_dict({"control": {"omega_n": 3000.0}}))
+    setup = prepare(
+        from_dict({"control": {"omega_n": 3000.0}, "sim": {"saturate": False}})
+    )  # unlimited motors
     result = run_batch(setup, [Spec("computed-torque", 0.01, 0.5), Spec("open-loop", 0.0, 0.5)])
     assert 0 < result.blowup_time[0] < 0.05
     assert np.isnan(result.blowup_time[1])
@@ -293,7 +296,10 @@ def _same_run(together, alone) -> None:
 
 @pytest.mark.parametrize(
     "changes",
-    [{"plan": {"T": 0.5}}, {"plan": {"T": 0.5}, "control": {"omega_n": 3000.0}}],
+    [
+        {"plan": {"T": 0.5}},
+        {"plan": {"T": 0.5}, "control": {"omega_n": 3000.0}, "sim": {"saturate": False}},
+    ],
     ids=["tracking", "blowing-up"],
 )
 def test_scenarios_run_together_move_as_each_alone(changes):

@@ -14,9 +14,13 @@ REPO = Path(__file__).resolve().parent.parent
 def test_default_toml_has_every_key_and_reads_back():
     text = dump_toml(RunConfig())
     doc = tomllib.loads(text)
-    assert list(doc) == ["arm", "plan", "solver", "control", "sweep", "identify", "scenarios"]
+    tables = ["arm", "plan", "solver", "sim", "control", "sweep", "identify", "scenarios"]
+    assert list(doc) == tables
     assert list(doc["control"]) == ["omega_n", "zeta", "period", "continuous", "gamma"]
-    assert list(doc["arm"]) == ["l1", "l2", "l", "l4", "d", "rho", "M", "g"]
+    assert list(doc["arm"]) == [
+        *("l1", "l2", "l", "l4", "d", "rho", "M", "g"),
+        *("effort_limit", "velocity_limit", "damping"),
+    ]
     assert list(doc["plan"]) == ["A", "B", "T", "profile", "dt"]
     assert list(doc["solver"]) == ["rtol", "atol", "torque_interp"]
     assert list(doc["scenarios"]) == list(DEFAULT_SCENARIOS)
@@ -55,8 +59,8 @@ def test_scenario_payload_follows_the_nominal_one_unless_given(tmp_path):
         ("[arm]\nmass = 1.0\n", "unknown key 'mass' in [arm]: expected one of l1, l2, l, l4, d,"),
         (
             "[planner]\n",
-            "unknown table [planner]: expected one of arm, plan, solver, control, sweep, identify, "
-            "scenarios",
+            "unknown table [planner]: expected one of arm, plan, solver, sim, control, sweep, "
+            "identify, scenarios",
         ),
         (
             "[control]\nomega_n = 0\n",

@@ -407,7 +407,8 @@ def test_a_run_that_blows_up_counts_only_the_steps_it_took():
     from rrp_arm.study.config import from_dict
     from rrp_arm.study.scenarios import prepare, run_scenario
 
-    setup = prepare(from_dict({"control": {"omega_n": 3000.0}}))  # ω_n T = 3: unstable hold
+    unlimited = {"sim": {"saturate": False}}  # a saturated motor cannot make it blow up
+    setup = prepare(from_dict({"control": {"omega_n": 3000.0}, **unlimited}))  # ω_n T = 3
     r = run_scenario(setup, "nominal", "pd")
     assert r.status.startswith("blow-up at t = ")
     assert r.simulation.end_time < 0.05

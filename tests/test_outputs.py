@@ -94,7 +94,7 @@ def test_summary_json(out):
         assert list(record["controllers"]["open-loop"]) == [
             "status", "max_ee_error_ratio", "final_ee_error_ratio",
             "max_ee_error_ratio_after_0_5_s", "limit_violation_time", "limit_violation",
-            "end_time", "nfev", "wall_s", "max_abs_tau",
+            "end_time", "nfev", "wall_s", "max_abs_tau", "saturated_s",
         ]  # fmt: skip
     assert summary["scenarios"]["perturbed-start"]["start_offset"] == [0.0, 0.0, 0.01]
     assert summary["scenarios"]["heavy-payload"]["M"] == 0.6

@@ -6,9 +6,10 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from rrp_arm.arm.dynamics import ParallelDynamics, PayloadPlant
+from rrp_arm.arm.dynamics import ParallelDynamics
 from rrp_arm.arm.model import with_payload
 from rrp_arm.exceptions import NonFiniteError, ParameterError, ShapeError
+from rrp_arm.sim.plant import PayloadPlant
 
 
 def per_payload_aba(arm, payloads, q, v, tau) -> np.ndarray:

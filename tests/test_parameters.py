@@ -29,6 +29,9 @@ def test_defaults(params):
         "rho": 7800.0,
         "M": 0.5,
         "g": 9.81,
+        "effort_limit": [1.0, 8.0, 30.0],
+        "velocity_limit": [3.0, 3.0, 1.0],
+        "damping": [0.0, 0.0, 0.0],
     }
 
 

@@ -72,7 +72,8 @@ def blow_up():
     # Scenario names may be 100 characters long and statuses name a blow-up: no layout can
     # shrink a title wider than the figure, so it is broken into lines first.
     scenarios = {LONG_NAME: {"M": 0.6}}
-    config = from_dict({"plan": {"T": 0.2}, "control": {"omega_n": 3000.0}, "scenarios": scenarios})
+    changes = {"plan": {"T": 0.2}, "control": {"omega_n": 3000.0}, "sim": {"saturate": False}}
+    config = from_dict({**changes, "scenarios": scenarios})
     result = run_scenario(prepare(config), LONG_NAME, "adaptive")
     assert result.status.startswith("blow-up")
     return result

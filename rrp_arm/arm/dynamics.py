@@ -16,7 +16,7 @@ from numpy.typing import ArrayLike
 
 from rrp_arm._validation import as_count, as_vector
 from rrp_arm.arm import closed_form as cf
-from rrp_arm.arm.model import ArmModel, with_payload
+from rrp_arm.arm.model import ArmModel
 from rrp_arm.arm.parameters import ArmParameters
 from rrp_arm.exceptions import ModelError, NonFiniteError, ParameterError, ShapeError
 
@@ -142,6 +142,13 @@ class ArmDynamics:
         return {name: JointWrench(f.linear.copy(), f.angular.copy()) for name, f in joints}
 
 
+_MODEL_FIELD = {
+    "effort_limit": "effortLimit",
+    "velocity_limit": "velocityLimit",
+    "damping": "damping",
+}
+
+
 def check_consistent(arm: ArmModel, params: ArmParameters, payload: bool = True) -> None:
     """Raise ModelError if the arm's tip or payload (if ``payload``) differs from ``params``."""
     dyn = ArmDynamics(arm)
@@ -153,6 +160,12 @@ def check_consistent(arm: ArmModel, params: ArmParameters, payload: bool = True)
                 arm.source,
                 f"its tip at q = {q} is {cf.format_point(got)}, the [arm] parameters put it at "
                 f"{cf.format_point(expected)}",
+            )
+    for name in ("effort_limit", "velocity_limit", "damping"):
+        declared, got = np.array(getattr(params, name)), getattr(arm.model, _MODEL_FIELD[name])
+        if not np.array_equal(got, declared):
+            raise ModelError(
+                arm.source, f"its {name} is {got.tolist()}, [arm] {name} is {declared.tolist()}"
             )
     if payload and abs(arm.payload_mass - params.M) > 1e-12:
         raise ModelError(
@@ -181,22 +194,25 @@ def check_threads(threads: object) -> int:
     return int(threads)  # type: ignore[call-overload]
 
 
-class _Batched:
-    """One Pinocchio model on batches of states (its ``ModelPool`` built on first use)."""
+class BatchedModel:
+    """One Pinocchio model on (3, n) batches of states, unchecked (its pool built on first use)."""
 
     def __init__(self, model: pin.Model, threads: int) -> None:
         self.model, self.data, self.threads = model, model.createData(), threads
 
     @functools.cached_property
     def pool(self) -> pin.ModelPool:
+        """The model's Data for each thread, as Pinocchio's parallel algorithms take them."""
         return pin.ModelPool(self.model, self.threads)
 
     def rnea(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
+        """Inverse dynamics of each column, shape (3, n)."""
         if q.shape[1] == 1:
             return pin.rnea(self.model, self.data, q[:, 0], v[:, 0], a[:, 0]).reshape(3, 1)
         return pin.rneaInParallel(self.threads, self.pool, q, v, a)  # (3, n), n >= 2
 
     def aba(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """Forward dynamics of each column, shape (3, n)."""
         out = np.empty(q.shape, order="F")  # abaInParallel writes into it
         if q.shape[1] == 1:  # the world convention: what abaInParallel runs, to the bit
             w = pin.Convention.WORLD
@@ -212,8 +228,8 @@ class ParallelDynamics:
     def __init__(self, arm: ArmModel, threads: int = 1) -> None:
         self.arm = arm
         self.threads = check_threads(threads)
-        self._arm = _Batched(arm.model, self.threads)
-        self._twice_gravity: _Batched | None = None  # built on first use
+        self._arm = BatchedModel(arm.model, self.threads)
+        self._twice_gravity: BatchedModel | None = None  # built on first use
 
     def rnea(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
         """Inverse dynamics τ = H(q) a + C(q, v) v + G(q) [N·m, N·m, N], shape (3, n)."""
@@ -231,7 +247,7 @@ class ParallelDynamics:
         if self._twice_gravity is None:
             model = pin.Model(self.arm.model)
             model.gravity = pin.Motion(2.0 * model.gravity.vector)
-            self._twice_gravity = _Batched(model, self.threads)
+            self._twice_gravity = BatchedModel(model, self.threads)
         plus = self._twice_gravity.rnea(q, 0.5 * (v + v_ref), a_ref)
         return plus - self._arm.rnea(q, 0.5 * (v - v_ref), np.zeros_like(q))
 
@@ -263,53 +279,3 @@ def batches(**arrays: np.ndarray) -> list[np.ndarray]:
             if not np.isfinite(x).all():
                 raise NonFiniteError(name, x)
     return out
-
-
-FOREST_TREES = 16  # arms per forest model at most
-
-
-class PayloadPlant:
-    """ABA on a (3, n) batch whose columns carry their own payloads [kg] (n,), each >= 0.
-
-    A column gets the bits of its payload's arm alone, whatever the batch (docs/control.md).
-    """
-
-    def __init__(self, arm: ArmModel, payloads: np.ndarray | list[float], threads: int = 1):
-        masses = np.asarray(payloads, dtype=float)
-        self.n = n = len(masses)
-        values, payload_of, counts = np.unique(masses, return_inverse=True, return_counts=True)
-        self._groups = []
-        for k in np.unique(counts):
-            alike = np.flatnonzero(counts == k)
-            # A forest's Data grows with the square of its joints: at most FOREST_TREES arms each.
-            for members in np.array_split(alike, -(-len(alike) // FOREST_TREES)):
-                columns = np.array([np.flatnonzero(payload_of == p) for p in members])
-                # Entry (3 j + i, c) of the forest's batch is joint i of payload j's c-th column.
-                flat = (np.arange(3)[None, :, None] * n + columns[:, None, :]).reshape(-1, k)
-                trees = [with_payload(arm, values[p]).model for p in members]
-                self._groups.append(
-                    (flat, np.ascontiguousarray(flat.T), _Batched(_forest(trees), threads))
-                )
-
-    def aba(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
-        """Accelerations q̈ of every column [rad/s², rad/s², m/s²], shape (3, n) (unchecked)."""
-        qdd = np.empty((3, self.n))
-        for flat, flat_t, model in self._groups:
-            qdd.put(flat, model.aba(q.take(flat_t).T, v.take(flat_t).T, tau.take(flat_t).T))
-        return qdd
-
-
-def _forest(trees: list[pin.Model]) -> pin.Model:
-    """One model holding each of ``trees`` (chains of the same arm) as a tree of its own."""
-    if len(trees) == 1:
-        return trees[0]
-    forest = pin.Model()
-    forest.gravity = trees[0].gravity
-    for j, tree in enumerate(trees):
-        offset = forest.njoints - 1
-        for i in range(1, tree.njoints):
-            parent = tree.parents[i] + offset if tree.parents[i] else 0
-            name = f"{j}/{tree.names[i]}"
-            joint = forest.addJoint(parent, tree.joints[i], tree.jointPlacements[i], name)
-            forest.inertias[joint] = tree.inertias[i]  # as it is: no sum to round
-    return forest

@@ -6,9 +6,10 @@ import dataclasses
 import functools
 import math
 import sys
-from typing import Annotated, Any
+from typing import Annotated, Any, get_origin
 
 import numpy as np
+from annotated_types import Ge, Gt
 from pydantic import ConfigDict, Strict, ValidationError, ValidationInfo, field_validator
 from pydantic.dataclasses import dataclass
 from pydantic_core import ErrorDetails
@@ -17,6 +18,8 @@ from rrp_arm._validation import declared, expected, key
 from rrp_arm.exceptions import ParameterError
 
 Number = Annotated[float, Strict()]  #: an int or a float, never a bool or a string
+Positive = Annotated[float, Strict(), Gt(0)]
+NonNegative = Annotated[float, Strict(), Ge(0)]
 JOINT_NAMES: tuple[str, str, str] = ("theta1", "theta2", "d3")  #: in the order of q
 Q_LOWER: np.ndarray = np.array([-math.pi, -math.pi / 2, 0.0])  #: joint limits [rad, rad, m]
 Q_UPPER: np.ndarray = np.array([math.pi, math.pi / 2, 0.5])  #: joint limits [rad, rad, m]
@@ -63,6 +66,23 @@ class ArmParameters:
         le=MAX_M,
     )
     g: Number = key(9.81, "gravity along -z of the world", "m/s^2", "a gravity magnitude", ge=0)
+    # Hardware (docs/hardware.md): the motors' limits are our assumption, about twice the
+    # plan's peak efforts (0.145 N·m, 3.456 N·m, 12.14 N); the report's arm has no friction.
+    effort_limit: tuple[Positive, Positive, Positive] = key(
+        (1.0, 8.0, 30.0),
+        "largest effort of each joint's motor, theta1, theta2, d3 (the plant clips at it)",
+        "N*m, N*m, N",
+        "three effort limits",
+    )
+    velocity_limit: tuple[Positive, Positive, Positive] = key(
+        (3.0, 3.0, 1.0), "largest speed of each joint", "rad/s, rad/s, m/s", "three speeds"
+    )
+    damping: tuple[NonNegative, NonNegative, NonNegative] = key(
+        (0.0, 0.0, 0.0),
+        "viscous friction of each joint: effort -damping * joint speed",
+        "N*m*s/rad, N*m*s/rad, N*s/m",
+        "three damping coefficients",
+    )
 
     @field_validator("l4", mode="before")
     @classmethod
@@ -111,13 +131,14 @@ class ArmParameters:
         """Mass of the rod of links 3+4 [kg]."""
         return rod_mass(self.l, self.d, self.rho)
 
-    def replace(self, **changes: float) -> ArmParameters:
+    def replace(self, **changes: Any) -> ArmParameters:
         """A copy with some fields changed, validated like a new instance (else ParameterError)."""
         return dataclasses.replace(self, **changes)
 
-    def as_dict(self) -> dict[str, float]:
-        """The fields as a plain dict (for JSON and TOML)."""
-        return dataclasses.asdict(self)
+    def as_dict(self) -> dict[str, Any]:
+        """The fields as plain data (for JSON and TOML): numbers, and lists for the joints'."""
+        fields = dataclasses.asdict(self).items()
+        return {k: list(v) if isinstance(v, tuple) else v for k, v in fields}
 
 
 def _parameter_error(error: ErrorDetails) -> ParameterError:
@@ -128,6 +149,10 @@ def _parameter_error(error: ErrorDetails) -> ParameterError:
     fields = declared(ArmParameters)
     if name not in fields:
         return ParameterError(name, value, f"a field among {', '.join(sorted(fields))}")
+    if get_origin(fields[name].annotation) is tuple:  # a joint's entry, or the whole triple
+        entry = len(error["loc"]) > 1 and error["type"] != "missing"
+        where = f"{name}[{error['loc'][1]}]" if entry else name
+        return ParameterError(where, value, expected(fields[name], noun=True))
     if error["type"] == "float_type" and not isinstance(value, int) or isinstance(value, bool):
         return ParameterError(name, value, "a real number")
     if error["type"] in ("float_type", "finite_number"):  # an int beyond floats, inf, nan

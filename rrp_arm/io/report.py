@@ -46,8 +46,9 @@ def controllers_table(summary: Document) -> list[str]:
     """Scenario × controller results as Markdown table lines."""
     lines = [
         "| scenario | controller | status | max error ratio | error ratio after 0.5 s "
-        "| final error ratio | peak \\|τ1\\| [N·m] | peak \\|τ2\\| [N·m] | peak \\|f3\\| [N] |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| final error ratio | peak \\|τ1\\| [N·m] | peak \\|τ2\\| [N·m] | peak \\|f3\\| [N] "
+        "| at the effort limit [s] (τ1, τ2, f3) |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for name, record in summary["scenarios"].items():
         for controller, c in record["controllers"].items():
@@ -56,7 +57,8 @@ def controllers_table(summary: Document) -> list[str]:
                 f"| {name} | {controller} | {c['status']} | {c['max_ee_error_ratio']:.3e} "
                 f"| {_or_dash(c['max_ee_error_ratio_after_0_5_s'], '.3e')} "
                 f"| {c['final_ee_error_ratio']:.3e} "
-                f"| {tau[0]:.3f} | {tau[1]:.3f} | {tau[2]:.3f} |"
+                f"| {tau[0]:.3f} | {tau[1]:.3f} | {tau[2]:.3f} "
+                f"| {', '.join(f'{s:.3f}' for s in c['saturated_s'])} |"
             )
     return lines
 

@@ -10,11 +10,11 @@ import numpy as np
 
 from rrp_arm._validation import as_real
 from rrp_arm.arm.closed_form import LIMIT_TOL, QD_BLOWUP
-from rrp_arm.arm.dynamics import PayloadPlant
 from rrp_arm.arm.parameters import Q_LOWER, Q_UPPER
 from rrp_arm.control.base import Controller
 from rrp_arm.exceptions import ParameterError, ShapeError
 from rrp_arm.motion.plan import StraightLinePlan
+from rrp_arm.sim.plant import PayloadPlant
 
 MAX_STEPS = 1_000_000
 """Most RK4 steps of one motion (1000 s at 1 ms): a bound on the time a run can take."""
@@ -133,7 +133,7 @@ def integrate(
     def efforts(stage: int) -> np.ndarray:
         for part, table in feedforward:
             held[:, part] = table[:, stage, None]
-        return held
+        return plant.clip(held)  # the motors' efforts: what moves the arm and what is recorded
 
     def derivative(state: np.ndarray, stage: int) -> np.ndarray:
         qs, vs = state[:3], state[3:]

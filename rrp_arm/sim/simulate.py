@@ -181,10 +181,13 @@ def simulate(
     atol: float = 1e-12,
     method: str = "DOP853",
     max_step: float = math.inf,
+    effort_limit: npt.ArrayLike | None = None,
 ) -> SimulationResult:
-    """The motion ``q̈ = ABA(q, q̇, τ)`` of ``arm`` from (q0, q̇0), each (3,), on the grid t_grid [s].
+    """The motion ``q̈ = ABA(q, q̇, τ − b q̇)`` of ``arm`` from (q0, q̇0), each (3,), on t_grid [s].
 
-    ``method`` is one of :data:`METHODS`, ``max_step`` [s] its largest step.
+    ``method`` is one of :data:`METHODS`, ``max_step`` [s] its largest step. The motors clip
+    ``tau`` at ``effort_limit`` [N·m, N·m, N] (None: no limit), and the joints' damping b
+    (:attr:`ArmModel.damping`) resists their motion; the result records the clipped efforts.
 
     Raises:
         ShapeError: q0 or qd0 is not of shape (3,), or ``tau`` returns another shape.
@@ -202,6 +205,11 @@ def simulate(
         as_real(name, value, "a tolerance in (0, 1)", gt=0.0, lt=1.0)
     if method not in METHODS:
         raise UnknownNameError("method", method, METHODS)
+    if effort_limit is not None:
+        effort_limit = as_vector(effort_limit, 3, "effort_limit")
+        if not (effort_limit > 0).all():
+            raise ParameterError("effort_limit", effort_limit.tolist(), "three limits > 0")
+    damping = arm.damping if arm.damping.any() else None
     if not max_step > 0.0:  # NaN fails too; inf is solve_ivp's "no bound"
         raise ParameterError("max_step", max_step, "a largest step > 0 [s]")
     model = arm.model
@@ -213,10 +221,11 @@ def simulate(
         e = np.asarray(tau(t, x[:3], x[3:]), dtype=float)
         if e.shape != (3,):
             raise ShapeError("the efforts", (3,), e.shape)
-        return e
+        return e if effort_limit is None else np.clip(e, -effort_limit, effort_limit)
 
     def rhs(t: float, x: np.ndarray) -> np.ndarray:
-        qdd = pin.aba(model, data, x[:3], x[3:], effort(t, x))
+        tau = effort(t, x) if damping is None else effort(t, x) - damping * x[3:]
+        qdd = pin.aba(model, data, x[:3], x[3:], tau)
         if not np.isfinite(qdd).all():
             raise _NonFinite(t, x.copy())
         return np.concatenate((x[3:], qdd))

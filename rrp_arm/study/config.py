@@ -24,6 +24,7 @@ from rrp_arm.study.schema import (
     IdentifyConfig,
     PlanConfig,
     ScenarioConfig,
+    SimConfig,
     SolverConfig,
     SweepConfig,
     Table,
@@ -50,6 +51,7 @@ class RunConfig(BaseModel):
     arm: ArmParameters = Field(default_factory=ArmParameters)
     plan: PlanConfig = Field(default_factory=PlanConfig)
     solver: SolverConfig = Field(default_factory=SolverConfig)
+    sim: SimConfig = Field(default_factory=SimConfig)
     control: ControlConfig = Field(default_factory=ControlConfig)
     sweep: SweepConfig = Field(default_factory=SweepConfig)
     identify: IdentifyConfig = Field(default_factory=IdentifyConfig)

@@ -11,12 +11,13 @@ import numpy as np
 from rrp_arm._validation import as_real, as_vector
 from rrp_arm.arm import closed_form as cf
 from rrp_arm.arm.closed_form import limit_violation
-from rrp_arm.arm.dynamics import ParallelDynamics, PayloadPlant, check_consistent
+from rrp_arm.arm.dynamics import ParallelDynamics, check_consistent
 from rrp_arm.arm.model import ArmModel, load_arm, with_payload
 from rrp_arm.arm.parameters import MAX_M
 from rrp_arm.control import make_controller
 from rrp_arm.motion.plan import PlanDynamics, PlanSamples, StraightLinePlan, plan_dynamics
 from rrp_arm.sim.fixed_step import FixedStepResult, checked_efforts, integrate, step_counts
+from rrp_arm.sim.plant import PayloadPlant
 from rrp_arm.sim.simulate import (
     REPORT_METHOD,
     SimulationResult,
@@ -206,7 +207,7 @@ def _fixed_step(
                 if kept is not None:
                     history[name][k, cols] = value
 
-    plant = PayloadPlant(setup.arm, [s.M for s in specs])
+    plant = PayloadPlant(setup.arm, [s.M for s in specs], saturate=setup.config.sim.saturate)
     period = setup.config.control.period
     result = integrate(plant, controllers, setup.plan, q0, qd0, t, period, observe, progress)
     share.blowup[columns], share.violation[columns] = (
@@ -272,12 +273,15 @@ def _continuous(setup: Setup, spec: Spec, q0: np.ndarray, qd0: np.ndarray) -> Si
     solver = config.solver
     arm = setup.arm if spec.M == setup.arm.payload_mass else with_payload(setup.arm, spec.M)
     t = setup.samples.t
+    limit = arm.effort_limit if config.sim.saturate else None
     if not controller.feedback and solver.torque_interp == "linear":
         tau = interpolated_efforts(t, setup.dynamics.tau)
-        return simulate(arm, tau, q0, qd0, t, atol=solver.atol, **REPORT_METHOD)
+        return simulate(arm, tau, q0, qd0, t, atol=solver.atol, effort_limit=limit, **REPORT_METHOD)
 
     def efforts(time: float, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         ref = plan.reference(time)
         return checked_efforts(controller, time, q[:, None], qd[:, None], ref)[:, 0]
 
-    return simulate(arm, efforts, q0, qd0, t, rtol=solver.rtol, atol=solver.atol)
+    return simulate(
+        arm, efforts, q0, qd0, t, rtol=solver.rtol, atol=solver.atol, effort_limit=limit
+    )

@@ -73,6 +73,16 @@ class ScenarioResult:
         late = self.simulation.t >= t - 1e-12
         return float(self.ee_error_ratio[late].max()) if np.any(late) else float("nan")
 
+    @property
+    def saturated_s(self) -> list[float]:
+        """Seconds each joint's effort spent at its motor's limit (or beyond, unsaturated) [s].
+
+        A sample at the limit counts for the output step that it starts.
+        """
+        t, tau = self.simulation.t, np.abs(self.simulation.tau)
+        at_limit = tau[:-1] >= self.arm.effort_limit * (1.0 - 1e-12)
+        return [float(v) for v in (at_limit * np.diff(t)[:, None]).sum(axis=0)]
+
     def to_document(self) -> dict[str, Any]:
         """The controller's record in ``summary.json`` (strict JSON: no NaN, None instead)."""
         sim = self.simulation
@@ -88,6 +98,7 @@ class ScenarioResult:
             "nfev": sim.nfev,
             "wall_s": sim.wall_s,
             "max_abs_tau": [float(v) for v in np.abs(sim.tau).max(axis=0)],
+            "saturated_s": self.saturated_s,
             **{f"{name}_final": float(values[-1]) for name, values in sim.estimates.items()},
         }
 

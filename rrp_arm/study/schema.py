@@ -60,6 +60,12 @@ class SolverConfig(Table):
     )
 
 
+class SimConfig(Table):
+    """``[sim]``: what the simulated plant enforces of the hardware (docs/hardware.md)."""
+
+    saturate: Flag = key(True, "clip each joint's effort at [arm] effort_limit, as a motor does")
+
+
 class ControlConfig(Table):
     """``[control]``: the feedback controllers' design and sampling."""
 
@@ -207,6 +213,7 @@ TABLES: dict[str, type[Table] | type[ArmParameters]] = {
     "arm": ArmParameters,
     "plan": PlanConfig,
     "solver": SolverConfig,
+    "sim": SimConfig,
     "control": ControlConfig,
     "sweep": SweepConfig,
     "identify": IdentifyConfig,

@@ -1,0 +1,76 @@
+"""The simulated arms of a batch: each column's payload, and the motors' and joints' hardware."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from rrp_arm.arm.dynamics import BatchedModel
+from rrp_arm.arm.model import ArmModel, with_payload
+
+FOREST_TREES = 16  # arms per forest model at most
+
+
+class PayloadPlant:
+    """ABA on a (3, n) batch whose columns carry their own payloads [kg] (n,), each >= 0.
+
+    A column gets the bits of its payload's arm alone, whatever the batch (docs/control.md).
+    """
+
+    def __init__(
+        self,
+        arm: ArmModel,
+        payloads: np.ndarray | list[float],
+        threads: int = 1,
+        saturate: bool = False,
+    ):
+        masses = np.asarray(payloads, dtype=float)
+        # The hardware: efforts clipped at the motors' limits, viscous friction −b q̇.
+        self.effort_limit = (arm.effort_limit if saturate else np.full(3, np.inf))[:, None]
+        self.damping = arm.damping[:, None] if arm.damping.any() else None
+        self.n = n = len(masses)
+        values, payload_of, counts = np.unique(masses, return_inverse=True, return_counts=True)
+        self._groups = []
+        for k in np.unique(counts):
+            alike = np.flatnonzero(counts == k)
+            # A forest's Data grows with the square of its joints: at most FOREST_TREES arms each.
+            for members in np.array_split(alike, -(-len(alike) // FOREST_TREES)):
+                columns = np.array([np.flatnonzero(payload_of == p) for p in members])
+                # Entry (3 j + i, c) of the forest's batch is joint i of payload j's c-th column.
+                flat = (np.arange(3)[None, :, None] * n + columns[:, None, :]).reshape(-1, k)
+                trees = [with_payload(arm, values[p]).model for p in members]
+                self._groups.append(
+                    (flat, np.ascontiguousarray(flat.T), BatchedModel(_forest(trees), threads))
+                )
+
+    def aba(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """Accelerations q̈ of every column [rad/s², rad/s², m/s²], shape (3, n) (unchecked).
+
+        ``tau`` are the motors' efforts, already within :attr:`effort_limit` (see :meth:`clip`).
+        """
+        if self.damping is not None:
+            tau = tau - self.damping * v
+        qdd = np.empty((3, self.n))
+        for flat, flat_t, model in self._groups:
+            qdd.put(flat, model.aba(q.take(flat_t).T, v.take(flat_t).T, tau.take(flat_t).T))
+        return qdd
+
+    def clip(self, tau: np.ndarray) -> np.ndarray:
+        """The efforts (3, n) the motors apply when asked for ``tau``: clipped in place."""
+        return np.clip(tau, -self.effort_limit, self.effort_limit, out=tau)
+
+
+def _forest(trees: list[pin.Model]) -> pin.Model:
+    """One model holding each of ``trees`` (chains of the same arm) as a tree of its own."""
+    if len(trees) == 1:
+        return trees[0]
+    forest = pin.Model()
+    forest.gravity = trees[0].gravity
+    for j, tree in enumerate(trees):
+        offset = forest.njoints - 1
+        for i in range(1, tree.njoints):
+            parent = tree.parents[i] + offset if tree.parents[i] else 0
+            name = f"{j}/{tree.names[i]}"
+            joint = forest.addJoint(parent, tree.joints[i], tree.jointPlacements[i], name)
+            forest.inertias[joint] = tree.inertias[i]  # as it is: no sum to round
+    return forest
