@@ -104,7 +104,7 @@ def test_plan_figures_fit(setup, tmp_path, monkeypatch):
 def test_simulation_figures_fit(setup, tmp_path, monkeypatch, controller):
     # The heavy payload's open loop leaves the joint limits and its axes (marked and noted).
     result = run_scenario(setup, "heavy-payload", controller)
-    kinds = [plots.plot_joints, plots.plot_ee_error]
+    kinds = [plots.plot_joints, plots.plot_ee_error, plots.plot_efforts]
     if controller == "adaptive":
         kinds.append(plots.plot_payload_estimate)
     figures = _figures(monkeypatch, lambda: [plot(result, tmp_path) for plot in kinds])
@@ -113,9 +113,14 @@ def test_simulation_figures_fit(setup, tmp_path, monkeypatch, controller):
 
 
 def test_long_names_and_statuses_are_wrapped_inside_the_figure(blow_up, tmp_path, monkeypatch):
-    kinds = (plots.plot_joints, plots.plot_ee_error, plots.plot_payload_estimate)
+    kinds = (
+        plots.plot_joints,
+        plots.plot_ee_error,
+        plots.plot_efforts,
+        plots.plot_payload_estimate,
+    )
     figures = _figures(monkeypatch, lambda: [plot(blow_up, tmp_path) for plot in kinds])
-    assert len(figures) == 3
+    assert len(figures) == 4
     for fig in figures:
         assert LONG_NAME[:20] in (fig.get_suptitle() or fig.axes[0].get_title())
         assert_labels_fit(fig)

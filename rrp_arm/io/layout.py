@@ -13,7 +13,7 @@ REPORT_FILE = "report.md"
 CHECK_FILE = "check.json"
 # Base names of the figures, each written as .png and .svg.
 PLAN_FIGURES: tuple[str, ...] = ("torques", "reaction_force")
-SIMULATION_FIGURES: tuple[str, ...] = ("joints", "ee_error")
+SIMULATION_FIGURES: tuple[str, ...] = ("joints", "ee_error", "efforts")
 ESTIMATE_FIGURES: tuple[str, ...] = ("payload_estimate",)
 
 

@@ -106,6 +106,30 @@ def plot_torques(setup: Setup, folder: Path) -> list[Path]:
     return save(fig, folder, "torques")
 
 
+def plot_efforts(result: ScenarioResult, folder: Path) -> list[Path]:
+    """Each joint's effort against its motor's limits (dashed), the time at a limit shaded."""
+    sim, limit = result.simulation, result.arm.effort_limit
+    fig = Figure(figsize=(8, 7.3), layout="constrained")
+    axes = fig.subplots(3, 1, sharex=True)
+    lines = []
+    for k, ax in enumerate(axes):
+        lines += ax.plot(sim.t, sim.tau[:, k], color=f"C{k}")
+        bounds = [ax.axhline(sign * limit[k], color="k", ls="--", lw=1) for sign in (-1, 1)]
+        at_limit = np.abs(sim.tau[:, k]) >= limit[k] * (1.0 - 1e-12)
+        span = ax.get_xaxis_transform()  # x in data, y from the axes' bottom (0) to top (1)
+        ax.fill_between(sim.t, 0, 1, where=at_limit, transform=span, **LIMIT_STYLE)
+        ax.set_ylabel(EFFORT_LABELS[k])
+        ax.grid(True, alpha=0.3)
+    axes[-1].set_xlabel("t [s]")
+    seconds = ", ".join(f"{s:.3f}" for s in result.saturated_s)
+    handles = [tuple(lines), bounds[0], Patch(**LIMIT_STYLE)]
+    labels = ["the motors' efforts", "its limit, ±[arm] effort_limit", f"at the limit: {seconds} s"]
+    legend_below(fig, handles, labels, ncol=3)
+    title = f"{result.name}, {result.controller}: joint efforts against the motors' limits"
+    fig.suptitle(wrapped(title, fig))
+    return save(fig, folder, "efforts")
+
+
 def plot_reaction_force(setup: Setup, folder: Path) -> list[Path]:
     """Force along joint 2's axis that link 1 exerts on link 2 (section 3)."""
     t, f2 = setup.samples.t, setup.dynamics.f2_axis

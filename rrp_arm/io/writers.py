@@ -68,6 +68,7 @@ def write_study(
             jobs += [
                 partial(figures.plot_joints, result, run),
                 partial(figures.plot_ee_error, result, run),
+                partial(figures.plot_efforts, result, run),
             ]
             if "M_hat" in result.simulation.estimates:
                 jobs.append(partial(figures.plot_payload_estimate, result, run))
