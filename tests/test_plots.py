@@ -155,3 +155,22 @@ def test_a_map_of_one_cell_or_one_value_is_drawn():
     assert mesh.norm.vmin < mesh.norm.vmax
     assert fig.axes[0].get_xlim() == (-2.5, -1.5)  # one cell around δz = −2 cm
     assert_labels_fit(fig)
+
+
+def test_the_joint_that_leaves_its_limits_is_marked_in_its_own_panel(setup, tmp_path, monkeypatch):
+    result = run_scenario(setup, "perturbed-start", "open-loop")  # d3 leaves at 0.773 s
+    (fig,) = _figures(monkeypatch, lambda: plots.plot_joints(result, tmp_path))
+    marked = [ax for ax in fig.axes if any(line.get_linestyle() == ":" for line in ax.lines)]
+    assert marked == [fig.axes[2]]  # the d3 position panel, not the five others
+    labels = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert "d3 went below its lower limit 0 m, t = 0.773 s" in labels
+    notes = [ax.get_title() for ax in fig.axes if ax.get_title()]
+    assert notes and all(n.startswith("outside the plotted range from t = ") for n in notes)
+
+
+def test_the_error_axis_spans_the_data(setup, tmp_path, monkeypatch):
+    result = run_scenario(setup, "perturbed-start", "computed-torque")  # starts at 1.87e-2
+    (fig,) = _figures(monkeypatch, lambda: plots.plot_ee_error(result, tmp_path))
+    bottom = fig.axes[0].get_ylim()[0]
+    assert bottom == pytest.approx(result.ee_error_ratio.min(), rel=1e-12)
+    assert bottom > 1e-8

@@ -14,7 +14,7 @@ from matplotlib.figure import Figure, FigureBase
 from matplotlib.legend_handler import HandlerTuple
 from matplotlib.patches import Patch
 
-from rrp_arm.arm.parameters import Q_LOWER, Q_UPPER
+from rrp_arm.arm.parameters import JOINT_NAMES, Q_LOWER, Q_UPPER
 from rrp_arm.study.scenarios import TRACKING_THRESHOLD, ScenarioResult, Setup
 
 if TYPE_CHECKING:
@@ -79,12 +79,17 @@ def wrapped(title: str, fig: Figure) -> str:
 
 
 def _mark_violation(axes, result: ScenarioResult) -> tuple[list, list[str]]:
-    """Mark the first time out of the joint limits; return its legend entry (none if never)."""
-    t_violation = result.simulation.limit_violation_time
-    if t_violation is None:
+    """Mark the first time out of the joint limits; return its legend entry (none if never).
+
+    Given one axes per joint, only the joint that left its limits is marked.
+    """
+    t_violation, what = result.simulation.limit_violation_time, result.simulation.limit_violation
+    if t_violation is None or what is None:
         return [], []
+    if len(axes) == len(JOINT_NAMES):
+        axes = [axes[JOINT_NAMES.index(what.split()[0])]]
     lines = [ax.axvline(t_violation, color="tab:red", ls=":", lw=1.2) for ax in axes]
-    return lines[:1], [f"leaves joint limits, t = {t_violation:.3f} s"]
+    return lines[:1], [f"{what}, t = {t_violation:.3f} s"]
 
 
 def plot_torques(setup: Setup, folder: Path) -> list[Path]:
@@ -189,7 +194,7 @@ def _note_off_axis(
     edge = ax.get_xaxis_transform()
     ax.plot(t[first], float(above), marker, color=color, ms=6, transform=edge, clip_on=False)
     ax.set_title(
-        f"simulated leaves the axis at t = {t[first]:.2f} s,\n"
+        f"outside the plotted range from t = {t[first]:.2f} s,\n"
         f"reaches {f'{farthest:#.3g}'.rstrip('.')} {unit}".replace("-", "\N{MINUS SIGN}"),
         fontsize=8,
         color="0.25",
@@ -228,7 +233,7 @@ def plot_joints(result: ScenarioResult, folder: Path) -> list[Path]:
     if shaded:
         handles.append(Patch(**LIMIT_STYLE))
         labels.append("outside the joint limits")
-    violation = _mark_violation(axes.ravel(), result)
+    violation = _mark_violation(axes[0], result)
     legend_below(fig, handles + violation[0], labels + violation[1], ncol=4)
     title = (
         f"{result.name}, {result.controller}: joint positions (top) and velocities (bottom), "
@@ -243,12 +248,16 @@ def plot_ee_error(result: ScenarioResult, folder: Path) -> list[Path]:
     sim = result.simulation
     fig = Figure(figsize=(8, 5), layout="constrained")
     ax = fig.subplots()
-    lines = ax.semilogy(sim.t, np.maximum(result.ee_error_ratio, ERROR_FLOOR), color="C0")
+    error = result.ee_error_ratio
+    # The axis spans the data: exact zeros (t = 0 on the plan) sit at its bottom edge.
+    bottom = max(float(error[error > 0].min(initial=TRACKING_THRESHOLD)), ERROR_FLOOR)
+    lines = ax.semilogy(sim.t, np.maximum(error, bottom), color="C0")
+    ax.set_ylim(bottom=bottom)
     lines.append(ax.axhline(TRACKING_THRESHOLD, color="0.4", ls="--", lw=1))
     violation = _mark_violation([ax], result)
     labelled(ax, "t [s]", r"$e = \Vert p - p_d \Vert \,/\, \Vert B - A \Vert$ [-]", "both")
     labels = ["e(t)", THRESHOLD_LABEL] + violation[1]
-    legend_below(fig, lines + violation[0], labels, ncol=2)
+    legend_below(fig, lines + violation[0], labels, ncol=1 if violation[1] else 2)
     title = (
         f"{result.name}, {result.controller}: end-effector error ratio, "
         f"max {result.ee_error_ratio.max():.3g} ({result.status})"
