@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from math import ceil
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from matplotlib.axes import Axes
@@ -31,7 +32,8 @@ def _error_figure(results: SweepResults, key: str, unit: str, scale: float) -> F
     result = results.dz if key == "dz" else results.M
     fig = Figure(figsize=(9.6, 5.6), layout="constrained")  # wide enough for five columns
     ax = fig.subplots()
-    handles, labels = [], []
+    handles: list[Any] = []
+    labels, maxima = [], []
     for k, controller in enumerate(results.config.controllers):
         cols = result.columns(controller)
         x = np.array([getattr(result.specs[i], key) for i in cols]) * scale
@@ -39,8 +41,11 @@ def _error_figure(results: SweepResults, key: str, unit: str, scale: float) -> F
             np.maximum(e[cols], ERROR_FLOOR) for e in (result.final_error, result.max_error)
         )
         handles += ax.semilogy(x, final, "o-", ms=3, color=f"C{k}")
-        handles += ax.semilogy(x, worst, "--", lw=1, color=f"C{k}")
-        labels += [f"{controller}, final", f"{controller}, max"]
+        labels.append(f"{controller}, final")
+        maxima += ax.semilogy(x, worst, "--", lw=1, color=f"C{k}")
+    # Where the start error is a run's largest, the maxima coincide: one entry, which says so.
+    handles.append(tuple(maxima))
+    labels.append("each one's max, dashed\n(coinciding curves hide each other)")
     if key == "dz" and "open-loop" in results.config.controllers:
         table = results.linear_comparison()
         branch = _branches(ax, table[:, 0] * scale, table[:, 1], ":", color="k")
@@ -49,7 +54,7 @@ def _error_figure(results: SweepResults, key: str, unit: str, scale: float) -> F
     handles.append(ax.axhline(TRACKING_THRESHOLD, color="0.5", lw=0.8, ls="-."))
     labels.append(f"{TRACKING_THRESHOLD * 100:g} % threshold")
     labelled(ax, unit, "end-effector error ratio [-]", "both")
-    # Two entries a column: a controller's final and max, then the linearisation and threshold.
+    # Two entries a column: the controllers' finals, then the maxima and the references.
     legend_below(fig, handles, labels, ncol=ceil(len(handles) / 2))
     duration = float(result.t[-1] - result.t[0])
     ax.set_title(f"Error ratio against the {unit.split(' [')[0]} ({duration:g} s motion)")
@@ -146,15 +151,19 @@ def _gamma_figure(results: SweepResults) -> Figure:
     gamma = table[:, 0]
     handles = ax.loglog(gamma, np.maximum(table[:, 1], ERROR_FLOOR), "o-", ms=3, color="C0")
     handles += ax.loglog(gamma, np.maximum(table[:, 4], ERROR_FLOOR), "s--", ms=3, color="C1")
-    labels = ["final end-effector error ratio", r"$|\hat M(T) - M| \,/\, M$"]
-    for value, style in ((1e-5, ":"), (1e-2, "-.")):
-        ax.axhline(value, color="0.5", lw=0.8, ls=style)
+    labels = [
+        "final end-effector error ratio",
+        r"payload estimate's error $|\hat M(T) - M| \,/\, M$",
+    ]
+    for value, style, target in ((1e-5, ":", "final error ratio"), (1e-2, "-.", "estimate")):
+        handles.append(ax.axhline(value, color="0.5", lw=0.8, ls=style))
+        labels.append(f"target of the {target}: {value:g}")
     handles.append(ax.axvline(results.gamma_default, color="C2", lw=1.2))
     labels.append(f"[control] gamma = {results.gamma_default:g} kg²/J")
     if margin["fails_again_at"] is not None:
         handles.append(ax.axvline(margin["fails_again_at"], color="C3", lw=1.2, ls="--"))
         labels.append(f"targets lost from γ = {margin['fails_again_at']:g} (the held update)")
-    labelled(ax, "adaptation gain γ [kg²/J]", "[-]", "both")
+    labelled(ax, "adaptation gain γ [kg²/J]", "relative error [-]", "both")
     legend_below(fig, handles, labels, ncol=2)
     ax.set_title(
         f"Adaptive control, {results.config.gamma_M:g} kg payload: the end of the motion against γ"
