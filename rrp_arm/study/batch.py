@@ -162,8 +162,18 @@ def run_batch(
 
 
 def _process_shares(specs: Sequence[Spec], processes: int) -> list[np.ndarray]:
-    """Each process's columns by payload, a controller's side by side (it reads views of them)."""
-    order = np.argsort([s.M for s in specs], kind="stable")
-    split = np.array_split(order, max(1, min(processes, len(specs))))
+    """Each process's columns by payload, a controller's side by side (it reads views of them).
+
+    With at least as many payloads as processes, each takes whole payloads (their forests stay
+    whole); with fewer, each payload's columns are dealt out in turn, so that every process gets
+    its share of each controller (an open loop costs far less than an adaptive controller).
+    """
+    masses = np.array([s.M for s in specs])
+    order = np.argsort(masses, kind="stable")
+    k = max(1, min(processes, len(specs)))
+    if len(np.unique(masses)) >= k:
+        split = np.array_split(order, k)
+    else:
+        split = [order[w::k] for w in range(k)]
     controller_of = np.array([s.controller for s in specs])
     return [cols[np.argsort(controller_of[cols], kind="stable")] for cols in split if len(cols)]
