@@ -9,8 +9,15 @@ import sys
 from typing import Annotated, Any, get_origin
 
 import numpy as np
-from annotated_types import Ge, Gt
-from pydantic import ConfigDict, Strict, ValidationError, ValidationInfo, field_validator
+from pydantic import (
+    ConfigDict,
+    NonNegativeFloat,
+    PositiveFloat,
+    Strict,
+    ValidationError,
+    ValidationInfo,
+    field_validator,
+)
 from pydantic.dataclasses import dataclass
 from pydantic_core import ErrorDetails
 
@@ -18,8 +25,8 @@ from rrp_arm._validation import declared, expected, key
 from rrp_arm.exceptions import ParameterError
 
 Number = Annotated[float, Strict()]  #: an int or a float, never a bool or a string
-Positive = Annotated[float, Strict(), Gt(0)]
-NonNegative = Annotated[float, Strict(), Ge(0)]
+Positive = Annotated[PositiveFloat, Strict()]
+NonNegative = Annotated[NonNegativeFloat, Strict()]
 JOINT_NAMES: tuple[str, str, str] = ("theta1", "theta2", "d3")  #: in the order of q
 Q_LOWER: np.ndarray = np.array([-math.pi, -math.pi / 2, 0.0])  #: joint limits [rad, rad, m]
 Q_UPPER: np.ndarray = np.array([math.pi, math.pi / 2, 0.5])  #: joint limits [rad, rad, m]
