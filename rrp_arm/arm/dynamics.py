@@ -142,13 +142,6 @@ class ArmDynamics:
         return {name: JointWrench(f.linear.copy(), f.angular.copy()) for name, f in joints}
 
 
-_MODEL_FIELD = {
-    "effort_limit": "effortLimit",
-    "velocity_limit": "velocityLimit",
-    "damping": "damping",
-}
-
-
 def check_consistent(arm: ArmModel, params: ArmParameters, payload: bool = True) -> None:
     """Raise ModelError if the arm's tip or payload (if ``payload``) differs from ``params``."""
     dyn = ArmDynamics(arm)
@@ -161,8 +154,10 @@ def check_consistent(arm: ArmModel, params: ArmParameters, payload: bool = True)
                 f"its tip at q = {q} is {cf.format_point(got)}, the [arm] parameters put it at "
                 f"{cf.format_point(expected)}",
             )
-    for name in ("effort_limit", "velocity_limit", "damping"):
-        declared, got = np.array(getattr(params, name)), getattr(arm.model, _MODEL_FIELD[name])
+    model = arm.model
+    hardware = (model.effortLimit, model.velocityLimit, model.damping)
+    for name, got in zip(("effort_limit", "velocity_limit", "damping"), hardware, strict=True):
+        declared = np.array(getattr(params, name))
         if not np.array_equal(got, declared):
             raise ModelError(
                 arm.source, f"its {name} is {got.tolist()}, [arm] {name} is {declared.tolist()}"

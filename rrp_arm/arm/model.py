@@ -184,12 +184,11 @@ def _validate(model: pin.Model, source: str) -> None:
     for name, kind, joint in zip(JOINT_NAMES, _JOINT_KINDS, list(model.joints)[1:], strict=True):
         if joint.shortname() != kind:
             raise ModelError(source, f"joint {name!r} is a {joint.shortname()}, expected a {kind}")
-    hardware = (("effort limit", model.effortLimit, 0.0), ("damping", model.damping, None))
-    for what, values, above in hardware:  # `above`: the values must exceed it, else be >= 0
-        for name, value in zip(JOINT_NAMES, values, strict=True):
-            if not (math.isfinite(value) and (value > above if above is not None else value >= 0)):
-                bound = f"> {above:g}" if above is not None else ">= 0"
-                raise ModelError(source, f"joint {name!r} has {what} {value:g}: expected {bound}")
+    for name, effort, damping in zip(JOINT_NAMES, model.effortLimit, model.damping, strict=True):
+        if not (math.isfinite(effort) and effort > 0):
+            raise ModelError(source, f"joint {name!r} has effort limit {effort:g}: expected > 0")
+        if not (math.isfinite(damping) and damping >= 0):
+            raise ModelError(source, f"joint {name!r} has damping {damping:g}: expected >= 0")
     for frame in (EE_FRAME, PAYLOAD_LINK, PAYLOAD_JOINT):
         if not model.existFrame(frame):
             raise ModelError(source, f"no frame {frame!r}")

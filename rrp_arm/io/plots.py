@@ -113,16 +113,15 @@ def plot_torques(setup: Setup, folder: Path) -> list[Path]:
 
 def plot_efforts(result: ScenarioResult, folder: Path) -> list[Path]:
     """Each joint's effort against its motor's limits (dashed), the time at a limit shaded."""
-    sim, limit = result.simulation, result.arm.effort_limit
+    sim, limit, at_limit = result.simulation, result.arm.effort_limit, result.at_effort_limit
     fig = Figure(figsize=(8, 7.3), layout="constrained")
     axes = fig.subplots(3, 1, sharex=True)
     lines = []
     for k, ax in enumerate(axes):
         lines += ax.plot(sim.t, sim.tau[:, k], color=f"C{k}")
         bounds = [ax.axhline(sign * limit[k], color="k", ls="--", lw=1) for sign in (-1, 1)]
-        at_limit = np.abs(sim.tau[:, k]) >= limit[k] * (1.0 - 1e-12)
         span = ax.get_xaxis_transform()  # x in data, y from the axes' bottom (0) to top (1)
-        ax.fill_between(sim.t, 0, 1, where=at_limit, transform=span, **LIMIT_STYLE)
+        ax.fill_between(sim.t, 0, 1, where=at_limit[:, k], transform=span, **LIMIT_STYLE)
         ax.set_ylabel(EFFORT_LABELS[k])
         ax.grid(True, alpha=0.3)
     axes[-1].set_xlabel("t [s]")

@@ -74,14 +74,15 @@ class ScenarioResult:
         return float(self.ee_error_ratio[late].max()) if np.any(late) else float("nan")
 
     @property
-    def saturated_s(self) -> list[float]:
-        """Seconds each joint's effort spent at its motor's limit (or beyond, unsaturated) [s].
+    def at_effort_limit(self) -> np.ndarray:
+        """Whether each sample's effort is at its motor's limit (or beyond, unsaturated), (n, 3)."""
+        return np.abs(self.simulation.tau) >= self.arm.effort_limit * (1.0 - 1e-12)
 
-        A sample at the limit counts for the output step that it starts.
-        """
-        t, tau = self.simulation.t, np.abs(self.simulation.tau)
-        at_limit = tau[:-1] >= self.arm.effort_limit * (1.0 - 1e-12)
-        return [float(v) for v in (at_limit * np.diff(t)[:, None]).sum(axis=0)]
+    @property
+    def saturated_s(self) -> list[float]:
+        """Seconds at each joint's effort limit [s]: a sample counts for the step it starts."""
+        steps = self.at_effort_limit[:-1] * np.diff(self.simulation.t)[:, None]
+        return [float(v) for v in steps.sum(axis=0)]
 
     def to_document(self) -> dict[str, Any]:
         """The controller's record in ``summary.json`` (strict JSON: no NaN, None instead)."""
