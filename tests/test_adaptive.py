@@ -163,7 +163,7 @@ def test_all_leaves_adaptive_out_of_a_continuous_run_with_a_warning(tmp_path, ca
 def test_a_sweep_column_that_blows_up_keeps_the_estimate_it_stopped_with():
     # A frozen column's controller goes on updating from the frozen state: the sweep reports
     # the estimate of the last sample before the freeze, as the run alone ends its history.
-    limitless = {"sim": {"saturate": False}}  # motors without limits: it can blow up
+    limitless = {"sim": {"saturate": False, "stops": False}}  # nothing holds it: it can blow up
     setup = prepare(from_dict({"plan": {"T": 0.2}, "control": {"gamma": 1e6}, **limitless}))
     alone = run_scenario(setup, "heavy-payload", "adaptive")
     assert alone.status.startswith("blow-up")

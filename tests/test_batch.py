@@ -30,15 +30,22 @@ def setup():
 
 
 @pytest.fixture(scope="module")
-def batch(setup):
+def free_setup():
+    # Without stops: the open loop from the perturbed start runs through d3's, and the batch
+    # follows the single run to RK4's accuracy (with stops, test_stops compares the engines).
+    return prepare(RunConfig().with_changes(sim={"stops": False}))
+
+
+@pytest.fixture(scope="module")
+def batch(free_setup):
     specs = [Spec(c, dz, M) for c in ("open-loop", "pd", "computed-torque") for (dz, M) in CASES]
-    return run_batch(setup, specs, threads=2)
+    return run_batch(free_setup, specs, threads=2)
 
 
 @pytest.mark.parametrize("k", range(9))
-def test_batch_matches_the_single_runs(setup, batch, k):
+def test_batch_matches_the_single_runs(free_setup, batch, k):
     spec = batch.specs[k]
-    reference = run_scenario(setup, CASES[(spec.dz, spec.M)], spec.controller)
+    reference = run_scenario(free_setup, CASES[(spec.dz, spec.M)], spec.controller)
     de = np.abs(batch.ee_error_ratio[:, k] - reference.ee_error_ratio).max()
     if spec.controller == "open-loop":
         # The single open-loop run is DOP853; RK4's O(h⁴) error, amplified by the unstable open

@@ -149,7 +149,7 @@ def test_animation_file_is_self_contained_and_small(animated):
 def test_animation_draws_the_arm_where_it_is_and_moves(animated, tmp_path):
     result, page = animated
     early = screenshot(page.as_uri(), "animation-early", 400, tmp_path)
-    late = screenshot(page.as_uri(), "animation-late", 1700, tmp_path)
+    late = screenshot(page.as_uri(), "animation-late", 1200, tmp_path)
     expected = np.array([link3_pixel(result.arm, q) for q in result.simulation.q[::20]])
     centres = []
     for image in (early, late):

@@ -19,7 +19,7 @@ def test_default_toml_has_every_key_and_reads_back():
     assert list(doc["control"]) == ["omega_n", "zeta", "period", "continuous", "gamma"]
     assert list(doc["arm"]) == [
         *("l1", "l2", "l", "l4", "d", "rho", "M", "g"),
-        *("effort_limit", "velocity_limit", "damping"),
+        *("effort_limit", "velocity_limit", "damping", "friction"),
     ]
     assert list(doc["plan"]) == ["A", "B", "T", "profile", "dt"]
     assert list(doc["solver"]) == ["rtol", "atol", "torque_interp"]

@@ -96,7 +96,9 @@ def test_the_command_reads_a_csv_and_a_run_folder(setup, plan_efforts, tmp_path,
     assert doc["M"]["value"] == pytest.approx(M_TRUE, rel=1e-6) and doc["rank"] == 12
     assert len(doc["rms_residual"]) == 3
     run = tmp_path / "run"
+    (tmp_path / "free.toml").write_text("[sim]\nstops = false\n")  # on a stop, τ is not all
     argv = ["run", "heavy-payload", "--controller", "open-loop", "--tables-only", "--out", str(run)]
+    argv += ["--config", str(tmp_path / "free.toml")]
     assert in_process(capsys, argv)[0] == 0
     code, out, _ = in_process(capsys, ["identify", str(run / "heavy-payload" / "open-loop")])
     assert code == 0

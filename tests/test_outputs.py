@@ -10,6 +10,7 @@ import time
 import tomllib
 from functools import partial
 
+import numpy as np
 import pinocchio as pin
 import pytest
 from conftest import in_process
@@ -94,7 +95,7 @@ def test_summary_json(out):
         assert list(record["controllers"]["open-loop"]) == [
             "status", "max_ee_error_ratio", "final_ee_error_ratio",
             "max_ee_error_ratio_after_0_5_s", "limit_violation_time", "limit_violation",
-            "end_time", "nfev", "wall_s", "max_abs_tau", "saturated_s",
+            "end_time", "nfev", "wall_s", "max_abs_tau", "saturated_s", "contacts", "final_q",
         ]  # fmt: skip
     assert summary["scenarios"]["perturbed-start"]["start_offset"] == [0.0, 0.0, 0.01]
     assert summary["scenarios"]["heavy-payload"]["M"] == 0.6
@@ -103,8 +104,17 @@ def test_summary_json(out):
     assert nominal["limit_violation_time"] is None
     heavy = summary["scenarios"]["heavy-payload"]["controllers"]["open-loop"]
     assert heavy["status"] == "diverged"
-    assert heavy["limit_violation"] == "theta2 went below its lower limit -1.5708 rad"
+    # With the stops: θ2 lands on its lower stop, then d3 runs out to its upper one, and the
+    # arm ends at rest on both.
+    assert heavy["limit_violation"] == "theta2 reached its lower stop -1.5708 rad"
     assert heavy["limit_violation_time"] == pytest.approx(0.629, abs=1e-3)
+    assert [(c["joint"], c["limit"]) for c in heavy["contacts"]] == [
+        ("theta2", "lower"),
+        ("d3", "upper"),
+    ]
+    assert heavy["contacts"][0]["t"] == heavy["limit_violation_time"]
+    assert heavy["contacts"][0]["impulse"] > 0 > heavy["contacts"][1]["impulse"]  # pushed back
+    assert heavy["final_q"][1:] == [-np.pi / 2, 0.5]
     assert summary["versions"]["rrp_arm"] == rrp_arm.__version__
     assert summary["versions"]["pin"] == pin.__version__
     assert summary["config"]["solver"] == {"rtol": 1e-10, "atol": 1e-12, "torque_interp": "exact"}
@@ -263,7 +273,7 @@ def test_report_writes_check_and_markdown(report_dir):
     assert "| nominal | (0, 0, 0) | 0.5 | tracked |" in text
     assert "| heavy-payload | computed-torque |" in text
     assert "**converged** when" in text
-    assert "theta2 went below its lower limit -1.5708 rad at t = 0.629 s" in text
+    assert "hits theta2's lower stop at t = 0.629 s, then d3's upper stop at t = 0.667 s" in text
     assert "## Sensitivity sweeps" in text and "(sweep/map_open-loop.png)" in text
     summary = json.loads((folder / "summary.json").read_text())
     # The command that wrote it and the versions, no date: report.md is reproducible too.

@@ -32,6 +32,7 @@ def test_defaults(params):
         "effort_limit": [1.0, 8.0, 30.0],
         "velocity_limit": [3.0, 3.0, 1.0],
         "damping": [0.0, 0.0, 0.0],
+        "friction": [0.0, 0.0, 0.0],
     }
 
 

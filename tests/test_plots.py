@@ -157,8 +157,9 @@ def test_a_map_of_one_cell_or_one_value_is_drawn():
     assert_labels_fit(fig)
 
 
-def test_the_joint_that_leaves_its_limits_is_marked_in_its_own_panel(setup, tmp_path, monkeypatch):
-    result = run_scenario(setup, "perturbed-start", "open-loop")  # d3 leaves at 0.773 s
+def test_the_joint_that_leaves_its_limits_is_marked_in_its_own_panel(tmp_path, monkeypatch):
+    free = prepare(RunConfig().with_changes(sim={"stops": False}))
+    result = run_scenario(free, "perturbed-start", "open-loop")  # d3 leaves at 0.773 s
     (fig,) = _figures(monkeypatch, lambda: plots.plot_joints(result, tmp_path))
     marked = [ax for ax in fig.axes if any(line.get_linestyle() == ":" for line in ax.lines)]
     assert marked == [fig.axes[2]]  # the d3 position panel, not the five others
@@ -174,3 +175,17 @@ def test_the_error_axis_spans_the_data(setup, tmp_path, monkeypatch):
     bottom = fig.axes[0].get_ylim()[0]
     assert bottom == pytest.approx(result.ee_error_ratio.min(), rel=1e-12)
     assert bottom > 1e-8
+
+
+def test_each_contact_is_marked_in_its_joints_panel(setup, tmp_path, monkeypatch):
+    result = run_scenario(setup, "perturbed-start", "open-loop")  # d3, θ2, then d3 again
+    (fig,) = _figures(monkeypatch, lambda: plots.plot_joints(result, tmp_path))
+    marked = {
+        ax: [line.get_xdata()[0] for line in ax.lines if line.get_linestyle() == ":"]
+        for ax in fig.axes
+    }
+    times = [c.t for c in result.simulation.contacts]
+    assert marked[fig.axes[1]] == [times[1]] and marked[fig.axes[2]] == [times[0], times[2]]
+    assert not any(marked[ax] for ax in fig.axes if ax not in (fig.axes[1], fig.axes[2]))
+    labels = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert "contact with a stop (first: d3 reached its lower stop 0 m, t = 0.773 s)" in labels

@@ -44,8 +44,9 @@ def test_perturbed_and_heavy_runs_diverge_cleanly(results, name):
 
 
 @pytest.mark.parametrize("name", ["perturbed-start", "heavy-payload"])
-def test_limit_violation_time_is_the_first_exit(results, name):
-    sim = results[name].simulation
+def test_limit_violation_time_is_the_first_exit(name):
+    # Without stops the arm passes through its limits, and the first exit is located.
+    sim = run_scenario(prepare(RunConfig().with_changes(sim={"stops": False})), name).simulation
     t_violation = sim.limit_violation_time
     assert t_violation is not None
     outside = np.any((sim.q < Q_LOWER - 1e-12) | (sim.q > Q_UPPER + 1e-12), axis=1)

@@ -47,11 +47,12 @@ def _print_results(summary: dict, out: Path) -> None:
     for name, scenario in summary["scenarios"].items():
         for controller, s in scenario["controllers"].items():
             violation = s["limit_violation_time"]
+            limits = f"{len(s['contacts'])} contacts from" if s["contacts"] else "limits left at"
             print(
                 f"{name:<16} {controller:<16} {s['status']:<10} "
                 f"max error ratio {s['max_ee_error_ratio']:.3e}  "
                 f"final {s['final_ee_error_ratio']:.3e}  "
-                f"limits left at {'-' if violation is None else f'{violation:.3f} s'}  "
+                f"{limits} {'-' if violation is None else f'{violation:.3f} s'}  "
                 f"simulation {s['wall_s']:.3f} s ({s['nfev']} evaluations)"
             )
     print(f"wrote {out}")

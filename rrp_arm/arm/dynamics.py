@@ -155,8 +155,13 @@ def check_consistent(arm: ArmModel, params: ArmParameters, payload: bool = True)
                 f"{cf.format_point(expected)}",
             )
     model = arm.model
-    hardware = (model.effortLimit, model.velocityLimit, model.damping)
-    for name, got in zip(("effort_limit", "velocity_limit", "damping"), hardware, strict=True):
+    hardware = {
+        "effort_limit": model.effortLimit,
+        "velocity_limit": model.velocityLimit,
+        "damping": model.damping,
+        "friction": model.friction,
+    }
+    for name, got in hardware.items():
         declared = np.array(getattr(params, name))
         if not np.array_equal(got, declared):
             raise ModelError(

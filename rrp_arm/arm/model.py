@@ -97,7 +97,7 @@ def _joint(
         keys = ("lower", "upper", "effort", "velocity")
         limits = (Q_LOWER[i], Q_UPPER[i], p.effort_limit[i], p.velocity_limit[i])
         ET.SubElement(joint, "limit", {k: _num(v) for k, v in zip(keys, limits, strict=True)})
-        ET.SubElement(joint, "dynamics", damping=_num(p.damping[i]), friction="0")
+        ET.SubElement(joint, "dynamics", damping=_num(p.damping[i]), friction=_num(p.friction[i]))
 
 
 def render_urdf(params: ArmParameters | None = None) -> str:
@@ -171,6 +171,11 @@ class ArmModel:
         """Viscous friction [N·m·s/rad, N·m·s/rad, N·s/m]: the URDF's ``<dynamics damping>``."""
         return self.model.damping.copy()
 
+    @property
+    def friction(self) -> np.ndarray:
+        """Coulomb friction [N·m, N·m, N]: the URDF's ``<dynamics friction>``."""
+        return self.model.friction.copy()
+
 
 def _validate(model: pin.Model, source: str) -> None:
     """Refuse a model that is not this arm: its joints, frames and inertias."""
@@ -184,11 +189,13 @@ def _validate(model: pin.Model, source: str) -> None:
     for name, kind, joint in zip(JOINT_NAMES, _JOINT_KINDS, list(model.joints)[1:], strict=True):
         if joint.shortname() != kind:
             raise ModelError(source, f"joint {name!r} is a {joint.shortname()}, expected a {kind}")
-    for name, effort, damping in zip(JOINT_NAMES, model.effortLimit, model.damping, strict=True):
+    hardware = zip(JOINT_NAMES, model.effortLimit, model.damping, model.friction, strict=True)
+    for name, effort, damping, friction in hardware:
         if not (math.isfinite(effort) and effort > 0):
             raise ModelError(source, f"joint {name!r} has effort limit {effort:g}: expected > 0")
-        if not (math.isfinite(damping) and damping >= 0):
-            raise ModelError(source, f"joint {name!r} has damping {damping:g}: expected >= 0")
+        for what, value in (("damping", damping), ("friction", friction)):
+            if not (math.isfinite(value) and value >= 0):
+                raise ModelError(source, f"joint {name!r} has {what} {value:g}: expected >= 0")
     for frame in (EE_FRAME, PAYLOAD_LINK, PAYLOAD_JOINT):
         if not model.existFrame(frame):
             raise ModelError(source, f"no frame {frame!r}")

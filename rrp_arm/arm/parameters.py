@@ -90,6 +90,12 @@ class ArmParameters:
         "N*m*s/rad, N*m*s/rad, N*s/m",
         "three damping coefficients",
     )
+    friction: tuple[NonNegative, NonNegative, NonNegative] = key(
+        (0.0, 0.0, 0.0),
+        "Coulomb friction of each joint: it resists motion, and holds a joint at rest below it",
+        "N*m, N*m, N",
+        "three Coulomb friction efforts",
+    )
 
     @field_validator("l4", mode="before")
     @classmethod

@@ -79,13 +79,18 @@ def wrapped(title: str, fig: Figure) -> str:
 
 
 def _mark_violation(axes, result: ScenarioResult) -> tuple[list, list[str]]:
-    """Mark the first time out of the joint limits; return its legend entry (none if never).
+    """Mark the first time out of (or onto) the joint limits; return its legend entry, if any.
 
-    Given one axes per joint, only the joint that left its limits is marked.
+    Given one axes per joint, only the joint that left its limits is marked, or with stops each
+    contact in its joint's panel.
     """
-    t_violation, what = result.simulation.limit_violation_time, result.simulation.limit_violation
+    sim = result.simulation
+    t_violation, what = sim.limit_violation_time, sim.limit_violation
     if t_violation is None or what is None:
         return [], []
+    if sim.contacts and len(axes) == len(JOINT_NAMES):
+        lines = [axes[c.joint].axvline(c.t, color="tab:red", ls=":", lw=1.2) for c in sim.contacts]
+        return lines[:1], [f"contact with a stop (first: {what}, t = {t_violation:.3f} s)"]
     if len(axes) == len(JOINT_NAMES):
         axes = [axes[JOINT_NAMES.index(what.split()[0])]]
     lines = [ax.axvline(t_violation, color="tab:red", ls=":", lw=1.2) for ax in axes]

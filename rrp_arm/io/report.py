@@ -157,7 +157,9 @@ def _scenario_section(name: str, record: Document) -> list[str]:
     ]
     for controller, c in record["controllers"].items():
         folder = layout.run_folder(name, controller).as_posix()
-        if c["limit_violation_time"] is None:
+        if c["contacts"]:
+            limits = _contacts(c)
+        elif c["limit_violation_time"] is None:
             limits = "stays within the joint limits"
         else:
             limits = f"{c['limit_violation']} at t = {c['limit_violation_time']:.3f} s"
@@ -254,3 +256,12 @@ def report_markdown(summary: Document, check: Document, sweep: Document | None =
         "",
     ]
     return "\n".join(lines)
+
+
+def _contacts(record: dict[str, Any], shown: int = 4) -> str:
+    """Which stops a run hit, when, and where the arm ended."""
+    hits = [f"{c['joint']}'s {c['limit']} stop at t = {c['t']:.3f} s" for c in record["contacts"]]
+    more = len(hits) - shown
+    told = ", then ".join(hits[:shown]) + (f" and {more} more" if more > 0 else "")
+    q = record["final_q"]
+    return f"hits {told}; ends at (θ1, θ2, d3) = ({q[0]:.4f} rad, {q[1]:.4f} rad, {q[2]:.4f} m)"

@@ -14,6 +14,14 @@ from rrp_arm.arm.parameters import Q_LOWER, Q_UPPER
 from rrp_arm.control.base import Controller
 from rrp_arm.exceptions import ParameterError, ShapeError
 from rrp_arm.motion.plan import StraightLinePlan
+from rrp_arm.sim.contact import (
+    REST_SPEED,
+    Contact,
+    HeldState,
+    held_accelerations,
+    impact,
+    inverse_inertia,
+)
 from rrp_arm.sim.plant import PayloadPlant
 
 MAX_STEPS = 1_000_000
@@ -38,6 +46,7 @@ class FixedStepResult:
         limit_index: Which limit, ``2 * joint + upper``, -1 if none, (n,).
         evaluations: State-derivative evaluations per column (4 per step).
         wall_s: Wall time [s].
+        contacts: Each column's impacts on the stops, in time order.
     """
 
     blowup_time: np.ndarray
@@ -46,6 +55,7 @@ class FixedStepResult:
     limit_index: np.ndarray
     evaluations: int
     wall_s: float
+    contacts: list[list[Contact]]
 
 
 def step_counts(t: np.ndarray, period: float) -> tuple[float, int, int]:
@@ -135,9 +145,62 @@ def integrate(
             held[:, part] = table[:, stage, None]
         return plant.clip(held)  # the motors' efforts: what moves the arm and what is recorded
 
+    joints = plant.joints
+    hold = None if joints is None else HeldState(joints, x[:3], x[3:])
+    contacts: list[list[Contact]] = [[] for _ in range(n)]
+
+    # With stops a column on one is at its bound (the fast check fails), and is watched on.
+    stopping = joints is not None and bool(np.isfinite(joints.lower).any())
+    sliding = joints is not None and bool(joints.friction.any())
+
     def derivative(state: np.ndarray, stage: int) -> np.ndarray:
         qs, vs = state[:3], state[3:]
-        return np.concatenate([vs, plant.aba(qs, vs, efforts(stage))])
+        if hold is None or not (sliding or hold.held.any()):
+            return np.concatenate([vs, plant.aba(qs, vs, efforts(stage))])
+        return np.concatenate([vs, held_accelerations(plant.aba, qs, vs, net(stage), hold.held)[0]])
+
+    def net(stage: int) -> np.ndarray:
+        assert hold is not None  # these three run only with the hardware's stops or friction
+        friction = hold.friction_effort()
+        return efforts(stage) if friction is None else efforts(stage) + friction
+
+    def release(stage: int) -> None:  # let go of the held joints that their loads pull away
+        assert hold is not None
+        for _ in range(3):
+            f = held_accelerations(plant.aba, x[:3], x[3:], net(stage), hold.held)[1]
+            if not hold.release(f).any():
+                break
+
+    def meet_stops(x_new: np.ndarray, t_prev: float) -> None:
+        """Stop the joints that crossed a stop, hold those that came to rest by friction."""
+        assert hold is not None and joints is not None
+        q_new, v_new = x_new[:3], x_new[3:]
+        below = ~hold.held & (q_new < joints.lower)
+        above = ~hold.held & (q_new > joints.upper)
+        stuck = ~hold.held & (hold.slip * v_new <= 0) & (joints.friction > 0) & (hold.slip != 0)
+        if not (below.any() or above.any() or stuck.any()):
+            return
+        hit = below | above
+        bound = np.where(below, joints.lower, joints.upper)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            frac = np.clip((x[:3] - bound) / (x[:3] - q_new), 0.0, 1.0)
+        q_new[hit] = bound[hit]
+        target = np.where(hit, -joints.restitution * v_new, 0.0)
+        A = inverse_inertia(plant.aba, q_new)
+        v_new[:], impulse = impact(A, v_new, hold.held | hit | stuck, target)
+        rest = hit & (np.abs(v_new) <= REST_SPEED)
+        v_new[rest] = 0.0
+        hold.hold(stuck, "stuck")
+        hold.hold(rest & below, "lower")
+        hold.hold(rest & above, "upper")
+        rebound = hit & ~rest
+        hold.slip[rebound] = (np.sign(v_new) * (joints.friction > 0))[rebound]
+        for i, c in zip(*np.nonzero(hit), strict=True):
+            side = "lower" if below[i, c] else "upper"
+            t_hit = t_prev + h * float(frac[i, c])
+            contacts[c].append(Contact(t_hit, int(i), side, float(impulse[i, c])))
+            if np.isnan(violation[c]):
+                violation[c], limit_index[c] = t_hit, 2 * i + (side == "upper")
 
     start = time.perf_counter()
     for j in range(steps + 1):
@@ -160,13 +223,18 @@ def integrate(
         if j == steps:
             break
         with np.errstate(invalid="ignore", over="ignore"):
+            if hold is not None and hold.held.any():
+                release(i)
             k1 = derivative(x, i)
             k2 = derivative(x + 0.5 * h * k1, i + 1)
             k3 = derivative(x + 0.5 * h * k2, i + 1)
             k4 = derivative(x + h * k3, i + 2)
             x_new = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
             # NaN fails the comparisons: only a step that may freeze or cross goes further.
-            if not (everyone and bool((np.abs(x_new - _CENTRE) <= bound).all())):
+            inside = everyone and bool((np.abs(x_new - _CENTRE) <= bound).all())
+            if hold is not None and (not inside or sliding):
+                meet_stops(x_new, t0 + j * h)
+            if not inside:
                 speed = np.sqrt(np.sum(x_new[3:] ** 2, axis=0))
                 finite = np.isfinite(x_new[:3]).all(axis=0) & np.isfinite(speed)
                 bad = alive & ~(finite & (speed <= QD_BLOWUP))
@@ -178,7 +246,8 @@ def integrate(
                 if not everyone:  # a frozen column keeps its last state
                     x_new = np.where(alive, x_new, x)
                 _record_crossings(violation, limit_index, x[:3], x_new[:3], t0 + j * h, h)
-                bound[:3, ~np.isnan(violation)] = _FAR  # a column out is not watched again
+                if not stopping:  # a column out is not watched again
+                    bound[:3, ~np.isnan(violation)] = _FAR
         x = x_new
         if progress is not None and (j + 1) % 200 == 0:
             progress(j + 1, steps)
@@ -191,7 +260,7 @@ def integrate(
     wall_s = time.perf_counter() - start
     if progress is not None:
         progress(steps, steps)
-    return FixedStepResult(blowup, nonfinite, violation, limit_index, 4 * steps, wall_s)
+    return FixedStepResult(blowup, nonfinite, violation, limit_index, 4 * steps, wall_s, contacts)
 
 
 def checked_efforts(

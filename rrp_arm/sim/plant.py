@@ -7,6 +7,8 @@ import pinocchio as pin
 
 from rrp_arm.arm.dynamics import BatchedModel
 from rrp_arm.arm.model import ArmModel, with_payload
+from rrp_arm.arm.parameters import Q_LOWER, Q_UPPER
+from rrp_arm.sim.contact import Joints
 
 FOREST_TREES = 16  # arms per forest model at most
 
@@ -23,11 +25,16 @@ class PayloadPlant:
         payloads: np.ndarray | list[float],
         threads: int = 1,
         saturate: bool = False,
+        stops: bool = False,
+        restitution: float = 0.0,
     ):
         masses = np.asarray(payloads, dtype=float)
-        # The hardware: efforts clipped at the motors' limits, viscous friction −b q̇.
+        # The hardware: efforts clipped at the motors' limits, viscous friction −b q̇; the stops
+        # and Coulomb friction (None: neither), which the integrator enforces.
         self.effort_limit = (arm.effort_limit if saturate else np.full(3, np.inf))[:, None]
         self.damping = arm.damping[:, None] if arm.damping.any() else None
+        joints = Joints.of(Q_LOWER, Q_UPPER, arm.friction, stops, restitution)
+        self.joints = joints if joints.active else None
         self.n = n = len(masses)
         values, payload_of, counts = np.unique(masses, return_inverse=True, return_counts=True)
         self._groups = []

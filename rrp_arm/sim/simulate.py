@@ -1,4 +1,4 @@
-"""Continuous-time forward dynamics by ``solve_ivp``; the simulated motion of both integrators."""
+"""Continuous-time forward dynamics by ``solve_ivp``, with each contact located exactly."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import bisect
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -15,138 +15,26 @@ import pinocchio as pin
 from scipy.integrate import solve_ivp
 
 from rrp_arm._validation import as_real, as_vector
-from rrp_arm.arm.closed_form import QD_BLOWUP, UNITS, limit_violation
+from rrp_arm.arm.closed_form import limit_violation
 from rrp_arm.arm.model import ArmModel
-from rrp_arm.arm.parameters import JOINT_NAMES, Q_LOWER, Q_UPPER
+from rrp_arm.arm.parameters import Q_LOWER, Q_UPPER
 from rrp_arm.exceptions import ParameterError, ShapeError, UnknownNameError
-
-
-@dataclass(frozen=True)
-class SimulationResult:
-    """A forward simulation sampled on the output grid, up to where it ended.
-
-    Attributes:
-        t: Times [s], shape (n,).
-        q: Joint positions, shape (n, 3).
-        qd: Joint velocities, shape (n, 3).
-        tau: Efforts applied from those times on [N·m, N·m, N], shape (n, 3).
-        stop_reason: Why it stopped before the end of the grid (with the time), or None.
-        end_time: Time the integration reached [s].
-        nfev: Right-hand-side (state-derivative) evaluations.
-        wall_s: Wall time of the integration [s].
-        limit_violation_time: First time the state left the joint limits [s], or None.
-        limit_violation: Which limit (``"theta2 went below its lower limit -1.5708 rad"``), or None.
-        estimates: The controller's estimates per sample, (n,) each (adaptive: ``M_hat`` [kg]).
-    """
-
-    t: np.ndarray
-    q: np.ndarray
-    qd: np.ndarray
-    tau: np.ndarray
-    stop_reason: str | None
-    end_time: float
-    nfev: int
-    wall_s: float
-    limit_violation_time: float | None
-    limit_violation: str | None
-    estimates: dict[str, np.ndarray] = field(default_factory=dict)
-
-    @property
-    def completed(self) -> bool:
-        """Whether the integration reached the end of the grid."""
-        return self.stop_reason is None
-
-
-def motion(
-    t: np.ndarray,
-    q: np.ndarray,
-    qd: np.ndarray,
-    tau: np.ndarray,
-    *,
-    stop_reason: str | None,
-    end_time: float,
-    nfev: int,
-    wall_s: float,
-    crossing: tuple[float, str] | None,
-    estimates: dict[str, np.ndarray] | None = None,
-) -> SimulationResult:
-    """A :class:`SimulationResult` of its fields, cut at the first non-finite sample (its status).
-
-    ``crossing`` is the limit-violation time and limit, or None; dropped after the last sample.
-    """
-    n = len(t)
-    finite = np.all(np.isfinite(np.concatenate([q, qd, tau], axis=1)), axis=1)
-    if not finite.all():
-        first = int(np.argmin(finite))
-        n, end_time = max(first, 1), float(t[first])
-        state = np.concatenate([q[first], qd[first]])
-        what = "efforts" if np.all(np.isfinite(state)) else "state"
-        stop_reason = f"non-finite {what} at t = {end_time:.4f} s"
-    if crossing is not None and crossing[0] > t[n - 1] + 1e-12:
-        crossing = None
-    return SimulationResult(
-        t=t[:n].copy(),
-        q=q[:n].copy(),
-        qd=qd[:n].copy(),
-        tau=tau[:n].copy(),
-        stop_reason=stop_reason,
-        end_time=end_time,
-        nfev=nfev,
-        wall_s=wall_s,
-        limit_violation_time=None if crossing is None else crossing[0],
-        limit_violation=None if crossing is None else crossing[1],
-        estimates={name: values[:n].copy() for name, values in (estimates or {}).items()},
-    )
-
-
-def blowup_status(t: float) -> str:
-    """The status of a run stopped by the ‖q̇‖ guard at time t [s]."""
-    return f"blow-up at t = {t:.4f} s: |qd| > {QD_BLOWUP:g}"
-
-
-def failure_status(model: pin.Model, t: float, q: np.ndarray) -> str:
-    """The status of a run whose accelerations became non-finite at t [s] and q: H singular?"""
-    H = pin.crba(model, model.createData(), np.asarray(q, dtype=float))
-    eigenvalues = np.linalg.eigvalsh(0.5 * (H + H.T)) if np.all(np.isfinite(H)) else [np.nan]
-    if not eigenvalues[0] > 1e-12 * max(abs(eigenvalues[-1]), 1e-300):
-        smallest = f"smallest eigenvalue {eigenvalues[0]:.3g}"
-        return f"singular mass matrix at t = {t:.4f} s ({smallest})"
-    return f"non-finite accelerations at t = {t:.4f} s"
-
-
-def describe_limit(index: int) -> str:
-    """Which limit a crossing index names: ``2 * joint + (1 if upper else 0)``."""
-    joint, upper = divmod(int(index), 2)
-    side, bound = (
-        ("above its upper", Q_UPPER[joint]) if upper else ("below its lower", Q_LOWER[joint])
-    )
-    return f"{JOINT_NAMES[joint]} went {side} limit {bound:.6g} {UNITS[joint]}"
-
+from rrp_arm.sim.contact import MAX_CONTACTS, Contact, HeldState, Joints, held_accelerations
+from rrp_arm.sim.phases import phase_events, transition
+from rrp_arm.sim.result import (
+    SimulationResult,
+    blowup_status,
+    describe_contact,
+    describe_limit,
+    failure_status,
+    motion,
+)
 
 METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
 """The ``solve_ivp`` methods :func:`simulate` takes."""
 
 REPORT_METHOD: dict[str, Any] = {"method": "RK45", "rtol": 1e-8, "max_step": 1e-4}
 """The report's integration: ode45 (RK45) at rtol 1e-8 with steps of at most 0.1 ms."""
-
-
-def _limit_event(i: int, upper: bool) -> Callable[..., float]:
-    def event(t: float, x: np.ndarray) -> float:
-        return Q_UPPER[i] - x[i] if upper else x[i] - Q_LOWER[i]
-
-    event.direction = -1.0  # type: ignore[attr-defined]  # solve_ivp: only on the way out
-    return event
-
-
-def _blowup(t: float, x: np.ndarray) -> float:
-    return QD_BLOWUP - math.sqrt(x[3] * x[3] + x[4] * x[4] + x[5] * x[5])
-
-
-# solve_ivp reads these attributes of an event function.
-_blowup.terminal = True  # type: ignore[attr-defined]
-_blowup.direction = -1.0  # type: ignore[attr-defined]
-# The guard, then a pair per joint (below lower, above upper): describe_limit's indices.
-_EVENTS = [_blowup, *(_limit_event(i, upper) for i in range(3) for upper in (False, True))]
 
 
 Efforts = Callable[[float, np.ndarray, np.ndarray], np.ndarray]
@@ -182,17 +70,25 @@ def simulate(
     method: str = "DOP853",
     max_step: float = math.inf,
     effort_limit: npt.ArrayLike | None = None,
+    stops: bool = False,
+    restitution: float = 0.0,
 ) -> SimulationResult:
-    """The motion ``q̈ = ABA(q, q̇, τ − b q̇)`` of ``arm`` from (q0, q̇0), each (3,), on t_grid [s].
+    """The motion ``H q̈ + C q̇ + G = τ − b q̇ + τ_F`` of ``arm`` from (q0, q̇0), each (3,), on t_grid.
 
     ``method`` is one of :data:`METHODS`, ``max_step`` [s] its largest step. The motors clip
-    ``tau`` at ``effort_limit`` [N·m, N·m, N] (None: no limit), and the joints' damping b
-    (:attr:`ArmModel.damping`) resists their motion; the result records the clipped efforts.
+    ``tau`` at ``effort_limit`` [N·m, N·m, N] (None: no limit); the joints' damping b and
+    Coulomb friction F (:attr:`ArmModel.damping`, :attr:`ArmModel.friction`) resist their motion,
+    friction holding a joint at rest while the load on it stays below F. With ``stops``, a joint
+    reaching its limit stops there: each contact is located by the solver's event search, the
+    impact is an impulse through the joint-space inertia (rebound ``restitution`` × the impact
+    speed), and a joint stays on its stop until the load pulls it away (docs/hardware.md).
+    The result records the clipped efforts of the motors.
 
     Raises:
         ShapeError: q0 or qd0 is not of shape (3,), or ``tau`` returns another shape.
         NonFiniteError: q0 or qd0 holds NaN or infinite values.
-        ParameterError: The grid is not increasing, a tolerance not in (0, 1), or max_step ≤ 0.
+        ParameterError: The grid is not increasing, a tolerance not in (0, 1), max_step ≤ 0, the
+            restitution not in [0, 1], or with stops a start beyond a joint limit.
         UnknownNameError: The method is not one of :data:`METHODS`.
     """
     x0 = np.concatenate([as_vector(q0, 3, "q0"), as_vector(qd0, 3, "qd0")])
@@ -209,12 +105,17 @@ def simulate(
         effort_limit = as_vector(effort_limit, 3, "effort_limit")
         if not (effort_limit > 0).all():
             raise ParameterError("effort_limit", effort_limit.tolist(), "three limits > 0")
+    as_real("restitution", restitution, "a restitution in [0, 1]", ge=0.0, le=1.0)
+    if stops and (outside := limit_violation(x0[:3])) is not None:
+        raise ParameterError("q0", x0[:3].tolist(), f"a start within the joint limits ({outside})")
     damping = arm.damping if arm.damping.any() else None
     if not max_step > 0.0:  # NaN fails too; inf is solve_ivp's "no bound"
         raise ParameterError("max_step", max_step, "a largest step > 0 [s]")
     model = arm.model
     data = model.createData()
     options = {"method": method, "rtol": rtol, "atol": atol, "max_step": max_step}
+    joints = Joints.of(Q_LOWER, Q_UPPER, arm.friction, stops, restitution)
+    held = HeldState(joints, x0[:3, None], x0[3:, None]) if joints.active else None
     start = time.perf_counter()
 
     def effort(t: float, x: np.ndarray) -> np.ndarray:
@@ -223,47 +124,79 @@ def simulate(
             raise ShapeError("the efforts", (3,), e.shape)
         return e if effort_limit is None else np.clip(e, -effort_limit, effort_limit)
 
-    def rhs(t: float, x: np.ndarray) -> np.ndarray:
-        tau = effort(t, x) if damping is None else effort(t, x) - damping * x[3:]
-        qdd = pin.aba(model, data, x[:3], x[3:], tau)
+    def aba(q: np.ndarray, v: np.ndarray, e: np.ndarray) -> np.ndarray:
+        return pin.aba(model, data, q[:, 0], v[:, 0], e[:, 0])[:, None]
+
+    def net(t: float, x: np.ndarray) -> np.ndarray:
+        """The efforts (3,) on the joints but the stops': motors, damping, sliding friction."""
+        e = effort(t, x) if damping is None else effort(t, x) - damping * x[3:]
+        friction = None if held is None else held.friction_effort()
+        return e if friction is None else e + friction[:, 0]
+
+    def accelerations(t: float, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """q̈ at (t, x) and the efforts holding the held joints (zero when none is)."""
+        if held is None or not held.held.any():
+            qdd, f = pin.aba(model, data, x[:3], x[3:], net(t, x)), np.zeros(3)
+        else:
+            columns = x[:3, None], x[3:, None], net(t, x)[:, None]
+            qdd, f = (a[:, 0] for a in held_accelerations(aba, *columns, held.held))
         if not np.isfinite(qdd).all():
             raise _NonFinite(t, x.copy())
-        return np.concatenate((x[3:], qdd))
+        return qdd, f
 
-    grid, failure, sol = t_grid, None, None
-    for _ in range(3):  # after a failure, integrate again up to the last sample before it
-        try:
-            # Its error norms overflow at extreme tolerances: it fails, with a message.
-            with np.errstate(all="ignore"):
-                sol = solve_ivp(
-                    rhs, (grid[0], grid[-1]), x0, t_eval=grid, events=_EVENTS, **options
-                )
+    def rhs(t: float, x: np.ndarray) -> np.ndarray:
+        return np.concatenate((x[3:], accelerations(t, x)[0]))
+
+    pieces_t, pieces_y = [], []
+    crossings: list[list[float]] = [[] for _ in range(6)]
+    contacts: list[Contact] = []
+    t_now, x, nfev, stop, failure, end_time = float(t_grid[0]), x0, 0, None, None, float(t_grid[0])
+    grid = t_grid
+    for _ in range(MAX_CONTACTS + 1):
+        events, kinds = phase_events(joints, held, accelerations)
+        sol, failure = _solve(rhs, t_now, x, grid, events, options)
+        if sol is None:
             break
-        except _NonFinite as exc:
-            failure, sol = failure or exc, None
-            grid = t_grid[t_grid < exc.t]
-            if len(grid) < 2:
-                break
-    events: list[np.ndarray] = []
-    t_out, y, nfev = t_grid[:1], x0[None, :], 0  # failed at once: the start only
-    if sol is not None:
-        nfev = int(sol.nfev)
-        # A solver that fails at its first step returns its events as plain lists, or none.
-        events = [np.asarray(e, dtype=float).ravel() for e in (sol.t_events or [])]
+        nfev += int(sol.nfev)
         if len(sol.t):
-            t_out, y = np.asarray(sol.t, dtype=float), np.asarray(sol.y).T
-    events += [np.empty(0)] * (7 - len(events))
-    end_time = float(t_out[-1])
-    stop: str | None = None
+            pieces_t.append(np.asarray(sol.t, dtype=float))
+            pieces_y.append(np.asarray(sol.y).T)
+        end_time = float(sol.t[-1]) if len(sol.t) else t_now
+        # A solver that fails at its first step returns its events as plain lists, or none.
+        times = [np.asarray(e, dtype=float).ravel() for e in (sol.t_events or [])]
+        times += [np.empty(0)] * (len(kinds) - len(times))
+        for (kind, *what), at in zip(kinds, times, strict=True):
+            if kind == "crossing" and at.size:
+                crossings[what[0]].append(float(at[0]))
+        fired = [k for k, (kind, *_) in enumerate(kinds) if kind != "crossing" and times[k].size]
+        if failure is not None or sol.status == -1 or not fired:
+            if failure is None and sol.status == -1:
+                stop = f"solver failure at t = {end_time:.4f} s: {sol.message}"
+            break
+        k = fired[0]
+        t_now, x = float(times[k][0]), np.asarray(sol.y_events[k][0], dtype=float).copy()
+        end_time = t_now
+        if kinds[k][0] == "blowup":
+            stop = blowup_status(t_now)
+            break
+        assert held is not None  # only the hardware's events get here
+        contact = transition(held, kinds[k], t_now, x, net, aba)
+        if contact is not None:
+            contacts.append(contact)
+        grid = t_grid[t_grid > t_now]
+        if not len(grid):
+            break
+    else:
+        stop = f"more than {MAX_CONTACTS} contact events by t = {t_now:.4f} s"
     if failure is not None:
         stop = failure_status(model, failure.t, failure.x[:3])
-    elif events[0].size:
-        end_time = float(events[0][0])
-        stop = blowup_status(end_time)
-    elif sol is not None and sol.status == -1:
-        stop = f"solver failure at t = {end_time:.4f} s: {sol.message}"
+    t_out = np.concatenate(pieces_t) if pieces_t else t_grid[:1]  # failed at once: the start
+    y = np.concatenate(pieces_y) if pieces_y else x0[None, :]
     with np.errstate(all="ignore"):  # a state that overflowed is cut, not warned about
-        applied = np.array([effort(t, x) for t, x in zip(t_out, y, strict=True)]).reshape(-1, 3)
+        applied = np.array([effort(t, s) for t, s in zip(t_out, y, strict=True)]).reshape(-1, 3)
+    crossing = _first_violation(x0, [np.array(c) for c in crossings])
+    if contacts:
+        crossing = (contacts[0].t, describe_contact(contacts[0]))
     return motion(
         t_grid[: len(y)],
         y[:, :3],
@@ -273,8 +206,33 @@ def simulate(
         end_time=end_time,
         nfev=nfev,
         wall_s=time.perf_counter() - start,
-        crossing=_first_violation(x0, events[1:]),
+        crossing=crossing,
+        contacts=contacts,
     )
+
+
+def _solve(
+    rhs: Callable[[float, np.ndarray], np.ndarray],
+    t0: float,
+    x0: np.ndarray,
+    grid: np.ndarray,
+    events: list[Callable[[float, np.ndarray], float]],
+    options: dict[str, Any],
+) -> tuple[Any, _NonFinite | None]:
+    """``solve_ivp`` from (t0, x0) over the grid (after a failure: up to the sample before it)."""
+    failure = None
+    for _ in range(3):
+        if not len(grid) or grid[-1] <= t0:
+            return None, failure
+        try:
+            # Its error norms overflow at extreme tolerances: it fails, with a message.
+            with np.errstate(all="ignore"):
+                sol = solve_ivp(rhs, (t0, grid[-1]), x0, t_eval=grid, events=events, **options)
+            return sol, failure
+        except _NonFinite as exc:
+            failure = failure or exc
+            grid = grid[grid < exc.t]
+    return None, failure
 
 
 @dataclass

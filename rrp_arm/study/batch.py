@@ -14,7 +14,7 @@ from rrp_arm.arm.closed_form import ReachError, inverse_kinematics
 from rrp_arm.arm.dynamics import check_threads
 from rrp_arm.control import controller_class
 from rrp_arm.exceptions import ParameterError, PlanError
-from rrp_arm.sim.simulate import SimulationResult
+from rrp_arm.sim.result import SimulationResult
 from rrp_arm.study.engine import Setup, Spec, run_share
 
 __all__ = ["BatchResult", "Spec", "run_batch", "start_state"]

@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import partial
 
 import numpy as np
 
@@ -18,16 +19,15 @@ from rrp_arm.control import make_controller
 from rrp_arm.motion.plan import PlanDynamics, PlanSamples, StraightLinePlan, plan_dynamics
 from rrp_arm.sim.fixed_step import FixedStepResult, checked_efforts, integrate, step_counts
 from rrp_arm.sim.plant import PayloadPlant
-from rrp_arm.sim.simulate import (
-    REPORT_METHOD,
+from rrp_arm.sim.result import (
     SimulationResult,
     blowup_status,
+    describe_contact,
     describe_limit,
     failure_status,
-    interpolated_efforts,
     motion,
-    simulate,
 )
+from rrp_arm.sim.simulate import REPORT_METHOD, interpolated_efforts, simulate
 from rrp_arm.study.config import RunConfig
 
 
@@ -207,7 +207,14 @@ def _fixed_step(
                 if kept is not None:
                     history[name][k, cols] = value
 
-    plant = PayloadPlant(setup.arm, [s.M for s in specs], saturate=setup.config.sim.saturate)
+    sim = setup.config.sim
+    plant = PayloadPlant(
+        setup.arm,
+        [s.M for s in specs],
+        saturate=sim.saturate,
+        stops=sim.stops,
+        restitution=sim.restitution,
+    )
     period = setup.config.control.period
     result = integrate(plant, controllers, setup.plan, q0, qd0, t, period, observe, progress)
     share.blowup[columns], share.violation[columns] = (
@@ -246,8 +253,10 @@ def _stepped_run(
         stop = blowup_status(t_stop)
         if bool(result.nonfinite[c]):
             stop = failure_status(with_payload(setup.arm, M).model, t_stop, q[end - 1])
-    crossing = None
-    if not np.isnan(result.limit_violation_time[c]):
+    crossing, contacts = None, result.contacts[c]
+    if contacts:
+        crossing = (contacts[0].t, describe_contact(contacts[0]))
+    elif not np.isnan(result.limit_violation_time[c]):
         time_out = float(result.limit_violation_time[c])
         described = limit_violation(q[0]) if time_out == 0.0 else None
         crossing = (time_out, described or describe_limit(int(result.limit_index[c])))
@@ -262,6 +271,7 @@ def _stepped_run(
         wall_s=result.wall_s / len(result.blowup_time),
         crossing=crossing,
         estimates={name: history[:end] for name, history in estimates.items()},
+        contacts=contacts,
     )
 
 
@@ -273,15 +283,18 @@ def _continuous(setup: Setup, spec: Spec, q0: np.ndarray, qd0: np.ndarray) -> Si
     solver = config.solver
     arm = setup.arm if spec.M == setup.arm.payload_mass else with_payload(setup.arm, spec.M)
     t = setup.samples.t
-    limit = arm.effort_limit if config.sim.saturate else None
+    hardware = partial(
+        simulate,
+        effort_limit=arm.effort_limit if config.sim.saturate else None,
+        stops=config.sim.stops,
+        restitution=config.sim.restitution,
+    )
     if not controller.feedback and solver.torque_interp == "linear":
         tau = interpolated_efforts(t, setup.dynamics.tau)
-        return simulate(arm, tau, q0, qd0, t, atol=solver.atol, effort_limit=limit, **REPORT_METHOD)
+        return hardware(arm, tau, q0, qd0, t, atol=solver.atol, **REPORT_METHOD)
 
     def efforts(time: float, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         ref = plan.reference(time)
         return checked_efforts(controller, time, q[:, None], qd[:, None], ref)[:, 0]
 
-    return simulate(
-        arm, efforts, q0, qd0, t, rtol=solver.rtol, atol=solver.atol, effort_limit=limit
-    )
+    return hardware(arm, efforts, q0, qd0, t, rtol=solver.rtol, atol=solver.atol)

@@ -16,7 +16,7 @@ from rrp_arm.arm.model import ArmModel, with_payload
 from rrp_arm.control import check_controller, controller_class, controller_names
 from rrp_arm.exceptions import UnknownNameError
 from rrp_arm.motion.plan import PlanSamples
-from rrp_arm.sim.simulate import SimulationResult
+from rrp_arm.sim.result import SimulationResult
 from rrp_arm.study.batch import Spec, run_batch
 from rrp_arm.study.config import RunConfig
 from rrp_arm.study.engine import Setup as Setup
@@ -100,6 +100,8 @@ class ScenarioResult:
             "wall_s": sim.wall_s,
             "max_abs_tau": [float(v) for v in np.abs(sim.tau).max(axis=0)],
             "saturated_s": self.saturated_s,
+            "contacts": [contact.as_dict() for contact in sim.contacts],
+            "final_q": [float(v) for v in sim.q[-1]],
             **{f"{name}_final": float(values[-1]) for name, values in sim.estimates.items()},
         }
 

@@ -64,6 +64,10 @@ class SimConfig(Table):
     """``[sim]``: what the simulated plant enforces of the hardware (docs/hardware.md)."""
 
     saturate: Flag = key(True, "clip each joint's effort at [arm] effort_limit, as a motor does")
+    stops: Flag = key(True, "stop each joint at its limits (the URDF's lower and upper)")
+    restitution: Number = key(
+        0.0, "rebound speed over impact speed at a stop (0: the joint stays on it)", "-", ge=0, le=1
+    )
 
 
 class ControlConfig(Table):

@@ -1,0 +1,178 @@
+"""The joints' stops and Coulomb friction: held joints, the efforts that hold them, and impacts.
+
+A joint is *held* while it rests on a stop or is stuck by friction: its acceleration is zero and
+the effort ``f`` that keeps it so must stay within the joint's interval (``[-F, inf)`` on the
+lower stop, ``(-inf, F]`` on the upper one, ``[-F, F]`` stuck; F its Coulomb friction). A held
+joint whose ``f`` leaves the interval slips away, friction against it. Every function takes
+batches: arrays (3, n), one column per simulation.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+
+import numpy as np
+
+from rrp_arm.arm.parameters import JOINT_NAMES
+
+ABA = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
+"""Accelerations (3, n) of states q, q̇ (3, n) under efforts (3, n)."""
+
+# [rad/s, m/s]: a joint rebounding slower than this stays on its stop (its event lies LIMIT_TOL
+# beyond the stop: a joint falling that far under gravity comes back at ~5e-6 m/s, for ever).
+REST_SPEED = 1e-4
+MAX_CONTACTS = 10_000  # events of one simulation at most: more is chatter, and the run stops
+
+
+@dataclass(frozen=True)
+class Contact:
+    """A joint reaching one of its stops.
+
+    Attributes:
+        t: Time of the impact [s].
+        joint: Index of the joint (0, 1, 2: theta1, theta2, d3).
+        limit: ``"lower"`` or ``"upper"``.
+        impulse: Impulse of the stop on the joint [N·m·s, N·m·s, N·s]; positive pushes q up.
+    """
+
+    t: float
+    joint: int
+    limit: str
+    impulse: float
+
+    def as_dict(self) -> dict[str, float | str]:
+        """``{t, joint (its name), limit, impulse}``, for summary.json."""
+        return {
+            "t": self.t,
+            "joint": JOINT_NAMES[self.joint],
+            "limit": self.limit,
+            "impulse": self.impulse,
+        }
+
+
+@dataclass(frozen=True)
+class Joints:
+    """What the plant enforces at the joints, beside the effort limits.
+
+    Attributes:
+        lower: Lower stops [rad, rad, m], shape (3, 1) (-inf: none).
+        upper: Upper stops, shape (3, 1) (inf: none).
+        friction: Coulomb friction [N·m, N·m, N], shape (3, 1).
+        restitution: Rebound speed over impact speed at a stop, in [0, 1].
+    """
+
+    lower: np.ndarray
+    upper: np.ndarray
+    friction: np.ndarray
+    restitution: float = 0.0
+
+    @classmethod
+    def of(
+        cls, lower: np.ndarray, upper: np.ndarray, friction: np.ndarray, stops: bool, e: float
+    ) -> Joints:
+        """The joints with these limits (ignored unless ``stops``), friction and restitution e."""
+        far = np.full(3, np.inf)
+        lower, upper = (lower, upper) if stops else (-far, far)
+        lower, upper, friction = (
+            np.asarray(a, dtype=float).reshape(3, 1) for a in (lower, upper, friction)
+        )
+        return cls(lower, upper, friction, float(e))
+
+    @property
+    def active(self) -> bool:
+        """Whether any joint has a stop or friction (else the plant is today's)."""
+        stops = np.isfinite(self.lower).any() or np.isfinite(self.upper).any()
+        return bool(stops or self.friction.any())
+
+
+class HeldState:
+    """Which joints of each column are held, their intervals, and friction's direction (3, n)."""
+
+    def __init__(self, joints: Joints, q: np.ndarray, v: np.ndarray) -> None:
+        self.joints = joints
+        n = q.shape[1]
+        self.held = np.zeros((3, n), dtype=bool)
+        self.lo, self.hi = np.full((3, n), -np.inf), np.full((3, n), np.inf)
+        self.slip: np.ndarray = np.where(joints.friction > 0, np.sign(v), 0.0)
+        F = np.broadcast_to(joints.friction, (3, n))
+        # At rest on a stop, or at rest with friction: held from the start.
+        self.hold(np.isclose(q, joints.lower, rtol=0, atol=1e-12) & (v <= 0), "lower")
+        self.hold(np.isclose(q, joints.upper, rtol=0, atol=1e-12) & (v >= 0), "upper")
+        self.hold((v == 0) & (F > 0) & ~self.held, "stuck")
+
+    def hold(self, where: np.ndarray, how: str) -> None:
+        """Hold the joints ``where`` (3, n) on their ``"lower"`` or ``"upper"`` stop or stuck."""
+        F = np.broadcast_to(self.joints.friction, where.shape)
+        self.held |= where
+        self.slip[where] = 0.0
+        self.lo[where] = -F[where] if how != "upper" else -np.inf
+        self.hi[where] = F[where] if how != "lower" else np.inf
+
+    def release(self, f: np.ndarray) -> np.ndarray:
+        """Let go of the held joints whose effort f (3, n) left its interval; which columns did."""
+        below, above = self.held & (f < self.lo), self.held & (f > self.hi)
+        gone = below | above
+        self.held &= ~gone
+        self.slip[below], self.slip[above] = 1.0, -1.0  # it moves up (down), friction against
+        self.lo[gone], self.hi[gone] = -np.inf, np.inf
+        return np.asarray(gone.any(axis=0))
+
+    def friction_effort(self) -> np.ndarray | None:
+        """The friction efforts −F sign(q̇) on the moving joints (3, n), or None if no friction."""
+        return None if not self.joints.friction.any() else -self.joints.friction * self.slip
+
+
+def held_accelerations(
+    aba: ABA, q: np.ndarray, v: np.ndarray, tau: np.ndarray, held: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """q̈ (3, n) with the ``held`` joints kept still, and the efforts f (3, n) holding them."""
+    qdd = aba(q, v, tau)
+    if not held.any():
+        return qdd, np.zeros_like(qdd)
+    A = inverse_inertia(aba, q, np.flatnonzero(held.any(axis=1)))
+    f = _solve_held(A, held, -qdd)
+    qdd = qdd + np.einsum("cij,jc->ic", A, f)
+    qdd[held] = 0.0  # exactly: a held joint does not creep by rounding
+    return qdd, f
+
+
+def impact(
+    A: np.ndarray, v: np.ndarray, hold: np.ndarray, target: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Velocities (3, n) after the impulses that bring the ``hold`` joints to ``target`` speeds.
+
+    ``A`` is the inverse inertia H⁻¹ of each column (n, 3, 3); returns the new velocities and
+    the impulses (3, n) [N·m·s, N·m·s, N·s] (zero on joints not in ``hold``).
+    """
+    impulse = _solve_held(A, hold, target - v)
+    v = v + np.einsum("cij,jc->ic", A, impulse)
+    v[hold] = target[hold]
+    return v, impulse
+
+
+def inverse_inertia(aba: ABA, q: np.ndarray, joints: Iterable[int] = range(3)) -> np.ndarray:
+    """Columns ``joints`` of H⁻¹(q) for every column (n, 3, 3), zero elsewhere.
+
+    The accelerations are affine in the efforts: column j is ABA's response to a unit effort on
+    joint j, taken at rest (where the velocity terms, which can be huge, do not drown it).
+    """
+    rest = np.zeros_like(q)
+    still = aba(q, rest, rest)
+    A = np.zeros((q.shape[1], 3, 3))
+    for j in joints:
+        unit = rest.copy()
+        unit[j] = 1.0
+        A[:, :, j] = (aba(q, rest, unit) - still).T
+    return A
+
+
+def _solve_held(A: np.ndarray, hold: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    """The x (3, n), zero off ``hold``, with (A x)_i = rhs_i on each column's ``hold`` joints."""
+    H = hold.T
+    K = np.where(H[:, :, None] & H[:, None, :], A, np.eye(3))
+    b = np.where(H, rhs.T, 0.0)[..., None]
+    try:
+        return np.linalg.solve(K, b)[..., 0].T
+    except np.linalg.LinAlgError:  # a column whose state overflowed: it is frozen anyway
+        return (np.linalg.pinv(K) @ b)[..., 0].T
