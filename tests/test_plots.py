@@ -136,7 +136,10 @@ def test_sweep_figures_fit(sweeps, tmp_path, monkeypatch):
 
 
 def test_noise_figure_fits(setup):
-    assert_labels_fit(plots.noise_figure(noise_study(setup, trials=2)))
+    study = noise_study(setup, trials=2)
+    assert_labels_fit(plots.noise_figure(study))
+    # A longer title (a payload of many digits, more trials) is wrapped, not cut at the edge.
+    assert_labels_fit(plots.noise_figure(study._replace(M=123.456789, trials=100000)))
 
 
 def test_a_map_of_one_cell_or_one_value_is_drawn():

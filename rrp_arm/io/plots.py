@@ -305,8 +305,9 @@ def noise_figure(study: NoiseStudy) -> Figure:
     noise = "position noise σ_q [rad, m]  (effort noise 1000 σ_q [N·m, N])"
     labelled(ax, noise, "relative to M [-]", "both")
     legend_below(fig, handles, labels, ncol=4)
-    ax.set_title(
+    title = (
         f"Payload identification from the planned motion ({study.M:g} kg), "
         f"{study.trials} seeded trials per level"
     )
+    ax.set_title(wrapped(title, fig))  # within the figure whatever the payload and trials
     return fig
