@@ -95,6 +95,11 @@ def test_the_command_reads_a_csv_and_a_run_folder(setup, plan_efforts, tmp_path,
     assert set(doc) >= {"M", "base_parameters", "rank", "condition_number", "rms_residual"}
     assert doc["M"]["value"] == pytest.approx(M_TRUE, rel=1e-6) and doc["rank"] == 12
     assert len(doc["rms_residual"]) == 3
+    friction = doc["friction"]  # the plan's arm has none: both come back as zero
+    for kind in ("coulomb", "viscous"):
+        assert len(friction[kind]["value"]) == len(friction[kind]["stderr"]) == 3
+        np.testing.assert_allclose(friction[kind]["value"], 0.0, atol=1e-5)
+    assert doc["base_parameters"]["m_d3"]["unit"] == "kg" and doc["implausible"] == []
     run = tmp_path / "run"
     argv = ["run", "heavy-payload", "--controller", "open-loop", "--tables-only", "--out", str(run)]
     assert in_process(capsys, argv)[0] == 0

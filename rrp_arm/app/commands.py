@@ -228,6 +228,7 @@ def cmd_identify(args: argparse.Namespace) -> int:
     """``rrp-arm identify``: the payload mass and base parameters from a recording."""
     from rrp_arm.arm.dynamics import check_consistent
     from rrp_arm.arm.model import load_arm
+    from rrp_arm.arm.parameters import JOINT_NAMES
     from rrp_arm.io.recorded import read_recording
     from rrp_arm.study.identify import identify, min_samples
 
@@ -250,12 +251,22 @@ def cmd_identify(args: argparse.Namespace) -> int:
     )
     rms = result.rms_residual
     print(f"rms residual: tau1 {rms[0]:.3g} N·m, tau2 {rms[1]:.3g} N·m, f3 {rms[2]:.3g} N")
+    for kind, values, errors, units in (
+        ("Coulomb", result.coulomb, result.coulomb_stderr, ("N·m", "N·m", "N")),
+        ("viscous", result.viscous, result.viscous_stderr, ("N·m·s/rad", "N·m·s/rad", "N·s/m")),
+    ):
+        terms = (
+            f"{j} {v:.6g} ± {e:.2g} {u}"
+            for j, v, e, u in zip(JOINT_NAMES, values, errors, units, strict=True)
+        )
+        print(f"{kind} friction: {', '.join(terms)}")
     print(
-        f"base parameters: rank {result.rank} of 30, condition number "
-        f"{result.condition_number:.3g} (column-scaled regressor)"
+        f"base parameters: rank {result.rank} of 30 ({len(result.base_parameters)} for a motion "
+        f"that excites them all), condition number {result.condition_number:.3g} "
+        "(column-scaled regressor)"
     )
-    print(f"  {'parameter':<10} {'value':>13} {'stderr':>10}  combination")
-    for name, (value, stderr, combination) in result.base_parameters.items():
-        print(f"  {name:<10} {value:>13.6g} {stderr:>10.2g}  {combination}")
+    print(f"  {'parameter':<10} {'value':>13} {'stderr':>10} {'unit':<6} combination")
+    for name, (value, stderr, combination, unit) in result.base_parameters.items():
+        print(f"  {name:<10} {value:>13.6g} {stderr:>10.2g} {unit:<6} {combination}")
     print(f"not seen by this motion: {', '.join(result.unidentifiable) or 'none'}")
     return EXIT_OK

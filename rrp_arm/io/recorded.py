@@ -11,7 +11,7 @@ import numpy as np
 
 from rrp_arm._validation import read_input_text
 from rrp_arm.exceptions import DataError
-from rrp_arm.study.identify import Recording
+from rrp_arm.study.recording import Recording
 
 REQUIRED = ("t", "q1", "q2", "q3", "tau1", "tau2", "tau3")
 OPTIONAL = (("dq1", "dq2", "dq3"), ("ddq1", "ddq2", "ddq3"))

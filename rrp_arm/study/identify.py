@@ -1,4 +1,4 @@
-"""The payload mass and the base parameters from recorded motion and efforts (docs/adaptive.md)."""
+"""The payload mass, joint friction and base parameters from a recording (docs/adaptive.md)."""
 
 from __future__ import annotations
 
@@ -7,86 +7,18 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-import numpy.typing as npt
 import pinocchio as pin
-from scipy.interpolate import make_smoothing_spline
-from scipy.linalg import qr
 
 from rrp_arm.arm.model import ArmModel, unit_payload, with_payload
-from rrp_arm.arm.parameters import JOINT_NAMES
-from rrp_arm.exceptions import DataError, NonFiniteError, ShapeError
+from rrp_arm.exceptions import DataError
+from rrp_arm.study.base_parameters import fit_base
+from rrp_arm.study.recording import Recording, derivatives, min_samples
 from rrp_arm.study.schema import IdentifyConfig
 
-MIN_STEP = 1e-7  # [s] (10 MHz): a shorter step means the times are not in seconds
-MAX_SPAN = 1e6  # longest recording [s]
-MAX_POSITION = 1e3  # largest joint position of a recording [rad, m]: beyond it, not this arm's
-MAX_EFFORT = 1e6  # largest effort of a recording [N·m, N]: far beyond any arm of this size
+__all__ = ["Identification", "Recording", "identify", "identify_payload", "min_samples"]
+
 MIN_EXCITATION = 1e-6  # [N·m/kg, N/kg]: a smaller peak of y_M says nothing about M
-RANK_TOL = 1e-8  # relative tolerance of the pivoted QR (of the column-scaled regressor) on the rank
-# Pinocchio's dynamic parameters of one body, in order (inertia at the joint frame)
-PARAMETER_NAMES = ("m", "mx", "my", "mz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
-
-
-@dataclass(frozen=True)
-class Recording:
-    """Recorded motion and efforts, one row per sample.
-
-    Attributes:
-        t: Times [s], strictly increasing, shape (N,).
-        q: Joint positions [rad, rad, m], shape (N, 3).
-        tau: Efforts [N·m, N·m, N], shape (N, 3).
-        qd: Velocities, shape (N, 3), or None (then differentiated).
-        qdd: Accelerations, shape (N, 3), or None (then differentiated).
-    """
-
-    t: np.ndarray
-    q: np.ndarray
-    tau: np.ndarray
-    qd: np.ndarray | None = None
-    qdd: np.ndarray | None = None
-
-    def __post_init__(self) -> None:
-        """Refuse bad shapes (ShapeError), NaN (NonFiniteError) and implausible data (DataError)."""
-        t = _real("t", self.t)
-        if t.ndim != 1:
-            raise ShapeError("t", (-1,), t.shape)
-        object.__setattr__(self, "t", t)
-        for name in ("q", "tau", "qd", "qdd"):
-            if getattr(self, name) is None and name in ("qd", "qdd"):
-                continue
-            value = _real(name, getattr(self, name))
-            if value.shape != (len(t), 3):
-                raise ShapeError(name, (len(t), 3), value.shape)
-            object.__setattr__(self, name, value)
-        for name in ("t", "q", "tau", "qd", "qdd"):
-            value = getattr(self, name)
-            if value is not None and not np.all(np.isfinite(value)):
-                raise NonFiniteError(name, "NaN or infinite entries")
-        steps = np.diff(t)
-        if np.any(steps <= 0.0):
-            raise DataError("recording", "t does not increase: expected strictly increasing times")
-        if len(steps) and (steps.min() < MIN_STEP or t[-1] - t[0] > MAX_SPAN):
-            span = f"time steps from {steps.min():.3g} s over {t[-1] - t[0]:.3g} s"
-            expected = f"steps of at least {MIN_STEP:g} s over at most {MAX_SPAN:g} s"
-            raise DataError("recording", f"{span}: expected {expected} (times in seconds)")
-        # Not the joint limits: a simulated arm may run past them (nothing stops it there).
-        outside = np.abs(self.q) > MAX_POSITION
-        if outside.any():
-            k, j = np.argwhere(outside)[0]
-            where = f"sample {k}: q{j + 1} = {self.q[k, j]:.6g}"
-            raise DataError("recording", f"{where}: expected at most {MAX_POSITION:g} rad or m")
-        if np.abs(self.tau).max(initial=0.0) > MAX_EFFORT:
-            peak = f"efforts up to {np.abs(self.tau).max():.3g}"
-            raise DataError("recording", f"{peak}: expected at most {MAX_EFFORT:g} N·m or N")
-
-
-def _real(name: str, value: npt.ArrayLike) -> np.ndarray:
-    try:
-        if np.iscomplexobj(value):
-            raise TypeError("complex")
-        return np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise DataError("recording", f"{name}: expected an array of real numbers") from None
+Triple = tuple[float, float, float]
 
 
 @dataclass(frozen=True)
@@ -96,22 +28,33 @@ class Identification:
     Attributes:
         M: Payload mass [kg].
         M_stderr: Its standard error [kg].
-        rms_residual: RMS of τ − Y π_free − M y_M per joint [N·m, N·m, N].
-        rank: Rank of the full regressor (identifiable combinations).
+        coulomb: Coulomb friction F_c of each joint [N·m, N·m, N] (NaN: the joint never moves).
+        coulomb_stderr: Their standard errors [N·m, N·m, N].
+        viscous: Viscous friction b of each joint [N·m·s/rad, N·m·s/rad, N·s/m].
+        viscous_stderr: Their standard errors [N·m·s/rad, N·m·s/rad, N·s/m].
+        rms_residual: RMS of τ − Y π_free − M y_M − friction per joint [N·m, N·m, N].
+        rank: Rank of the recording's base regressor (the combinations it determines).
         condition_number: Of the column-scaled base regressor [-].
-        base_parameters: Name → (value, standard error, what it combines).
+        base_parameters: Name → (value, standard error, what it combines, unit); the names are
+            the model's (random states), the value NaN when this motion does not determine it.
         unidentifiable: Parameters the motion does not excite at all.
+        implausible: Base parameters no physical arm has (a negative mass or inertia).
         samples: Samples used (the differentiator's edges left out).
         differentiation: How q̇ and q̈ were obtained.
     """
 
     M: float
     M_stderr: float
-    rms_residual: tuple[float, float, float]
+    coulomb: Triple
+    coulomb_stderr: Triple
+    viscous: Triple
+    viscous_stderr: Triple
+    rms_residual: Triple
     rank: int
     condition_number: float
-    base_parameters: dict[str, tuple[float, float, str]]
+    base_parameters: dict[str, tuple[float, float, str, str]]
     unidentifiable: tuple[str, ...]
+    implausible: tuple[str, ...]
     samples: int
     differentiation: str
 
@@ -119,11 +62,16 @@ class Identification:
         """The ``--json`` document."""
         return {
             "M": {"value": self.M, "stderr": self.M_stderr},
+            "friction": {
+                "coulomb": {"value": list(self.coulomb), "stderr": list(self.coulomb_stderr)},
+                "viscous": {"value": list(self.viscous), "stderr": list(self.viscous_stderr)},
+            },
             "base_parameters": {
-                name: {"value": v, "stderr": e, "combination": c}
-                for name, (v, e, c) in self.base_parameters.items()
+                name: {"value": v, "stderr": e, "unit": u, "combination": c}
+                for name, (v, e, c, u) in self.base_parameters.items()
             },
             "unidentifiable": list(self.unidentifiable),
+            "implausible": list(self.implausible),
             "rank": self.rank,
             "condition_number": self.condition_number,
             "rms_residual": list(self.rms_residual),
@@ -132,91 +80,53 @@ class Identification:
         }
 
 
-def min_samples(config: IdentifyConfig) -> int:
-    """Fewest samples a recording needs: a differentiator window beyond the edges it drops."""
-    return 2 * (config.window // 2) + config.window
-
-
-def _derivatives(rec: Recording, config: IdentifyConfig) -> tuple[np.ndarray, np.ndarray, str]:
-    """(q̇, q̈) of the recording, recorded or differentiated, and how."""
-    if rec.qd is not None and rec.qdd is not None:
-        return rec.qd, rec.qdd, "recorded"
-    dt = np.diff(rec.t)
-    uniform = bool(np.allclose(dt, dt.mean(), rtol=1e-6, atol=0.0))
-    method = config.method if config.method != "auto" else ("savgol" if uniform else "spline")
-    if method == "savgol":
-        if not uniform:
-            raise DataError(
-                "recording",
-                "samples not uniform in time: expected uniform ones for "
-                '[identify] method = "savgol" (or "spline", "auto")',
-            )
-        from scipy.signal import savgol_filter  # half a second to import: only when used
-
-        w, p, h = config.window, config.polyorder, float(dt.mean())
-        qd = savgol_filter(rec.q, w, p, deriv=1, delta=h, axis=0)
-        qdd = savgol_filter(rec.q, w, p, deriv=2, delta=h, axis=0)
-        how = f"Savitzky-Golay, window {w} samples, polynomial order {p}"
-    else:
-        lam = config.spline_lam or None  # 0: generalised cross-validation
-        # An overflow (a huge lambda) is a failure, refused below: no warning on the way.
-        with np.errstate(all="ignore"):
-            try:
-                splines = [make_smoothing_spline(rec.t, rec.q[:, j], lam=lam) for j in range(3)]
-            except (ValueError, np.linalg.LinAlgError) as exc:
-                raise DataError(
-                    "recording",
-                    f"the smoothing spline fails ({exc}): expected another [identify] spline_lam "
-                    "(a smaller one, or 0 to choose it by generalised cross-validation)",
-                ) from None
-            qd = np.column_stack([s.derivative(1)(rec.t) for s in splines])
-            qdd = np.column_stack([s.derivative(2)(rec.t) for s in splines])
-        how = f"smoothing spline, lambda {lam or 'by generalised cross-validation'}"
-    if not (np.all(np.isfinite(qd)) and np.all(np.isfinite(qdd))):
-        raise DataError(
-            "recording",
-            "the rates it differentiates are not finite: expected physical values (SI units)",
-        )
-    if rec.qd is not None:  # a run folder records velocities: only accelerations are derived
-        return rec.qd, qdd, f"velocities recorded, accelerations by {how}"
-    return qd, (rec.qdd if rec.qdd is not None else qdd), how
-
-
-def _newey_west(score: np.ndarray, lags: int) -> float:
-    """Long-run variance of a series of scores (Bartlett weights over ``lags``)."""
-    score = score - score.mean()
-    total = float(score @ score)
-    for lag in range(1, min(lags, len(score) - 1) + 1):
-        total += 2.0 * (1.0 - lag / (lags + 1)) * float(score[lag:] @ score[:-lag])
-    return max(total, 0.0)
-
-
 def identify(arm: ArmModel, rec: Recording, config: IdentifyConfig | None = None) -> Identification:
-    """The payload mass of ``arm`` (its links known) and the base parameters, from a recording.
+    """The payload mass of ``arm`` (its links known), its friction and base parameters.
 
-    A UserWarning says when M comes out negative beyond its error bar.
+    The efforts are modelled as τ = τ_rigid + F_c ⊙ sign(q̇) + b ⊙ q̇; a joint's equation at a
+    sample where it moves slower than ``[identify] min_speed`` is left out (its friction force
+    is anywhere in [−F_c, F_c] there). A UserWarning says when an estimate is physically
+    impossible: M, or a mass or inertia combination, negative beyond twice its standard error.
 
     Raises:
-        DataError: The recording is too short, overflows the model or does not excite the payload.
+        DataError: The recording is too short, overflows the model or does not excite it.
     """
     config = config or IdentifyConfig()
-    Y, tau, how = _regression(arm, rec, config)
-    M, stderr, residual = _fit_payload(arm, Y, tau, config.window)
-    if M < -2.0 * stderr:  # negative beyond its error bar: no payload explains these efforts
+    Y, tau, qd, how = _regression(arm, rec, config)
+    theta, stderr, residual, X, moving = _fit(arm, Y, tau, qd, config)
+    M, M_stderr = float(theta[0]), float(stderr[0])
+    if M < -2.0 * M_stderr:  # negative beyond its error bar: no payload explains these efforts
         warnings.warn(
             f"the payload estimate M = {M:.6g} kg is negative: the efforts are not those of this "
             "arm carrying a payload (check their units and signs, and the URDF or [arm])",
             stacklevel=2,
         )
-    base = _base_parameters(Y.reshape(-1, Y.shape[2]), tau.reshape(-1))
+    base = fit_base(arm.model, Y[moving], tau[moving], X[moving][:, 1:])
+    implausible = base.pop("implausible")
+    if implausible:
+        warnings.warn(
+            f"physically impossible estimates (a mass or inertia combination below zero): "
+            f"{', '.join(implausible)}; check the efforts' units and signs, and the model",
+            stacklevel=2,
+        )
+    rms = np.sqrt(np.sum(residual**2, axis=0) / np.maximum(moving.sum(axis=0), 1))
     return Identification(
         M=M,
-        M_stderr=stderr,
-        rms_residual=tuple(float(v) for v in np.sqrt(np.mean(residual**2, axis=0))),  # type: ignore[arg-type]
+        M_stderr=M_stderr,
+        coulomb=_triple(theta[1:4]),
+        coulomb_stderr=_triple(stderr[1:4]),
+        viscous=_triple(theta[4:]),
+        viscous_stderr=_triple(stderr[4:]),
+        rms_residual=_triple(rms),
+        implausible=implausible,
         samples=len(tau),
         differentiation=how,
         **base,
     )
+
+
+def _triple(values: np.ndarray) -> Triple:
+    return (float(values[0]), float(values[1]), float(values[2]))
 
 
 def identify_payload(
@@ -224,18 +134,18 @@ def identify_payload(
 ) -> tuple[float, float]:
     """The payload mass alone, as :func:`identify` finds it: (M [kg], its standard error [kg])."""
     config = config or IdentifyConfig()
-    M, stderr, _ = _fit_payload(arm, *_regression(arm, rec, config)[:2], config.window)
-    return M, stderr
+    theta, stderr, *_ = _fit(arm, *_regression(arm, rec, config)[:3], config)
+    return float(theta[0]), float(stderr[0])
 
 
 def _regression(
     arm: ArmModel, rec: Recording, config: IdentifyConfig
-) -> tuple[np.ndarray, np.ndarray, str]:
-    """The regressor (N, 3, 30) and efforts (N, 3) of the samples kept, and how q was derived."""
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, str]:
+    """The regressor (N, 3, 30), efforts (N, 3) and q̇ (N, 3) of the samples kept, and how."""
     if len(rec.t) < min_samples(config):
         expected = f"at least {min_samples(config)} (the differentiator's window and its edges)"
         raise DataError("recording", f"{len(rec.t)} samples: expected {expected}")
-    qd, qdd, how = _derivatives(rec, config)
+    qd, qdd, how = derivatives(rec, config)
     edge = 0 if how == "recorded" else config.window // 2  # the filters' edges are least sure
     keep = slice(edge, len(rec.t) - edge)
     q, qd, qdd, tau = rec.q[keep], qd[keep], qdd[keep], rec.tau[keep]
@@ -245,7 +155,7 @@ def _regression(
         Y = np.stack([regressor(arm.model, data, *x).copy() for x in zip(q, qd, qdd, strict=True)])
     if not np.all(np.isfinite(Y)):
         raise DataError("recording", "the regressor overflows: expected physical rates")
-    return Y, tau, how
+    return Y, tau, qd, how
 
 
 def _parameters(model: pin.Model) -> np.ndarray:
@@ -253,67 +163,76 @@ def _parameters(model: pin.Model) -> np.ndarray:
 
 
 @np.errstate(all="ignore")  # overflow is checked: a DataError, never a NaN passed on
-def _fit_payload(
-    arm: ArmModel, Y: np.ndarray, tau: np.ndarray, lags: int
-) -> tuple[float, float, np.ndarray]:
-    """Weighted least squares of r = τ − Y π_free ≈ M y_M: M, its Newey–West error, r − M y_M."""
+def _fit(
+    arm: ArmModel, Y: np.ndarray, tau: np.ndarray, qd: np.ndarray, config: IdentifyConfig
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Weighted least squares of r = τ − Y π_free ≈ M y_M + F_c ⊙ sign(q̇) + b ⊙ q̇.
+
+    Returns:
+        θ = (M, F_c, b) (7,), its standard errors (7,), the residual (N, 3) (zero where left
+        out), the design (N, 3, 7) and which equations were kept (N, 3).
+    """
     y = Y @ _parameters(unit_payload(arm).model)
     r = tau - Y @ _parameters(with_payload(arm, 0.0).model)
-    excitation = float(np.sum(y * y))
-    if not np.isfinite(excitation) or not np.all(np.isfinite(r)):
+    if not np.isfinite(np.sum(y * y)) or not np.all(np.isfinite(r)):
         raise DataError(
             "recording",
             "the efforts or the motion overflow the model: expected physical values (SI units)",
         )
-    if np.abs(y).max(initial=0.0) <= MIN_EXCITATION:
+    moving = np.abs(qd) > config.min_speed
+    if np.abs(y).max(initial=0.0) > MIN_EXCITATION and not moving.any():
+        # At rest, friction is anywhere in [−F_c, F_c]: M would rest on a static misfit.
+        raise DataError(
+            "recording",
+            f"no joint moves faster than [identify] min_speed = {config.min_speed:g} rad/s or "
+            "m/s: expected a motion that excites the arm",
+        )
+    if np.abs(y * moving).max(initial=0.0) <= MIN_EXCITATION:
         raise DataError(
             "recording",
             "the motion does not move the payload against gravity or accelerate it: "
             "expected a motion that excites it",
         )
-    M = float(np.sum(y * r) / excitation)
-    sigma = np.sqrt(np.mean((r - M * y) ** 2, axis=0))  # first pass: each joint's noise
+    eye = np.eye(3)
+    X = np.concatenate([y[..., None], eye * np.sign(qd)[..., None], eye * qd[..., None]], axis=2)
+    X, r = X * moving[..., None], r * moving
+    cols = np.flatnonzero(np.any(X != 0.0, axis=(0, 1)))  # a joint at rest: no friction seen
+    Xc = X[..., cols]
+    first = np.linalg.lstsq(Xc.reshape(-1, len(cols)), r.reshape(-1), rcond=None)[0]
+    count = np.maximum(moving.sum(axis=0), 1)
+    sigma = np.sqrt(np.sum((r - Xc @ first) ** 2, axis=0) / count)  # first pass: joint noise
     w = 1.0 / np.maximum(sigma, 1e-12 * np.abs(r).max(initial=1.0)) ** 2
-    information = float(np.sum(w * y * y))
-    M = float(np.sum(w * y * r) / information)
-    residual = r - M * y
-    score = np.sum(w * y * residual, axis=1)  # one per sample
-    stderr = float(np.sqrt(_newey_west(score, lags)) / information)
-    if not (np.isfinite(M) and np.isfinite(stderr)):
+    information = np.einsum("kji,kjl,j->il", Xc, Xc, w)
+    scale = np.sqrt(np.diag(information))
+    if np.linalg.cond(information / np.outer(scale, scale)) > 1e12:
+        raise DataError(
+            "recording",
+            "the motion does not separate the payload from each joint's Coulomb and viscous "
+            "friction: expected speeds that vary, both ways",
+        )
+    inverse = np.linalg.inv(information)
+    theta_c = inverse @ np.einsum("kji,kj,j->i", Xc, r, w)
+    residual = r - Xc @ theta_c
+    score = np.einsum("kji,kj,j->ki", Xc, residual, w)  # one per sample
+    n_equations = int(moving.sum())
+    # Newey–West for the correlation the differentiator brings; never below what the residual
+    # allows (a misfit the same at every sample leaves every score zero).
+    floor = np.sum(w * residual**2) / max(n_equations - len(cols), 1) * np.diag(inverse)
+    variance = np.maximum(np.diag(inverse @ _newey_west(score, config.window) @ inverse), floor)
+    theta, stderr = np.full(7, np.nan), np.full(7, np.nan)
+    theta[cols], stderr[cols] = theta_c, np.sqrt(variance)
+    if not (np.all(np.isfinite(theta_c)) and np.all(np.isfinite(variance))):
         raise DataError(
             "recording", "the least-squares fit is not finite: expected physical values (SI units)"
         )
-    return M, stderr, residual
+    return theta, stderr, residual, X, moving
 
 
-def _base_parameters(W: np.ndarray, tau: np.ndarray) -> dict[str, Any]:
-    """The fields of :class:`Identification` that the stacked regressor (3N, 30) gives."""
-    names = [f"{p}_{joint}" for joint in JOINT_NAMES for p in PARAMETER_NAMES]
-    norms = np.linalg.norm(W, axis=0)
-    seen = norms > RANK_TOL * norms.max()  # not empty: the payload fit refuses a zero regressor
-    Ws = W[:, seen] / norms[seen]
-    _, R, order = qr(Ws, mode="economic", pivoting=True)
-    diag = np.abs(np.diag(R))
-    rank = int(np.sum(diag > RANK_TOL * diag[0]))
-    cols = np.flatnonzero(seen)
-    independent, dependent = cols[order[:rank]], cols[order[rank:]]
-    # W_dep = W_ind K: each base parameter is π_ind + K π_dep.
-    W_base = W[:, independent]
-    K = np.linalg.lstsq(W_base, W[:, dependent], rcond=None)[0]
-    values, *_ = np.linalg.lstsq(W_base, tau, rcond=None)
-    residual = tau - W_base @ values
-    dof = max(len(tau) - rank, 1)
-    covariance = np.linalg.pinv(W_base.T @ W_base) * float(residual @ residual) / dof
-    base = {}
-    for i, col in enumerate(independent):
-        terms = [
-            f"{K[i, j]:+.6g} {names[d]}" for j, d in enumerate(dependent) if abs(K[i, j]) > 1e-9
-        ]
-        combination = " ".join([names[col], *terms])
-        base[names[col]] = (float(values[i]), float(np.sqrt(covariance[i, i])), combination)
-    return {
-        "rank": rank,
-        "condition_number": float(np.linalg.cond(W_base / np.linalg.norm(W_base, axis=0))),
-        "base_parameters": base,
-        "unidentifiable": tuple(names[c] for c in np.flatnonzero(~seen)),
-    }
+def _newey_west(score: np.ndarray, lags: int) -> np.ndarray:
+    """Long-run covariance of a series of scores (N, p) (Bartlett weights over ``lags``)."""
+    score = score - score.mean(axis=0)
+    total = score.T @ score
+    for lag in range(1, min(lags, len(score) - 1) + 1):
+        gamma = score[lag:].T @ score[:-lag]
+        total += (1.0 - lag / (lags + 1)) * (gamma + gamma.T)
+    return total

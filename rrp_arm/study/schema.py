@@ -162,7 +162,7 @@ class SweepConfig(Table):
 
 
 class IdentifyConfig(Table):
-    """``[identify]``: how ``rrp-arm identify`` differentiates positions without recorded rates."""
+    """``[identify]``: how ``rrp-arm identify`` derives rates and which samples it fits."""
 
     method: Literal["auto", "savgol", "spline"] = key(
         "auto",
@@ -180,6 +180,13 @@ class IdentifyConfig(Table):
     )
     spline_lam: Number = key(
         0.0, "smoothing spline's lambda; 0: chosen by generalised cross-validation", ge=0
+    )
+    min_speed: Number = key(
+        0.01,
+        "a joint slower than this is left out of the fit at that sample (friction unknown there)",
+        "rad/s or m/s",
+        ge=0,
+        le=1e3,
     )
 
     @model_validator(mode="after")
