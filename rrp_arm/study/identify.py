@@ -198,11 +198,11 @@ def _fit(
     X, r = X * moving[..., None], r * moving
     cols = np.flatnonzero(np.any(X != 0.0, axis=(0, 1)))  # a joint at rest: no friction seen
     Xc = X[..., cols]
-    first = np.linalg.lstsq(Xc.reshape(-1, len(cols)), r.reshape(-1), rcond=None)[0]
+    first = _solve(Xc, r, np.ones(3))[1]
     count = np.maximum(moving.sum(axis=0), 1)
     sigma = np.sqrt(np.sum((r - Xc @ first) ** 2, axis=0) / count)  # first pass: joint noise
     w = 1.0 / np.maximum(sigma, 1e-12 * np.abs(r).max(initial=1.0)) ** 2
-    information = np.einsum("kji,kjl,j->il", Xc, Xc, w)
+    information, theta_c = _solve(Xc, r, w)
     scale = np.sqrt(np.diag(information))
     if np.linalg.cond(information / np.outer(scale, scale)) > 1e12:
         raise DataError(
@@ -211,7 +211,6 @@ def _fit(
             "friction: expected speeds that vary, both ways",
         )
     inverse = np.linalg.inv(information)
-    theta_c = inverse @ np.einsum("kji,kj,j->i", Xc, r, w)
     residual = r - Xc @ theta_c
     score = np.einsum("kji,kj,j->ki", Xc, residual, w)  # one per sample
     n_equations = int(moving.sum())
@@ -226,6 +225,13 @@ def _fit(
             "recording", "the least-squares fit is not finite: expected physical values (SI units)"
         )
     return theta, stderr, residual, X, moving
+
+
+def _solve(X: np.ndarray, r: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The information matrix of equations X θ ≈ r, each joint weighted by w, and θ."""
+    information = np.einsum("kji,kjl,j->il", X, X, w)
+    rhs = np.einsum("kji,kj,j->i", X, r, w)
+    return information, np.linalg.lstsq(information, rhs, rcond=None)[0]
 
 
 def _newey_west(score: np.ndarray, lags: int) -> np.ndarray:
