@@ -1,8 +1,11 @@
 """Friction identified beside the payload, from a simulated log of a sum of sines."""
 
+import json
+
 import numpy as np
 import pinocchio as pin
 import pytest
+from conftest import in_process
 
 from rrp_arm.arm.model import with_payload
 from rrp_arm.exceptions import DataError
@@ -123,3 +126,17 @@ def test_times_not_in_seconds_are_refused(log, scale):
     t, q, _, tau = log
     with pytest.raises(DataError, match=r"median .* expected .* a median one of at most 0.1 s"):
         Recording(t[:200] * scale, q[:200], tau[:200])
+
+
+def test_the_command_reads_joint_named_columns_and_prints_the_friction(arm, log, tmp_path, capsys):
+    t, q, _, tau = log
+    path = tmp_path / "log.csv"
+    names = ["t", "theta1", "theta2", "d3", "tau_theta1", "tau_theta2", "tau_d3"]
+    lines = (",".join(map(repr, row)) for row in np.column_stack([t, q, tau]).tolist())
+    path.write_text(",".join(names) + "\n" + "\n".join(lines) + "\n")
+    code, out, err = in_process(capsys, ["identify", str(path), "--json"])
+    assert code == 0, err
+    friction = json.loads(out)["friction"]
+    np.testing.assert_allclose(friction["coulomb"]["value"], COULOMB, rtol=0.01)
+    np.testing.assert_allclose(friction["viscous"]["value"], VISCOUS, rtol=0.01)
+    assert all(e > 0.0 for kind in friction.values() for e in kind["stderr"])

@@ -11,6 +11,7 @@ from conftest import in_process
 
 from rrp_arm.arm.model import load_arm, with_payload
 from rrp_arm.exceptions import DataError, NonFiniteError, ShapeError
+from rrp_arm.io.recorded import MAX_BYTES, MAX_ROWS
 from rrp_arm.io.report import noise_table
 from rrp_arm.study.config import RunConfig
 from rrp_arm.study.identify import Recording, identify, identify_payload
@@ -127,6 +128,23 @@ def _rows(n, t=lambda k: 0.001 * k):
         (f"{HEADER},dq1\n0,0,0,0,0,0,0,0\n", "columns dq1 without the others: expected dq1, dq2"),
         (f"{HEADER}\n0.0,0.1\n", "row 2 has no q2 value"),
         ("", "missing column(s) t, q1"),
+        (
+            "t;q1;q2;q3;tau1;tau2;tau3\n0;0;0;0;0;0;0\n",
+            "'t;q1;q2;q3;tau1;tau2;tau3': expected comma-",
+        ),
+        (f"{HEADER},theta1\n", "column(s) q1 more than once (a joint's name counts as its number)"),
+        (
+            f"{HEADER},a,b,c,d,e,f,a,b,c,d,e,f\n",
+            "column(s) a, b, c, d, e and 1 more more than once",
+        ),
+        (
+            f"{HEADER}\n{_rows(3)}\n0.003,0.1,0.2,1e10,0,1,5\n",
+            "bad.csv: row 5, column q3: 1e10: exp",
+        ),
+        (
+            f"{HEADER}\n{_rows(200, float)}\n",
+            "bad.csv: time steps from 1 s, median 1 s, over 199 s",
+        ),
     ],
 )
 def test_bad_recordings_exit_2_with_one_line(tmp_path, capsys, text, message):
@@ -211,3 +229,17 @@ def test_the_reports_noise_study_is_one_document_that_the_docs_render(report_dir
     assert levels == document["levels"]
     assert [level["sigma_q"] for level in levels] == [1e-7, 1e-6, 1e-5, 1e-4]
     assert "\n".join(noise_table(document)) in (DOCS / "adaptive.md").read_text(encoding="utf-8")
+
+
+def test_the_size_limit_holds_the_documented_million_rows():
+    # A row of all thirteen columns (t, q, τ, q̇, q̈), each value printed at full precision.
+    row = ",".join([repr(-1.2345678901234567e-100)] * 13) + "\n"
+    assert MAX_ROWS == 1_000_000 and MAX_BYTES >= MAX_ROWS * len(row.encode())
+
+
+def test_a_header_of_200007_columns_is_read_in_linear_time(tmp_path, capsys):
+    # Counting names, not list.count per name: 200,007 columns took over 300 s when quadratic.
+    path = tmp_path / "wide.csv"
+    path.write_text(f"{HEADER},{','.join(f'x{k}' for k in range(200_000))}\n0,0,0,0,0,0,0\n")
+    code, _, err = in_process(capsys, ["identify", str(path)])
+    assert code == 2 and "1 samples: expected at least 101" in err

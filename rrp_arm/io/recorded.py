@@ -5,18 +5,33 @@ from __future__ import annotations
 import csv
 import io
 import math
+from collections import Counter
 from pathlib import Path
 
 import numpy as np
 
 from rrp_arm._validation import read_input_text
+from rrp_arm.arm.parameters import JOINT_NAMES
 from rrp_arm.exceptions import DataError
-from rrp_arm.study.recording import Recording
+from rrp_arm.study.recording import MAX_EFFORT, MAX_POSITION, Recording
 
 REQUIRED = ("t", "q1", "q2", "q3", "tau1", "tau2", "tau3")
 OPTIONAL = (("dq1", "dq2", "dq3"), ("ddq1", "ddq2", "ddq3"))
+ALIASES = {
+    alias: f"{prefix}{k}"
+    for k, joint in enumerate(JOINT_NAMES, start=1)
+    for prefix, alias in zip(
+        ("q", "tau", "dq", "ddq"),
+        (joint, f"tau_{joint}", f"dq_{joint}", f"ddq_{joint}"),
+        strict=True,
+    )
+}
+"""A column may be named after its joint: theta1 for q1, tau_d3 for tau3, dq_theta2 for dq2."""
+BOUNDS = {f"{p}{k}": b for k in (1, 2, 3) for p, b in (("q", MAX_POSITION), ("tau", MAX_EFFORT))}
+UNITS = {"q": "rad or m", "tau": "N·m or N"}
 MAX_ROWS = 1_000_000  # samples (1000 s at 1 kHz): a bound on memory and time
-MAX_BYTES = 128 * 2**20  # largest recording read [bytes] (a million rows of the seven columns fit)
+MAX_ROW_BYTES = 13 * 25  # t, q, τ, q̇, q̈: 13 values of up to 24 characters, each with its comma
+MAX_BYTES = MAX_ROWS * MAX_ROW_BYTES  # largest recording read [bytes]: a million such rows
 
 
 def _table(path: Path, needed: tuple[str, ...]) -> dict[str, np.ndarray]:
@@ -32,11 +47,19 @@ def _table(path: Path, needed: tuple[str, ...]) -> dict[str, np.ndarray]:
     try:
         # Quotes are data, not syntax: an unclosed one cannot swallow the rest of the file.
         rows = csv.reader(io.StringIO(text, newline=""), quoting=csv.QUOTE_NONE)
-        header = [name.strip() for name in next(rows, [])]
-        twice = sorted({name for name in header if name and header.count(name) > 1})
+        named = [name.strip() for name in next(rows, [])]
+        if len(named) == 1 and any(sep in named[0] for sep in ";\t|"):
+            raise DataError(str(path), f"header {named[0][:40]!r}: expected comma-separated values")
+        header = [ALIASES.get(name, name) for name in named]
+        twice = sorted(name for name, n in Counter(header).items() if name and n > 1)
         if twice:
+            listed = ", ".join(twice[:5]) + (
+                f" and {len(twice) - 5} more" if len(twice) > 5 else ""
+            )
             raise DataError(
-                str(path), f"column(s) {', '.join(twice)} more than once: expected each column once"
+                str(path),
+                f"column(s) {listed} more than once (a joint's name counts as its "
+                "number): expected each column once",
             )
         missing = [name for name in needed if name not in header]
         if missing:
@@ -54,7 +77,7 @@ def _table(path: Path, needed: tuple[str, ...]) -> dict[str, np.ndarray]:
             if not row:
                 continue
             for name in columns:
-                columns[name].append(_number(path, line, name, row, index[name]))
+                columns[name].append(_number(path, line, named[index[name]], row, index[name]))
     except csv.Error as exc:
         raise DataError(str(path), f"not a CSV file ({exc})") from None
     return {name: np.array(values) for name, values in columns.items()}
@@ -70,6 +93,10 @@ def _number(path: Path, line: int, name: str, row: list[str], k: int) -> float:
         raise DataError(str(path), f"row {line}, column {name}: {cell!r} is not a number") from None
     if not math.isfinite(value):
         raise DataError(str(path), f"row {line}, column {name}: {cell}: expected a finite number")
+    canonical = ALIASES.get(name, name)  # the user's name in the message, ours for the bound
+    if abs(value) > BOUNDS.get(canonical, math.inf):  # the recording's bounds, named by the row
+        expected = f"at most {BOUNDS[canonical]:g} {UNITS[canonical.rstrip('123')]} in magnitude"
+        raise DataError(str(path), f"row {line}, column {name}: {cell}: expected {expected}")
     return value
 
 
@@ -131,4 +158,7 @@ def read_recording(source: str | Path, min_samples: int) -> Recording:
         where = f"t does not increase at row {k + 3} ({float(t[k + 1])!r} after {float(t[k])!r})"
         raise DataError(str(path), f"{where}: expected strictly increasing times")
     q, tau = _stack(table, REQUIRED[1:4]), _stack(table, REQUIRED[4:])
-    return Recording(t=t, q=q, tau=tau, qd=qd, qdd=qdd)
+    try:
+        return Recording(t=t, q=q, tau=tau, qd=qd, qdd=qdd)
+    except DataError as exc:  # the times' unit, say: name the file
+        raise DataError(str(path), exc.reason) from None
