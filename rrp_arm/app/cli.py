@@ -139,9 +139,10 @@ def _build_parser() -> argparse.ArgumentParser:
 
     identify = sub.add_parser(
         "identify",
-        help="identify the payload mass (and the base parameters) from recorded data",
+        help="identify the payload mass, joint friction (and base parameters) from recorded data",
         description="Least-squares identification from a recording: a CSV with columns t, q1, "
-        "q2, q3, tau1, tau2, tau3 (optionally dq1..3, ddq1..3), or a run folder "
+        "q2, q3, tau1, tau2, tau3 (or theta1, theta2, d3, tau_theta1, ...; optionally dq1..3, "
+        "ddq1..3), or a run folder "
         "<scenario>/<controller>/. Rates not recorded come from a smoothing differentiator "
         "([identify] table).",
     )
