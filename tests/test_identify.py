@@ -102,13 +102,14 @@ def test_the_command_reads_a_csv_and_a_run_folder(setup, plan_efforts, tmp_path,
         np.testing.assert_allclose(friction[kind]["value"], 0.0, atol=1e-5)
     assert doc["base_parameters"]["m_d3"]["unit"] == "kg" and doc["implausible"] == []
     run = tmp_path / "run"
-    (tmp_path / "free.toml").write_text("[sim]\nstops = false\n")  # on a stop, τ is not all
+    # The arm lands on θ2's stop at 0.629 s, then on d3's: the samples from a window before the
+    # first contact on are left out (the stops' efforts are not in the log).
     argv = ["run", "heavy-payload", "--controller", "open-loop", "--tables-only", "--out", str(run)]
-    argv += ["--config", str(tmp_path / "free.toml")]
     assert in_process(capsys, argv)[0] == 0
     code, out, _ = in_process(capsys, ["identify", str(run / "heavy-payload" / "open-loop")])
     assert code == 0
     assert out.startswith("payload M = 0.6 kg")  # the simulated payload, not the nominal one
+    assert "(580 samples;" in out  # 0.025 s to 0.604 s
     assert "rank 12 of 30" in out and "not seen by this motion: m_theta1" in out
 
 

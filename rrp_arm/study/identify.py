@@ -10,6 +10,7 @@ import numpy as np
 import pinocchio as pin
 
 from rrp_arm.arm.model import ArmModel, unit_payload, with_payload
+from rrp_arm.arm.parameters import Q_LOWER, Q_UPPER
 from rrp_arm.exceptions import DataError
 from rrp_arm.study.base_parameters import fit_base
 from rrp_arm.study.recording import Recording, derivatives, min_samples
@@ -147,7 +148,15 @@ def _regression(
         raise DataError("recording", f"{len(rec.t)} samples: expected {expected}")
     qd, qdd, how = derivatives(rec, config)
     edge = 0 if how == "recorded" else config.window // 2  # the filters' edges are least sure
-    keep = slice(edge, len(rec.t) - edge)
+    keep = np.zeros(len(rec.t), dtype=bool)
+    keep[edge : len(rec.t) - edge] = True
+    # On a stop the stop's effort is not recorded, and an impact's velocity jump spoils the
+    # rates a window around it: those samples are left out.
+    on_stop = np.any(np.isclose(rec.q, Q_LOWER, rtol=0, atol=1e-9), axis=1)
+    on_stop |= np.any(np.isclose(rec.q, Q_UPPER, rtol=0, atol=1e-9), axis=1)
+    keep &= np.convolve(on_stop, np.ones(2 * edge + 1), mode="same") == 0
+    if keep.sum() < 2 * config.window:
+        raise DataError("recording", f"{keep.sum()} samples off the joint stops: expected more")
     q, qd, qdd, tau = rec.q[keep], qd[keep], qdd[keep], rec.tau[keep]
     data = arm.model.createData()
     regressor = pin.computeJointTorqueRegressor  # of each sample, stacked: (N, 3, 30)
