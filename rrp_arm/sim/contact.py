@@ -9,7 +9,7 @@ batches: arrays (3, n), one column per simulation.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -130,7 +130,13 @@ def held_accelerations(
     qdd = aba(q, v, tau)
     if not held.any():
         return qdd, np.zeros_like(qdd)
-    A = inverse_inertia(aba, q, np.flatnonzero(held.any(axis=1)))
+    # The accelerations are affine in the efforts: column j of H⁻¹ is the response to a unit
+    # effort on joint j (a column whose state overflowed is frozen: its rounding is moot).
+    A = np.zeros((q.shape[1], 3, 3))
+    for j in np.flatnonzero(held.any(axis=1)):
+        unit = tau.copy()
+        unit[j] += 1.0
+        A[:, :, j] = (aba(q, v, unit) - qdd).T
     f = _solve_held(A, held, -qdd)
     qdd = qdd + np.einsum("cij,jc->ic", A, f)
     qdd[held] = 0.0  # exactly: a held joint does not creep by rounding
@@ -151,16 +157,16 @@ def impact(
     return v, impulse
 
 
-def inverse_inertia(aba: ABA, q: np.ndarray, joints: Iterable[int] = range(3)) -> np.ndarray:
-    """Columns ``joints`` of H⁻¹(q) for every column (n, 3, 3), zero elsewhere.
+def inverse_inertia(aba: ABA, q: np.ndarray) -> np.ndarray:
+    """H⁻¹(q) of every column (n, 3, 3), for an impact.
 
-    The accelerations are affine in the efforts: column j is ABA's response to a unit effort on
-    joint j, taken at rest (where the velocity terms, which can be huge, do not drown it).
+    Column j is ABA's response to a unit effort on joint j, taken at rest (where the velocity
+    terms, which can be huge at an impact, do not drown it).
     """
     rest = np.zeros_like(q)
     still = aba(q, rest, rest)
     A = np.zeros((q.shape[1], 3, 3))
-    for j in joints:
+    for j in range(3):
         unit = rest.copy()
         unit[j] = 1.0
         A[:, :, j] = (aba(q, rest, unit) - still).T

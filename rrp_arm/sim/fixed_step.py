@@ -153,23 +153,22 @@ def integrate(
     stopping = joints is not None and bool(np.isfinite(joints.lower).any())
     sliding = joints is not None and bool(joints.friction.any())
 
-    def derivative(state: np.ndarray, stage: int) -> np.ndarray:
+    def derivative(state: np.ndarray, stage: int, first: bool = False) -> np.ndarray:
         qs, vs = state[:3], state[3:]
         if hold is None or not (sliding or hold.held.any()):
             return np.concatenate([vs, plant.aba(qs, vs, efforts(stage))])
-        return np.concatenate([vs, held_accelerations(plant.aba, qs, vs, net(stage), hold.held)[0]])
+        qdd, f = held_accelerations(plant.aba, qs, vs, net(stage), hold.held)
+        # At a step's start, let go of the held joints that their loads pull away.
+        for _ in range(3 if first else 0):
+            if not hold.release(f).any():
+                break
+            qdd, f = held_accelerations(plant.aba, qs, vs, net(stage), hold.held)
+        return np.concatenate([vs, qdd])
 
     def net(stage: int) -> np.ndarray:
         assert hold is not None  # these three run only with the hardware's stops or friction
         friction = hold.friction_effort()
         return efforts(stage) if friction is None else efforts(stage) + friction
-
-    def release(stage: int) -> None:  # let go of the held joints that their loads pull away
-        assert hold is not None
-        for _ in range(3):
-            f = held_accelerations(plant.aba, x[:3], x[3:], net(stage), hold.held)[1]
-            if not hold.release(f).any():
-                break
 
     def meet_stops(x_new: np.ndarray, t_prev: float) -> None:
         """Stop the joints that crossed a stop, hold those that came to rest by friction."""
@@ -223,9 +222,7 @@ def integrate(
         if j == steps:
             break
         with np.errstate(invalid="ignore", over="ignore"):
-            if hold is not None and hold.held.any():
-                release(i)
-            k1 = derivative(x, i)
+            k1 = derivative(x, i, first=True)
             k2 = derivative(x + 0.5 * h * k1, i + 1)
             k3 = derivative(x + 0.5 * h * k2, i + 1)
             k4 = derivative(x + h * k3, i + 2)
