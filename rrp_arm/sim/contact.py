@@ -118,6 +118,33 @@ class HeldState:
         self.lo[gone], self.hi[gone] = -np.inf, np.inf
         return np.asarray(gone.any(axis=0))
 
+    def meet(
+        self,
+        aba: ABA,
+        q: np.ndarray,
+        v: np.ndarray,
+        below: np.ndarray,
+        above: np.ndarray,
+        stuck: np.ndarray,
+    ) -> np.ndarray:
+        """Put the ``below`` (``above``) joints on their stops, hold the ``stuck``; the impulses.
+
+        The masks and the impulses are (3, n); q and v (3, n) change in place.
+        """
+        joints, hit = self.joints, below | above
+        q[below] = np.broadcast_to(joints.lower, q.shape)[below]
+        q[above] = np.broadcast_to(joints.upper, q.shape)[above]
+        target = np.where(hit, -joints.restitution * v, 0.0)
+        v[:], impulse = impact(inverse_inertia(aba, q), v, self.held | hit | stuck, target)
+        rest = hit & (np.abs(v) <= REST_SPEED)
+        v[rest] = 0.0
+        self.hold(stuck, "stuck")
+        self.hold(rest & below, "lower")
+        self.hold(rest & above, "upper")
+        rebound = hit & ~rest
+        self.slip[rebound] = np.where(joints.friction > 0, np.sign(v), 0.0)[rebound]
+        return impulse
+
     def friction_effort(self) -> np.ndarray | None:
         """The friction efforts −F sign(q̇) on the moving joints (3, n), or None if no friction."""
         return None if not self.joints.friction.any() else -self.joints.friction * self.slip
@@ -141,6 +168,19 @@ def held_accelerations(
     qdd = qdd + np.einsum("cij,jc->ic", A, f)
     qdd[held] = 0.0  # exactly: a held joint does not creep by rounding
     return qdd, f
+
+
+def settled_accelerations(
+    aba: ABA, q: np.ndarray, v: np.ndarray, net: Callable[[], np.ndarray], held: HeldState
+) -> np.ndarray:
+    """q̈ (3, n) once every held joint that its load pulls away is let go (in ``held``).
+
+    ``net()`` gives the efforts on the joints but the holding ones (friction follows the slip).
+    """
+    qdd, f = held_accelerations(aba, q, v, net(), held.held)
+    while held.release(f).any():  # each pass lets go of one joint at least
+        qdd, f = held_accelerations(aba, q, v, net(), held.held)
+    return qdd
 
 
 def impact(

@@ -14,14 +14,7 @@ from rrp_arm.arm.parameters import Q_LOWER, Q_UPPER
 from rrp_arm.control.base import Controller
 from rrp_arm.exceptions import ParameterError, ShapeError
 from rrp_arm.motion.plan import StraightLinePlan
-from rrp_arm.sim.contact import (
-    REST_SPEED,
-    Contact,
-    HeldState,
-    held_accelerations,
-    impact,
-    inverse_inertia,
-)
+from rrp_arm.sim.contact import Contact, HeldState, held_accelerations, settled_accelerations
 from rrp_arm.sim.plant import PayloadPlant
 
 MAX_STEPS = 1_000_000
@@ -157,12 +150,10 @@ def integrate(
         qs, vs = state[:3], state[3:]
         if hold is None or not (sliding or hold.held.any()):
             return np.concatenate([vs, plant.aba(qs, vs, efforts(stage))])
-        qdd, f = held_accelerations(plant.aba, qs, vs, net(stage), hold.held)
-        # At a step's start, let go of the held joints that their loads pull away.
-        for _ in range(3 if first else 0):
-            if not hold.release(f).any():
-                break
-            qdd, f = held_accelerations(plant.aba, qs, vs, net(stage), hold.held)
+        if first:  # at a step's start, let go of the held joints that their loads pull away
+            qdd = settled_accelerations(plant.aba, qs, vs, lambda: net(stage), hold)
+        else:
+            qdd = held_accelerations(plant.aba, qs, vs, net(stage), hold.held)[0]
         return np.concatenate([vs, qdd])
 
     def net(stage: int) -> np.ndarray:
@@ -179,22 +170,11 @@ def integrate(
         stuck = ~hold.held & (hold.slip * v_new <= 0) & (joints.friction > 0) & (hold.slip != 0)
         if not (below.any() or above.any() or stuck.any()):
             return
-        hit = below | above
         bound = np.where(below, joints.lower, joints.upper)
         with np.errstate(divide="ignore", invalid="ignore"):
-            frac = np.clip((x[:3] - bound) / (x[:3] - q_new), 0.0, 1.0)
-        q_new[hit] = bound[hit]
-        target = np.where(hit, -joints.restitution * v_new, 0.0)
-        A = inverse_inertia(plant.aba, q_new)
-        v_new[:], impulse = impact(A, v_new, hold.held | hit | stuck, target)
-        rest = hit & (np.abs(v_new) <= REST_SPEED)
-        v_new[rest] = 0.0
-        hold.hold(stuck, "stuck")
-        hold.hold(rest & below, "lower")
-        hold.hold(rest & above, "upper")
-        rebound = hit & ~rest
-        hold.slip[rebound] = (np.sign(v_new) * (joints.friction > 0))[rebound]
-        for i, c in zip(*np.nonzero(hit), strict=True):
+            frac = np.clip((x[:3] - bound) / (x[:3] - q_new), 0.0, 1.0)  # of the step, at contact
+        impulse = hold.meet(plant.aba, q_new, v_new, below, above, stuck)
+        for i, c in zip(*np.nonzero(below | above), strict=True):
             side = "lower" if below[i, c] else "upper"
             t_hit = t_prev + h * float(frac[i, c])
             contacts[c].append(Contact(t_hit, int(i), side, float(impulse[i, c])))

@@ -16,16 +16,7 @@ import numpy as np
 
 from rrp_arm.arm.closed_form import LIMIT_TOL, QD_BLOWUP
 from rrp_arm.arm.parameters import Q_LOWER, Q_UPPER
-from rrp_arm.sim.contact import (
-    ABA,
-    REST_SPEED,
-    Contact,
-    HeldState,
-    Joints,
-    held_accelerations,
-    impact,
-    inverse_inertia,
-)
+from rrp_arm.sim.contact import ABA, Contact, HeldState, Joints, settled_accelerations
 
 Event = Callable[[float, np.ndarray], float]
 """A ``solve_ivp`` event of (t [s], x = (q, q̇)); its attributes say where it stops the solver."""
@@ -125,23 +116,10 @@ def transition(
         f = np.where(one, -np.inf if kind[2] == "lo" else np.inf, 0.0)
         held.release(np.where(held.held & ~one, 0.0, f))
     else:
-        target = np.zeros((3, 1))
-        if what == "stop":
-            q[i] = (held.joints.lower if kind[2] == "lower" else held.joints.upper)[i]
-            target[i] = -held.joints.restitution * v[i]
-        A = inverse_inertia(aba, q)
-        v[:], impulse = impact(A, v, held.held | one, target)
-        if what == "stick":
-            held.hold(one, "stuck")
-        else:
-            contact = Contact(t, int(i), kind[2], float(impulse[i, 0]))
-            if abs(v[i, 0]) <= REST_SPEED:
-                v[i] = 0.0
-                held.hold(one, kind[2])
-            else:  # it rebounds
-                held.slip[i] = np.sign(v[i]) * (held.joints.friction[i] > 0)
-    for _ in range(3):  # let go of every joint its load pulls away, one after the other
-        f = held_accelerations(aba, q, v, net(t, x)[:, None], held.held)[1]
-        if not held.release(f).any():
-            break
+        side = kind[2] if what == "stop" else None
+        stuck = one & (what == "stick")
+        impulse = held.meet(aba, q, v, one & (side == "lower"), one & (side == "upper"), stuck)
+        if side is not None:
+            contact = Contact(t, int(i), side, float(impulse[i, 0]))
+    settled_accelerations(aba, q, v, lambda: net(t, x)[:, None], held)
     return contact

@@ -156,7 +156,10 @@ def _regression(
     on_stop |= np.any(np.isclose(rec.q, Q_UPPER, rtol=0, atol=1e-9), axis=1)
     keep &= np.convolve(on_stop, np.ones(2 * edge + 1), mode="same") == 0
     if keep.sum() < 2 * config.window:
-        raise DataError("recording", f"{keep.sum()} samples off the joint stops: expected more")
+        raise DataError(
+            "recording",
+            f"{keep.sum()} samples off the joint stops: expected at least {2 * config.window}",
+        )
     q, qd, qdd, tau = rec.q[keep], qd[keep], qdd[keep], rec.tau[keep]
     data = arm.model.createData()
     regressor = pin.computeJointTorqueRegressor  # of each sample, stacked: (N, 3, 30)
