@@ -11,13 +11,24 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 
 from rrp_arm.arm.parameters import JOINT_NAMES
 
-ABA = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
-"""Accelerations (3, n) of states q, q̇ (3, n) under efforts (3, n)."""
+
+class ABA(Protocol):
+    """Accelerations (3, n) of states q, q̇ (3, n) under efforts (3, n).
+
+    Given ``columns`` (n,) (a mask), only those columns' need be right.
+    """
+
+    def __call__(
+        self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, columns: np.ndarray | None = None
+    ) -> np.ndarray:
+        """q̈ (3, n) [rad/s², rad/s², m/s²]."""
+
 
 # [rad/s, m/s]: a joint rebounding slower than this stays on its stop (its event lies LIMIT_TOL
 # beyond the stop: a joint falling that far under gravity comes back at ~5e-6 m/s, for ever).
@@ -158,12 +169,14 @@ def held_accelerations(
     if not held.any():
         return qdd, np.zeros_like(qdd)
     # The accelerations are affine in the efforts: column j of H⁻¹ is the response to a unit
-    # effort on joint j (a column whose state overflowed is frozen: its rounding is moot).
+    # effort on joint j (a column whose state overflowed is frozen: its rounding is moot),
+    # wanted of the columns that hold a joint only.
     A = np.zeros((q.shape[1], 3, 3))
+    some = np.asarray(held.any(axis=0))
     for j in np.flatnonzero(held.any(axis=1)):
         unit = tau.copy()
         unit[j] += 1.0
-        A[:, :, j] = (aba(q, v, unit) - qdd).T
+        A[some, :, j] = (aba(q, v, unit, some)[:, some] - qdd[:, some]).T
     f = _solve_held(A, held, -qdd)
     qdd = qdd + np.einsum("cij,jc->ic", A, f)
     qdd[held] = 0.0  # exactly: a held joint does not creep by rounding

@@ -50,15 +50,22 @@ class PayloadPlant:
                     (flat, np.ascontiguousarray(flat.T), BatchedModel(_forest(trees), threads))
                 )
 
-    def aba(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
+    def aba(
+        self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, columns: np.ndarray | None = None
+    ) -> np.ndarray:
         """Accelerations q̈ of every column [rad/s², rad/s², m/s²], shape (3, n) (unchecked).
 
         ``tau`` are the motors' efforts, already within :attr:`effort_limit` (see :meth:`clip`).
+        Given ``columns`` (n,) (a mask), only those columns' accelerations are computed (and a
+        few others, that share a forest batch with them); the rest are left undefined.
         """
         if self.damping is not None:
             tau = tau - self.damping * v
         qdd = np.empty((3, self.n))
         for flat, flat_t, model in self._groups:
+            if columns is not None:
+                wanted = np.flatnonzero(columns[flat % self.n].any(axis=0))
+                flat, flat_t = flat[:, wanted], flat_t[wanted]
             qdd.put(flat, model.aba(q.take(flat_t).T, v.take(flat_t).T, tau.take(flat_t).T))
         return qdd
 

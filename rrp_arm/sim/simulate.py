@@ -124,8 +124,10 @@ def simulate(
             raise ShapeError("the efforts", (3,), e.shape)
         return e if effort_limit is None else np.clip(e, -effort_limit, effort_limit)
 
-    def aba(q: np.ndarray, v: np.ndarray, e: np.ndarray) -> np.ndarray:
-        return pin.aba(model, data, q[:, 0], v[:, 0], e[:, 0])[:, None]
+    def aba(
+        q: np.ndarray, v: np.ndarray, tau: np.ndarray, columns: np.ndarray | None = None
+    ) -> np.ndarray:
+        return pin.aba(model, data, q[:, 0], v[:, 0], tau[:, 0])[:, None]  # one column
 
     def net(t: float, x: np.ndarray) -> np.ndarray:
         """The efforts (3,) on the joints but the stops': motors, damping, sliding friction."""
