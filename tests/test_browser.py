@@ -146,6 +146,23 @@ def test_animation_file_is_self_contained_and_small(animated):
     assert page.stat().st_size < 3_000_000
 
 
+def test_the_floor_lies_under_the_base_and_the_caption_names_the_run(animated, tmp_path):
+    result, page = animated
+    text = page.read_text()
+    assert "perturbed-start, open-loop (simulated payload 0.5 kg, diverged; 3 contacts" in text
+    assert 'id="clock"' in text  # the animation's time, beside the caption
+    image = screenshot(page.as_uri(), "animation-floor", 400, tmp_path)
+    floor = np.all(np.abs(image - np.array([0x9A, 0xA4, 0xB0]) / 255) < 0.08, axis=-1)
+    floor[:30] = False  # meshcat's "Open Controls" bar
+    rows, cols = np.nonzero(floor)
+    assert rows.size > 500, "no floor grid drawn"
+    # Seen from above, the floor at z = 0 stays below joint 2 on screen, and runs under the base.
+    _, joint2_row = project(np.array([0.0, 0.0, 0.4]))
+    assert rows.min() > joint2_row
+    base = np.array(project(np.zeros(3)))
+    assert np.hypot(cols - base[0], rows - base[1]).min() < 15
+
+
 def test_animation_draws_the_arm_where_it_is_and_moves(animated, tmp_path):
     result, page = animated
     early = screenshot(page.as_uri(), "animation-early", 400, tmp_path)
@@ -224,5 +241,8 @@ def test_live_viewer_plays_a_scenario(tmp_path, free_port):
     finally:
         code, _ = stop_view(proc)
     assert code == 130
-    assert any(line.startswith("playing nominal (tracked") for line in lines)
+    # The terminal carries the caption: the run, and what the arm, the ghost and the paths are.
+    playing = [line for line in lines if line.startswith("playing ")]
+    assert playing and "nominal, open-loop (simulated payload 0.5 kg, tracked)" in playing[0]
+    assert "translucent: the plan; blue: the planned tip path" in playing[0]
     assert link3_mask(image).sum() > 60

@@ -128,7 +128,7 @@ def _sweeps(job: tuple[RunConfig, Path | None, int]) -> SweepResults:
 def cmd_view(args: argparse.Namespace) -> int:
     """``rrp-arm view``: the live meshcat viewer, until Ctrl-C."""
     from rrp_arm.app.live import LiveViewer, check_zmq_url
-    from rrp_arm.io.animation import meshcat_available
+    from rrp_arm.io.animation import caption, meshcat_available
     from rrp_arm.study.scenarios import check_scenarios, prepare, run_scenario
 
     config = _load_config(args)
@@ -153,8 +153,7 @@ def cmd_view(args: argparse.Namespace) -> int:
         while True:
             seconds = viewer.play(result, speed=args.speed or 1.0)
             print(
-                f"playing {result.name} ({result.status}, {seconds:.1f} s); "
-                "Enter replays, Ctrl-C quits",
+                f"playing {seconds:.1f} s of {caption(result)} Enter replays, Ctrl-C quits",
                 flush=True,
             )
             try:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import html
 import math
 import re
 import uuid
@@ -21,7 +22,9 @@ PLAN_PATH_COLOR = 0x2A6FDB  # planned tip path (blue)
 SIM_PATH_COLOR = 0xD6336C  # simulated tip path (pink: not the orange of link 3)
 ANIMATION_FPS = 50  # frames per second of an animation: every 20th sample of the 1 ms grid
 CAMERA_TARGET = (0.15, 0.15, 0.40)  # [m], world
-SCENE_NODES = ("arm", "plan", "paths", "/Grid", "/Axes")  # the floor and axes are absolute
+SCENE_NODES = ("arm", "plan", "paths", "floor", "/Axes")  # the axes are absolute
+FLOOR_HALF_WIDTH, FLOOR_STEP = 0.8, 0.1  # [m]: a floor grid under the base, around its reach
+FLOOR_COLOR = 0x9AA4B0
 CAMERA_OFFSET = (0.9, -0.4, 0.3)  # [m], from the target, world axes
 
 
@@ -69,8 +72,11 @@ class RecordingWindow:
         """Images need a browser; a recording has none."""
         raise NotImplementedError("a recorded scene has no browser to render an image")
 
-    def static_html(self) -> str:
-        """The recorded scene as one self-contained HTML page (the viewer's JS inlined)."""
+    def static_html(self, caption: str = "") -> str:
+        """The recorded scene as one self-contained HTML page (the viewer's JS inlined).
+
+        ``caption`` (HTML) is shown over the scene, with the animation's time.
+        """
         from meshcat.servers.tree import walk
         from meshcat.servers.zmqserver import VIEWER_ROOT, create_command
 
@@ -79,7 +85,7 @@ class RecordingWindow:
             packed = [node.object, *node.properties, node.transform, node.animation]
             commands += [create_command(p) for p in packed if p is not None]
         viewer_js = (Path(VIEWER_ROOT) / "main.min.js").read_text(encoding="utf-8")
-        return _HTML.format(viewer_js=viewer_js, commands="".join(commands))
+        return _HTML.format(viewer_js=viewer_js, commands="".join(commands), caption=caption)
 
 
 _UUID = re.compile(r"[0-9a-f]{8}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{12}")
@@ -100,15 +106,22 @@ _HTML = """<!DOCTYPE html>
 <html>
 <head><meta charset="utf-8"><title>rrp_arm animation</title>
 <style>body {{ margin: 0; }} #meshcat-pane {{ width: 100vw; height: 100vh; overflow: hidden; }}
+#caption {{ position: absolute; left: 8px; bottom: 8px; max-width: 70vw; padding: 4px 8px;
+font: 13px sans-serif; color: #fff; background: rgba(0, 0, 0, 0.45); }}
 </style></head>
 <body>
 <div id="meshcat-pane"></div>
+<div id="caption">{caption} <span id="clock"></span></div>
 <script>
 {viewer_js}
 </script>
 <script>
 var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));
 {commands}
+setInterval(function () {{
+  var a = viewer.animator, t = a.duration > 0 ? a.time % a.duration : a.time;
+  document.getElementById("clock").textContent = "t = " + t.toFixed(2) + " s";
+}}, 50);
 </script>
 </body>
 </html>
@@ -119,6 +132,7 @@ class ArmScene:
     """The arm, the plan's ghost and the tip paths in a (live or recorded) meshcat visualizer."""
 
     def __init__(self, arm: ArmModel, visualizer) -> None:
+        import meshcat.geometry as mg
         import meshcat.transformations as tf
         from pinocchio.visualize import MeshcatVisualizer
 
@@ -129,6 +143,14 @@ class ArmScene:
         self.ghost = MeshcatVisualizer(arm.model, None, arm.visual_model)
         self.ghost.initViewer(viewer=visualizer)
         self.ghost.loadViewerModel(rootNodeName="plan", visual_color=list(GHOST_RGBA))
+        # meshcat's own grid is far wider than the arm and hard to place: a floor of our own,
+        # at z = 0 under the base.
+        visualizer["/Grid"].set_property("visible", False)
+        visualizer["floor"].set_object(
+            mg.LineSegments(
+                mg.PointsGeometry(_floor_points()), mg.LineBasicMaterial(color=FLOOR_COLOR)
+            )
+        )
         # meshcat's orbit controls always look at the origin: the scene is shifted instead.
         shift = tf.translation_matrix([-c for c in CAMERA_TARGET])
         for node in SCENE_NODES:
@@ -191,6 +213,31 @@ class ArmScene:
         return float(result.samples.t[-1] - result.samples.t[0]) / speed
 
 
+def _floor_points() -> np.ndarray:
+    """The floor grid's segments as point pairs (3, 2 m) [m], world frame, on z = 0."""
+    ticks = np.arange(-FLOOR_HALF_WIDTH, FLOOR_HALF_WIDTH + 1e-9, FLOOR_STEP)
+    ends = np.full_like(ticks, FLOOR_HALF_WIDTH)
+    pairs = [(ticks, -ends, ticks, ends), (-ends, ticks, ends, ticks)]  # along y, then along x
+    starts = np.concatenate([np.stack([x0, y0]) for x0, y0, _, _ in pairs], axis=1)
+    stops = np.concatenate([np.stack([x1, y1]) for _, _, x1, y1 in pairs], axis=1)
+    xy = np.stack([starts, stops], axis=2).reshape(2, -1)  # start, stop, start, stop, ...
+    return np.vstack([xy, np.zeros(xy.shape[1])]).astype(np.float32)
+
+
+def caption(result: ScenarioResult) -> str:
+    """What an animation shows: the run, and what the arm, the ghost and the two paths are."""
+    contacts = result.simulation.contacts
+    stops = ""
+    if contacts:
+        first = contacts[0]
+        stops = f"; {len(contacts)} contacts with the stops, the first at t = {first.t:.3f} s"
+    return (
+        f"{result.name}, {result.controller} (simulated payload {result.payload:g} kg, "
+        f"{result.status}{stops}). Solid: the simulated arm; translucent: the plan; "
+        "blue: the planned tip path; pink: the simulated tip path."
+    )
+
+
 def recorded_visualizer():
     """A ``meshcat.Visualizer`` on a :class:`RecordingWindow` (no server, no network)."""
     import meshcat
@@ -202,4 +249,4 @@ def scenario_animation(result: ScenarioResult) -> str:
     """The self-contained page that plays a simulation against the plan's ghost, looping."""
     vis = recorded_visualizer()
     ArmScene(result.arm, vis).play(result, repetitions=math.inf)  # three.js counts repetitions
-    return vis.window.static_html()
+    return vis.window.static_html(html.escape(caption(result)))
