@@ -35,6 +35,7 @@ DOCS_FIGURES = (
     ("heavy-payload/open-loop", "ee_error"),
     ("perturbed-start/computed-torque", "ee_error"),
     ("heavy-payload/computed-torque", "ee_error"),
+    ("friction/computed-torque", "ee_error"),
     ("sweep", "dz"),
     ("sweep", "M"),
     ("sweep", "map_open-loop"),

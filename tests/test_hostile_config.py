@@ -156,7 +156,7 @@ def test_scenario_payload_of_an_unknown_scenario():
     with pytest.raises(UnknownNameError) as info:
         RunConfig().scenario_payload("nope")
     assert _one_line(info.value) == (
-        "unknown scenario 'nope': expected one of nominal, perturbed-start, heavy-payload"
+        "unknown scenario 'nope': expected one of nominal, perturbed-start, heavy-payload, friction"
     )
 
 

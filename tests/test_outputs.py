@@ -25,7 +25,7 @@ from rrp_arm.io.tables import PLAN_COLUMNS, SIMULATION_COLUMNS, json_text
 from rrp_arm.study.config import RunConfig
 from rrp_arm.study.scenarios import TIMING_FIELDS, StudyResults, run_study
 
-SCENARIOS = ("nominal", "perturbed-start", "heavy-payload")
+SCENARIOS = ("nominal", "perturbed-start", "heavy-payload", "friction")
 CONTROLLERS = ("open-loop", "pd", "computed-torque", "adaptive")
 
 
@@ -90,7 +90,7 @@ def test_summary_json(out):
     assert summary["plan"]["max_abs_tau"][2] > 8.0
     assert list(summary["scenarios"]) == list(SCENARIOS)
     for record in summary["scenarios"].values():
-        assert list(record) == ["start_offset", "M", "controllers"]
+        assert list(record) == ["start_offset", "M", "friction", "controllers"]
         assert list(record["controllers"]) == ["open-loop"]
         assert list(record["controllers"]["open-loop"]) == [
             "status", "max_ee_error_ratio", "final_ee_error_ratio",
@@ -99,6 +99,8 @@ def test_summary_json(out):
         ]  # fmt: skip
     assert summary["scenarios"]["perturbed-start"]["start_offset"] == [0.0, 0.0, 0.01]
     assert summary["scenarios"]["heavy-payload"]["M"] == 0.6
+    assert summary["scenarios"]["friction"]["friction"] == [0.02, 0.3, 1.0]
+    assert summary["scenarios"]["nominal"]["friction"] == [0.0, 0.0, 0.0]
     nominal = summary["scenarios"]["nominal"]["controllers"]["open-loop"]
     assert nominal["status"] == "tracked" and nominal["max_ee_error_ratio"] <= 1e-6
     assert nominal["limit_violation_time"] is None
@@ -324,7 +326,7 @@ def test_run_and_check_write_the_reports_csv_and_json_bytes(
         for p in report_dir.rglob("*.csv")
         if not {"sweep", "identify"} & set(p.parts)
     )
-    assert len(files) == 25  # the plan, and 12 simulations' states and efforts
+    assert len(files) == 33  # the plan, and 16 simulations' states and efforts
     assert sorted(p.relative_to(again) for p in again.rglob("*.csv")) == files
     for name in files:
         assert (again / name).read_bytes() == (report_dir / name).read_bytes(), name

@@ -21,7 +21,7 @@ from rrp_arm.study.engine import Spec
 from rrp_arm.study.scenarios import prepare, run_scenario, run_scenarios
 
 CONTROLLERS = ("open-loop", "pd", "computed-torque", "adaptive")
-SCENARIOS = ("nominal", "perturbed-start", "heavy-payload")
+SCENARIOS = ("nominal", "perturbed-start", "heavy-payload", "friction")
 T = np.linspace(0.0, 2.0, 2001)
 
 
@@ -212,3 +212,18 @@ def test_a_sliding_joint_stops_where_friction_brings_it_to_rest():
     assert sim.q[-1, 0] == pytest.approx(0.5 * t_rest, rel=1e-8)
     assert np.abs(sim.q[:, 1:] - q0[1:]).max() < 1e-9
     assert np.all(sim.qd[sim.t > t_rest + 1e-6, 0] == 0.0)
+
+
+def test_unmodelled_friction_costs_the_controllers_but_they_still_track(runs):
+    # The friction scenario's arm has Coulomb friction the controllers do not model.
+    for controller in ("pd", "computed-torque", "adaptive"):
+        rough, smooth = runs[("friction", controller)], runs[("nominal", controller)]
+        assert rough.status == "tracked"
+        assert rough.ee_error_ratio[-1] > 3 * smooth.ee_error_ratio[-1]
+    assert (
+        runs[("friction", "computed-torque")].ee_error_ratio[-1]
+        > 100 * (runs[("nominal", "computed-torque")].ee_error_ratio[-1])
+    )
+    # The open loop cannot push through it along the plan: it ends on its stops.
+    assert runs[("friction", "open-loop")].status == "diverged"
+    assert runs[("friction", "open-loop")].simulation.contacts

@@ -295,6 +295,13 @@ def with_payload(arm: ArmModel, M: float) -> ArmModel:
     return _payload_variant(arm, M, f"{arm.source} (payload {M!r} kg)")
 
 
+def with_friction(arm: ArmModel, friction: tuple[float, float, float]) -> ArmModel:
+    """A copy of the arm whose joints have this Coulomb friction [N·m, N·m, N] (each >= 0)."""
+    model = arm.model.copy()
+    model.friction = np.array(friction, dtype=float)
+    return replace(arm, model=model, source=f"{arm.source} (friction {list(friction)})")
+
+
 def unit_payload(arm: ArmModel) -> ArmModel:
     """The arm with only a 1 kg tip payload: its RNEA gives the payload's regressor column."""
     return _payload_variant(arm, 1.0, f"{arm.source} (1 kg payload alone)", alone=True)

@@ -152,7 +152,7 @@ def _scenario_section(name: str, record: Document) -> list[str]:
         f"### {name}",
         "",
         f"Starts {'at rest at A + (' + _offset(record) + ') m' if moved else 'on the plan'}; the "
-        f"simulated arm carries {record['M']:g} kg.",
+        f"simulated arm carries {record['M']:g} kg{_friction(record)}.",
         "",
     ]
     for controller, c in record["controllers"].items():
@@ -265,3 +265,12 @@ def _contacts(record: dict[str, Any], shown: int = 4) -> str:
     told = ", then ".join(hits[:shown]) + (f" and {more} more" if more > 0 else "")
     q = record["final_q"]
     return f"hits {told}; ends at (θ1, θ2, d3) = ({q[0]:.4f} rad, {q[1]:.4f} rad, {q[2]:.4f} m)"
+
+
+def _friction(record: dict[str, Any]) -> str:
+    """The scenario's joint friction, if any, in words."""
+    if not any(record["friction"]):
+        return ""
+    units = ("N·m", "N·m", "N")
+    values = ", ".join(f"{f:g} {u}" for f, u in zip(record["friction"], units, strict=True))
+    return f", and its joints have Coulomb friction ({values}) that the controllers do not model"

@@ -69,7 +69,7 @@ class Joints:
     Attributes:
         lower: Lower stops [rad, rad, m], shape (3, 1) (-inf: none).
         upper: Upper stops, shape (3, 1) (inf: none).
-        friction: Coulomb friction [N·m, N·m, N], shape (3, 1).
+        friction: Coulomb friction [N·m, N·m, N], shape (3, 1), or (3, n) per column.
         restitution: Rebound speed over impact speed at a stop, in [0, 1].
     """
 
@@ -82,11 +82,14 @@ class Joints:
     def of(
         cls, lower: np.ndarray, upper: np.ndarray, friction: np.ndarray, stops: bool, e: float
     ) -> Joints:
-        """The joints with these limits (ignored unless ``stops``), friction and restitution e."""
+        """The joints with these limits (ignored unless ``stops``), friction and restitution e.
+
+        ``friction`` is (3,), or (3, n) for columns of their own.
+        """
         far = np.full(3, np.inf)
         lower, upper = (lower, upper) if stops else (-far, far)
         lower, upper, friction = (
-            np.asarray(a, dtype=float).reshape(3, 1) for a in (lower, upper, friction)
+            np.asarray(a, dtype=float).reshape(3, -1) for a in (lower, upper, friction)
         )
         return cls(lower, upper, friction, float(e))
 

@@ -16,6 +16,8 @@ FOREST_TREES = 16  # arms per forest model at most
 class PayloadPlant:
     """ABA on a (3, n) batch whose columns carry their own payloads [kg] (n,), each >= 0.
 
+    ``friction`` (n, 3) gives each column's Coulomb friction [N·m, N·m, N] (None: the arm's).
+
     A column gets the bits of its payload's arm alone, whatever the batch (docs/control.md).
     """
 
@@ -27,13 +29,15 @@ class PayloadPlant:
         saturate: bool = False,
         stops: bool = False,
         restitution: float = 0.0,
+        friction: np.ndarray | None = None,
     ):
         masses = np.asarray(payloads, dtype=float)
         # The hardware: efforts clipped at the motors' limits, viscous friction −b q̇; the stops
         # and Coulomb friction (None: neither), which the integrator enforces.
         self.effort_limit = (arm.effort_limit if saturate else np.full(3, np.inf))[:, None]
         self.damping = arm.damping[:, None] if arm.damping.any() else None
-        joints = Joints.of(Q_LOWER, Q_UPPER, arm.friction, stops, restitution)
+        friction = arm.friction if friction is None else np.asarray(friction, dtype=float).T
+        joints = Joints.of(Q_LOWER, Q_UPPER, friction, stops, restitution)
         self.joints = joints if joints.active else None
         self.n = n = len(masses)
         values, payload_of, counts = np.unique(masses, return_inverse=True, return_counts=True)

@@ -144,6 +144,17 @@ class RunConfig(BaseModel):
         M = self.scenarios[name].M
         return self.arm.M if M is None else M
 
+    def scenario_friction(self, name: str) -> tuple[float, float, float]:
+        """Coulomb friction of the simulated arm in a scenario [N·m, N·m, N].
+
+        Raises:
+            UnknownNameError: The configuration has no scenario of that name.
+        """
+        if name not in self.scenarios:
+            raise UnknownNameError("scenario", name, list(self.scenarios))
+        friction = self.scenarios[name].friction
+        return self.arm.friction if friction is None else friction
+
     def with_changes(self, **tables: dict[str, Any]) -> RunConfig:
         """A copy with some keys of some tables changed (``scenarios``: tables by name).
 
@@ -161,6 +172,7 @@ class RunConfig(BaseModel):
         data = self.model_dump(mode="json")
         for name, scenario in data["scenarios"].items():
             scenario["M"] = self.scenario_payload(name)
+            scenario["friction"] = list(self.scenario_friction(name))
         return data
 
 

@@ -13,9 +13,10 @@ from rrp_arm._validation import as_real, as_vector
 from rrp_arm.arm import closed_form as cf
 from rrp_arm.arm.closed_form import limit_violation
 from rrp_arm.arm.dynamics import ParallelDynamics, check_consistent
-from rrp_arm.arm.model import ArmModel, load_arm, with_payload
+from rrp_arm.arm.model import ArmModel, load_arm, with_friction, with_payload
 from rrp_arm.arm.parameters import MAX_M
 from rrp_arm.control import make_controller
+from rrp_arm.exceptions import ParameterError
 from rrp_arm.motion.plan import PlanDynamics, PlanSamples, StraightLinePlan, plan_dynamics
 from rrp_arm.sim.fixed_step import FixedStepResult, checked_efforts, integrate, step_counts
 from rrp_arm.sim.plant import PayloadPlant
@@ -72,6 +73,7 @@ class Spec:
         offset: Start offset of the tip from A, world frame [m] (a number: along z).
         M: Payload of the simulated arm [kg].
         gamma: Adaptation gain of an adaptive controller [kg²/J]; None: ``[control] gamma``.
+        friction: Coulomb friction of the simulated arm [N·m, N·m, N]; None: ``[arm] friction``.
         continuous: Integrate with ``solve_ivp`` instead of fixed-step RK4, sampled feedback.
         name: What the simulation is, for messages (a scenario's name).
 
@@ -85,6 +87,7 @@ class Spec:
     offset: tuple[float, float, float] | float
     M: float
     gamma: float | None = None
+    friction: tuple[float, float, float] | None = None
     continuous: bool = False
     name: str = ""
 
@@ -96,11 +99,24 @@ class Spec:
         object.__setattr__(self, "M", M)
         if self.gamma is not None:
             as_real("gamma", self.gamma, "an adaptation gain >= 0 [kg²/J]", ge=0.0)
+        if self.friction is not None:
+            friction = as_vector(self.friction, 3, "friction")
+            if not (friction >= 0).all():
+                raise ParameterError("friction", friction.tolist(), "three frictions >= 0")
+            object.__setattr__(self, "friction", tuple(map(float, friction)))
 
     @property
     def dz(self) -> float:
         """The offset along z [m]."""
         return self.offset[2]  # type: ignore[index]
+
+
+def simulated_arm(setup: Setup, spec: Spec) -> ArmModel:
+    """The arm a spec simulates: the nominal one, or with its own payload and friction."""
+    arm = setup.arm if spec.M == setup.arm.payload_mass else with_payload(setup.arm, spec.M)
+    if spec.friction is None or np.array_equal(spec.friction, arm.friction):
+        return arm
+    return with_friction(arm, spec.friction)
 
 
 def tip_positions(setup: Setup, q: np.ndarray) -> np.ndarray:
@@ -208,12 +224,18 @@ def _fixed_step(
                     history[name][k, cols] = value
 
     sim = setup.config.sim
+    friction = None
+    if any(s.friction is not None for s in specs):
+        friction = np.array(
+            [setup.arm.friction if s.friction is None else s.friction for s in specs]
+        )
     plant = PayloadPlant(
         setup.arm,
         [s.M for s in specs],
         saturate=sim.saturate,
         stops=sim.stops,
         restitution=sim.restitution,
+        friction=friction,
     )
     period = setup.config.control.period
     result = integrate(plant, controllers, setup.plan, q0, qd0, t, period, observe, progress)
@@ -281,7 +303,7 @@ def _continuous(setup: Setup, spec: Spec, q0: np.ndarray, qd0: np.ndarray) -> Si
     nominal = ParallelDynamics(setup.arm)
     controller = make_controller(spec.controller, nominal, plan, config.control.gains)
     solver = config.solver
-    arm = setup.arm if spec.M == setup.arm.payload_mass else with_payload(setup.arm, spec.M)
+    arm = simulated_arm(setup, spec)
     t = setup.samples.t
     hardware = partial(
         simulate,

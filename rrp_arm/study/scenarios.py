@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from rrp_arm._version import __version__
-from rrp_arm.arm.model import ArmModel, with_payload
+from rrp_arm.arm.model import ArmModel
 from rrp_arm.control import check_controller, controller_class, controller_names
 from rrp_arm.exceptions import UnknownNameError
 from rrp_arm.motion.plan import PlanSamples
@@ -21,6 +21,7 @@ from rrp_arm.study.batch import Spec, run_batch
 from rrp_arm.study.config import RunConfig
 from rrp_arm.study.engine import Setup as Setup
 from rrp_arm.study.engine import prepare as prepare
+from rrp_arm.study.engine import simulated_arm
 
 TRACKING_THRESHOLD = 0.01  # the error ratio between tracking and losing the plan
 
@@ -126,6 +127,7 @@ def run_scenarios(setup: Setup, runs: Sequence[tuple[str, str]]) -> list[Scenari
             controller,
             config.scenarios[name].start_offset,
             config.scenario_payload(name),
+            friction=config.scenario_friction(name),
             continuous=config.control.continuous or not controller_class(controller).feedback,
             name=name,
         )
@@ -141,7 +143,7 @@ def run_scenarios(setup: Setup, runs: Sequence[tuple[str, str]]) -> list[Scenari
             ScenarioResult(
                 name=spec.name,
                 controller=spec.controller,
-                arm=setup.arm if M == setup.arm.payload_mass else with_payload(setup.arm, M),
+                arm=simulated_arm(setup, spec),
                 payload=M,
                 samples=setup.samples,
                 simulation=sim,

@@ -9,7 +9,7 @@ from pydantic import BaseModel, ConfigDict, Strict, field_validator, model_valid
 
 from rrp_arm._validation import key
 from rrp_arm.arm.dynamics import MAX_THREADS
-from rrp_arm.arm.parameters import MAX_M, ArmParameters, Number
+from rrp_arm.arm.parameters import MAX_M, ArmParameters, NonNegative, Number
 from rrp_arm.control import Gains, check_controller, controller_names
 from rrp_arm.exceptions import RRPArmError
 
@@ -26,8 +26,10 @@ DEFAULT_SCENARIOS: dict[str, dict[str, Any]] = {
     "nominal": {},
     "perturbed-start": {"start_offset": (0.0, 0.0, 0.01)},
     "heavy-payload": {"M": 0.6},
+    "friction": {"friction": (0.02, 0.3, 1.0)},
 }
-"""The report's three scenarios (sections 4–6), present unless a file redefines them."""
+"""The report's three scenarios (sections 4–6) and the arm with unmodelled Coulomb friction
+(about a tenth of the plan's peak efforts), present unless a file redefines them."""
 
 
 class Table(BaseModel):
@@ -217,6 +219,12 @@ class ScenarioConfig(Table):
         "kg",
         ge=0,
         le=MAX_M,
+    )
+    friction: tuple[NonNegative, NonNegative, NonNegative] | None = key(
+        None,
+        "Coulomb friction of the simulated arm's joints (default [arm] friction; the "
+        "controllers keep the nominal model)",
+        "N*m, N*m, N",
     )
 
 
