@@ -11,6 +11,8 @@ from rrp_arm.arm.model import with_payload
 from rrp_arm.exceptions import DataError
 from rrp_arm.study.identify import Recording, identify
 from rrp_arm.study.recording import MAX_GCV_SAMPLES
+from rrp_arm.study.config import RunConfig
+from rrp_arm.study.scenarios import prepare, run_scenario
 from rrp_arm.study.schema import IdentifyConfig
 
 M_TRUE = 0.6  # [kg]
@@ -140,3 +142,14 @@ def test_the_command_reads_joint_named_columns_and_prints_the_friction(arm, log,
     np.testing.assert_allclose(friction["coulomb"]["value"], COULOMB, rtol=0.01)
     np.testing.assert_allclose(friction["viscous"]["value"], VISCOUS, rtol=0.01)
     assert all(e > 0.0 for kind in friction.values() for e in kind["stderr"])
+
+
+def test_the_friction_scenario_log_gives_back_its_friction():
+    # Computed torque on the built-in friction scenario: the simulated arm has the scenario's
+    # Coulomb friction, the log its motion and the motors' efforts.
+    setup = prepare(RunConfig())
+    sim = run_scenario(setup, "friction", "computed-torque").simulation
+    result = identify(setup.arm, Recording(sim.t, sim.q, sim.tau, qd=sim.qd))
+    assert result.M == pytest.approx(0.5, rel=1e-3)
+    np.testing.assert_allclose(result.coulomb, [0.02, 0.3, 1.0], rtol=0.02)
+    np.testing.assert_allclose(result.viscous, 0.0, atol=0.02)  # it has none
