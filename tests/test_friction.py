@@ -9,9 +9,9 @@ from conftest import in_process
 
 from rrp_arm.arm.model import with_payload
 from rrp_arm.exceptions import DataError
+from rrp_arm.study.config import RunConfig
 from rrp_arm.study.identify import Recording, identify
 from rrp_arm.study.recording import MAX_GCV_SAMPLES
-from rrp_arm.study.config import RunConfig
 from rrp_arm.study.scenarios import prepare, run_scenario
 from rrp_arm.study.schema import IdentifyConfig
 
