@@ -106,14 +106,16 @@ def test_summary_json(out):
     assert nominal["limit_violation_time"] is None
     heavy = summary["scenarios"]["heavy-payload"]["controllers"]["open-loop"]
     assert heavy["status"] == "diverged"
-    # With the stops: θ2 lands on its lower stop, then d3 runs out to its upper one, and the
-    # arm ends at rest on both.
+    # With the stops: θ2 lands on its lower stop, then d3 runs out to its upper one; stopping
+    # d3 throws θ2 off its stop (which cannot pull), and the two land again, smaller each time,
+    # until the arm rests on both.
     assert heavy["limit_violation"] == "theta2 reached its lower stop -1.5708 rad"
     assert heavy["limit_violation_time"] == pytest.approx(0.629, abs=1e-3)
-    assert [(c["joint"], c["limit"]) for c in heavy["contacts"]] == [
-        ("theta2", "lower"),
-        ("d3", "upper"),
-    ]
+    pairs = [(c["joint"], c["limit"]) for c in heavy["contacts"]]
+    assert pairs[:2] == [("theta2", "lower"), ("d3", "upper")] and len(pairs) <= 20
+    assert set(pairs) == {("theta2", "lower"), ("d3", "upper")}
+    sizes = [abs(c["impulse"]) for c in heavy["contacts"]]
+    assert sizes[2] < sizes[0] and sizes[-1] < 1e-3 * max(sizes)
     assert heavy["contacts"][0]["t"] == heavy["limit_violation_time"]
     assert heavy["contacts"][0]["impulse"] > 0 > heavy["contacts"][1]["impulse"]  # pushed back
     assert heavy["final_q"][1:] == [-np.pi / 2, 0.5]

@@ -227,3 +227,77 @@ def test_unmodelled_friction_costs_the_controllers_but_they_still_track(runs):
     # The open loop cannot push through it along the plan: it ends on its stops.
     assert runs[("friction", "open-loop")].status == "diverged"
     assert runs[("friction", "open-loop")].simulation.contacts
+
+
+def test_a_joint_held_at_the_start_lets_go_when_its_load_exceeds_its_friction():
+    # θ1 at rest with F1 = 0.1 N·m under 0.2 N·m from t = 0 (θ2 and d3 stuck by friction far
+    # above their loads): it accelerates at (0.2 − 0.1) / H11 from the start.
+    params = ArmParameters(friction=(0.1, 20.0, 50.0))
+    arm, q0 = load_arm(None, params=params), np.array([0.0, 0.0, 0.2])
+    sim = simulate(arm, lambda t, q, qd: np.array([0.2, 0.0, 0.0]), q0, np.zeros(3), T[:1001])
+    H11 = cf.mass_matrix(params, q0)[0, 0]
+    assert sim.q[-1, 0] == pytest.approx(0.5 * 0.1 / H11, rel=1e-8)  # after 1 s
+    assert np.abs(sim.q[:, 1:] - q0[1:]).max() < 1e-9
+
+
+def test_a_start_on_a_stop_moving_into_it_is_an_impact_at_t0():
+    arm = load_arm(None, params=ArmParameters())
+    zero = lambda t, q, qd: np.zeros(3)  # noqa: E731
+    sim = simulate(arm, zero, [0.0, 0.0, 0.0], [0.0, 0.0, -0.5], T[:501], stops=True)
+    assert sim.contacts[0].t == 0.0 and (sim.contacts[0].joint, sim.contacts[0].limit) == (
+        2,
+        "lower",
+    )
+    assert sim.qd[0, 2] == 0.0 and sim.q[:, 2].min() >= 0.0
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_friction_follows_a_velocity_that_an_impact_reverses(seed):
+    # No efforts, stops and friction: after each impact every sliding joint's friction opposes
+    # its new velocity, so the energy never rises (it rose by F |q̇| when friction kept the
+    # direction of before).
+    rng = np.random.default_rng(seed)
+    arm = load_arm(None, params=ArmParameters(friction=tuple(rng.uniform(0.0, 0.1, 3))))
+    q0 = rng.uniform(Q_LOWER + [2.0, 0.3, 0.05], Q_UPPER - [2.0, 0.3, 0.05])
+    zero = lambda t, q, qd: np.zeros(3)  # noqa: E731
+    sim = simulate(arm, zero, q0, rng.uniform(-2.0, 2.0, 3), T[:1001], stops=True)
+    E = _energy(arm, sim.q, sim.qd)
+    assert np.diff(E).max() < 1e-9 * np.abs(E).max()
+
+
+def test_a_stop_met_and_left_inside_one_solver_step_is_caught():
+    # Fast efforts: DOP853's steps are longer than the excursion onto θ2's lower stop, which no
+    # event at a step's end sees; the samples show it, and the stretch is integrated again.
+    arm = load_arm(
+        None, params=ArmParameters(friction=(0.03826551543838488, 0.0, 3.919592804775298))
+    )
+    amplitude = np.array([-0.03192670678964682, 1.6143009251487783, 3.7230192263701833])
+    omega = np.array([11.439083564595215, 13.44298908801487, 17.590402609625546])
+    efforts = lambda t, q, qd: amplitude * np.sin(omega * t)  # noqa: E731
+    q0 = [0.10078920483037823, -1.0342276856875432, 0.22747912967949058]
+    sim = simulate(arm, efforts, q0, np.zeros(3), T, stops=True, effort_limit=[1.0, 8.0, 30.0])
+    assert sim.q[:, 1].min() >= Q_LOWER[1] - 1e-6
+    assert sum(c.joint == 1 for c in sim.contacts) >= 2
+
+
+@pytest.mark.parametrize("restitution", [0.05, 0.5])
+def test_a_bouncing_stepped_run_comes_to_rest_not_to_a_chatter(restitution):
+    # Sampled feedback too weak to hold 4 kg: the arm falls onto its stops; a rebound that one
+    # step cannot resolve is a rest, so the contacts are few, not one a millisecond.
+    config = RunConfig().with_changes(
+        sim={"restitution": restitution},
+        control={"omega_n": 3.0},
+        scenarios={"drop": {"M": 4.0}},
+    )
+    result = run_scenario(prepare(config), "drop", "pd")
+    assert 1 <= len(result.simulation.contacts) <= 20
+
+
+def test_a_urdf_whose_joint_limits_differ_from_the_stops_is_refused(tmp_path):
+    from rrp_arm.arm.model import render_urdf
+    from rrp_arm.exceptions import ModelError
+
+    path = tmp_path / "short.urdf"
+    path.write_text(render_urdf().replace('upper="0.5"', 'upper="0.4"'))
+    with pytest.raises(ModelError, match=r"its upper joint limits are .*0\.4\], expected"):
+        prepare(RunConfig(), urdf=path)

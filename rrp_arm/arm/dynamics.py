@@ -17,7 +17,7 @@ from numpy.typing import ArrayLike
 from rrp_arm._validation import as_count, as_vector
 from rrp_arm.arm import closed_form as cf
 from rrp_arm.arm.model import ArmModel
-from rrp_arm.arm.parameters import ArmParameters
+from rrp_arm.arm.parameters import Q_LOWER, Q_UPPER, ArmParameters
 from rrp_arm.exceptions import ModelError, NonFiniteError, ParameterError, ShapeError
 
 NV = 3
@@ -155,6 +155,14 @@ def check_consistent(arm: ArmModel, params: ArmParameters, payload: bool = True)
                 f"{cf.format_point(expected)}",
             )
     model = arm.model
+    for side, got, stops in (
+        ("lower", model.lowerPositionLimit, Q_LOWER),
+        ("upper", model.upperPositionLimit, Q_UPPER),
+    ):
+        if not np.allclose(got, stops, rtol=0, atol=1e-9):  # the stops the simulation enforces
+            raise ModelError(
+                arm.source, f"its {side} joint limits are {got.tolist()}, expected {stops.tolist()}"
+            )
     hardware = {
         "effort_limit": model.effortLimit,
         "velocity_limit": model.velocityLimit,

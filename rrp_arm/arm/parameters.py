@@ -9,6 +9,7 @@ import sys
 from typing import Annotated, Any, get_origin
 
 import numpy as np
+from annotated_types import Le
 from pydantic import (
     ConfigDict,
     NonNegativeFloat,
@@ -27,6 +28,9 @@ from rrp_arm.exceptions import ParameterError
 Number = Annotated[float, Strict()]  #: an int or a float, never a bool or a string
 Positive = Annotated[PositiveFloat, Strict()]
 NonNegative = Annotated[NonNegativeFloat, Strict()]
+# A stiffer viscous joint (b / H_ii far above the 1 kHz grid) makes a continuous run take hours.
+MAX_DAMPING = 100.0  # [N·m·s/rad, N·s/m]
+Damping = Annotated[NonNegativeFloat, Strict(), Le(MAX_DAMPING)]
 JOINT_NAMES: tuple[str, str, str] = ("theta1", "theta2", "d3")  #: in the order of q
 Q_LOWER: np.ndarray = np.array([-math.pi, -math.pi / 2, 0.0])  #: joint limits [rad, rad, m]
 Q_UPPER: np.ndarray = np.array([math.pi, math.pi / 2, 0.5])  #: joint limits [rad, rad, m]
@@ -84,7 +88,7 @@ class ArmParameters:
     velocity_limit: tuple[Positive, Positive, Positive] = key(
         (3.0, 3.0, 1.0), "largest speed of each joint", "rad/s, rad/s, m/s", "three speeds"
     )
-    damping: tuple[NonNegative, NonNegative, NonNegative] = key(
+    damping: tuple[Damping, Damping, Damping] = key(
         (0.0, 0.0, 0.0),
         "viscous friction of each joint: effort -damping * joint speed",
         "N*m*s/rad, N*m*s/rad, N*s/m",

@@ -76,6 +76,9 @@ def _table(path: Path, needed: tuple[str, ...]) -> dict[str, np.ndarray]:
                 raise DataError(str(path), f"more than {MAX_ROWS} samples: expected fewer")
             if not row:
                 continue
+            if len(row) > len(named):  # a short row is named by the column it lacks, below
+                expected = f"expected {len(named)}, as its header"
+                raise DataError(str(path), f"row {line} has {len(row)} values: {expected}")
             for name in columns:
                 columns[name].append(_number(path, line, named[index[name]], row, index[name]))
     except csv.Error as exc:
@@ -88,6 +91,8 @@ def _number(path: Path, line: int, name: str, row: list[str], k: int) -> float:
         raise DataError(str(path), f"row {line} has no {name} value: expected {k + 1} columns")
     cell = row[k] if len(row[k]) <= 40 else row[k][:37] + "..."
     try:
+        if "_" in row[k]:  # Python reads 1_0 as 10; no CSV writer means that
+            raise ValueError
         value = float(row[k])
     except ValueError:
         raise DataError(str(path), f"row {line}, column {name}: {cell!r} is not a number") from None

@@ -109,11 +109,21 @@ class HeldState:
         self.held = np.zeros((3, n), dtype=bool)
         self.lo, self.hi = np.full((3, n), -np.inf), np.full((3, n), np.inf)
         self.slip: np.ndarray = np.where(joints.friction > 0, np.sign(v), 0.0)
-        F = np.broadcast_to(joints.friction, (3, n))
-        # At rest on a stop, or at rest with friction: held from the start.
-        self.hold(np.isclose(q, joints.lower, rtol=0, atol=1e-12) & (v <= 0), "lower")
-        self.hold(np.isclose(q, joints.upper, rtol=0, atol=1e-12) & (v >= 0), "upper")
-        self.hold((v == 0) & (F > 0) & ~self.held, "stuck")
+
+    def begin(
+        self, aba: ABA, q: np.ndarray, v: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Hold what the start (q, v) (3, n) holds; q and v change in place.
+
+        That is a joint on a stop, at rest or moving into it (an impact at the start), and a
+        joint at rest with friction. Returns the masks (3, n) of the joints on their lower and
+        upper stops and the impulses (3, n).
+        """
+        joints = self.joints
+        below = np.isclose(q, joints.lower, rtol=0, atol=1e-12) & (v <= 0)
+        above = np.isclose(q, joints.upper, rtol=0, atol=1e-12) & (v >= 0)
+        stuck = (v == 0) & (joints.friction > 0) & ~below & ~above
+        return below, above, self.meet(aba, q, v, below, above, stuck)
 
     def hold(self, where: np.ndarray, how: str) -> None:
         """Hold the joints ``where`` (3, n) on their ``"lower"`` or ``"upper"`` stop or stuck."""
@@ -127,9 +137,8 @@ class HeldState:
         """Let go of the held joints whose effort f (3, n) left its interval; which columns did."""
         below, above = self.held & (f < self.lo), self.held & (f > self.hi)
         gone = below | above
-        self.held &= ~gone
+        self._let_go(gone)
         self.slip[below], self.slip[above] = 1.0, -1.0  # it moves up (down), friction against
-        self.lo[gone], self.hi[gone] = -np.inf, np.inf
         return np.asarray(gone.any(axis=0))
 
     def meet(
@@ -140,24 +149,62 @@ class HeldState:
         below: np.ndarray,
         above: np.ndarray,
         stuck: np.ndarray,
+        rest_speed: np.ndarray | float = REST_SPEED,
     ) -> np.ndarray:
         """Put the ``below`` (``above``) joints on their stops, hold the ``stuck``; the impulses.
 
-        The masks and the impulses are (3, n); q and v (3, n) change in place.
+        The masks and the impulses are (3, n); q and v (3, n) change in place. A joint that
+        rebounds slower than ``rest_speed`` [rad/s, m/s] stays on its stop. The impulses are
+        those of the stops (each can only push) and of the joints coming to rest: a joint stuck
+        by friction takes none (a Coulomb force is finite) and slides if the impact moves it.
         """
         joints, hit = self.joints, below | above
+        F = np.broadcast_to(joints.friction, q.shape)
         q[below] = np.broadcast_to(joints.lower, q.shape)[below]
         q[above] = np.broadcast_to(joints.upper, q.shape)[above]
         target = np.where(hit, -joints.restitution * v, 0.0)
-        v[:], impulse = impact(inverse_inertia(aba, q), v, self.held | hit | stuck, target)
-        rest = hit & (np.abs(v) <= REST_SPEED)
+        on_lower = below | (self.held & np.isinf(self.hi))  # a lower stop pushes up, only
+        on_upper = above | (self.held & np.isinf(self.lo))
+        cols = (hit | stuck).any(axis=0)  # the columns with an event: the others are unchanged
+        self._let_go(self.held & ~(on_lower | on_upper) & cols)  # stuck ones slide for the impact
+        impulse = np.zeros_like(v)
+        if cols.any():
+            A, full = inverse_inertia(aba, q, cols), (self.held | hit | stuck)[:, cols]
+            v_full, impulse_full = impact(A, v[:, cols], full, target[:, cols])
+            hold, v_cols, impulse_cols = full.copy(), v_full, impulse_full
+            pushing_up, pushing_down = on_lower[:, cols], on_upper[:, cols]
+            while (
+                pulls := hold
+                & ((pushing_up & (impulse_cols < 0)) | (pushing_down & (impulse_cols > 0)))
+            ).any():
+                hold &= ~pulls  # a stop that would have to pull lets go (one joint a pass at least)
+                v_cols, impulse_cols = impact(A, v[:, cols], hold, target[:, cols])
+            # Letting go stands where a joint then leaves its stop faster than it would rest:
+            # elsewhere the stop keeps it (a tiny pull, not a chatter of tiny bounces).
+            rest = np.broadcast_to(rest_speed, q.shape)[:, cols]
+            leaves = (full & ~hold & (np.abs(v_cols) > rest)).any(axis=0)
+            hold = np.where(leaves, hold, full)
+            v_cols = np.where(leaves, v_cols, v_full)
+            impulse_cols = np.where(leaves, impulse_cols, impulse_full)
+            v[:, cols], impulse[:, cols] = v_cols, impulse_cols
+            off = np.zeros_like(hit)
+            off[:, cols] = ~hold & (self.held | hit)[:, cols]
+            self._let_go(off)
+            hit &= ~off
+        rest = hit & (np.abs(v) <= rest_speed)
         v[rest] = 0.0
         self.hold(stuck, "stuck")
         self.hold(rest & below, "lower")
         self.hold(rest & above, "upper")
-        rebound = hit & ~rest
-        self.slip[rebound] = np.where(joints.friction > 0, np.sign(v), 0.0)[rebound]
+        # Friction follows each moving joint's new velocity; one the impact stopped is stuck.
+        moving = ~self.held & (F > 0)
+        self.slip[moving] = np.sign(v)[moving]
+        self.hold(moving & (v == 0), "stuck")
         return impulse
+
+    def _let_go(self, where: np.ndarray) -> None:
+        self.held &= ~where
+        self.lo[where], self.hi[where] = -np.inf, np.inf
 
     def friction_effort(self) -> np.ndarray | None:
         """The friction efforts −F sign(q̇) on the moving joints (3, n), or None if no friction."""
@@ -174,14 +221,15 @@ def held_accelerations(
     # The accelerations are affine in the efforts: column j of H⁻¹ is the response to a unit
     # effort on joint j (a column whose state overflowed is frozen: its rounding is moot),
     # wanted of the columns that hold a joint only.
-    A = np.zeros((q.shape[1], 3, 3))
     some = np.asarray(held.any(axis=0))
+    A = np.zeros((int(some.sum()), 3, 3))
     for j in np.flatnonzero(held.any(axis=1)):
         unit = tau.copy()
         unit[j] += 1.0
-        A[some, :, j] = (aba(q, v, unit, some)[:, some] - qdd[:, some]).T
-    f = _solve_held(A, held, -qdd)
-    qdd = qdd + np.einsum("cij,jc->ic", A, f)
+        A[:, :, j] = (aba(q, v, unit, some)[:, some] - qdd[:, some]).T
+    f = np.zeros_like(qdd)
+    f[:, some] = _solve_held(A, held[:, some], -qdd[:, some])
+    qdd[:, some] += np.einsum("cij,jc->ic", A, f[:, some])
     qdd[held] = 0.0  # exactly: a held joint does not creep by rounding
     return qdd, f
 
@@ -213,19 +261,19 @@ def impact(
     return v, impulse
 
 
-def inverse_inertia(aba: ABA, q: np.ndarray) -> np.ndarray:
-    """H⁻¹(q) of every column (n, 3, 3), for an impact.
+def inverse_inertia(aba: ABA, q: np.ndarray, columns: np.ndarray) -> np.ndarray:
+    """H⁻¹(q) (k, 3, 3) of the k ``columns`` (a mask (n,)) of q (3, n), for an impact.
 
     Column j is ABA's response to a unit effort on joint j, taken at rest (where the velocity
     terms, which can be huge at an impact, do not drown it).
     """
     rest = np.zeros_like(q)
-    still = aba(q, rest, rest)
-    A = np.zeros((q.shape[1], 3, 3))
+    still = aba(q, rest, rest, columns)[:, columns]
+    A = np.zeros((int(columns.sum()), 3, 3))
     for j in range(3):
         unit = rest.copy()
         unit[j] = 1.0
-        A[:, :, j] = (aba(q, rest, unit) - still).T
+        A[:, :, j] = (aba(q, rest, unit, columns)[:, columns] - still).T
     return A
 
 

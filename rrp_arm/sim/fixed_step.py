@@ -14,7 +14,13 @@ from rrp_arm.arm.parameters import Q_LOWER, Q_UPPER
 from rrp_arm.control.base import Controller
 from rrp_arm.exceptions import ParameterError, ShapeError
 from rrp_arm.motion.plan import StraightLinePlan
-from rrp_arm.sim.contact import Contact, HeldState, held_accelerations, settled_accelerations
+from rrp_arm.sim.contact import (
+    REST_SPEED,
+    Contact,
+    HeldState,
+    held_accelerations,
+    settled_accelerations,
+)
 from rrp_arm.sim.plant import PayloadPlant
 
 MAX_STEPS = 1_000_000
@@ -141,6 +147,11 @@ def integrate(
     joints = plant.joints
     hold = None if joints is None else HeldState(joints, x[:3], x[3:])
     contacts: list[list[Contact]] = [[] for _ in range(n)]
+    if hold is not None:  # a start on a stop: held, or an impact at t0 if moving into it
+        below, above, impulse = hold.begin(plant.aba, x[:3], x[3:])
+        for i, c in zip(*np.nonzero((below | above) & (impulse != 0)), strict=True):
+            side = "lower" if below[i, c] else "upper"
+            contacts[c].append(Contact(t0, int(i), side, float(impulse[i, c])))
 
     # With stops a column on one is at its bound (the fast check fails), and is watched on.
     stopping = joints is not None and bool(np.isfinite(joints.lower).any())
@@ -161,7 +172,7 @@ def integrate(
         friction = hold.friction_effort()
         return efforts(stage) if friction is None else efforts(stage) + friction
 
-    def meet_stops(x_new: np.ndarray, t_prev: float) -> None:
+    def meet_stops(x_new: np.ndarray, qdd: np.ndarray, t_prev: float) -> None:
         """Stop the joints that crossed a stop, hold those that came to rest by friction."""
         assert hold is not None and joints is not None
         q_new, v_new = x_new[:3], x_new[3:]
@@ -173,7 +184,10 @@ def integrate(
         bound = np.where(below, joints.lower, joints.upper)
         with np.errstate(divide="ignore", invalid="ignore"):
             frac = np.clip((x[:3] - bound) / (x[:3] - q_new), 0.0, 1.0)  # of the step, at contact
-        impulse = hold.meet(plant.aba, q_new, v_new, below, above, stuck)
+        # A rebound (or a stop's letting go) slower than two steps of the column's largest
+        # acceleration is a rest: a first-order step cannot resolve it, and would chatter.
+        rest_speed = np.maximum(REST_SPEED, 2 * h * np.abs(qdd).max(axis=0))
+        impulse = hold.meet(plant.aba, q_new, v_new, below, above, stuck, rest_speed)
         for i, c in zip(*np.nonzero(below | above), strict=True):
             side = "lower" if below[i, c] else "upper"
             t_hit = t_prev + h * float(frac[i, c])
@@ -210,7 +224,7 @@ def integrate(
             # NaN fails the comparisons: only a step that may freeze or cross goes further.
             inside = everyone and bool((np.abs(x_new - _CENTRE) <= bound).all())
             if hold is not None and (not inside or sliding):
-                meet_stops(x_new, t0 + j * h)
+                meet_stops(x_new, k4[3:], t0 + j * h)
             if not inside:
                 speed = np.sqrt(np.sum(x_new[3:] ** 2, axis=0))
                 finite = np.isfinite(x_new[:3]).all(axis=0) & np.isfinite(speed)

@@ -123,3 +123,21 @@ def transition(
             contact = Contact(t, int(i), side, float(impulse[i, 0]))
     settled_accelerations(aba, q, v, lambda: net(t, x)[:, None], held)
     return contact
+
+
+def first_phase(
+    held: HeldState,
+    t: float,
+    x: np.ndarray,
+    net: Callable[[float, np.ndarray], np.ndarray],
+    aba: ABA,
+) -> list[Contact]:
+    """Set the first phase at (t, x), in place: what the start holds, and its impacts."""
+    q, v = x[:3, None], x[3:, None]  # views
+    below, above, impulse = held.begin(aba, q, v)
+    contacts = [
+        Contact(t, int(i), "lower" if below[i, 0] else "upper", float(impulse[i, 0]))
+        for i in np.flatnonzero(((below | above) & (impulse != 0))[:, 0])
+    ]
+    settled_accelerations(aba, q, v, lambda: net(t, x)[:, None], held)
+    return contacts

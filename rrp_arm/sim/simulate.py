@@ -20,7 +20,7 @@ from rrp_arm.arm.model import ArmModel
 from rrp_arm.arm.parameters import Q_LOWER, Q_UPPER
 from rrp_arm.exceptions import ParameterError, ShapeError, UnknownNameError
 from rrp_arm.sim.contact import MAX_CONTACTS, Contact, HeldState, Joints, held_accelerations
-from rrp_arm.sim.phases import phase_events, transition
+from rrp_arm.sim.phases import first_phase, phase_events, transition
 from rrp_arm.sim.result import (
     SimulationResult,
     blowup_status,
@@ -151,18 +151,30 @@ def simulate(
 
     pieces_t, pieces_y = [], []
     crossings: list[list[float]] = [[] for _ in range(6)]
-    contacts: list[Contact] = []
-    t_now, x, nfev, stop, failure, end_time = float(t_grid[0]), x0, 0, None, None, float(t_grid[0])
-    grid = t_grid
+    t_now, x, nfev, stop, failure, end_time = float(t_grid[0]), x0.copy(), 0, None, None, t_grid[0]
+    contacts: list[Contact] = [] if held is None else first_phase(held, t_now, x, net, aba)
+    grid, fine = t_grid, False  # fine: steps of at most one sample, up to the grid's end
+    dt = float(np.min(np.diff(t_grid)))
     for _ in range(MAX_CONTACTS + 1):
         events, kinds = phase_events(joints, held, accelerations)
-        sol, failure = _solve(rhs, t_now, x, grid, events, options)
+        step = {"max_step": min(max_step, dt)} if fine else {}
+        sol, failure = _solve(rhs, t_now, x, grid, events, options | step)
         if sol is None:
             break
         nfev += int(sol.nfev)
-        if len(sol.t):
-            pieces_t.append(np.asarray(sol.t, dtype=float))
-            pieces_y.append(np.asarray(sol.y).T)
+        t_piece, y_piece = np.asarray(sol.t, dtype=float), np.asarray(sol.y).T.reshape(-1, 6)
+        if stops and not fine and (k := _first_outside(y_piece, held)) is not None:
+            # A stop met and left inside one solver step: no event saw it. Again from the
+            # sample before, in steps of at most one sample up to the one outside.
+            if k:
+                pieces_t.append(t_piece[:k])
+                pieces_y.append(y_piece[:k])
+                t_now, x = float(t_piece[k - 1]), y_piece[k - 1].copy()
+            grid, fine = t_grid[(t_grid > t_now) & (t_grid <= t_piece[k])], True
+            continue
+        if len(t_piece):
+            pieces_t.append(t_piece)
+            pieces_y.append(y_piece)
         end_time = float(sol.t[-1]) if len(sol.t) else t_now
         # A solver that fails at its first step returns its events as plain lists, or none.
         times = [np.asarray(e, dtype=float).ravel() for e in (sol.t_events or [])]
@@ -171,6 +183,10 @@ def simulate(
             if kind == "crossing" and at.size:
                 crossings[what[0]].append(float(at[0]))
         fired = [k for k, (kind, *_) in enumerate(kinds) if kind != "crossing" and times[k].size]
+        if failure is None and sol.status != -1 and not fired and fine and end_time < t_grid[-1]:
+            t_now, x, fine = end_time, y_piece[-1].copy(), False  # past it: the usual steps
+            grid = t_grid[t_grid > t_now]
+            continue
         if failure is not None or sol.status == -1 or not fired:
             if failure is None and sol.status == -1:
                 stop = f"solver failure at t = {end_time:.4f} s: {sol.message}"
@@ -185,7 +201,7 @@ def simulate(
         contact = transition(held, kinds[k], t_now, x, net, aba)
         if contact is not None:
             contacts.append(contact)
-        grid = t_grid[t_grid > t_now]
+        grid, fine = t_grid[t_grid > t_now], False
         if not len(grid):
             break
     else:
@@ -243,6 +259,15 @@ class _NonFinite(Exception):
 
     t: float
     x: np.ndarray
+
+
+def _first_outside(y: np.ndarray, held: HeldState | None) -> int | None:
+    """The first sample of states y (m, 6) beyond a stop by more than 1e-9, or None."""
+    assert held is not None  # with stops
+    q = y[:, :3]
+    outside = (q < held.joints.lower[:, 0] - 1e-9) | (q > held.joints.upper[:, 0] + 1e-9)
+    rows = np.flatnonzero(outside.any(axis=1))
+    return int(rows[0]) if rows.size else None
 
 
 def _first_violation(x0: np.ndarray, t_events: list[np.ndarray]) -> tuple[float, str] | None:
