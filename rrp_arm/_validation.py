@@ -115,10 +115,11 @@ def expected(field: FieldInfo, noun: bool = False) -> str:
 
     With ``noun``, as the API's errors say it: ``"a length > 0 [m]"``.
     """
-    words = meta(field, "noun") if noun else _kind(field.annotation)
+    annotation = _given(field.annotation)
+    words = meta(field, "noun") if noun else _kind(annotation)
     metadata = list(field.metadata)
-    if get_origin(field.annotation) is tuple:  # a triple's bounds are its entries'
-        metadata += getattr(get_args(field.annotation)[0], "__metadata__", ())
+    if get_origin(annotation) is tuple:  # a triple's bounds are its entries'
+        metadata += getattr(get_args(annotation)[0], "__metadata__", ())
     bound = {b: getattr(m, b) for b in _BOUNDS for m in metadata if hasattr(m, b)}
     if len(bound) == 2:
         (low, lo), (high, hi) = bound.items()
@@ -135,6 +136,12 @@ def meta(field: FieldInfo, name: str) -> str:
     """The ``unit`` or ``noun`` that :func:`key` declared for a field, or ``""``."""
     extra = field.json_schema_extra
     return str(extra.get(name, "")) if isinstance(extra, dict) else ""
+
+
+def _given(annotation: Any) -> Any:
+    """The type of an optional field's value when it is given (``X | None`` -> ``X``)."""
+    args = [a for a in get_args(annotation) if a is not type(None)]
+    return args[0] if type(None) in get_args(annotation) and len(args) == 1 else annotation
 
 
 def _kind(annotation: Any) -> str:

@@ -246,3 +246,15 @@ def test_a_header_of_200007_columns_is_read_in_linear_time(tmp_path, capsys):
     path.write_text(f"{HEADER},{','.join(f'x{k}' for k in range(200_000))}\n0,0,0,0,0,0,0\n")
     code, _, err = in_process(capsys, ["identify", str(path)])
     assert code == 2 and "1 samples: expected at least 101" in err
+
+
+def test_a_log_of_bounces_off_the_stops_identifies_the_payload(capsys, tmp_path):
+    # Restitution 0.5: the arm bounces off its stops and never samples them; the samples around
+    # each velocity jump are left out, not fitted (they gave M = -0.58 kg).
+    (tmp_path / "bouncy.toml").write_text("[sim]\nrestitution = 0.5\n")
+    run = tmp_path / "run"
+    argv = ["run", "perturbed-start", "--tables-only", "--out", str(run)]
+    assert in_process(capsys, [*argv, "--config", str(tmp_path / "bouncy.toml")])[0] == 0
+    code, out, _ = in_process(capsys, ["identify", str(run / "perturbed-start" / "open-loop")])
+    assert code == 0
+    assert abs(float(out.split()[3]) - 0.5) < 1e-3

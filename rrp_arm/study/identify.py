@@ -16,6 +16,8 @@ from rrp_arm.study.base_parameters import fit_base
 from rrp_arm.study.recording import Recording, derivatives, min_samples
 from rrp_arm.study.schema import IdentifyConfig
 
+JUMP_FACTOR = 50.0  # a velocity step this many times the usual one is an impact
+
 __all__ = ["Identification", "Recording", "identify", "identify_payload", "min_samples"]
 
 MIN_EXCITATION = 1e-6  # [N·m/kg, N/kg]: a smaller peak of y_M says nothing about M
@@ -154,6 +156,7 @@ def _regression(
     # rates a window around it: those samples are left out.
     on_stop = np.any(np.isclose(rec.q, Q_LOWER, rtol=0, atol=1e-9), axis=1)
     on_stop |= np.any(np.isclose(rec.q, Q_UPPER, rtol=0, atol=1e-9), axis=1)
+    on_stop[1:] |= _velocity_jumps(rec)
     keep &= np.convolve(on_stop, np.ones(2 * edge + 1), mode="same") == 0
     if keep.sum() < 2 * config.window:
         raise DataError(
@@ -168,6 +171,18 @@ def _regression(
     if not np.all(np.isfinite(Y)):
         raise DataError("recording", "the regressor overflows: expected physical rates")
     return Y, tau, qd, how
+
+
+def _velocity_jumps(rec: Recording) -> np.ndarray:
+    """Which steps between samples (N − 1,) an impact makes: a velocity step far above the usual.
+
+    A bounce off a stop never samples the stop, but its velocity jumps by the impact in one
+    step, where a smooth motion's steps are a sample's worth of acceleration.
+    """
+    v = rec.qd if rec.qd is not None else np.gradient(rec.q, rec.t, axis=0)
+    step = np.abs(np.diff(v, axis=0))
+    usual = np.median(step, axis=0) + 1e-3 * np.abs(v).max(axis=0) + 1e-12
+    return np.asarray((step > JUMP_FACTOR * usual).any(axis=1))
 
 
 def _parameters(model: pin.Model) -> np.ndarray:
