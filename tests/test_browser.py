@@ -244,5 +244,5 @@ def test_live_viewer_plays_a_scenario(tmp_path, free_port):
     # The terminal carries the caption: the run, and what the arm, the ghost and the paths are.
     playing = [line for line in lines if line.startswith("playing ")]
     assert playing and "nominal, open-loop (simulated payload 0.5 kg, tracked)" in playing[0]
-    assert "translucent: the plan; blue: the planned tip path" in playing[0]
+    assert "translucent: the plan; thin blue line: the planned tip path" in playing[0]
     assert link3_mask(image).sum() > 60

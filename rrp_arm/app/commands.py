@@ -44,15 +44,20 @@ def _load_config(args: argparse.Namespace) -> RunConfig:
 
 def _print_results(summary: dict, out: Path) -> None:
     """Print one line per run of a ``summary.json`` document."""
+    stops = summary["config"]["sim"]["stops"]
     for name, scenario in summary["scenarios"].items():
         for controller, s in scenario["controllers"].items():
             violation = s["limit_violation_time"]
-            limits = f"{len(s['contacts'])} contacts from" if s["contacts"] else "limits left at"
+            if s["contacts"]:
+                limits = f"{len(s['contacts'])} contacts from {violation:.3f} s"
+            elif stops:
+                limits = "no contacts"
+            else:
+                limits = f"limits left at {'-' if violation is None else f'{violation:.3f} s'}"
             print(
                 f"{name:<16} {controller:<16} {s['status']:<10} "
                 f"max error ratio {s['max_ee_error_ratio']:.3e}  "
-                f"final {s['final_ee_error_ratio']:.3e}  "
-                f"{limits} {'-' if violation is None else f'{violation:.3f} s'}  "
+                f"final {s['final_ee_error_ratio']:.3e}  {limits}  "
                 f"simulation {s['wall_s']:.3f} s ({s['nfev']} evaluations)"
             )
     print(f"wrote {out}")

@@ -234,7 +234,7 @@ def caption(result: ScenarioResult) -> str:
     return (
         f"{result.name}, {result.controller} (simulated payload {result.payload:g} kg, "
         f"{result.status}{stops}). Solid: the simulated arm; translucent: the plan; "
-        "blue: the planned tip path; pink: the simulated tip path."
+        "thin blue line: the planned tip path; thin pink line: the simulated tip path."
     )
 
 

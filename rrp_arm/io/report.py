@@ -26,7 +26,7 @@ def results_table(summary: Document) -> list[str]:
     """The open loop's results over the scenarios (``summary.json``), as Markdown table lines."""
     lines = [
         "| scenario | start offset [m] | simulated payload [kg] | status | max error ratio "
-        "| final error ratio | leaves joint limits at [s] | solver evaluations |",
+        "| final error ratio | first contact or limit left at [s] | solver evaluations |",
         "|---|---|---|---|---|---|---|---|",
     ]
     for name, s in summary["scenarios"].items():
@@ -175,6 +175,7 @@ def _scenario_section(name: str, record: Document) -> list[str]:
             "",
             f"![{name}, {controller}: joints against the plan]({folder}/joints.png)",
             f"![{name}, {controller}: end-effector error ratio]({folder}/ee_error.png)",
+            f"![{name}, {controller}: efforts against the motors' limits]({folder}/efforts.png)",
         ]
         if "M_hat_final" in c:
             lines.append(
