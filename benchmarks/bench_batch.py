@@ -52,7 +52,9 @@ def command(*args: str) -> float:
     with tempfile.TemporaryDirectory() as tmp:
         argv = [sys.executable, "-m", "rrp_arm", *args, "--out", str(Path(tmp) / "out")]
         start = time.perf_counter()
-        subprocess.run(argv, check=True, stdout=subprocess.DEVNULL)
+        # From the temporary folder: ``-m`` would import a checkout found in the current one
+        # instead of the one this Python has installed.
+        subprocess.run(argv, check=True, stdout=subprocess.DEVNULL, cwd=tmp)
         return time.perf_counter() - start
 
 
