@@ -127,11 +127,13 @@ def plot_efforts(result: ScenarioResult, folder: Path) -> list[Path]:
         bounds = [ax.axhline(sign * limit[k], color="k", ls="--", lw=1) for sign in (-1, 1)]
         span = ax.get_xaxis_transform()  # x in data, y from the axes' bottom (0) to top (1)
         ax.fill_between(sim.t, 0, 1, where=at_limit[:, k], transform=span, **LIMIT_STYLE)
+        # Dots as well: a few milliseconds at the limit is too thin a band to see.
+        (dots,) = ax.plot(sim.t[at_limit[:, k]], sim.tau[at_limit[:, k], k], ".", color="tab:red")
         ax.set_ylabel(EFFORT_LABELS[k])
         ax.grid(True, alpha=0.3)
     axes[-1].set_xlabel("t [s]")
     seconds = ", ".join(f"{s:.3f}" for s in result.saturated_s)
-    handles = [tuple(lines), bounds[0], Patch(**LIMIT_STYLE)]
+    handles = [tuple(lines), bounds[0], (Patch(**LIMIT_STYLE), dots)]
     labels = ["the motors' efforts", "its limit, ±[arm] effort_limit", f"at the limit: {seconds} s"]
     legend_below(fig, handles, labels, ncol=3)
     title = f"{result.name}, {result.controller}: joint efforts against the motors' limits"
