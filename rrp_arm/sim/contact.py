@@ -181,8 +181,8 @@ class HeldState:
                 v_cols, impulse_cols = impact(A, v[:, cols], hold, target[:, cols])
             # Letting go stands where a joint then leaves its stop faster than it would rest:
             # elsewhere the stop keeps it (a tiny pull, not a chatter of tiny bounces).
-            rest = np.broadcast_to(rest_speed, q.shape)[:, cols]
-            leaves = (full & ~hold & (np.abs(v_cols) > rest)).any(axis=0)
+            slow = np.broadcast_to(rest_speed, q.shape)[:, cols]
+            leaves = (full & ~hold & (np.abs(v_cols) > slow)).any(axis=0)
             hold = np.where(leaves, hold, full)
             v_cols = np.where(leaves, v_cols, v_full)
             impulse_cols = np.where(leaves, impulse_cols, impulse_full)
