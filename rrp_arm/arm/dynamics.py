@@ -216,7 +216,7 @@ class BatchedModel:
     def rnea(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
         """Inverse dynamics of each column, shape (3, n)."""
         if q.shape[1] == 1:
-            return pin.rnea(self.model, self.data, q[:, 0], v[:, 0], a[:, 0]).reshape(3, 1)
+            return pin.rnea(self.model, self.data, q[:, 0], v[:, 0], a[:, 0]).reshape(-1, 1)
         return pin.rneaInParallel(self.threads, self.pool, q, v, a)  # (3, n), n >= 2
 
     def aba(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:

@@ -18,16 +18,21 @@ import numpy as np
 from rrp_arm.arm.parameters import JOINT_NAMES
 
 
-class ABA(Protocol):
-    """Accelerations (3, n) of states q, q̇ (3, n) under efforts (3, n).
+class Dynamics(Protocol):
+    """The arm's forward and inverse dynamics on batches: arrays (3, n), one column each.
 
-    Given ``columns`` (n,) (a mask), only those columns' need be right.
+    Given ``columns`` (n,) (a mask), only those columns' results need be right.
     """
 
-    def __call__(
+    def aba(
         self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, columns: np.ndarray | None = None
     ) -> np.ndarray:
-        """q̈ (3, n) [rad/s², rad/s², m/s²]."""
+        """Accelerations q̈ (3, n) [rad/s², rad/s², m/s²] under the motors' efforts ``tau``."""
+
+    def rnea(
+        self, q: np.ndarray, v: np.ndarray, a: np.ndarray, columns: np.ndarray | None = None
+    ) -> np.ndarray:
+        """The motors' efforts (3, n) [N·m, N·m, N] that give the accelerations ``a``."""
 
 
 # [rad/s, m/s]: a joint rebounding slower than this stays on its stop (its event lies LIMIT_TOL
@@ -111,7 +116,7 @@ class HeldState:
         self.slip: np.ndarray = np.where(joints.friction > 0, np.sign(v), 0.0)
 
     def begin(
-        self, aba: ABA, q: np.ndarray, v: np.ndarray
+        self, arm: Dynamics, q: np.ndarray, v: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Hold what the start (q, v) (3, n) holds; q and v change in place.
 
@@ -123,7 +128,7 @@ class HeldState:
         below = np.isclose(q, joints.lower, rtol=0, atol=1e-12) & (v <= 0)
         above = np.isclose(q, joints.upper, rtol=0, atol=1e-12) & (v >= 0)
         stuck = (v == 0) & (joints.friction > 0) & ~below & ~above
-        return below, above, self.meet(aba, q, v, below, above, stuck)
+        return below, above, self.meet(arm, q, v, below, above, stuck)
 
     def hold(self, where: np.ndarray, how: str) -> None:
         """Hold the joints ``where`` (3, n) on their ``"lower"`` or ``"upper"`` stop or stuck."""
@@ -143,7 +148,7 @@ class HeldState:
 
     def meet(
         self,
-        aba: ABA,
+        arm: Dynamics,
         q: np.ndarray,
         v: np.ndarray,
         below: np.ndarray,
@@ -169,8 +174,8 @@ class HeldState:
         self._let_go(self.held & ~(on_lower | on_upper) & cols)  # stuck ones slide for the impact
         impulse = np.zeros_like(v)
         if cols.any():
-            A, full = inverse_inertia(aba, q, cols), (self.held | hit | stuck)[:, cols]
-            v_full, impulse_full = impact(A, v[:, cols], full, target[:, cols])
+            H, full = inertia(arm, q, cols), (self.held | hit | stuck)[:, cols]
+            v_full, impulse_full = impact(H, v[:, cols], full, target[:, cols])
             hold, v_cols, impulse_cols = full.copy(), v_full, impulse_full
             pushing_up, pushing_down = on_lower[:, cols], on_upper[:, cols]
             while (
@@ -178,7 +183,7 @@ class HeldState:
                 & ((pushing_up & (impulse_cols < 0)) | (pushing_down & (impulse_cols > 0)))
             ).any():
                 hold &= ~pulls  # a stop that would have to pull lets go (one joint a pass at least)
-                v_cols, impulse_cols = impact(A, v[:, cols], hold, target[:, cols])
+                v_cols, impulse_cols = impact(H, v[:, cols], hold, target[:, cols])
             # Letting go stands where a joint then leaves its stop faster than it would rest:
             # elsewhere the stop keeps it (a tiny pull, not a chatter of tiny bounces).
             slow = np.broadcast_to(rest_speed, q.shape)[:, cols]
@@ -212,77 +217,100 @@ class HeldState:
 
 
 def held_accelerations(
-    aba: ABA, q: np.ndarray, v: np.ndarray, tau: np.ndarray, held: np.ndarray
+    arm: Dynamics, q: np.ndarray, v: np.ndarray, tau: np.ndarray, held: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
     """q̈ (3, n) with the ``held`` joints kept still, and the efforts f (3, n) holding them."""
-    qdd = aba(q, v, tau)
-    if not held.any():
-        return qdd, np.zeros_like(qdd)
-    # The accelerations are affine in the efforts: column j of H⁻¹ is the response to a unit
-    # effort on joint j (a column whose state overflowed is frozen: its rounding is moot),
-    # wanted of the columns that hold a joint only.
     some = np.asarray(held.any(axis=0))
-    A = np.zeros((int(some.sum()), 3, 3))
-    for j in np.flatnonzero(held.any(axis=1)):
-        unit = tau.copy()
-        unit[j] += 1.0
-        A[:, :, j] = (aba(q, v, unit, some)[:, some] - qdd[:, some]).T
-    f = np.zeros_like(qdd)
-    f[:, some] = _solve_held(A, held[:, some], -qdd[:, some])
-    qdd[:, some] += np.einsum("cij,jc->ic", A, f[:, some])
+    if not some.any():
+        qdd = arm.aba(q, v, tau)
+        return qdd, np.zeros_like(qdd)
+    qdd = np.zeros_like(q)
+    if not some.all():
+        qdd[:, ~some] = arm.aba(q, v, tau, ~some)[:, ~some]
+    # A column holding the joints S solves H a + b = τ + f, a zero on S and f off it: RNEA
+    # gives the bias b (at a = 0) and the columns of H on the free joints, all that it needs.
+    bias = arm.rnea(q, v, np.zeros_like(q), some)
+    H = _inertia_columns(arm, q, v, bias, some, ~held & some)
+    tau_free = tau[:, some] - bias[:, some]
+    qdd[:, some], f = _constrained(H, held[:, some], np.zeros_like(tau_free), tau_free)
     qdd[held] = 0.0  # exactly: a held joint does not creep by rounding
-    return qdd, f
+    f_all = np.zeros_like(qdd)
+    f_all[:, some] = f
+    return qdd, f_all
 
 
 def settled_accelerations(
-    aba: ABA, q: np.ndarray, v: np.ndarray, net: Callable[[], np.ndarray], held: HeldState
+    arm: Dynamics, q: np.ndarray, v: np.ndarray, net: Callable[[], np.ndarray], held: HeldState
 ) -> np.ndarray:
     """q̈ (3, n) once every held joint that its load pulls away is let go (in ``held``).
 
     ``net()`` gives the efforts on the joints but the holding ones (friction follows the slip).
     """
-    qdd, f = held_accelerations(aba, q, v, net(), held.held)
+    qdd, f = held_accelerations(arm, q, v, net(), held.held)
     while held.release(f).any():  # each pass lets go of one joint at least
-        qdd, f = held_accelerations(aba, q, v, net(), held.held)
+        qdd, f = held_accelerations(arm, q, v, net(), held.held)
     return qdd
 
 
 def impact(
-    A: np.ndarray, v: np.ndarray, hold: np.ndarray, target: np.ndarray
+    H: np.ndarray, v: np.ndarray, hold: np.ndarray, target: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
     """Velocities (3, n) after the impulses that bring the ``hold`` joints to ``target`` speeds.
 
-    ``A`` is the inverse inertia H⁻¹ of each column (n, 3, 3); returns the new velocities and
+    ``H`` is the joint-space inertia of each column (n, 3, 3); returns the new velocities and
     the impulses (3, n) [N·m·s, N·m·s, N·s] (zero on joints not in ``hold``).
     """
-    impulse = _solve_held(A, hold, target - v)
-    v = v + np.einsum("cij,jc->ic", A, impulse)
-    v[hold] = target[hold]
-    return v, impulse
+    momentum = np.einsum("cij,jc->ic", H, v)
+    return _constrained(H, hold, target, momentum)
 
 
-def inverse_inertia(aba: ABA, q: np.ndarray, columns: np.ndarray) -> np.ndarray:
-    """H⁻¹(q) (k, 3, 3) of the k ``columns`` (a mask (n,)) of q (3, n), for an impact.
+def inertia(arm: Dynamics, q: np.ndarray, columns: np.ndarray) -> np.ndarray:
+    """H(q) (k, 3, 3) of the k ``columns`` (a mask (n,)) of q (3, n), for an impact.
 
-    Column j is ABA's response to a unit effort on joint j, taken at rest (where the velocity
-    terms, which can be huge at an impact, do not drown it).
+    Taken at rest, where the velocity terms, which can be huge at an impact, do not drown it.
     """
     rest = np.zeros_like(q)
-    still = aba(q, rest, rest, columns)[:, columns]
-    A = np.zeros((int(columns.sum()), 3, 3))
-    for j in range(3):
-        unit = rest.copy()
+    wanted = np.broadcast_to(columns, q.shape)
+    return _inertia_columns(arm, q, rest, arm.rnea(q, rest, rest, columns), columns, wanted)
+
+
+def _inertia_columns(
+    arm: Dynamics,
+    q: np.ndarray,
+    v: np.ndarray,
+    bias: np.ndarray,
+    columns: np.ndarray,
+    wanted: np.ndarray,
+) -> np.ndarray:
+    """H(q) (k, 3, 3) of the k ``columns`` (a mask (n,)): its column j where ``wanted[j]``.
+
+    Column j is RNEA's response to a unit acceleration of joint j at (q, v), less ``bias``
+    (RNEA at zero acceleration); the columns not wanted are zero.
+    """
+    H = np.zeros((int(columns.sum()), 3, 3))
+    for j in np.flatnonzero(wanted.any(axis=1)):
+        unit = np.zeros_like(q)
         unit[j] = 1.0
-        A[:, :, j] = (aba(q, rest, unit, columns)[:, columns] - still).T
-    return A
+        cols = wanted[j]
+        H[cols[columns], :, j] = (arm.rnea(q, v, unit, cols)[:, cols] - bias[:, cols]).T
+    return H
 
 
-def _solve_held(A: np.ndarray, hold: np.ndarray, rhs: np.ndarray) -> np.ndarray:
-    """The x (3, n), zero off ``hold``, with (A x)_i = rhs_i on each column's ``hold`` joints."""
-    H = hold.T
-    K = np.where(H[:, :, None] & H[:, None, :], A, np.eye(3))
-    b = np.where(H, rhs.T, 0.0)[..., None]
+def _constrained(
+    H: np.ndarray, fixed: np.ndarray, x_fixed: np.ndarray, rhs: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """The x and p (3, n) with H x = rhs + p, x = ``x_fixed`` on the ``fixed`` joints, p zero off.
+
+    ``H`` (n, 3, 3) is needed on the free joints' columns, and on the fixed ones' where
+    ``x_fixed`` is not zero.
+    """
+    free = ~fixed.T
+    K = np.where(free[:, :, None] & free[:, None, :], H, np.eye(3))
+    b = np.where(free, (rhs - np.einsum("cij,jc->ic", H, np.where(fixed, x_fixed, 0.0))).T, 0.0)
     try:
-        return np.linalg.solve(K, b)[..., 0].T
+        x_free = np.linalg.solve(K, b[..., None])[..., 0].T
     except np.linalg.LinAlgError:  # a column whose state overflowed: it is frozen anyway
-        return (np.linalg.pinv(K) @ b)[..., 0].T
+        x_free = (np.linalg.pinv(K) @ b[..., None])[..., 0].T
+    x = np.where(fixed, x_fixed, x_free)
+    p = np.where(fixed, np.einsum("cij,jc->ic", H, x) - rhs, 0.0)
+    return x, p

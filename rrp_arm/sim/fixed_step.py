@@ -148,7 +148,7 @@ def integrate(
     hold = None if joints is None else HeldState(joints, x[:3], x[3:])
     contacts: list[list[Contact]] = [[] for _ in range(n)]
     if hold is not None:  # a start on a stop: held, or an impact at t0 if moving into it
-        below, above, impulse = hold.begin(plant.aba, x[:3], x[3:])
+        below, above, impulse = hold.begin(plant, x[:3], x[3:])
         for i, c in zip(*np.nonzero((below | above) & (impulse != 0)), strict=True):
             side = "lower" if below[i, c] else "upper"
             contacts[c].append(Contact(t0, int(i), side, float(impulse[i, c])))
@@ -162,9 +162,9 @@ def integrate(
         if hold is None or not (sliding or hold.held.any()):
             return np.concatenate([vs, plant.aba(qs, vs, efforts(stage))])
         if first:  # at a step's start, let go of the held joints that their loads pull away
-            qdd = settled_accelerations(plant.aba, qs, vs, lambda: net(stage), hold)
+            qdd = settled_accelerations(plant, qs, vs, lambda: net(stage), hold)
         else:
-            qdd = held_accelerations(plant.aba, qs, vs, net(stage), hold.held)[0]
+            qdd = held_accelerations(plant, qs, vs, net(stage), hold.held)[0]
         return np.concatenate([vs, qdd])
 
     def net(stage: int) -> np.ndarray:
@@ -187,7 +187,7 @@ def integrate(
         # A rebound (or a stop's letting go) slower than two steps of the column's largest
         # acceleration is a rest: a first-order step cannot resolve it, and would chatter.
         rest_speed = np.maximum(REST_SPEED, 2 * h * np.abs(qdd).max(axis=0))
-        impulse = hold.meet(plant.aba, q_new, v_new, below, above, stuck, rest_speed)
+        impulse = hold.meet(plant, q_new, v_new, below, above, stuck, rest_speed)
         for i, c in zip(*np.nonzero(below | above), strict=True):
             side = "lower" if below[i, c] else "upper"
             t_hit = t_prev + h * float(frac[i, c])

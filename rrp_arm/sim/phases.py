@@ -16,7 +16,7 @@ import numpy as np
 
 from rrp_arm.arm.closed_form import LIMIT_TOL, QD_BLOWUP
 from rrp_arm.arm.parameters import Q_LOWER, Q_UPPER
-from rrp_arm.sim.contact import ABA, Contact, HeldState, Joints, settled_accelerations
+from rrp_arm.sim.contact import Contact, Dynamics, HeldState, Joints, settled_accelerations
 
 Event = Callable[[float, np.ndarray], float]
 """A ``solve_ivp`` event of (t [s], x = (q, q̇)); its attributes say where it stops the solver."""
@@ -102,7 +102,7 @@ def transition(
     t: float,
     x: np.ndarray,
     net: Callable[[float, np.ndarray], np.ndarray],
-    aba: ABA,
+    arm: Dynamics,
 ) -> Contact | None:
     """Change the phase at an event of ``kind`` at (t, x), in place; the contact, if at a stop.
 
@@ -118,10 +118,10 @@ def transition(
     else:
         side = kind[2] if what == "stop" else None
         stuck = one & (what == "stick")
-        impulse = held.meet(aba, q, v, one & (side == "lower"), one & (side == "upper"), stuck)
+        impulse = held.meet(arm, q, v, one & (side == "lower"), one & (side == "upper"), stuck)
         if side is not None:
             contact = Contact(t, int(i), side, float(impulse[i, 0]))
-    settled_accelerations(aba, q, v, lambda: net(t, x)[:, None], held)
+    settled_accelerations(arm, q, v, lambda: net(t, x)[:, None], held)
     return contact
 
 
@@ -130,14 +130,14 @@ def first_phase(
     t: float,
     x: np.ndarray,
     net: Callable[[float, np.ndarray], np.ndarray],
-    aba: ABA,
+    arm: Dynamics,
 ) -> list[Contact]:
     """Set the first phase at (t, x), in place: what the start holds, and its impacts."""
     q, v = x[:3, None], x[3:, None]  # views
-    below, above, impulse = held.begin(aba, q, v)
+    below, above, impulse = held.begin(arm, q, v)
     contacts = [
         Contact(t, int(i), "lower" if below[i, 0] else "upper", float(impulse[i, 0]))
         for i in np.flatnonzero(((below | above) & (impulse != 0))[:, 0])
     ]
-    settled_accelerations(aba, q, v, lambda: net(t, x)[:, None], held)
+    settled_accelerations(arm, q, v, lambda: net(t, x)[:, None], held)
     return contacts

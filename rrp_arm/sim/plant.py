@@ -50,9 +50,8 @@ class PayloadPlant:
                 # Entry (3 j + i, c) of the forest's batch is joint i of payload j's c-th column.
                 flat = (np.arange(3)[None, :, None] * n + columns[:, None, :]).reshape(-1, k)
                 trees = [with_payload(arm, values[p]).model for p in members]
-                self._groups.append(
-                    (flat, np.ascontiguousarray(flat.T), BatchedModel(_forest(trees), threads))
-                )
+                model = BatchedModel(_forest(trees), threads)
+                self._groups.append((columns, flat, np.ascontiguousarray(flat.T), model))
 
     def aba(
         self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, columns: np.ndarray | None = None
@@ -65,13 +64,34 @@ class PayloadPlant:
         """
         if self.damping is not None:
             tau = tau - self.damping * v
-        qdd = np.empty((3, self.n))
-        for flat, flat_t, model in self._groups:
+        return self._each_group("aba", q, v, tau, columns)
+
+    def rnea(
+        self, q: np.ndarray, v: np.ndarray, a: np.ndarray, columns: np.ndarray | None = None
+    ) -> np.ndarray:
+        """The motors' efforts that give the accelerations a [N·m, N·m, N], shape (3, n).
+
+        ``columns`` as in :meth:`aba`.
+        """
+        tau = self._each_group("rnea", q, v, a, columns)
+        return tau if self.damping is None else tau + self.damping * v
+
+    def _each_group(
+        self,
+        algorithm: str,
+        q: np.ndarray,
+        v: np.ndarray,
+        x: np.ndarray,
+        columns: np.ndarray | None,
+    ) -> np.ndarray:
+        out = np.empty((3, self.n))
+        for tree_columns, flat, flat_t, model in self._groups:
             if columns is not None:
-                wanted = np.flatnonzero(columns[flat % self.n].any(axis=0))
+                wanted = np.flatnonzero(columns[tree_columns].any(axis=0))
                 flat, flat_t = flat[:, wanted], flat_t[wanted]
-            qdd.put(flat, model.aba(q.take(flat_t).T, v.take(flat_t).T, tau.take(flat_t).T))
-        return qdd
+            run = getattr(model, algorithm)
+            out.put(flat, run(q.take(flat_t).T, v.take(flat_t).T, x.take(flat_t).T))
+        return out
 
     def clip(self, tau: np.ndarray) -> np.ndarray:
         """The efforts (3, n) the motors apply when asked for ``tau``: clipped in place."""

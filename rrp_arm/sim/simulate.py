@@ -113,6 +113,7 @@ def simulate(
         raise ParameterError("max_step", max_step, "a largest step > 0 [s]")
     model = arm.model
     data = model.createData()
+    arm_dynamics = _OneColumn(model)
     options = {"method": method, "rtol": rtol, "atol": atol, "max_step": max_step}
     joints = Joints.of(Q_LOWER, Q_UPPER, arm.friction, stops, restitution)
     held = HeldState(joints, x0[:3, None], x0[3:, None]) if joints.active else None
@@ -123,11 +124,6 @@ def simulate(
         if e.shape != (3,):
             raise ShapeError("the efforts", (3,), e.shape)
         return e if effort_limit is None else np.clip(e, -effort_limit, effort_limit)
-
-    def aba(
-        q: np.ndarray, v: np.ndarray, tau: np.ndarray, columns: np.ndarray | None = None
-    ) -> np.ndarray:
-        return pin.aba(model, data, q[:, 0], v[:, 0], tau[:, 0])[:, None]  # one column
 
     def net(t: float, x: np.ndarray) -> np.ndarray:
         """The efforts (3,) on the joints but the stops': motors, damping, sliding friction."""
@@ -141,7 +137,7 @@ def simulate(
             qdd, f = pin.aba(model, data, x[:3], x[3:], net(t, x)), np.zeros(3)
         else:
             columns = x[:3, None], x[3:, None], net(t, x)[:, None]
-            qdd, f = (a[:, 0] for a in held_accelerations(aba, *columns, held.held))
+            qdd, f = (a[:, 0] for a in held_accelerations(arm_dynamics, *columns, held.held))
         if not np.isfinite(qdd).all():
             raise _NonFinite(t, x.copy())
         return qdd, f
@@ -152,7 +148,7 @@ def simulate(
     pieces_t, pieces_y = [], []
     crossings: list[list[float]] = [[] for _ in range(6)]
     t_now, x, nfev, stop, failure, end_time = float(t_grid[0]), x0.copy(), 0, None, None, t_grid[0]
-    contacts: list[Contact] = [] if held is None else first_phase(held, t_now, x, net, aba)
+    contacts: list[Contact] = [] if held is None else first_phase(held, t_now, x, net, arm_dynamics)
     grid, fine = t_grid, False  # fine: steps of at most one sample, up to the grid's end
     dt = float(np.min(np.diff(t_grid)))
     for _ in range(MAX_CONTACTS + 1):
@@ -198,7 +194,7 @@ def simulate(
             stop = blowup_status(t_now)
             break
         assert held is not None  # only the hardware's events get here
-        contact = transition(held, kinds[k], t_now, x, net, aba)
+        contact = transition(held, kinds[k], t_now, x, net, arm_dynamics)
         if contact is not None:
             contacts.append(contact)
         grid, fine = t_grid[t_grid > t_now], False
@@ -276,3 +272,20 @@ def _first_violation(x0: np.ndarray, t_events: list[np.ndarray]) -> tuple[float,
     crossings = [(float(times[0]), k) for k, times in enumerate(t_events) if times.size]
     first = min(crossings, default=None)
     return None if first is None else (first[0], describe_limit(first[1]))
+
+
+class _OneColumn:
+    """One model's dynamics on batches of one column, as :mod:`rrp_arm.sim.contact` takes them."""
+
+    def __init__(self, model: pin.Model) -> None:
+        self.model, self.data = model, model.createData()
+
+    def aba(
+        self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, columns: np.ndarray | None = None
+    ) -> np.ndarray:
+        return pin.aba(self.model, self.data, q[:, 0], v[:, 0], tau[:, 0])[:, None]
+
+    def rnea(
+        self, q: np.ndarray, v: np.ndarray, a: np.ndarray, columns: np.ndarray | None = None
+    ) -> np.ndarray:
+        return pin.rnea(self.model, self.data, q[:, 0], v[:, 0], a[:, 0])[:, None]
