@@ -28,7 +28,7 @@ _PUBLIC = {
     "rrp_arm.arm.dynamics": ["ArmDynamics", "JointWrench", "ParallelDynamics"],
     "rrp_arm.verify.checker": ["CheckReport", "run_check"],
     "rrp_arm.verify.identities": ["IdentityReport", "check_identities"],
-    "rrp_arm.motion.plan": ["PlanSamples", "StraightLinePlan"],
+    "rrp_arm.motion.plan": ["Plan", "PlanSamples", "line_plan"],
     "rrp_arm.control": ["Controller", "Gains", "controller_names", "make_controller", "register"],
     "rrp_arm.sim.simulate": ["SimulationResult", "simulate"],
     "rrp_arm.study.config": ["RunConfig", "dump_toml", "from_dict", "load_config"],

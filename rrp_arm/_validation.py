@@ -151,5 +151,9 @@ def _kind(annotation: Any) -> str:
     if get_origin(annotation) is tuple:
         return f"{len(args)} numbers"
     if get_origin(annotation) is list:
+        (item,) = args
+        if get_origin(item) is tuple:
+            return f"a list of lists of {len(get_args(item))} numbers"
         return "a list of controller names"
-    return {bool: "true or false", int: "an integer"}.get(annotation, "a finite number")
+    words = {bool: "true or false", int: "an integer", str: "a file name"}
+    return words.get(annotation, "a finite number")

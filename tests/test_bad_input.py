@@ -16,7 +16,7 @@ from rrp_arm.arm.dynamics import ParallelDynamics
 from rrp_arm.arm.model import load_arm
 from rrp_arm.arm.parameters import ArmParameters
 from rrp_arm.control import make_controller
-from rrp_arm.motion.plan import StraightLinePlan
+from rrp_arm.motion.plan import line_plan
 from rrp_arm.sim.simulate import simulate
 
 UNWRITABLE = "/sys/rrp-arm-out"  # even root cannot create entries in sysfs
@@ -251,7 +251,7 @@ def test_the_fixed_step_engine_checks_its_arguments(kwargs, message):
     from rrp_arm.sim.fixed_step import integrate
     from rrp_arm.sim.plant import PayloadPlant
 
-    plan = StraightLinePlan(ArmParameters(), (0.35, 0.0, 0.5), (0.0, 0.35, 0.7))
+    plan = line_plan(ArmParameters(), (0.35, 0.0, 0.5), (0.0, 0.35, 0.7))
     arm = load_arm()
     pd = make_controller("pd", ParallelDynamics(arm), plan)
     args = {"q0": np.array([[0.0], [-0.8], [0.2]]), "qd0": np.zeros((3, 1))}

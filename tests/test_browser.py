@@ -23,7 +23,7 @@ from conftest import REPO
 from rrp_arm.arm.model import COLORS
 from rrp_arm.io.animation import CAMERA_OFFSET, CAMERA_TARGET
 from rrp_arm.io.writers import write_output, write_study
-from rrp_arm.motion.plan import StraightLinePlan
+from rrp_arm.motion.plan import line_plan
 from rrp_arm.study.config import RunConfig
 from rrp_arm.study.scenarios import run_study
 
@@ -228,7 +228,7 @@ def test_live_viewer_shows_the_arm_at_the_plan_start(tmp_path, free_port, arm, p
         code, err = stop_view(proc)
     # Ctrl-C closes the viewer and its server; like every command, it then exits with 130.
     assert code == 130 and "interrupted by SIGINT" in err and "Traceback" not in err
-    plan = StraightLinePlan(params, (0.35, 0.0, 0.5), (0.0, 0.35, 0.7))
+    plan = line_plan(params, (0.35, 0.0, 0.5), (0.0, 0.35, 0.7))
     mask = link3_mask(image)
     assert mask.sum() > 60
     np.testing.assert_allclose(centroid(mask), link3_pixel(arm, plan.joint(0.0)[0]), atol=12)

@@ -21,7 +21,18 @@ def test_default_toml_has_every_key_and_reads_back():
         *("l1", "l2", "l", "l4", "d", "rho", "M", "g"),
         *("effort_limit", "velocity_limit", "damping", "friction"),
     ]
-    assert list(doc["plan"]) == ["A", "B", "T", "profile", "dt"]
+    assert list(doc["plan"]) == [
+        "path",
+        "A",
+        "B",
+        "points",
+        "joints",
+        "file",
+        "profile",
+        "T",
+        "margin",
+        "dt",
+    ]
     assert list(doc["solver"]) == ["rtol", "atol", "torque_interp"]
     assert list(doc["scenarios"]) == list(DEFAULT_SCENARIOS)
     assert doc["sweep"]["dz_count"] == 41 and doc["sweep"]["map_M_count"] == 21

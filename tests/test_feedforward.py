@@ -6,7 +6,7 @@ import pytest
 from rrp_arm.arm import closed_form as cf
 from rrp_arm.arm.dynamics import ParallelDynamics
 from rrp_arm.control import make_controller
-from rrp_arm.motion.plan import StraightLinePlan, joint_axis, plan_dynamics
+from rrp_arm.motion.plan import joint_axis, line_plan, plan_dynamics
 from rrp_arm.sim.simulate import interpolated_efforts
 
 sp = pytest.importorskip("sympy")
@@ -14,7 +14,7 @@ sp = pytest.importorskip("sympy")
 
 @pytest.fixture(scope="module")
 def plan(params):
-    return StraightLinePlan(params, (0.35, 0.0, 0.5), (0.0, 0.35, 0.7))
+    return line_plan(params, (0.35, 0.0, 0.5), (0.0, 0.35, 0.7))
 
 
 @pytest.fixture(scope="module")

@@ -11,10 +11,10 @@ from conftest import in_process
 
 from rrp_arm.arm.model import load_arm, with_payload
 from rrp_arm.exceptions import DataError, NonFiniteError, ShapeError
-from rrp_arm.io.recorded import MAX_BYTES, MAX_ROWS
 from rrp_arm.io.report import noise_table
 from rrp_arm.study.config import RunConfig
 from rrp_arm.study.identify import Recording, identify, identify_payload
+from rrp_arm.study.recorded import MAX_BYTES, MAX_ROWS
 from rrp_arm.study.scenarios import prepare
 from rrp_arm.study.schema import IdentifyConfig
 from rrp_arm.study.sweep import NOISE_COLUMNS, noise_study

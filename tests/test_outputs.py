@@ -84,8 +84,18 @@ def test_summary_json(out):
     summary = json.loads((out / "summary.json").read_text())
     assert list(summary) == ["config", "plan", "scenarios", "versions"]
     assert summary["config"]["arm"] == ArmParameters().as_dict()
-    assert summary["config"]["plan"] == {"A": [0.35, 0.0, 0.5], "B": [0.0, 0.35, 0.7], "T": 2.0,
-                                         "profile": "quintic", "dt": 0.001}  # fmt: skip
+    assert summary["config"]["plan"] == {
+        "path": "line",
+        "A": [0.35, 0.0, 0.5],
+        "B": [0.0, 0.35, 0.7],
+        "points": [],
+        "joints": [],
+        "file": "",
+        "profile": "quintic",
+        "T": 2.0,
+        "margin": 0.9,
+        "dt": 0.001,
+    }
     assert summary["plan"]["length"] == pytest.approx(0.5338539126, rel=1e-9)
     assert summary["plan"]["max_abs_tau"][2] > 8.0
     assert list(summary["scenarios"]) == list(SCENARIOS)

@@ -7,7 +7,8 @@ import pytest
 from rrp_arm.arm import closed_form as cf
 from rrp_arm.arm.closed_form import inverse_kinematics_unchecked
 from rrp_arm.exceptions import NonFiniteError, ParameterError, UnknownNameError
-from rrp_arm.motion.plan import PROFILES, PlanError, StraightLinePlan, time_scaling
+from rrp_arm.motion.plan import PlanError, line_plan
+from rrp_arm.motion.timing import POLYNOMIALS, time_scaling
 
 A = (0.35, 0.0, 0.50)
 B = (0.0, 0.35, 0.70)
@@ -15,7 +16,7 @@ B = (0.0, 0.35, 0.70)
 
 @pytest.fixture(scope="module")
 def plan(params):
-    return StraightLinePlan(params, A, B, T=2.0)
+    return line_plan(params, A, B, T=2.0)
 
 
 @pytest.fixture(scope="module")
@@ -113,7 +114,7 @@ def test_time_scaling_values(profile, tau, expected):
     np.testing.assert_allclose(time_scaling(profile, tau), expected, rtol=1e-15, atol=1e-15)
 
 
-@pytest.mark.parametrize("profile", PROFILES)
+@pytest.mark.parametrize("profile", POLYNOMIALS)
 def test_time_scaling_holds_outside_and_keeps_nan(profile):
     # Before, at, inside and after both ends: the cubic's acceleration is −6 at τ = 1, 0 past it.
     tau = np.array([-1.0, -1e-12, 0.0, 1.0, 1.0 + 1e-12, 3.0, np.nan])
@@ -123,9 +124,9 @@ def test_time_scaling_holds_outside_and_keeps_nan(profile):
     np.testing.assert_allclose(np.array(time_scaling(profile, tau)).T, expected, atol=1e-15)
 
 
-@pytest.mark.parametrize("profile", PROFILES)
+@pytest.mark.parametrize("profile", POLYNOMIALS)
 def test_reference_is_the_joint_states_as_columns(params, profile):
-    plan = StraightLinePlan(params, A, B, T=2.0, profile=profile)
+    plan = line_plan(params, A, B, T=2.0, profile=profile)
     t = np.concatenate([np.random.default_rng(3).uniform(-0.5, 2.5, 500), [0.0, 2.0]])
     ref = plan.reference(t)
     assert ref.shape == (len(t), 3, 3, 1) and not ref.flags.writeable
@@ -137,7 +138,7 @@ def test_reference_is_the_joint_states_as_columns(params, profile):
 
 
 def test_cubic_profile_rests_at_the_ends_but_jumps_in_acceleration(params):
-    cubic = StraightLinePlan(params, A, B, T=2.0, profile="cubic")
+    cubic = line_plan(params, A, B, T=2.0, profile="cubic")
     s = cubic.sample(1e-3)
     np.testing.assert_allclose(s.qd[[0, -1]], 0.0, atol=1e-15)
     np.testing.assert_allclose(np.linalg.norm(s.pdd[0]), 6.0 / 4.0 * cubic.length, rtol=1e-14)
@@ -147,7 +148,7 @@ def test_limit_crossing_names_time_point_and_limit(params):
     # Both ends are feasible, but the line passes 0.163 m from joint 2, where the slider would
     # have to retract below d3 = 0 (it reaches 0 at sqrt(l2² + l4²) = 0.180 m).
     with pytest.raises(PlanError) as info:
-        StraightLinePlan(params, (0.33, -0.1, 0.4), (-0.1, 0.33, 0.4))
+        line_plan(params, (0.33, -0.1, 0.4), (-0.1, 0.33, 0.4))
     message = str(info.value)
     assert message.startswith("the path from A to B is not feasible at t = ")
     assert "d3 = " in message and "is below its lower limit 0 m" in message
@@ -155,12 +156,12 @@ def test_limit_crossing_names_time_point_and_limit(params):
 
 def test_path_behind_the_base_leaves_theta1_limits(params):
     with pytest.raises(PlanError, match=r"theta1 = -?3\.\d+ rad is (above|below) its"):
-        StraightLinePlan(params, (-0.3, 0.1, 0.5), (-0.3, -0.1, 0.5))
+        line_plan(params, (-0.3, 0.1, 0.5), (-0.3, -0.1, 0.5))
 
 
 def test_path_through_the_base_axis_is_refused(params):
     with pytest.raises(PlanError, match="on the base axis"):
-        StraightLinePlan(params, (0.3, 0.0, 0.6), (-0.3, 0.0, 0.6))
+        line_plan(params, (0.3, 0.0, 0.6), (-0.3, 0.0, 0.6))
 
 
 @pytest.mark.parametrize(
@@ -177,7 +178,7 @@ def test_path_through_the_base_axis_is_refused(params):
 def test_bad_plans(params, kwargs, error, message):
     args = {"A": A, "B": B, "T": 2.0} | kwargs
     with pytest.raises(error) as info:
-        StraightLinePlan(params, **args)
+        line_plan(params, **args)
     assert message in str(info.value)
 
 

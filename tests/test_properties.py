@@ -18,7 +18,7 @@ from rrp_arm.arm.closed_form import ReachError, inverse_kinematics
 from rrp_arm.arm.dynamics import ArmDynamics
 from rrp_arm.arm.model import load_arm
 from rrp_arm.arm.parameters import Q_LOWER, Q_UPPER, ArmParameters
-from rrp_arm.motion.plan import PlanError, StraightLinePlan
+from rrp_arm.motion.plan import PlanError, line_plan
 
 RTOL = 1e-10
 
@@ -133,7 +133,7 @@ def test_plan_between_reachable_points_stays_on_the_segment(p, ua, step):
     A, B = cf.ee_position(p, qa), cf.ee_position(p, qb)
     assume(np.linalg.norm(B - A) > 1e-3)
     try:
-        plan = StraightLinePlan(p, tuple(A), tuple(B), T=1.0)
+        plan = line_plan(p, tuple(A), tuple(B), T=1.0)
     except PlanError:
         assume(False)  # the straight line between them leaves the workspace: refused, fine
     samples = plan.sample(0.01)

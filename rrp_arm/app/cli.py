@@ -159,6 +159,17 @@ def _build_parser() -> argparse.ArgumentParser:
         "--config, its [arm] must agree with the URDF's kinematics)",
     )
 
+    plan = sub.add_parser(
+        "plan",
+        help="check the path and find how fast the arm can follow it",
+        description="Check [plan]'s path (inside the joint limits, reachable, no singular "
+        "point) and print T for the time-optimal scaling (TOPP-RA) and the shortest quintic "
+        "and cubic ones within [plan] margin of the velocity and effort limits, with the "
+        "constraints active along the time-optimal one.",
+    )
+    plan.add_argument("--json", action="store_true", help="print the results as JSON")
+    _add_inputs(plan)
+
     config = sub.add_parser(
         "config",
         help="print the complete default configuration as TOML",

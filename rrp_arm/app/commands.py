@@ -199,6 +199,25 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def cmd_plan(args: argparse.Namespace) -> int:
+    """``rrp-arm plan``: the path's checks and the shortest T of each time scaling."""
+    from rrp_arm.arm.dynamics import check_consistent
+    from rrp_arm.arm.model import load_arm
+    from rrp_arm.study.planning import plan_timings
+
+    config = _load_config(args)
+    arm = load_arm(args.urdf, params=config.arm)
+    if args.urdf is not None:
+        check_consistent(arm, config.arm)
+    timings = plan_timings(config, arm)
+    print(
+        json_text(timings.to_document(), indent=None).rstrip("\n")
+        if args.json
+        else timings.format_text()
+    )
+    return EXIT_OK
+
+
 def cmd_config(args: argparse.Namespace) -> int:
     """``rrp-arm config``: print the complete configuration as TOML."""
     sys.stdout.write(dump_toml(_load_config(args)))
@@ -234,8 +253,8 @@ def cmd_identify(args: argparse.Namespace) -> int:
     from rrp_arm.arm.dynamics import check_consistent
     from rrp_arm.arm.model import load_arm
     from rrp_arm.arm.parameters import JOINT_NAMES
-    from rrp_arm.io.recorded import read_recording
     from rrp_arm.study.identify import identify, min_samples
+    from rrp_arm.study.recorded import read_recording
 
     config = _load_config(args)
     arm = load_arm(args.urdf, params=config.arm)

@@ -12,7 +12,7 @@ import numpy as np
 from rrp_arm._validation import as_real
 from rrp_arm.arm.dynamics import ParallelDynamics
 from rrp_arm.exceptions import ParameterError
-from rrp_arm.motion.plan import StraightLinePlan
+from rrp_arm.motion.plan import Plan
 
 
 @dataclass(frozen=True)
@@ -59,7 +59,7 @@ class Controller(ABC):
     stateful: ClassVar[bool] = False
     """Whether its efforts depend on its past (an estimate): it then runs sampled only."""
 
-    def __init__(self, nominal: ParallelDynamics, plan: StraightLinePlan, gains: Gains) -> None:
+    def __init__(self, nominal: ParallelDynamics, plan: Plan, gains: Gains) -> None:
         self.nominal = nominal
         self.plan = plan
         self.gains = gains

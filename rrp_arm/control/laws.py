@@ -11,7 +11,7 @@ from rrp_arm.arm.model import unit_payload, with_payload
 from rrp_arm.control.base import Controller, Gains
 from rrp_arm.control.registry import register
 from rrp_arm.exceptions import ParameterError, ShapeError
-from rrp_arm.motion.plan import StraightLinePlan
+from rrp_arm.motion.plan import Plan
 
 
 @register
@@ -37,7 +37,7 @@ class PD(Controller):
 
     name = "pd"
 
-    def __init__(self, nominal: ParallelDynamics, plan: StraightLinePlan, gains: Gains) -> None:
+    def __init__(self, nominal: ParallelDynamics, plan: Plan, gains: Gains) -> None:
         super().__init__(nominal, plan, gains)
         H_diag = np.diag(ArmDynamics(nominal.arm).mass_matrix(plan.joint(0.0)[0]))
         self.kp = gains.kp * H_diag
@@ -74,7 +74,7 @@ class Adaptive(PD):
     name = "adaptive"
     stateful: ClassVar[bool] = True
 
-    def __init__(self, nominal: ParallelDynamics, plan: StraightLinePlan, gains: Gains) -> None:
+    def __init__(self, nominal: ParallelDynamics, plan: Plan, gains: Gains) -> None:
         super().__init__(nominal, plan, gains)
         arm = nominal.arm
         self.M_nominal = arm.payload_mass

@@ -7,7 +7,7 @@ from typing import TypeVar
 from rrp_arm.arm.dynamics import ParallelDynamics
 from rrp_arm.control.base import Controller, Gains
 from rrp_arm.exceptions import ParameterError, UnknownNameError
-from rrp_arm.motion.plan import StraightLinePlan
+from rrp_arm.motion.plan import Plan
 
 _REGISTRY: dict[str, type[Controller]] = {}
 C = TypeVar("C", bound=type[Controller])
@@ -59,7 +59,7 @@ def check_controller(name: str) -> str:
 
 
 def make_controller(
-    name: str, nominal: ParallelDynamics, plan: StraightLinePlan, gains: Gains | None = None
+    name: str, nominal: ParallelDynamics, plan: Plan, gains: Gains | None = None
 ) -> Controller:
     """The controller registered as ``name`` for the nominal arm and the plan (default gains).
 

@@ -1,11 +1,11 @@
-"""The straight line from A to B in task space, its joint states and the efforts along it."""
+"""A plan: a path q(s) and a time scaling s(t), in one or more rest-to-rest segments."""
 
 from __future__ import annotations
 
+import bisect
 import functools
 import math
 from dataclasses import dataclass
-from types import SimpleNamespace
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -13,56 +13,23 @@ import numpy.typing as npt
 import pinocchio as pin
 
 from rrp_arm._validation import as_real
-from rrp_arm.arm.closed_form import (
-    LIMIT_TOL,
-    ReachError,
-    format_point,
-    inverse_kinematics,
-    limit_violation,
-    singularity,
-)
+from rrp_arm.arm.closed_form import ReachError, format_point, inverse_kinematics
 from rrp_arm.arm.model import ArmModel
-from rrp_arm.arm.parameters import JOINT_NAMES, Q_LOWER, Q_UPPER, ArmParameters
+from rrp_arm.arm.parameters import JOINT_NAMES, ArmParameters
 from rrp_arm.exceptions import NonFiniteError, ParameterError, PlanError, UnknownNameError
+from rrp_arm.motion.paths import MATH, NUMPY, LinePath, Path
+from rrp_arm.motion.timing import (
+    POLYNOMIALS,
+    PROFILES,
+    Limits,
+    Polynomial,
+    Tabulated,
+    time_optimal,
+    time_scaling,
+)
 
 MAX_GRID_STEPS = 100_000
 """Most output steps a plan is sampled at (100 s at 1 ms)."""
-
-PROFILES: tuple[str, ...] = ("quintic", "cubic")
-
-
-_MATH = SimpleNamespace(
-    hypot=math.hypot, sqrt=math.sqrt, atan2=math.atan2, cos=math.cos, sin=math.sin
-)
-_NUMPY = SimpleNamespace(hypot=np.hypot, sqrt=np.sqrt, atan2=np.arctan2, cos=np.cos, sin=np.sin)
-
-
-def time_scaling(profile: str, tau: npt.ArrayLike) -> tuple[Any, Any, Any]:
-    """(s, ds/dτ, d²s/dτ²) at normalised times tau = t/T (number or array), still outside [0, 1].
-
-    Raises:
-        UnknownNameError: The profile is not one of :data:`PROFILES`.
-    """
-    if profile not in PROFILES:
-        raise UnknownNameError("profile", profile, PROFILES)
-    if np.ndim(tau) == 0:  # the continuous integrators ask one time at a time
-        x = float(tau)  # type: ignore[arg-type]
-        s, ds, dds = _polynomial(profile, min(max(x, 0.0), 1.0))
-        return (s, 0.0, 0.0) if x < 0.0 or x > 1.0 else (s, ds, dds)
-    tau = np.asarray(tau, dtype=float)
-    held = (tau < 0.0) | (tau > 1.0)
-    s, ds, dds = _polynomial(profile, np.clip(tau, 0.0, 1.0))
-    return s, np.where(held, 0.0, ds), np.where(held, 0.0, dds)
-
-
-def _polynomial(profile: str, x: Any) -> tuple[Any, Any, Any]:
-    if profile == "quintic":
-        return (
-            x**3 * (10.0 - 15.0 * x + 6.0 * x**2),
-            30.0 * x**2 * (1.0 - x) ** 2,
-            60.0 * x * (1.0 - x) * (1.0 - 2.0 * x),
-        )
-    return x**2 * (3.0 - 2.0 * x), 6.0 * x * (1.0 - x), 6.0 - 12.0 * x
 
 
 class PlanSamples(NamedTuple):
@@ -106,68 +73,55 @@ def grid_steps(T: float, dt: float) -> int:
 
 
 @dataclass(frozen=True)
-class StraightLinePlan:
-    """A straight line from A to B [m, world] in T [s], timed by a profile of :data:`PROFILES`.
+class Segment:
+    """A path timed by a time scaling from ``start`` [s] on."""
 
-    Raises:
-        ParameterError: A or B is not three finite numbers, or T is not a positive finite number.
-        UnknownNameError: The profile is not one of :data:`PROFILES`.
-        PlanError: A or B is unreachable, or the path between them leaves the joint limits.
+    path: Path
+    timing: Polynomial | Tabulated
+    start: float = 0.0
+
+
+@dataclass(frozen=True)
+class Plan:
+    """Segments of paths, one after the other, each with its own time scaling.
+
+    Attributes:
+        params: The arm the paths are for.
+        segments: In time order; each starts where the one before ends.
+        profile: The time scaling's name (:data:`~rrp_arm.motion.timing.PROFILES`).
     """
 
     params: ArmParameters
-    A: tuple[float, float, float]
-    B: tuple[float, float, float]
-    T: float = 2.0
-    profile: str = "quintic"
+    segments: tuple[Segment, ...]
+    profile: str
 
-    def __post_init__(self) -> None:
-        """Validate, and check the whole path against the joint limits."""
-        A = _point("A", self.A)
-        B = _point("B", self.B)
-        object.__setattr__(self, "A", tuple(float(c) for c in A))
-        object.__setattr__(self, "B", tuple(float(c) for c in B))
-        object.__setattr__(self, "T", as_real("T", self.T, "a duration > 0 [s]", gt=0.0))
-        if self.profile not in PROFILES:
-            raise UnknownNameError("profile", self.profile, PROFILES)
-        if not math.hypot(*(B - A)) > 1e-9:
-            raise PlanError(f"A and B are the same point {format_point(A)}: the path has no length")
-        for name, point in (("A", A), ("B", B)):
-            try:
-                inverse_kinematics(self.params, point)
-            except ReachError as exc:
-                raise PlanError(
-                    f"{name} = {format_point(point)} is not reachable: {exc.reason}"
-                ) from None
-        self._check_path()
+    @functools.cached_property
+    def T(self) -> float:
+        """Duration [s]."""
+        last = self.segments[-1]
+        return last.start + last.timing.T
+
+    @functools.cached_property
+    def A(self) -> tuple[float, float, float]:
+        """Where the tip starts [m, world]."""
+        zero = np.zeros(1)
+        x, y, z = (float(c) for c in self.segments[0].path.tip(zero, zero, zero)[0][0])
+        return x, y, z
 
     @functools.cached_property  # read at every output sample of every run
     def length(self) -> float:
-        """Length of the path ‖B − A‖ [m]."""
-        return float(np.linalg.norm(np.subtract(self.B, self.A)))
+        """Length of the tip's path [m]."""
+        return sum(seg.path.length for seg in self.segments)
 
-    def _check_path(self) -> None:
-        s = np.linspace(0.0, 1.0, 20001)  # finer than any output grid
-        points = np.asarray(self.A) + s[:, None] * np.subtract(self.B, self.A)
-        with np.errstate(divide="ignore", invalid="ignore"):  # unreachable: NaN
-            q = np.stack(self._joint_state(s, 0.0, 0.0, _NUMPY)[0], axis=-1)
-        outside = (q < Q_LOWER - LIMIT_TOL) | (q > Q_UPPER + LIMIT_TOL)
-        on_axis = np.hypot(points[:, 0], points[:, 1]) < 1e-9
-        bad = ~np.all(np.isfinite(q), axis=1) | np.any(outside, axis=1) | on_axis
-        if bad.any():
-            k = int(np.argmax(bad))
-            lo, hi = 0.0, 1.0  # s(τ) is monotonic: bisect for the time at which it is s[k]
-            for _ in range(60):
-                mid = 0.5 * (lo + hi)
-                if time_scaling(self.profile, mid)[0] < s[k]:
-                    lo = mid
-                else:
-                    hi = mid
-            reason = singularity(self.params, points[k]) or limit_violation(q[k])
-            raise PlanError(
-                f"the path from A to B is not feasible at t = {hi * self.T:.4f} s, "
-                f"p = {format_point(points[k])}: {reason}"
-            )
+    @functools.cached_property
+    def breaks(self) -> np.ndarray:
+        """Times [s] inside (0, T) at which the plan's accelerations may jump."""
+        times = [seg.start + seg.timing.breaks for seg in self.segments]
+        return np.unique(np.concatenate([np.array(self._starts), *times]))
+
+    @functools.cached_property
+    def _starts(self) -> list[float]:
+        return [seg.start for seg in self.segments[1:]]
 
     def joint(self, t: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Joint (q [rad, rad, m], q̇, q̈) at times t [s], each ``t.shape + (3,)``.
@@ -190,51 +144,22 @@ class StraightLinePlan:
     def _states(self, t: npt.ArrayLike) -> np.ndarray:
         """(q, q̇, q̈) at times t, shape ``(3, 3) + t.shape``."""
         t = np.asarray(t, dtype=float)
-        one = t.ndim == 0
-        if not (math.isfinite(t) if one else np.isfinite(t).all()):
+        if t.ndim == 0:
+            if not math.isfinite(t):
+                raise NonFiniteError("t", t)
+            seg = self.segments[bisect.bisect_right(self._starts, float(t))]
+            return np.array(seg.path.joint(*seg.timing.at(float(t) - seg.start), MATH))
+        if not np.isfinite(t).all():
             raise NonFiniteError("t", t)
-        scaling = time_scaling(self.profile, float(t) / self.T if one else t / self.T)
-        return np.array(self._joint_state(*scaling, _MATH if one else _NUMPY))
-
-    def _joint_state(self, s: Any, ds: Any, dds: Any, f: SimpleNamespace) -> tuple[tuple, ...]:
-        # J_L = Rz(θ1) K with K = [[0, −b, −s2], [a, 0, 0], [0, a, c2]], det K = a r, where a
-        # is the tip's reach, b = z − l1 its height above joint 2 and r = d3 + l4.
-        p = self.params
-        T = self.T
-        ax, ay, az = self.A
-        dx, dy, dz = self.B[0] - ax, self.B[1] - ay, self.B[2] - az
-        x, y, z = ax + s * dx, ay + s * dy, az + s * dz
-        k1, k2 = ds / T, dds / T**2
-        # The report's branch (a > 0, r > 0). θ1 is swept from A's direction: a path behind the
-        # base leaves [−π, π] instead of jumping by 2π.
-        a = f.hypot(x, y)
-        b = z - p.l1
-        r = f.sqrt(a * a + b * b - p.l2 * p.l2)
-        theta1 = math.atan2(ay, ax) + f.atan2(ax * y - ay * x, ax * x + ay * y)
-        theta2 = f.atan2(b, a) - f.atan2(r, p.l2)
-        c1, s1 = x / a, y / a
-        c2, s2 = f.cos(theta2), f.sin(theta2)
-
-        def solve(v1: Any, v2: Any, v3: Any) -> tuple:
-            u1 = c1 * v1 + s1 * v2  # R_z(θ1)ᵀ v
-            u2 = -s1 * v1 + c1 * v2
-            return u2 / a, -(c2 * u1 + s2 * v3) / r, (a * u1 + b * v3) / r
-
-        w1, w2, v3 = solve(k1 * dx, k1 * dy, k1 * dz)
-        # J̇_L q̇ from ȧ = −b θ̇2 − s2 ḋ3 and ḃ = a θ̇2 + c2 ḋ3.
-        a_dot = -b * w2 - s2 * v3
-        b_dot = a * w2 + c2 * v3
-        jdot_qd = (
-            (-c1 * w1 * a - s1 * a_dot) * w1
-            + (s1 * w1 * b - c1 * b_dot) * w2
-            + (s1 * w1 * s2 - c1 * c2 * w2) * v3,
-            (-s1 * w1 * a + c1 * a_dot) * w1
-            + (-c1 * w1 * b - s1 * b_dot) * w2
-            + (-c1 * w1 * s2 - s1 * c2 * w2) * v3,
-            a_dot * w2 - s2 * w2 * v3,
-        )
-        qdd = solve(k2 * dx - jdot_qd[0], k2 * dy - jdot_qd[1], k2 * dz - jdot_qd[2])
-        return (theta1, theta2, r - p.l4), (w1, w2, v3), qdd
+        if len(self.segments) == 1:
+            seg = self.segments[0]
+            return np.array(seg.path.joint(*seg.timing.at(t - seg.start), NUMPY))
+        out = np.empty((3, 3) + t.shape)
+        which = np.searchsorted(self._starts, t, side="right")
+        for k, seg in enumerate(self.segments):
+            mask = which == k
+            out[:, :, mask] = np.array(seg.path.joint(*seg.timing.at(t[mask] - seg.start)))
+        return out
 
     def sample(self, dt: float) -> PlanSamples:
         """The plan on the grid 0, dt, ..., T [s], read-only.
@@ -244,15 +169,123 @@ class StraightLinePlan:
         """
         n = grid_steps(self.T, dt)
         t = np.arange(n + 1) * (self.T / n)  # multiples, not sums: each time to one rounding
-        s, ds, dds = time_scaling(self.profile, t / self.T)
-        delta = np.subtract(self.B, self.A)
-        p = np.asarray(self.A) + s[..., None] * delta
-        pd = (ds / self.T)[..., None] * delta
-        pdd = (dds / self.T**2)[..., None] * delta
-        arrays = [t, p, pd, pdd, *self.joint(t)]
+        tip = np.empty((3, n + 1, 3))
+        which = np.searchsorted(self._starts, t, side="right")
+        for k, seg in enumerate(self.segments):
+            mask = which == k
+            tip[:, mask] = seg.path.tip(
+                *(np.asarray(x) for x in seg.timing.at(t[mask] - seg.start))
+            )
+        arrays = [t, *tip, *self.joint(t)]
         for a in arrays:
             a.setflags(write=False)
         return PlanSamples(*arrays)
+
+
+def line_plan(
+    params: ArmParameters,
+    A: npt.ArrayLike,
+    B: npt.ArrayLike,
+    T: float = 2.0,
+    profile: str = "quintic",
+) -> Plan:
+    """The straight line from A to B [m, world] in T [s] with a polynomial profile.
+
+    Raises:
+        ParameterError: A or B is not three finite numbers, or T is not a positive finite number.
+        UnknownNameError: The profile is not one of :data:`~rrp_arm.motion.timing.POLYNOMIALS`.
+        PlanError: A or B is unreachable, or the path between them leaves the joint limits.
+    """
+    T = as_real("T", T, "a duration > 0 [s]", gt=0.0)
+    if profile not in POLYNOMIALS:
+        raise UnknownNameError("profile", profile, POLYNOMIALS)
+    path = checked_line(params, A, B)
+    timing = Polynomial(profile, T)
+    if (fault := path.first_fault()) is not None:
+        raise PlanError(
+            f"the path from A to B is not feasible at t = {_time_of(timing, fault[0]):.4f} s, "
+            f"{fault[1]}"
+        )
+    return Plan(params, (Segment(path, timing),), profile)
+
+
+def checked_line(
+    params: ArmParameters,
+    A: npt.ArrayLike,
+    B: npt.ArrayLike,
+    names: tuple[str, str] = ("A", "B"),
+) -> LinePath:
+    """The line from A to B [m, world], its ends (called ``names``) checked, not the rest.
+
+    Raises:
+        ParameterError: A or B is not three finite numbers.
+        PlanError: A and B are the same point, or one of them is unreachable.
+    """
+    a, b = _point(names[0], A), _point(names[1], B)
+    if not math.hypot(*(b - a)) > 1e-9:
+        raise PlanError(
+            f"{' and '.join(names)} are the same point {format_point(a)}: the path has no length"
+        )
+    for name, point in zip(names, (a, b), strict=True):
+        try:
+            inverse_kinematics(params, point)
+        except ReachError as exc:
+            raise PlanError(
+                f"{name} = {format_point(point)} is not reachable: {exc.reason}"
+            ) from None
+    return LinePath(
+        params, (float(a[0]), float(a[1]), float(a[2])), (float(b[0]), float(b[1]), float(b[2]))
+    )
+
+
+def _time_of(timing: Polynomial, s: float) -> float:
+    """The time [s] at which a polynomial scaling reaches s (it is monotonic: bisection)."""
+    lo, hi = 0.0, 1.0
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        if time_scaling(timing.profile, mid)[0] < s:
+            lo = mid
+        else:
+            hi = mid
+    return hi * timing.T
+
+
+def timed_plan(
+    paths: list[Path],
+    profile: str,
+    T: float,
+    arm: ArmModel,
+    margin: float,
+    dt: float,
+) -> Plan:
+    """Rest-to-rest segments along ``paths``, timed by ``profile``.
+
+    A polynomial gives each segment a share of T [s] proportional to its length; the
+    time-optimal profile finds each segment's own within ``margin`` of the arm's limits, on
+    whole steps of dt [s]; ``"recorded"`` keeps T (one path).
+
+    Raises:
+        PlanError: A path leaves the joint limits or meets a singularity, or no speed can follow it.
+    """
+    params = paths[0].params
+    for k, path in enumerate(paths):
+        if (fault := path.first_fault()) is not None:
+            where = f" (segment {k + 1})" if len(paths) > 1 else ""
+            raise PlanError(f"the path is not feasible at s = {fault[0]:.4f}{where}, {fault[1]}")
+    if profile == "time-optimal":
+        limits = Limits.of(arm, margin)
+        timings: list[Any] = [time_optimal(path, arm, limits, dt) for path in paths]
+    elif profile in PROFILES:
+        total = sum(path.length for path in paths)
+        shares = [T * path.length / total for path in paths] if len(paths) > 1 else [T]
+        timings = [Polynomial(profile, share) for share in shares]
+    else:
+        raise UnknownNameError("profile", profile, PROFILES)
+    starts = np.concatenate([[0.0], np.cumsum([timing.T for timing in timings])[:-1]])
+    segments = tuple(
+        Segment(p, t, float(s)) for p, t, s in zip(paths, timings, starts, strict=True)
+    )
+    return Plan(params, segments, profile)
 
 
 def joint_axis(arm: ArmModel, name: str) -> np.ndarray:

@@ -13,7 +13,7 @@ from rrp_arm.arm.closed_form import LIMIT_TOL, QD_BLOWUP
 from rrp_arm.arm.parameters import Q_LOWER, Q_UPPER
 from rrp_arm.control.base import Controller
 from rrp_arm.exceptions import ParameterError, ShapeError
-from rrp_arm.motion.plan import StraightLinePlan
+from rrp_arm.motion.plan import Plan
 from rrp_arm.sim.contact import (
     REST_SPEED,
     Contact,
@@ -94,7 +94,7 @@ def sampling_steps(dt: float, period: float, duration: float) -> tuple[float, in
 def integrate(
     plant: PayloadPlant,
     controllers: Sequence[tuple[Controller, np.ndarray]],
-    plan: StraightLinePlan,
+    plan: Plan,
     q0: np.ndarray,
     qd0: np.ndarray,
     t: np.ndarray,

@@ -10,7 +10,7 @@ from scipy.integrate import solve_ivp
 
 from rrp_arm.arm import closed_form as cf
 from rrp_arm.arm.model import ArmModel
-from rrp_arm.motion.plan import PlanSamples, StraightLinePlan
+from rrp_arm.motion.plan import Plan, PlanSamples
 
 
 @dataclass(frozen=True)
@@ -47,7 +47,7 @@ class Linearisation:
         return abs(dz) * np.linalg.norm(self.tip_per_dz, axis=1) / length
 
 
-def linearise(nominal: ArmModel, plan: StraightLinePlan, samples: PlanSamples) -> Linearisation:
+def linearise(nominal: ArmModel, plan: Plan, samples: PlanSamples) -> Linearisation:
     """Φ(t) of the ``nominal`` arm under its own feed-forward on the ``samples`` grid (DOP853)."""
     model = nominal.model
     data = model.createData()

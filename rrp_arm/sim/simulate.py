@@ -6,13 +6,11 @@ import bisect
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
-from scipy.integrate import solve_ivp
 
 from rrp_arm._validation import as_real, as_vector
 from rrp_arm.arm.closed_form import limit_violation
@@ -21,6 +19,7 @@ from rrp_arm.arm.parameters import Q_LOWER, Q_UPPER
 from rrp_arm.exceptions import ParameterError, ShapeError, UnknownNameError
 from rrp_arm.sim.contact import MAX_CONTACTS, Contact, HeldState, Joints, held_accelerations
 from rrp_arm.sim.phases import first_phase, phase_events, transition
+from rrp_arm.sim.pieces import solve
 from rrp_arm.sim.result import (
     SimulationResult,
     blowup_status,
@@ -72,6 +71,7 @@ def simulate(
     effort_limit: npt.ArrayLike | None = None,
     stops: bool = False,
     restitution: float = 0.0,
+    breaks: npt.ArrayLike = (),
 ) -> SimulationResult:
     """The motion ``H q̈ + C q̇ + G = τ − b q̇ + τ_F`` of ``arm`` from (q0, q̇0), each (3,), on t_grid.
 
@@ -82,7 +82,8 @@ def simulate(
     reaching its limit stops there: each contact is located by the solver's event search, the
     impact is an impulse through the joint-space inertia (rebound ``restitution`` × the impact
     speed), and a joint stays on its stop until the load pulls it away (docs/hardware.md).
-    The result records the clipped efforts of the motors.
+    The result records the clipped efforts of the motors. The solver restarts at each of
+    ``breaks`` [s], times at which ``tau`` may jump (a time-optimal plan's stages).
 
     Raises:
         ShapeError: q0 or qd0 is not of shape (3,), or ``tau`` returns another shape.
@@ -109,6 +110,7 @@ def simulate(
     if stops and (outside := limit_violation(x0[:3])) is not None:
         raise ParameterError("q0", x0[:3].tolist(), f"a start within the joint limits ({outside})")
     damping = arm.damping if arm.damping.any() else None
+    breaks = np.sort(np.asarray(breaks, dtype=float).ravel())
     if not max_step > 0.0:  # NaN fails too; inf is solve_ivp's "no bound"
         raise ParameterError("max_step", max_step, "a largest step > 0 [s]")
     model = arm.model
@@ -138,8 +140,6 @@ def simulate(
         else:
             columns = x[:3, None], x[3:, None], net(t, x)[:, None]
             qdd, f = (a[:, 0] for a in held_accelerations(arm_dynamics, *columns, held.held))
-        if not np.isfinite(qdd).all():
-            raise _NonFinite(t, x.copy())
         return qdd, f
 
     def rhs(t: float, x: np.ndarray) -> np.ndarray:
@@ -154,7 +154,7 @@ def simulate(
     for _ in range(MAX_CONTACTS + 1):
         events, kinds = phase_events(joints, held, accelerations)
         step = {"max_step": min(max_step, dt)} if fine else {}
-        sol, failure = _solve(rhs, t_now, x, grid, events, options | step)
+        sol, failure = solve(rhs, t_now, x, grid, events, options | step, breaks)
         if sol is None:
             break
         nfev += int(sol.nfev)
@@ -223,38 +223,6 @@ def simulate(
         crossing=crossing,
         contacts=contacts,
     )
-
-
-def _solve(
-    rhs: Callable[[float, np.ndarray], np.ndarray],
-    t0: float,
-    x0: np.ndarray,
-    grid: np.ndarray,
-    events: list[Callable[[float, np.ndarray], float]],
-    options: dict[str, Any],
-) -> tuple[Any, _NonFinite | None]:
-    """``solve_ivp`` from (t0, x0) over the grid (after a failure: up to the sample before it)."""
-    failure = None
-    for _ in range(3):
-        if not len(grid) or grid[-1] <= t0:
-            return None, failure
-        try:
-            # Its error norms overflow at extreme tolerances: it fails, with a message.
-            with np.errstate(all="ignore"):
-                sol = solve_ivp(rhs, (t0, grid[-1]), x0, t_eval=grid, events=events, **options)
-            return sol, failure
-        except _NonFinite as exc:
-            failure = failure or exc
-            grid = grid[grid < exc.t]
-    return None, failure
-
-
-@dataclass
-class _NonFinite(Exception):
-    """ABA returned NaN or infinite accelerations at time t and state x."""
-
-    t: float
-    x: np.ndarray
 
 
 def _first_outside(y: np.ndarray, held: HeldState | None) -> int | None:

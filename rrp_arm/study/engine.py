@@ -17,7 +17,7 @@ from rrp_arm.arm.model import ArmModel, load_arm, with_friction, with_payload
 from rrp_arm.arm.parameters import MAX_M
 from rrp_arm.control import make_controller
 from rrp_arm.exceptions import ParameterError
-from rrp_arm.motion.plan import PlanDynamics, PlanSamples, StraightLinePlan, plan_dynamics
+from rrp_arm.motion.plan import Plan, PlanDynamics, PlanSamples, plan_dynamics
 from rrp_arm.sim.fixed_step import FixedStepResult, checked_efforts, integrate, step_counts
 from rrp_arm.sim.plant import PayloadPlant
 from rrp_arm.sim.result import (
@@ -30,6 +30,7 @@ from rrp_arm.sim.result import (
 )
 from rrp_arm.sim.simulate import REPORT_METHOD, interpolated_efforts, simulate
 from rrp_arm.study.config import RunConfig
+from rrp_arm.study.planning import make_plan
 
 
 @dataclass(frozen=True)
@@ -44,7 +45,7 @@ class Setup:
 
     config: RunConfig
     arm: ArmModel
-    plan: StraightLinePlan
+    plan: Plan
     samples: PlanSamples
     dynamics: PlanDynamics
 
@@ -59,9 +60,8 @@ def prepare(config: RunConfig, urdf: str | os.PathLike[str] | None = None) -> Se
     arm = load_arm(urdf, params=config.arm)
     if urdf is not None:
         check_consistent(arm, config.arm)
-    p = config.plan
-    plan = StraightLinePlan(config.arm, p.A, p.B, p.T, p.profile)
-    samples = plan.sample(p.dt)
+    plan = make_plan(config, arm)
+    samples = plan.sample(config.plan.dt)
     return Setup(config, arm, plan, samples, plan_dynamics(arm, samples))
 
 
@@ -310,6 +310,7 @@ def _continuous(setup: Setup, spec: Spec, q0: np.ndarray, qd0: np.ndarray) -> Si
         effort_limit=arm.effort_limit if config.sim.saturate else None,
         stops=config.sim.stops,
         restitution=config.sim.restitution,
+        breaks=plan.breaks,
     )
     if not controller.feedback and solver.torque_interp == "linear":
         tau = interpolated_efforts(t, setup.dynamics.tau)

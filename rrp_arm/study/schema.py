@@ -7,7 +7,7 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Strict, field_validator, model_validator
 
-from rrp_arm._validation import key
+from rrp_arm._validation import declared, key
 from rrp_arm.arm.dynamics import MAX_THREADS
 from rrp_arm.arm.parameters import MAX_M, ArmParameters, NonNegative, Number
 from rrp_arm.control import Gains, check_controller, controller_names
@@ -38,14 +38,72 @@ class Table(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
-class PlanConfig(Table):
-    """``[plan]``: the straight line A → B in T seconds."""
+JointState = tuple[Number, Number, Number]
+PATH_KEYS = {"line": ("A", "B"), "waypoints": ("points",), "joints": ("joints",), "csv": ("file",)}
+"""The keys each kind of path reads (docs/plans.md)."""
 
-    A: Point = key((0.35, 0.0, 0.50), "start point, world frame", "m")
-    B: Point = key((0.0, 0.35, 0.70), "end point, world frame", "m")
-    T: Number = key(2.0, "duration", "s", gt=0)
-    profile: Literal["quintic", "cubic"] = key("quintic", "time scaling")
+
+class PlanConfig(Table):
+    """``[plan]``: the path q(s) and its time scaling s(t) (docs/plans.md)."""
+
+    path: Literal["line", "waypoints", "joints", "csv"] = key(
+        "line",
+        'the path: "line" (A to B), "waypoints" (straight through points, at rest at each), '
+        '"joints" (a spline through joint states) or "csv" (a recorded motion, file)',
+    )
+    A: Point = key((0.35, 0.0, 0.50), "line: start point, world frame", "m")
+    B: Point = key((0.0, 0.35, 0.70), "line: end point, world frame", "m")
+    points: list[Point] = key(list, "waypoints: the points, first to last, world frame", "m")
+    joints: list[JointState] = key(list, "joints: joint states [rad, rad, m], first to last")
+    file: str = key("", "csv: the recorded motion, columns t, q1, q2, q3 (or the joint names)")
+    profile: Literal["quintic", "cubic", "time-optimal", "recorded"] = key(
+        "quintic",
+        'time scaling: "quintic" or "cubic" in T, "time-optimal" (TOPP-RA within the limits), '
+        'or "recorded" (a csv path\'s own timing, its default)',
+    )
+    T: Number = key(2.0, "duration of a quintic or cubic profile", "s", gt=0)
+    margin: Number = key(
+        0.9, "share of each velocity and effort limit a time-optimal plan uses", "-", gt=0, le=1
+    )
     dt: Number = key(0.001, "output sample step (T must be a whole number of steps)", "s", gt=0)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _recorded_by_default(cls, data: Any) -> Any:
+        if isinstance(data, dict) and data.get("path") == "csv" and "profile" not in data:
+            return {**data, "profile": "recorded"}
+        return data
+
+    @model_validator(mode="after")
+    def _keys_of_the_path(self) -> PlanConfig:
+        # A key given a value of its own (copies of a table pass every key: not model_fields_set).
+        defaults = PlanConfig.model_construct()
+        given = {
+            name for name in declared(PlanConfig) if getattr(self, name) != getattr(defaults, name)
+        }
+        for kind, names in PATH_KEYS.items():
+            for name in names:
+                if kind != self.path and name in given:
+                    raise ValueError(
+                        f"{name} is for path = {kind!r}: expected it left out with "
+                        f"path = {self.path!r}"
+                    )
+        if (needed := {"waypoints": self.points, "joints": self.joints}.get(self.path)) is not None:
+            if len(needed) < 2:
+                name = PATH_KEYS[self.path][0]
+                raise ValueError(f"{name}: {len(needed)} given, expected at least 2")
+        if self.path == "csv" and not self.file:
+            raise ValueError('file: expected the recorded motion\'s CSV file with path = "csv"')
+        if self.profile == "recorded" and self.path != "csv":
+            raise ValueError(f"profile = 'recorded' is for path = 'csv', not {self.path!r}")
+        if "T" in given and self.profile in ("time-optimal", "recorded"):
+            raise ValueError(f"T: the {self.profile} profile finds T itself: expected T left out")
+        return self
+
+    @property
+    def timed_by_T(self) -> bool:
+        """Whether T is the plan's duration (a polynomial), not found from the path."""
+        return self.profile in ("quintic", "cubic")
 
 
 class SolverConfig(Table):

@@ -1,4 +1,4 @@
-"""Read a recording for identification: a CSV file, or a run folder ``<scenario>/<controller>/``."""
+"""Read recordings: for identification (a CSV file or a run folder), and a plan's motion."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ import numpy as np
 from rrp_arm._validation import read_input_text
 from rrp_arm.arm.parameters import JOINT_NAMES
 from rrp_arm.exceptions import DataError
-from rrp_arm.study.recording import MAX_EFFORT, MAX_POSITION, Recording
+from rrp_arm.study.recording import MAX_EFFORT, MAX_GCV_SAMPLES, MAX_POSITION, Recording
 
 REQUIRED = ("t", "q1", "q2", "q3", "tau1", "tau2", "tau3")
 OPTIONAL = (("dq1", "dq2", "dq3"), ("ddq1", "ddq2", "ddq3"))
@@ -29,6 +29,7 @@ ALIASES = {
 """A column may be named after its joint: theta1 for q1, tau_d3 for tau3, dq_theta2 for dq2."""
 BOUNDS = {f"{p}{k}": b for k in (1, 2, 3) for p, b in (("q", MAX_POSITION), ("tau", MAX_EFFORT))}
 UNITS = {"q": "rad or m", "tau": "N·m or N"}
+MIN_MOTION_SAMPLES = 5  # a smoothing spline's fewest
 MAX_ROWS = 1_000_000  # samples (1000 s at 1 kHz): a bound on memory and time
 MAX_ROW_BYTES = 13 * 25  # t, q, τ, q̇, q̈: 13 values of up to 24 characters, each with its comma
 MAX_BYTES = MAX_ROWS * MAX_ROW_BYTES  # largest recording read [bytes]: a million such rows
@@ -157,13 +158,36 @@ def read_recording(source: str | Path, min_samples: int) -> Recording:
             f"{len(t)} samples: expected at least {min_samples} "
             "(the differentiator's window, and its edges left out)",
         )
-    steps = np.diff(t)
-    if np.any(steps <= 0):
-        k = int(np.argmax(steps <= 0))
-        where = f"t does not increase at row {k + 3} ({float(t[k + 1])!r} after {float(t[k])!r})"
-        raise DataError(str(path), f"{where}: expected strictly increasing times")
+    _check_increasing(path, t)
     q, tau = _stack(table, REQUIRED[1:4]), _stack(table, REQUIRED[4:])
     try:
         return Recording(t=t, q=q, tau=tau, qd=qd, qdd=qdd)
     except DataError as exc:  # the times' unit, say: name the file
         raise DataError(str(path), exc.reason) from None
+
+
+def read_motion(source: str | Path) -> tuple[np.ndarray, np.ndarray]:
+    """The times t (N,) [s] and joint positions q (N, 3) of a recorded motion's CSV file.
+
+    Raises:
+        DataError: The file cannot be used (columns t, q1, q2, q3 or the joints' names).
+    """
+    path = Path(source)
+    table = _table(path, REQUIRED[:4])
+    t = table["t"]
+    if not MIN_MOTION_SAMPLES <= len(t) <= MAX_GCV_SAMPLES:
+        raise DataError(
+            str(path),
+            f"{len(t)} samples: expected {MIN_MOTION_SAMPLES} to {MAX_GCV_SAMPLES} "
+            "(the smoothing spline's cross-validation takes 0.5 ms a sample)",
+        )
+    _check_increasing(path, t)
+    return t, _stack(table, REQUIRED[1:4])
+
+
+def _check_increasing(path: Path, t: np.ndarray) -> None:
+    steps = np.diff(t)
+    if np.any(steps <= 0):
+        k = int(np.argmax(steps <= 0))
+        where = f"t does not increase at row {k + 3} ({float(t[k + 1])!r} after {float(t[k])!r})"
+        raise DataError(str(path), f"{where}: expected strictly increasing times")

@@ -1,0 +1,146 @@
+"""The plan of ``[plan]``: its paths and time scaling, and how fast the arm can follow them."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from rrp_arm.arm.model import ArmModel
+from rrp_arm.exceptions import DataError, ParameterError, PlanError
+from rrp_arm.motion.paths import JointSplinePath, Path
+from rrp_arm.motion.plan import Plan, checked_line, grid_steps, line_plan, timed_plan
+from rrp_arm.motion.timing import (
+    POLYNOMIALS,
+    TOPP_GRIDPOINTS,
+    Limits,
+    active_phases,
+    ratios_along,
+    shortest_polynomial,
+)
+from rrp_arm.study.config import RunConfig
+from rrp_arm.study.recorded import read_motion
+
+
+def plan_paths(config: RunConfig) -> tuple[list[Path], float]:
+    """The paths of ``[plan]``, one per rest-to-rest segment, and the plan's T [s] if known.
+
+    Raises:
+        PlanError: A point is unreachable, or two successive points or joint states coincide.
+        DataError: A csv path's file cannot be used.
+    """
+    p, params = config.plan, config.arm
+    if p.path == "line":
+        return [checked_line(params, p.A, p.B)], p.T
+    if p.path == "waypoints":
+        pairs = zip(p.points[:-1], p.points[1:], strict=True)
+        names = [(f"point {k + 1}", f"point {k + 2}") for k in range(len(p.points) - 1)]
+        return [checked_line(params, a, b, n) for (a, b), n in zip(pairs, names, strict=True)], p.T
+    if p.path == "joints":
+        q = np.array(p.joints, dtype=float)
+        step = np.linalg.norm(np.diff(q, axis=0), axis=1)
+        if not (step > 1e-9).all():
+            k = int(np.argmin(step > 1e-9))
+            raise PlanError(f"[plan] joints {k + 1} and {k + 2} are the same joint state")
+        knots = np.concatenate([[0.0], np.cumsum(step)]) / step.sum()  # by chord length
+        return [JointSplinePath(params, knots, q)], p.T
+    t, q = read_motion(p.file)
+    T = float(t[-1] - t[0])
+    try:  # a recording's own clock must fit the grid
+        grid_steps(T, p.dt)
+    except ParameterError:
+        raise DataError(p.file, f"lasts {T:g} s: expected a whole number of [plan] dt") from None
+    return [JointSplinePath(params, (t - t[0]) / T, q, smooth=True)], T
+
+
+def make_plan(config: RunConfig, arm: ArmModel) -> Plan:
+    """The plan of ``[plan]`` for the nominal ``arm`` (docs/plans.md).
+
+    Raises:
+        PlanError: The path is unreachable, leaves the joint limits, meets a singularity, or
+            cannot be followed within the limits.
+        DataError: A csv path's file cannot be used.
+    """
+    p = config.plan
+    if p.path == "line" and p.timed_by_T:  # today's plan, to the bit
+        return line_plan(config.arm, p.A, p.B, p.T, p.profile)
+    paths, T = plan_paths(config)
+    return timed_plan(paths, p.profile, T, arm, p.margin, p.dt)
+
+
+@dataclass(frozen=True)
+class PlanTimings:
+    """How fast the arm can follow a path within ``margin`` of its velocity and effort limits.
+
+    Attributes:
+        path: The kind of path (``[plan] path``).
+        length: Length of the tip's path [m].
+        segments: Rest-to-rest segments.
+        time_optimal: The time-optimal plan (TOPP-RA).
+        phases: Its runs of samples with the same active constraints, ``{start, end, active}``.
+        shortest: The shortest T [s] of each polynomial profile within the same limits.
+    """
+
+    path: str
+    length: float
+    segments: int
+    margin: float
+    time_optimal: Plan
+    phases: list[dict[str, Any]]
+    shortest: dict[str, float]
+
+    def to_document(self) -> dict[str, Any]:
+        """Plain data, as ``rrp-arm plan --json`` prints it."""
+        return {
+            "path": {"kind": self.path, "length": self.length, "segments": self.segments},
+            "margin": self.margin,
+            "time_optimal": {"T": self.time_optimal.T, "active": self.phases},
+            **{profile: {"T": T} for profile, T in self.shortest.items()},
+        }
+
+    def format_text(self) -> str:
+        """The timings as lines for a terminal."""
+        lines = [
+            f"path: {self.path}, {self.length:.4f} m in {self.segments} segment(s): inside the "
+            "joint limits, reachable, no singular point",
+            f"time-optimal  T = {self.time_optimal.T:.3f} s  (TOPP-RA, {TOPP_GRIDPOINTS} stages "
+            f"a segment; {self.margin:g} of each limit)",
+        ]
+        for phase in self.phases:
+            active = ", ".join(phase["active"]) or "none (a switch)"
+            lines.append(f"    {phase['start']:7.3f} s to {phase['end']:7.3f} s  {active}")
+        for profile, T in self.shortest.items():
+            lines.append(f"{profile:<13} T = {T:.3f} s  (the shortest within the same limits)")
+        return "\n".join(lines)
+
+
+def plan_timings(config: RunConfig, arm: ArmModel) -> PlanTimings:
+    """The time-optimal plan of ``[plan]``'s path and the shortest polynomial ones.
+
+    Raises:
+        PlanError: The path is not feasible, or no speed can follow it within the limits.
+        DataError: A csv path's file cannot be used.
+    """
+    p = config.plan
+    paths, _ = plan_paths(config)
+    fastest = timed_plan(paths, "time-optimal", 0.0, arm, p.margin, p.dt)
+    limits = Limits.of(arm, p.margin)
+    ratios = np.hstack(
+        [ratios_along(seg.path, seg.timing, arm, limits, p.dt) for seg in fastest.segments]
+    )
+    t = np.concatenate(
+        [
+            seg.start + np.linspace(0.0, seg.timing.T, round(seg.timing.T / p.dt) + 1)
+            for seg in fastest.segments
+        ]
+    )
+    length = sum(path.length for path in paths)
+    shortest = {}
+    for profile in POLYNOMIALS:  # each segment its share of T, by length: the most demanding
+        shortest[profile] = max(
+            shortest_polynomial(path, profile, arm, limits) * length / path.length for path in paths
+        )
+    return PlanTimings(
+        p.path, length, len(paths), p.margin, fastest, active_phases(t, ratios), shortest
+    )
