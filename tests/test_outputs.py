@@ -91,6 +91,7 @@ def test_summary_json(out):
         "points": [],
         "joints": [],
         "file": "",
+        "spline_lam": 0.0,
         "profile": "quintic",
         "T": 2.0,
         "margin": 0.9,

@@ -137,20 +137,21 @@ class LinePath:
 class JointSplinePath:
     """A C² cubic spline through joint states ``q`` (m, 3) at path positions ``knots`` (m,).
 
-    ``smooth`` fits a smoothing spline (a recorded motion: lambda by cross-validation)
-    instead of interpolating.
+    With ``smoothing`` (a recorded motion), a smoothing spline of that lambda instead (0: by
+    generalised cross-validation).
     """
 
     params: ArmParameters
     knots: np.ndarray
     q: np.ndarray
-    smooth: bool = False
+    smoothing: float | None = None
     _splines: list = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         """Fit the spline of each joint."""
-        if self.smooth:
-            splines = [make_smoothing_spline(self.knots, self.q[:, j]) for j in range(3)]
+        if self.smoothing is not None:
+            lam = self.smoothing or None
+            splines = [make_smoothing_spline(self.knots, self.q[:, j], lam=lam) for j in range(3)]
         else:
             splines = [CubicSpline(self.knots, self.q[:, j]) for j in range(3)]
         object.__setattr__(self, "_splines", splines)

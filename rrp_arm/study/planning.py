@@ -45,13 +45,13 @@ def plan_paths(config: RunConfig) -> tuple[list[Path], float]:
             raise PlanError(f"[plan] joints {k + 1} and {k + 2} are the same joint state")
         knots = np.concatenate([[0.0], np.cumsum(step)]) / step.sum()  # by chord length
         return [JointSplinePath(params, knots, q)], p.T
-    t, q = read_motion(p.file)
+    t, q = read_motion(p.file, cross_validated=not p.spline_lam)
     T = float(t[-1] - t[0])
     try:  # a recording's own clock must fit the grid
         grid_steps(T, p.dt)
     except ParameterError:
         raise DataError(p.file, f"lasts {T:g} s: expected a whole number of [plan] dt") from None
-    return [JointSplinePath(params, (t - t[0]) / T, q, smooth=True)], T
+    return [JointSplinePath(params, (t - t[0]) / T, q, p.spline_lam)], T
 
 
 def make_plan(config: RunConfig, arm: ArmModel) -> Plan:

@@ -166,8 +166,10 @@ def read_recording(source: str | Path, min_samples: int) -> Recording:
         raise DataError(str(path), exc.reason) from None
 
 
-def read_motion(source: str | Path) -> tuple[np.ndarray, np.ndarray]:
+def read_motion(source: str | Path, cross_validated: bool) -> tuple[np.ndarray, np.ndarray]:
     """The times t (N,) [s] and joint positions q (N, 3) of a recorded motion's CSV file.
+
+    A spline ``cross_validated`` takes at most :data:`MAX_GCV_SAMPLES` samples.
 
     Raises:
         DataError: The file cannot be used (columns t, q1, q2, q3 or the joints' names).
@@ -175,12 +177,14 @@ def read_motion(source: str | Path) -> tuple[np.ndarray, np.ndarray]:
     path = Path(source)
     table = _table(path, REQUIRED[:4])
     t = table["t"]
-    if not MIN_MOTION_SAMPLES <= len(t) <= MAX_GCV_SAMPLES:
-        raise DataError(
-            str(path),
-            f"{len(t)} samples: expected {MIN_MOTION_SAMPLES} to {MAX_GCV_SAMPLES} "
-            "(the smoothing spline's cross-validation takes 0.5 ms a sample)",
+    if len(t) < MIN_MOTION_SAMPLES or (cross_validated and len(t) > MAX_GCV_SAMPLES):
+        most = (
+            f"to {MAX_GCV_SAMPLES} (cross-validation takes 0.5 ms a sample; or a [plan] "
+            "spline_lam > 0)"
+            if cross_validated
+            else "or more"
         )
+        raise DataError(str(path), f"{len(t)} samples: expected {MIN_MOTION_SAMPLES} {most}")
     _check_increasing(path, t)
     return t, _stack(table, REQUIRED[1:4])
 

@@ -39,7 +39,12 @@ class Table(BaseModel):
 
 
 JointState = tuple[Number, Number, Number]
-PATH_KEYS = {"line": ("A", "B"), "waypoints": ("points",), "joints": ("joints",), "csv": ("file",)}
+PATH_KEYS = {
+    "line": ("A", "B"),
+    "waypoints": ("points",),
+    "joints": ("joints",),
+    "csv": ("file", "spline_lam"),
+}
 """The keys each kind of path reads (docs/plans.md)."""
 
 
@@ -56,6 +61,12 @@ class PlanConfig(Table):
     points: list[Point] = key(list, "waypoints: the points, first to last, world frame", "m")
     joints: list[JointState] = key(list, "joints: joint states [rad, rad, m], first to last")
     file: str = key("", "csv: the recorded motion, columns t, q1, q2, q3 (or the joint names)")
+    spline_lam: Number = key(
+        0.0,
+        "csv: smoothing of the motion's spline over normalised time (0: by generalised "
+        "cross-validation; a noise-free log of ours wants 1e-12)",
+        ge=0,
+    )
     profile: Literal["quintic", "cubic", "time-optimal", "recorded"] = key(
         "quintic",
         'time scaling: "quintic" or "cubic" in T, "time-optimal" (TOPP-RA within the limits), '
