@@ -175,17 +175,8 @@ class _ToppraPath(toppra.interpolator.AbstractGeometricPath):
         return np.array([0.0, 1.0])
 
 
-def time_optimal(path: Path, arm: ArmModel, limits: Limits, dt: float) -> Tabulated:
-    """The fastest rest-to-rest scaling of ``path`` within ``limits``, on a whole number of dt.
-
-    TOPP-RA (Pham & Pham 2018) on :data:`TOPP_GRIDPOINTS` stages, efforts by RNEA of the
-    nominal ``arm``; then stretched until every sample of the dt grid keeps to the limits.
-
-    Raises:
-        PlanError: No speed can follow the path (a static load beyond an effort limit).
-    """
-    if (fault := static_fault(path, arm, limits)) is not None:
-        raise PlanError(f"the path cannot be followed at any speed: {fault}")
+def _toppra(path: Path, arm: ArmModel, limits: Limits, grid: np.ndarray) -> Any:
+    """TOPP-RA's problem on the stages ``grid`` of s: velocity and effort limits, RNEA's efforts."""
     model, data = arm.model, arm.model.createData()
     constraints = [
         toppra.constraint.JointVelocityConstraint(
@@ -198,8 +189,29 @@ def time_optimal(path: Path, arm: ArmModel, limits: Limits, dt: float) -> Tabula
             discretization_scheme=toppra.constraint.DiscretizationType.Interpolation,
         ),
     ]
+    return toppra.algorithm.TOPPRA(constraints, _ToppraPath(path), gridpoints=grid)
+
+
+def max_velocity_curve(path: Path, arm: ArmModel, limits: Limits) -> tuple[np.ndarray, ...]:
+    """The stages s and the largest ṡ [1/s] at each from which some s̈ keeps every limit."""
     grid = np.linspace(0.0, 1.0, TOPP_GRIDPOINTS + 1)
-    solver = toppra.algorithm.TOPPRA(constraints, _ToppraPath(path), gridpoints=grid)
+    feasible = _toppra(path, arm, limits, grid).compute_feasible_sets()  # (ṡ²_min, ṡ²_max)
+    return grid, np.sqrt(np.maximum(np.asarray(feasible)[:, 1], 0.0))
+
+
+def time_optimal(path: Path, arm: ArmModel, limits: Limits, dt: float) -> Tabulated:
+    """The fastest rest-to-rest scaling of ``path`` within ``limits``, on a whole number of dt.
+
+    TOPP-RA (Pham & Pham 2018) on :data:`TOPP_GRIDPOINTS` stages, efforts by RNEA of the
+    nominal ``arm``; then stretched until every sample of the dt grid keeps to the limits.
+
+    Raises:
+        PlanError: No speed can follow the path (a static load beyond an effort limit).
+    """
+    if (fault := static_fault(path, arm, limits)) is not None:
+        raise PlanError(f"the path cannot be followed at any speed: {fault}")
+    grid = np.linspace(0.0, 1.0, TOPP_GRIDPOINTS + 1)
+    solver = _toppra(path, arm, limits, grid)
     solver.compute_parameterization(0.0, 0.0)
     sd = solver.problem_data.sd_vec
     if solver.problem_data.return_code != toppra.algorithm.ParameterizationReturnCode.Ok:
