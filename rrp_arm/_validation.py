@@ -154,6 +154,8 @@ def _kind(annotation: Any) -> str:
         (item,) = args
         if get_origin(item) is tuple:
             return f"a list of lists of {len(get_args(item))} numbers"
+        if get_origin(item) is Literal:
+            return "a list of " + ", ".join(repr(a) for a in get_args(item))
         return "a list of controller names"
     words = {bool: "true or false", int: "an integer", str: "a file name"}
     return words.get(annotation, "a finite number")

@@ -15,6 +15,7 @@ import json
 import shutil
 from pathlib import Path
 
+from rrp_arm.arm.model import load_arm
 from rrp_arm.io.report import (
     controllers_table,
     gamma_sentence,
@@ -22,7 +23,8 @@ from rrp_arm.io.report import (
     results_table,
     sweep_markdown,
 )
-from rrp_arm.study.config import config_markdown
+from rrp_arm.study.config import RunConfig, config_markdown
+from rrp_arm.study.planning import plan_timings
 
 DOCS_FIGURES = (
     ("plan", "torques"),
@@ -46,6 +48,25 @@ DOCS_FIGURES = (
     ("heavy-payload/adaptive", "ee_error"),
     ("identify", "noise"),
 )
+
+
+def timings_table() -> list[str]:
+    """``rrp-arm plan``'s durations of the default line, as Markdown table lines."""
+    config = RunConfig()
+    doc = plan_timings(config, load_arm(None, params=config.arm)).to_document()
+    phases = "; ".join(
+        f"{p['start']:.3f}–{p['end']:.3f} s: {', '.join(p['active']) or 'none'}"
+        for p in doc["time_optimal"]["active"]
+    )
+    return [
+        "| profile | T [s] | active constraints |",
+        "|---|---|---|",
+        f"| time-optimal | {doc['time_optimal']['T']:.3f} | {phases} |",
+        *(
+            f"| {k} | {doc[k]['T']:.3f} | the shortest within the limits |"
+            for k in ("quintic", "cubic")
+        ),
+    ]
 
 
 def replace_block(path: Path, name: str, block: str) -> None:
@@ -81,6 +102,13 @@ def main() -> None:
         replace_block(doc, "controllers", controllers)
     replace_block(repo / "docs" / "control.md", "sweep", "\n".join(sweep_markdown(sweep)))
     replace_block(repo / "README.md", "config", "\n".join(config_markdown()))
+    plans = repo / "docs" / "plans.md"
+    fast = out / "time-optimal" / "summary.json"
+    if fast.is_file():
+        table = "\n".join(controllers_table(json.loads(fast.read_text(encoding="utf-8"))))
+        for doc in (repo / "README.md", plans):
+            replace_block(doc, "fast", table)
+    replace_block(plans, "timings", "\n".join(timings_table()))
     adaptive = repo / "docs" / "adaptive.md"
     replace_block(adaptive, "gamma", gamma_sentence(sweep["gamma"], sweep["grids"]))
     replace_block(adaptive, "identify", "\n".join(noise_table(identify)))

@@ -14,7 +14,7 @@ REPO = Path(__file__).resolve().parent.parent
 def test_default_toml_has_every_key_and_reads_back():
     text = dump_toml(RunConfig())
     doc = tomllib.loads(text)
-    tables = ["arm", "plan", "solver", "sim", "control", "sweep", "identify", "scenarios"]
+    tables = ["arm", "plan", "solver", "sim", "control", "sweep", "identify", "report", "scenarios"]
     assert list(doc) == tables
     assert list(doc["control"]) == ["omega_n", "zeta", "period", "continuous", "gamma"]
     assert list(doc["arm"]) == [
@@ -28,6 +28,7 @@ def test_default_toml_has_every_key_and_reads_back():
         "points",
         "joints",
         "file",
+        "spline_lam",
         "profile",
         "T",
         "margin",
@@ -71,7 +72,7 @@ def test_scenario_payload_follows_the_nominal_one_unless_given(tmp_path):
         (
             "[planner]\n",
             "unknown table [planner]: expected one of arm, plan, solver, sim, control, sweep, "
-            "identify, scenarios",
+            "identify, report, scenarios",
         ),
         (
             "[control]\nomega_n = 0\n",

@@ -316,6 +316,22 @@ def test_report_writes_check_and_markdown(report_dir):
             assert files == expected, (name, controller)
 
 
+def test_the_report_runs_the_scenarios_on_the_time_optimal_plan_too(report_dir):
+    fast = json.loads((report_dir / "time-optimal" / "summary.json").read_text())
+    assert fast["plan"]["T"] == 0.812 and fast["config"]["plan"]["profile"] == "time-optimal"
+    assert sorted(fast["scenarios"]) == sorted(SCENARIOS)
+    ct = fast["scenarios"]["nominal"]["controllers"]["computed-torque"]
+    assert ct["final_ee_error_ratio"] <= 1e-5 and ct["saturated_s"] == [0.0, 0.0, 0.0]
+    text = (report_dir / "report.md").read_text()
+    assert "## The scenarios on the time-optimal plan" in text
+    assert "in T = 0.812 s (time-optimal by TOPP-RA within 0.9 of each velocity" in text
+    assert "(time-optimal/plan/torques.png)" in text
+    for name in SCENARIOS:
+        assert sorted(p.name for p in (report_dir / "time-optimal" / name).iterdir()) == sorted(
+            CONTROLLERS
+        )
+
+
 def _without_timing(document):
     if isinstance(document, dict):
         return {k: _without_timing(v) for k, v in document.items() if k not in TIMING_FIELDS}
@@ -337,7 +353,7 @@ def test_run_and_check_write_the_reports_csv_and_json_bytes(
     files = sorted(
         p.relative_to(report_dir)
         for p in report_dir.rglob("*.csv")
-        if not {"sweep", "identify"} & set(p.parts)
+        if not {"sweep", "identify", "time-optimal"} & set(p.parts)
     )
     assert len(files) == 33  # the plan, and 16 simulations' states and efforts
     assert sorted(p.relative_to(again) for p in again.rglob("*.csv")) == files

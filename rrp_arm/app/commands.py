@@ -42,7 +42,7 @@ def _load_config(args: argparse.Namespace) -> RunConfig:
     return config
 
 
-def _print_results(summary: dict, out: Path) -> None:
+def _print_results(summary: dict) -> None:
     """Print one line per run of a ``summary.json`` document."""
     stops = summary["config"]["sim"]["stops"]
     for name, scenario in summary["scenarios"].items():
@@ -60,7 +60,6 @@ def _print_results(summary: dict, out: Path) -> None:
                 f"final {s['final_ee_error_ratio']:.3e}  {limits}  "
                 f"simulation {s['wall_s']:.3f} s ({s['nfev']} evaluations)"
             )
-    print(f"wrote {out}")
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -80,7 +79,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         draw = not args.tables_only
         summary = write_study(results, output.stage, plots=draw, animations=draw)
         output.commit()
-    _print_results(summary, args.out)
+    _print_results(summary)
+    print(f"wrote {args.out}")
     return EXIT_OK
 
 
@@ -92,7 +92,12 @@ def cmd_report(args: argparse.Namespace) -> int:
 
     config = _load_config(args)
     threads = resolve_threads(args.threads, config.sweep.threads)
+    # [plan]'s own profile in the top folder, each other of [report] profiles in its own.
+    profiles: list[str] = [
+        p for p in dict.fromkeys(config.report.profiles) if p != config.plan.profile
+    ]
     expected = [SUMMARY_FILE, CHECK_FILE, REPORT_FILE, f"{SWEEP_FOLDER}/{SUMMARY_FILE}"]
+    expected += [f"{p}/{SUMMARY_FILE}" for p in profiles]
     with (
         OutputFolder(args.out, force=args.force, expected=expected) as output,
         # The sweeps overlap the rest, in a worker forked now: before this process starts any
@@ -103,9 +108,18 @@ def cmd_report(args: argparse.Namespace) -> int:
         print(check.format_table())
         controllers = resolve_controllers("all", config.control.continuous)
         results = run_study(config, None, controllers, urdf=args.urdf)
-        summary = write_report(results, check, output.stage, sweeps.result, processes=threads)
+        others = {
+            p: run_study(config.with_profile(p), None, controllers, args.urdf) for p in profiles
+        }
+        summary, timed = write_report(
+            results, check, output.stage, sweeps.result, processes=threads, profiles=others
+        )
         output.commit()
-    _print_results(summary, args.out)
+    _print_results(summary)
+    for profile, document in timed.items():
+        print(f"on the {profile} plan (T = {document['plan']['T']:g} s):")
+        _print_results(document)
+    print(f"wrote {args.out}")
     print(f"report: {args.out / 'report.md'}")
     return EXIT_OK if check.passed else EXIT_FAILED
 

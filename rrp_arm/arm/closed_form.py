@@ -41,10 +41,15 @@ def limit_violation(q: ArrayLike) -> str | None:
     """The first joint limit ``q`` (3,) violates, as ``"d3 = 0.52 m is above ..."``, or None."""
     q = np.asarray(q, dtype=float)
     for i, (name, unit) in enumerate(zip(JOINT_NAMES, UNITS, strict=True)):
-        if q[i] < Q_LOWER[i] - LIMIT_TOL:
-            return f"{name} = {q[i]:.6g} {unit} is below its lower limit {Q_LOWER[i]:.6g} {unit}"
-        if q[i] > Q_UPPER[i] + LIMIT_TOL:
-            return f"{name} = {q[i]:.6g} {unit} is above its upper limit {Q_UPPER[i]:.6g} {unit}"
+        for side, limit, beyond in (
+            ("below its lower", Q_LOWER[i], q[i] < Q_LOWER[i] - LIMIT_TOL),
+            ("above its upper", Q_UPPER[i], q[i] > Q_UPPER[i] + LIMIT_TOL),
+        ):
+            if beyond:
+                digits = next(d for d in (6, 9, 12, 17) if f"{q[i]:.{d}g}" != f"{limit:.{d}g}")
+                return (
+                    f"{name} = {q[i]:.{digits}g} {unit} is {side} limit {limit:.{digits}g} {unit}"
+                )
     return None
 
 

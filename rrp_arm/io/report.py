@@ -185,8 +185,49 @@ def _scenario_section(name: str, record: Document) -> list[str]:
     return lines
 
 
-def report_markdown(summary: Document, check: Document, sweep: Document | None = None) -> str:
-    """``report.md`` from ``summary.json``, ``check.json`` and ``sweep/summary.json`` (if run)."""
+def plan_sentence(summary: Document) -> str:
+    """What the plan of a ``summary.json`` is, in one sentence."""
+    plan, made = summary["config"]["plan"], summary["plan"]
+    path = {
+        "line": f"A straight line from A = {tuple(plan['A'])} m to B = {tuple(plan['B'])} m",
+        "waypoints": f"Straight segments through {len(plan['points'])} points, at rest at each",
+        "joints": f"A spline through {len(plan['joints'])} joint states",
+        "csv": f"The recorded motion of `{plan['file']}`",
+    }[plan["path"]]
+    timing = f"{plan['profile']} time scaling"
+    if plan["profile"] == "time-optimal":
+        timing = (
+            f"time-optimal (TOPP-RA) within {plan['margin']:g} of each velocity and effort limit"
+        )
+    return f"{path} in T = {made['T']:g} s ({timing}, {made['length']:.4f} m)."
+
+
+def _profile_section(name: str, doc: Document) -> list[str]:
+    """The scenarios on another time scaling of the path: what speed costs."""
+    return [
+        f"## The scenarios on the {name} plan",
+        "",
+        f"{plan_sentence(doc)} Its files: [{name}/]({name}/{layout.SUMMARY_FILE}).",
+        "",
+        *results_table(doc),
+        "",
+        *controllers_table(doc),
+        "",
+        f"![efforts along the {name} plan]({name}/{layout.PLAN_FOLDER}/torques.png)",
+        "",
+    ]
+
+
+def report_markdown(
+    summary: Document,
+    check: Document,
+    sweep: Document | None = None,
+    profiles: dict[str, Document] | None = None,
+) -> str:
+    """``report.md`` from ``summary.json``, ``check.json`` and ``sweep/summary.json`` (if run).
+
+    ``profiles`` holds the ``summary.json`` of the study on each other time scaling.
+    """
     rows = {**check["checks"], **check["skew"]}
     worst_name = max(rows, key=lambda k: _or_inf(rows[k]["max_rel"]))
     worst = rows[worst_name]
@@ -213,9 +254,7 @@ def report_markdown(summary: Document, check: Document, sweep: Document | None =
         "",
         "## The plan",
         "",
-        f"A straight line from A = {tuple(config['plan']['A'])} m to B = "
-        f"{tuple(config['plan']['B'])} m in T = {config['plan']['T']:g} s "
-        f"({config['plan']['profile']} time scaling, {summary['plan']['length']:.4f} m). The "
+        f"{plan_sentence(summary)} The "
         "feed-forward efforts are the nominal model's RNEA along it; every controller uses that "
         f"nominal model ({config['arm']['M']:g} kg payload), whatever the simulated arm carries.",
         "",
@@ -243,6 +282,8 @@ def report_markdown(summary: Document, check: Document, sweep: Document | None =
     ]
     for name, record in summary["scenarios"].items():
         lines += _scenario_section(name, record)
+    for name, doc in (profiles or {}).items():
+        lines += _profile_section(name, doc)
     if sweep is not None:
         lines += ["## Sensitivity sweeps", "", *sweep_markdown(sweep), "", *_sweep_figures(sweep)]
         lines.append("")

@@ -103,10 +103,12 @@ def write_report(
     folder: Path,
     sweeps: SweepResults | Callable[[], SweepResults] | None = None,
     processes: int = 1,
-) -> Document:
-    """Write the study and noise study, the sweeps, check.json, report.md; return the summary.
+    profiles: dict[str, StudyResults] | None = None,
+) -> tuple[Document, dict[str, Document]]:
+    """Write the study and noise study, the sweeps, check.json, report.md; return the summaries.
 
-    ``sweeps`` may be a function that waits for them, still running while the study is drawn.
+    ``sweeps`` may be a function that waits for them, still running while the study is drawn;
+    the studies of other ``profiles`` go in folders of their names.
     """
     from rrp_arm.study.sweep import noise_study
 
@@ -121,14 +123,18 @@ def write_report(
 
     # The noise study first: the longest job.
     summary = write_study(results, folder, processes=processes, first=[write_noise_study])
+    others = {
+        name: write_study(study, folder / name, processes=processes)
+        for name, study in (profiles or {}).items()
+    }
     sweeps = sweeps() if callable(sweeps) else sweeps
     sweep = None
     if sweeps is not None:
         sweep = write_sweeps(sweeps, folder / layout.SWEEP_FOLDER, processes=processes)
     check_document = check.to_document()
     write_text(folder, layout.CHECK_FILE, json_text(check_document))
-    write_text(folder, layout.REPORT_FILE, report_markdown(summary, check_document, sweep))
-    return summary
+    write_text(folder, layout.REPORT_FILE, report_markdown(summary, check_document, sweep, others))
+    return summary, others
 
 
 def write_output(

@@ -23,6 +23,7 @@ from rrp_arm.study.schema import (
     ControlConfig,
     IdentifyConfig,
     PlanConfig,
+    ReportConfig,
     ScenarioConfig,
     SimConfig,
     SolverConfig,
@@ -55,6 +56,7 @@ class RunConfig(BaseModel):
     control: ControlConfig = Field(default_factory=ControlConfig)
     sweep: SweepConfig = Field(default_factory=SweepConfig)
     identify: IdentifyConfig = Field(default_factory=IdentifyConfig)
+    report: ReportConfig = Field(default_factory=ReportConfig)
     scenarios: dict[str, ScenarioConfig] = Field({}, validate_default=True)  # + the defaults
 
     def __init__(self, **tables: Any) -> None:
@@ -167,6 +169,13 @@ class RunConfig(BaseModel):
             table = current.get(name, {})
             current[name] = {**(table if isinstance(table, dict) else vars(table)), **keys}
         return RunConfig(**current)
+
+    def with_profile(self, profile: str) -> RunConfig:
+        """A copy whose plan is timed by ``profile`` (T left to a profile that finds it)."""
+        if profile == self.plan.profile:
+            return self
+        T = self.plan.T if profile in ("quintic", "cubic") else PlanConfig().T
+        return self.with_changes(plan={"profile": profile, "T": T})
 
     def as_dict(self) -> dict[str, Any]:
         """The resolved configuration as plain data (for JSON and TOML): payloads resolved."""

@@ -182,6 +182,7 @@ class StudyResults:
         return {
             "config": config,
             "plan": {
+                "T": self.setup.plan.T,
                 "length": self.setup.plan.length,
                 "samples": len(self.setup.samples.t),
                 "max_abs_tau": [float(v) for v in np.abs(dynamics.tau).max(axis=0)],

@@ -19,7 +19,8 @@ Point = tuple[Number, Number, Number]
 
 MAX_COUNT = 100_000  # most values a sweep's axis takes
 SCENARIO_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,99}")
-RESERVED_NAMES = ("plan", "sweep", "identify", "summary.json", "report.md", "check.json")
+PROFILES = ("quintic", "cubic", "time-optimal", "recorded")
+RESERVED_NAMES = ("plan", "sweep", "identify", "summary.json", "report.md", "check.json", *PROFILES)
 """Folder names of a run's output that a scenario cannot take."""
 
 DEFAULT_SCENARIOS: dict[str, dict[str, Any]] = {
@@ -297,6 +298,16 @@ class ScenarioConfig(Table):
     )
 
 
+class ReportConfig(Table):
+    """``[report]``: what ``rrp-arm report`` runs beside the checks and the sweeps."""
+
+    profiles: list[Literal["quintic", "cubic", "time-optimal"]] = key(
+        lambda: ["quintic", "time-optimal"],
+        "time scalings of [plan]'s path the scenarios run on: [plan]'s own in the report's "
+        "folder, each other in a folder of its name",
+    )
+
+
 TABLES: dict[str, type[Table] | type[ArmParameters]] = {
     "arm": ArmParameters,
     "plan": PlanConfig,
@@ -305,6 +316,7 @@ TABLES: dict[str, type[Table] | type[ArmParameters]] = {
     "control": ControlConfig,
     "sweep": SweepConfig,
     "identify": IdentifyConfig,
+    "report": ReportConfig,
     "scenarios.NAME": ScenarioConfig,
 }
 """Every table of the schema, in file order (``[arm]``: the arm's own declaration)."""
