@@ -127,6 +127,8 @@ def expected(field: FieldInfo, noun: bool = False) -> str:
     elif bound:
         ((name, value),) = bound.items()
         words += f" {_BOUNDS[name]} {value:g}"
+    if most := [m.max_length for m in metadata if getattr(m, "max_length", None)]:
+        words += f" (at most {most[0]})"
     if unit := meta(field, "unit"):
         words += f" [{unit.replace('^2', '²').replace('^3', '³') if noun else unit}]"
     return words

@@ -47,6 +47,10 @@ DOCS_FIGURES = (
     ("heavy-payload/adaptive", "payload_estimate"),
     ("heavy-payload/adaptive", "ee_error"),
     ("identify", "noise"),
+    ("time-optimal/plan", "path"),
+    ("time-optimal/plan", "phase_plane"),
+    ("time-optimal/plan", "limits"),
+    ("time-optimal/nominal/computed-torque", "ee_error"),
 )
 
 

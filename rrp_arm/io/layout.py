@@ -12,7 +12,7 @@ ANIMATION_FILE = "animation.html"
 REPORT_FILE = "report.md"
 CHECK_FILE = "check.json"
 # Base names of the figures, each written as .png and .svg.
-PLAN_FIGURES: tuple[str, ...] = ("torques", "reaction_force")
+PLAN_FIGURES: tuple[str, ...] = ("torques", "reaction_force", "path", "phase_plane", "limits")
 SIMULATION_FIGURES: tuple[str, ...] = ("joints", "ee_error", "efforts")
 ESTIMATE_FIGURES: tuple[str, ...] = ("payload_estimate",)
 

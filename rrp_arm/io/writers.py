@@ -58,8 +58,10 @@ def write_study(
     jobs = list(first)
     if plots:  # imported here: writing tables only does not pay matplotlib's import
         from rrp_arm.io import plots as figures
+        from rrp_arm.io.plan_plots import plot_plan_figures
 
         jobs.append(partial(figures.plot_plan, results.setup, plan))
+        jobs.append(partial(plot_plan_figures, results.setup, plan))
     for result in results.results():
         run = folder / layout.run_folder(result.name, result.controller)
         write_text(run, "simulation.csv", simulation_csv(result))

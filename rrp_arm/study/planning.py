@@ -49,8 +49,8 @@ def plan_paths(config: RunConfig) -> tuple[list[Path], float]:
     T = float(t[-1] - t[0])
     try:  # a recording's own clock must fit the grid
         grid_steps(T, p.dt)
-    except ParameterError:
-        raise DataError(p.file, f"lasts {T:g} s: expected a whole number of [plan] dt") from None
+    except ParameterError as exc:  # not a whole number of steps, or too many
+        raise DataError(p.file, f"lasts {T:g} s: expected {exc.expected} ([plan] dt)") from None
     return [JointSplinePath(params, (t - t[0]) / T, q, p.spline_lam)], T
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import re
 from typing import Annotated, Any, Literal
 
+from annotated_types import Len
 from pydantic import BaseModel, ConfigDict, Strict, field_validator, model_validator
 
 from rrp_arm._validation import declared, key
@@ -40,6 +41,7 @@ class Table(BaseModel):
 
 
 JointState = tuple[Number, Number, Number]
+MAX_POINTS = 1000  # waypoints or joint states of a path at most
 PATH_KEYS = {
     "line": ("A", "B"),
     "waypoints": ("points",),
@@ -59,8 +61,12 @@ class PlanConfig(Table):
     )
     A: Point = key((0.35, 0.0, 0.50), "line: start point, world frame", "m")
     B: Point = key((0.0, 0.35, 0.70), "line: end point, world frame", "m")
-    points: list[Point] = key(list, "waypoints: the points, first to last, world frame", "m")
-    joints: list[JointState] = key(list, "joints: joint states [rad, rad, m], first to last")
+    points: Annotated[list[Point], Len(max_length=MAX_POINTS)] = key(
+        list, "waypoints: the points, first to last, world frame", "m"
+    )
+    joints: Annotated[list[JointState], Len(max_length=MAX_POINTS)] = key(
+        list, "joints: joint states [rad, rad, m], first to last"
+    )
     file: str = key("", "csv: the recorded motion, columns t, q1, q2, q3 (or the joint names)")
     spline_lam: Number = key(
         0.0,
