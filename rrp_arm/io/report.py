@@ -194,12 +194,11 @@ def plan_sentence(summary: Document) -> str:
         "joints": f"A spline through {len(plan['joints'])} joint states",
         "csv": f"The recorded motion of `{plan['file']}`",
     }[plan["path"]]
-    timing = f"{plan['profile']} time scaling"
+    timing = f"{plan['profile']} time scaling,"
     if plan["profile"] == "time-optimal":
-        timing = (
-            f"time-optimal (TOPP-RA) within {plan['margin']:g} of each velocity and effort limit"
-        )
-    return f"{path} in T = {made['T']:g} s ({timing}, {made['length']:.4f} m)."
+        limits = f"{plan['margin']:g} of each velocity and effort limit"
+        timing = f"time-optimal by TOPP-RA within {limits};"
+    return f"{path} in T = {made['T']:g} s ({timing} {made['length']:.4f} m)."
 
 
 def _profile_section(name: str, doc: Document) -> list[str]:

@@ -19,6 +19,7 @@ from rrp_arm.arm.parameters import JOINT_NAMES, ArmParameters
 from rrp_arm.exceptions import NonFiniteError, ParameterError, PlanError, UnknownNameError
 from rrp_arm.motion.paths import MATH, NUMPY, LinePath, Path
 from rrp_arm.motion.timing import (
+    MAX_GRID_STEPS,
     POLYNOMIALS,
     PROFILES,
     Limits,
@@ -27,9 +28,6 @@ from rrp_arm.motion.timing import (
     time_optimal,
     time_scaling,
 )
-
-MAX_GRID_STEPS = 100_000
-"""Most output steps a plan is sampled at (100 s at 1 ms)."""
 
 
 class PlanSamples(NamedTuple):

@@ -23,6 +23,8 @@ from rrp_arm.motion.paths import CHECK_POINTS, Path
 
 POLYNOMIALS: tuple[str, ...] = ("quintic", "cubic")
 PROFILES: tuple[str, ...] = (*POLYNOMIALS, "time-optimal", "recorded")
+MAX_GRID_STEPS = 100_000
+"""Most output steps a plan is sampled at (100 s at 1 ms)."""
 TOPP_GRIDPOINTS = 1000  # stages of TOPP-RA's discretisation of s (docs/plans.md: its accuracy)
 ACTIVE = 0.99  # a constraint at 99 % of its (margined) limit or more is active
 CONSTRAINTS = tuple(f"{kind} {name}" for kind in ("velocity", "effort") for name in JOINT_NAMES)
@@ -223,6 +225,11 @@ def time_optimal(path: Path, arm: ArmModel, limits: Limits, dt: float) -> Tabula
     # Whole steps of dt, then slower until the samples between TOPP-RA's stages keep the limits:
     # slower is always feasible (velocities shrink, efforts move toward the static load).
     steps = math.ceil(timing.T / dt - 1e-9)
+    if steps > MAX_GRID_STEPS:
+        raise PlanError(
+            f"the time-optimal plan takes {timing.T:.4g} s, more than {MAX_GRID_STEPS} steps of "
+            f"[plan] dt = {dt:g} s: expected higher limits or a larger margin"
+        )
     for _ in range(20):
         worst = float(ratios_along(path, timing.stretched(steps * dt), arm, limits, dt).max())
         if worst <= 1.0:
