@@ -225,3 +225,45 @@ def test_a_sweep_column_runs_on_the_time_optimal_plan(fast):
     batch = run_batch(fast, [Spec("computed-torque", 0.0, 0.5), Spec("open-loop", 0.002, 0.5)])
     assert batch.ee_error_ratio.shape == (len(fast.samples.t), 2)
     assert batch.final_error[0] <= 1e-5
+
+
+def test_a_recording_retimed_follows_its_path_not_its_clock(tmp_path, capsys, arm):
+    # A log of computed torque: at rest at both ends, settling by microns at the end.
+    code, *_ = in_process(
+        capsys,
+        ["run", "nominal", "--controller", "computed-torque", "--out", str(tmp_path / "run")]
+        + ["--tables-only"],
+    )
+    assert code == 0
+    log = tmp_path / "run" / "nominal" / "computed-torque" / "simulation.csv"
+    config = RunConfig(plan={"path": "csv", "file": str(log), "spline_lam": 1e-12})
+    timings = plan_timings(config, arm)  # the recorded profile, retimed
+    assert timings.time_optimal.T == pytest.approx(0.812, abs=2e-3)
+    assert timings.configured["profile"] == "recorded" and timings.configured["T"] == 2.0
+    fast = prepare(config.with_profile("time-optimal"))
+    np.testing.assert_allclose(fast.samples.p[-1], B, atol=1e-5)
+
+
+def test_plan_says_when_the_configured_plan_is_beyond_the_limits(tmp_path, capsys):
+    config = tmp_path / "quick.toml"
+    config.write_text("[plan]\nT = 0.6\n")
+    code, out, err = in_process(capsys, ["plan", "--config", str(config), "--json"])
+    assert (code, err) == (0, "")
+    peak = json.loads(out)["configured"]["peak"]
+    assert peak["constraint"] == "velocity theta1" and peak["t"] == pytest.approx(0.3)
+    assert peak["ratio"] == pytest.approx(2.0833, abs=1e-4)  # 2 s / 0.6 s × 0.625 of the 2 s plan
+    code, out, err = in_process(
+        capsys,
+        ["run", "nominal", "--config", str(config), "--out", str(tmp_path / "o")]
+        + ["--tables-only"],
+    )
+    assert code == 0
+    assert out.startswith("the plan asks more than the motors give (theta1 1.616 > 1): they clip")
+
+
+def test_the_linearisation_restarts_at_the_time_optimal_plans_breaks(fast):
+    from rrp_arm.sim.linearise import linearise
+
+    lin = linearise(fast.arm, fast.plan, fast.samples)
+    assert lin.nfev < 20_000
+    assert lin.sigma_max == pytest.approx(136.30, rel=1e-3)

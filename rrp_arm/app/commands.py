@@ -14,6 +14,7 @@ from tqdm import tqdm
 from rrp_arm._process import Worker
 from rrp_arm.arm.dynamics import resolve_threads
 from rrp_arm.arm.model import render_urdf
+from rrp_arm.arm.parameters import JOINT_NAMES
 from rrp_arm.exceptions import DataError, ViewerError
 from rrp_arm.io.layout import CHECK_FILE, PLAN_FOLDER, REPORT_FILE, SUMMARY_FILE, run_folder
 from rrp_arm.io.output import OutputFolder
@@ -43,7 +44,15 @@ def _load_config(args: argparse.Namespace) -> RunConfig:
 
 
 def _print_results(summary: dict) -> None:
-    """Print one line per run of a ``summary.json`` document."""
+    """Print one line per run of a ``summary.json`` document (and a plan beyond the motors)."""
+    peaks, limits = summary["plan"]["max_abs_tau"], summary["config"]["arm"]["effort_limit"]
+    over = [
+        f"{n} {tau:.4g} > {lim:g}"
+        for n, tau, lim in zip(JOINT_NAMES, peaks, limits, strict=True)
+        if tau > lim
+    ]
+    if over:
+        print(f"the plan asks more than the motors give ({', '.join(over)}): they clip it")
     stops = summary["config"]["sim"]["stops"]
     for name, scenario in summary["scenarios"].items():
         for controller, s in scenario["controllers"].items():

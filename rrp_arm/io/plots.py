@@ -250,7 +250,7 @@ def plot_joints(result: ScenarioResult, folder: Path) -> list[Path]:
 
 
 def plot_ee_error(result: ScenarioResult, folder: Path) -> list[Path]:
-    """End-effector error ratio ‖p − p_d‖ / ‖B − A‖ on a log axis, against the 1 % threshold."""
+    """Error ratio ‖p − p_d‖ / L (L the tip path's length), log axis, with the 1 % threshold."""
     sim = result.simulation
     fig = Figure(figsize=(8, 5), layout="constrained")
     ax = fig.subplots()

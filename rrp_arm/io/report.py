@@ -262,7 +262,8 @@ def report_markdown(
         "",
         "## Scenarios",
         "",
-        "The error ratio is e(t) = ‖p(t) − p_d(t)‖ / ‖B − A‖. A run is "
+        "The error ratio is e(t) = ‖p(t) − p_d(t)‖ / L, L the planned tip path's length "
+        "(‖B − A‖ for a line). A run is "
         + "; ".join(f"**{k}** when {v}" for k, v in STATUS_MEANINGS.items())
         + ". The open loop is what the report did in sections 4–6: the feed-forward alone.",
         "",

@@ -6,11 +6,11 @@ from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
-from scipy.integrate import solve_ivp
 
 from rrp_arm.arm import closed_form as cf
 from rrp_arm.arm.model import ArmModel
 from rrp_arm.motion.plan import Plan, PlanSamples
+from rrp_arm.sim.pieces import solve
 
 
 @dataclass(frozen=True)
@@ -61,9 +61,9 @@ def linearise(nominal: ArmModel, plan: Plan, samples: PlanSamples) -> Linearisat
         return (A @ flat.reshape(6, 6)).ravel()
 
     t = samples.t
-    sol = solve_ivp(
-        rhs, (t[0], t[-1]), np.eye(6).ravel(), method="DOP853", t_eval=t, rtol=1e-10, atol=1e-12
-    )
+    options = {"method": "DOP853", "rtol": 1e-10, "atol": 1e-12}
+    # Restarted at the plan's breaks, where the feed-forward jumps (a time-optimal plan's).
+    sol, _ = solve(rhs, float(t[0]), np.eye(6).ravel(), t, [], options, plan.breaks)
     phi = sol.y.T.reshape(-1, 6, 6)
     params = plan.params
     J_start_inv = np.linalg.inv(cf.ee_jacobian(params, samples.q[0]))

@@ -26,7 +26,8 @@ class BatchResult:
 
     Attributes:
         t: Output times [s], shape (T,).
-        ee_error_ratio: ‖p − p_d‖ / ‖B − A‖, shape (T, n), held after a column stopped.
+        ee_error_ratio: ‖p − p_d‖ / L (L the tip path's length), shape (T, n), held after a
+            column stopped.
         blowup_time: Time each simulation stopped early [s], NaN if never, shape (n,).
         limit_violation_time: First time each left the joint limits [s], NaN if never, (n,).
         wall_s: Wall time of the integration [s] (of the whole batch, for a part of one).

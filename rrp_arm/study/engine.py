@@ -172,7 +172,7 @@ class _Share:
 
 
 def error_ratio(setup: Setup, p_world_ee: np.ndarray, p_planned: np.ndarray) -> np.ndarray:
-    """‖p − p_d‖ / ‖B − A‖ of tip positions (..., 3) against planned ones (broadcast)."""
+    """‖p − p_d‖ / L (L the tip path's length) of tip positions (..., 3) against planned ones."""
     return np.sqrt(np.sum((p_world_ee - p_planned) ** 2, axis=-1)) / setup.plan.length
 
 

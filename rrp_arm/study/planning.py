@@ -8,19 +8,24 @@ from typing import Any
 import numpy as np
 
 from rrp_arm.arm.model import ArmModel
+from rrp_arm.arm.parameters import ArmParameters
 from rrp_arm.exceptions import DataError, ParameterError, PlanError
-from rrp_arm.motion.paths import JointSplinePath, Path
+from rrp_arm.motion.paths import CHECK_POINTS, JointSplinePath, Path
 from rrp_arm.motion.plan import Plan, checked_line, grid_steps, line_plan, timed_plan
 from rrp_arm.motion.timing import (
+    CONSTRAINTS,
     POLYNOMIALS,
     TOPP_GRIDPOINTS,
     Limits,
     active_phases,
+    limit_ratios,
     ratios_along,
     shortest_polynomial,
 )
 from rrp_arm.study.config import RunConfig
 from rrp_arm.study.recorded import read_motion
+
+RESAMPLED = 200  # states a retimed recording is followed through, evenly along its path
 
 
 def plan_paths(config: RunConfig) -> tuple[list[Path], float]:
@@ -38,20 +43,40 @@ def plan_paths(config: RunConfig) -> tuple[list[Path], float]:
         names = [(f"point {k + 1}", f"point {k + 2}") for k in range(len(p.points) - 1)]
         return [checked_line(params, a, b, n) for (a, b), n in zip(pairs, names, strict=True)], p.T
     if p.path == "joints":
-        q = np.array(p.joints, dtype=float)
-        step = np.linalg.norm(np.diff(q, axis=0), axis=1)
-        if not (step > 1e-9).all():
-            k = int(np.argmin(step > 1e-9))
-            raise PlanError(f"[plan] joints {k + 1} and {k + 2} are the same joint state")
-        knots = np.concatenate([[0.0], np.cumsum(step)]) / step.sum()  # by chord length
-        return [JointSplinePath(params, knots, q)], p.T
+        return [_joint_path(params, np.array(p.joints, dtype=float))], p.T
     t, q = read_motion(p.file, cross_validated=not p.spline_lam)
     T = float(t[-1] - t[0])
     try:  # a recording's own clock must fit the grid
         grid_steps(T, p.dt)
     except ParameterError as exc:  # not a whole number of steps, or too many
         raise DataError(p.file, f"lasts {T:g} s: expected {exc.expected} ([plan] dt)") from None
-    return [JointSplinePath(params, (t - t[0]) / T, q, p.spline_lam)], T
+    recorded = JointSplinePath(params, (t - t[0]) / T, q, p.spline_lam)
+    if p.profile == "recorded":
+        return [recorded], T
+    # Retimed, the recording's path through states picked evenly along its length, not by its
+    # clock: on its clock q' = 0 where it rests, and a tremor at rest (an arm settling) turns
+    # back on itself; no time scaling passes either.
+    clock = np.linspace(0.0, 1.0, CHECK_POINTS)
+    dense = recorded.derivatives(clock)[0].T
+    length = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(dense, axis=0), axis=1))])
+    if not length[-1] > 1e-9:
+        raise PlanError(f"[plan] file {p.file}: the recorded motion does not move")
+    _, picked = np.unique(np.floor(length / length[-1] * RESAMPLED), return_index=True)
+    picked = np.append(picked[:-1] if len(picked) > 1 else picked, len(clock) - 1)
+    return [_joint_path(params, dense[picked])], T
+
+
+def _joint_path(params: ArmParameters, q: np.ndarray) -> JointSplinePath:
+    """The spline through joint states q (m, 3), its knots spaced by the steps between them.
+
+    Raises:
+        PlanError: Two successive states are the same.
+    """
+    step = np.linalg.norm(np.diff(q, axis=0), axis=1)
+    if not (step > 1e-9).all():
+        k = int(np.argmin(step > 1e-9))
+        raise PlanError(f"[plan] joints {k + 1} and {k + 2} are the same joint state")
+    return JointSplinePath(params, np.concatenate([[0.0], np.cumsum(step)]) / step.sum(), q)
 
 
 def make_plan(config: RunConfig, arm: ArmModel) -> Plan:
@@ -80,6 +105,8 @@ class PlanTimings:
         time_optimal: The time-optimal plan (TOPP-RA).
         phases: Its runs of samples with the same active constraints, ``{start, end, active}``.
         shortest: The shortest T [s] of each polynomial profile within the same limits.
+        configured: The configured plan's profile, T [s], and its busiest limit: ``constraint``,
+            ``ratio`` (of the limit itself, not the margin) and ``t`` [s].
     """
 
     path: str
@@ -89,6 +116,7 @@ class PlanTimings:
     time_optimal: Plan
     phases: list[dict[str, Any]]
     shortest: dict[str, float]
+    configured: dict[str, Any]
 
     def to_document(self) -> dict[str, Any]:
         """Plain data, as ``rrp-arm plan --json`` prints it."""
@@ -97,6 +125,7 @@ class PlanTimings:
             "margin": self.margin,
             "time_optimal": {"T": self.time_optimal.T, "active": self.phases},
             **{profile: {"T": T} for profile, T in self.shortest.items()},
+            "configured": self.configured,
         }
 
     def format_text(self) -> str:
@@ -112,6 +141,12 @@ class PlanTimings:
             lines.append(f"    {phase['start']:7.3f} s to {phase['end']:7.3f} s  {active}")
         for profile, T in self.shortest.items():
             lines.append(f"{profile:<13} T = {T:.3f} s  (the shortest within the same limits)")
+        c, peak = self.configured, self.configured["peak"]
+        verdict = "within the limits" if peak["ratio"] <= 1.0 else "BEYOND THE LIMITS"
+        lines.append(
+            f"configured: {c['profile']}, T = {c['T']:.3f} s, {verdict}: its busiest is "
+            f"{peak['constraint']} at {peak['ratio']:.3f} of its limit (t = {peak['t']:.3f} s)"
+        )
         return "\n".join(lines)
 
 
@@ -123,7 +158,7 @@ def plan_timings(config: RunConfig, arm: ArmModel) -> PlanTimings:
         DataError: A csv path's file cannot be used.
     """
     p = config.plan
-    paths, _ = plan_paths(config)
+    paths, _ = plan_paths(config.with_profile("time-optimal"))  # a recording: retimable
     fastest = timed_plan(paths, "time-optimal", 0.0, arm, p.margin, p.dt)
     limits = Limits.of(arm, p.margin)
     ratios = np.hstack(
@@ -141,6 +176,11 @@ def plan_timings(config: RunConfig, arm: ArmModel) -> PlanTimings:
         shortest[profile] = max(
             shortest_polynomial(path, profile, arm, limits) * length / path.length for path in paths
         )
-    return PlanTimings(
-        p.path, length, len(paths), p.margin, fastest, active_phases(t, ratios), shortest
-    )
+    plan = make_plan(config, arm)  # as run and report make it
+    samples = plan.sample(p.dt)
+    own = limit_ratios(arm, Limits.of(arm, 1.0), *samples[4:])
+    row, k = np.unravel_index(int(np.argmax(own)), own.shape)
+    peak = {"constraint": CONSTRAINTS[row], "ratio": float(own[row, k]), "t": float(samples.t[k])}
+    configured = {"profile": plan.profile, "T": plan.T, "peak": peak}
+    phases = active_phases(t, ratios)
+    return PlanTimings(p.path, length, len(paths), p.margin, fastest, phases, shortest, configured)

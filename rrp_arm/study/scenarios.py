@@ -55,7 +55,7 @@ class ScenarioResult:
         payload: Payload of the simulated arm [kg].
         samples: The plan on the output grid.
         p_world_ee: Simulated tip positions [m], shape (n, 3) (n: samples simulated).
-        ee_error_ratio: ‖p − p_d‖ / ‖B − A‖ at each simulated sample, shape (n,).
+        ee_error_ratio: ‖p − p_d‖ / L (the tip path's length) at each simulated sample, shape (n,).
         status: A key of :data:`STATUS_MEANINGS`, or the simulator's reason for stopping early.
     """
 

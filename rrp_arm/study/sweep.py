@@ -33,7 +33,7 @@ class SweepResults:
 
     Attributes:
         linearisation: Φ(t) along the plan.
-        length: Path length ‖B − A‖ [m].
+        length: Length of the tip's path [m] (‖B − A‖ for a line).
         gamma: The adaptive controller's γ sweep on the ``gamma_M`` payload, or None without it.
         gamma_default: ``[control] gamma`` [kg²/J], which the other sweeps ran with.
     """
