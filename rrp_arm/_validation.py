@@ -118,6 +118,8 @@ def expected(field: FieldInfo, noun: bool = False) -> str:
     annotation = _given(field.annotation)
     words = meta(field, "noun") if noun else _kind(annotation)
     metadata = list(field.metadata)
+    if get_origin(annotation) is list and get_origin(get_args(annotation)[0]) is tuple:
+        annotation = get_args(annotation)[0]  # a list of triples: the bounds of their entries
     if get_origin(annotation) is tuple:  # a triple's bounds are its entries'
         metadata += getattr(get_args(annotation)[0], "__metadata__", ())
     bound = {b: getattr(m, b) for b in _BOUNDS for m in metadata if hasattr(m, b)}

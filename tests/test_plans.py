@@ -1,11 +1,13 @@
 """Plans as a path and a time scaling (docs/plans.md): paths, TOPP-RA, and ``rrp-arm plan``."""
 
 import json
+import os
 
 import numpy as np
 import pytest
 from conftest import in_process
 
+from rrp_arm.exceptions import DataError
 from rrp_arm.motion.paths import LinePath
 from rrp_arm.motion.plan import line_plan, timed_plan
 from rrp_arm.motion.timing import Limits, limit_ratios
@@ -267,3 +269,78 @@ def test_the_linearisation_restarts_at_the_time_optimal_plans_breaks(fast):
     lin = linearise(fast.arm, fast.plan, fast.samples)
     assert lin.nfev < 20_000
     assert lin.sigma_max == pytest.approx(136.30, rel=1e-3)
+
+
+def _quintic_csv(path, t0=5.0):
+    """A noise-free quintic of 2 s at 1 kHz, at rest at both ends (cross-validation's trap)."""
+    t = np.arange(2001) / 1000.0
+    s = (t / 2) ** 3 * (10 - 15 * (t / 2) + 6 * (t / 2) ** 2)
+    rows = [
+        ",".join(repr(float(x)) for x in (t0 + tk, sk, -0.5 + 0.3 * sk, 0.2 + 0.1 * sk))
+        for tk, sk in zip(t, s, strict=True)
+    ]
+    path.write_text("t,q1,q2,q3\n" + "\n".join(rows) + "\n")
+    return s
+
+
+@pytest.mark.parametrize(
+    ("toml", "message"),
+    [
+        (
+            '[plan]\npath = "joints"\njoints = [[1e308, 0, 0.2], [0, 0.3, 0.2]]\n',
+            "in [-1000, 1000]",
+        ),
+        ('[plan]\npath = "csv"\nfile = "x.csv"\nspline_lam = 1e300\n', "in [0, 1e+06]"),
+        (
+            '[arm]\nvelocity_limit = [1e-300, 3, 1]\n\n[plan]\nprofile = "time-optimal"\n',
+            "the time-optimal plan never ends, more than 100000 steps of [plan] dt = 0.001 s",
+        ),
+        (
+            '[arm]\nvelocity_limit = [0.02, 3, 1]\n\n[plan]\npath = "waypoints"\n'
+            "points = [[0.35, 0, 0.5], [0, 0.35, 0.7], [-0.35, 0, 0.5]]\n"
+            'profile = "time-optimal"\n',
+            "the plan takes 174.8 s, more than 100000 steps of [plan] dt = 0.001 s",
+        ),
+    ],
+)
+def test_extreme_plans_are_refused_in_one_line(tmp_path, capsys, toml, message):
+    config = tmp_path / "extreme.toml"
+    config.write_text(toml)
+    argv = ["run", "nominal", "--config", str(config), "--out", str(tmp_path / "o")]
+    code, out, err = in_process(capsys, argv)
+    assert code == 2 and out == "" and not (tmp_path / "o").exists()
+    assert err.count("\n") == 1 and message in err, err
+
+
+def test_a_recording_that_cross_validation_bends_is_refused(tmp_path, capsys):
+    log = tmp_path / "clean.csv"
+    s = _quintic_csv(log)
+    config = RunConfig(plan={"path": "csv", "file": str(log)})
+    with pytest.raises(DataError, match=r"its spline strays .* from q1 at t = .*: expected at mos"):
+        prepare(config)
+    exact = prepare(RunConfig(plan={"path": "csv", "file": str(log), "spline_lam": 1e-12}))
+    np.testing.assert_allclose(exact.samples.q[:, 0], s, rtol=0, atol=1e-8)
+
+
+def test_a_recording_in_milliseconds_or_a_fifo_is_refused(tmp_path):
+    log = tmp_path / "ms.csv"
+    log.write_text("t,q1,q2,q3\n" + "".join(f"{k},0.{k},0.1,0.2\n" for k in range(10)))
+    with pytest.raises(DataError, match=r"median time step of 1 s: expected .*not ms"):
+        prepare(RunConfig(plan={"path": "csv", "file": str(log)}))
+    fifo = tmp_path / "pipe"
+    os.mkfifo(fifo)
+    with pytest.raises(DataError, match="not a regular file"):
+        prepare(RunConfig(plan={"path": "csv", "file": str(fifo)}))
+
+
+def test_a_long_spline_is_parameterised_finely_enough(arm):
+    rng = np.random.default_rng(3)
+    n = 300
+    joints = np.column_stack(
+        [rng.uniform(-0.4, 0.4, n), rng.uniform(-0.3, 0.3, n), np.full(n, 0.25)]
+    )
+    config = RunConfig(
+        plan={"path": "joints", "joints": joints.tolist(), "profile": "time-optimal"}
+    )
+    T = prepare(config).plan.T
+    assert T == pytest.approx(55.2, rel=0.02)  # 1000 uniform stages gave 115.6 s; 50 000, 56.2 s

@@ -17,8 +17,16 @@ import numpy.typing as npt
 from scipy.interpolate import CubicSpline, make_smoothing_spline
 
 from rrp_arm.arm import closed_form as cf
-from rrp_arm.arm.closed_form import LIMIT_TOL, SINGULAR_TOL, format_point, limit_violation
+from rrp_arm.arm.closed_form import (
+    LIMIT_TOL,
+    SINGULAR_TOL,
+    ReachError,
+    format_point,
+    inverse_kinematics,
+    limit_violation,
+)
 from rrp_arm.arm.parameters import Q_LOWER, Q_UPPER, ArmParameters
+from rrp_arm.exceptions import ParameterError, PlanError
 
 CHECK_POINTS = 20001  # positions a path is checked at: finer than any output grid
 
@@ -39,6 +47,10 @@ class Path(Protocol):
     @property
     def length(self) -> float:
         """Length of the tip's path [m]."""
+
+    @property
+    def pieces(self) -> int:
+        """Smooth pieces of the path (a spline's intervals)."""
 
     def joint(self, s: Any, sd: Any, sdd: Any, f: SimpleNamespace = NUMPY) -> tuple[tuple, ...]:
         """(q, q̇, q̈), each three entries (a number or an array like s) [rad, rad, m]."""
@@ -79,6 +91,11 @@ class LinePath:
     def length(self) -> float:
         """‖B − A‖ [m]."""
         return float(np.linalg.norm(np.subtract(self.B, self.A)))
+
+    @property
+    def pieces(self) -> int:
+        """One."""
+        return 1
 
     def joint(self, s: Any, sd: Any, sdd: Any, f: SimpleNamespace = NUMPY) -> tuple[tuple, ...]:
         """(q, q̇, q̈) at s, rates sd, sdd (see :class:`Path`)."""
@@ -162,6 +179,11 @@ class JointSplinePath:
         return np.array([[spl(s, nu) for spl in self._splines] for nu in range(3)])
 
     @property
+    def pieces(self) -> int:
+        """The spline's intervals."""
+        return len(self.knots) - 1
+
+    @property
     def length(self) -> float:
         """Length of the tip's path [m], by the trapezoidal rule on the check grid."""
         s = np.linspace(0.0, 1.0, CHECK_POINTS)
@@ -211,3 +233,42 @@ def tip_states(
         [sum(J[i][j] * qdd[j] for j in range(3)) + jdot_qd[i] for i in range(3)], dtype=float
     )
     return tuple(np.moveaxis(x, 0, -1) for x in (p, pd, pdd))
+
+
+def _point(name: str, value: npt.ArrayLike) -> np.ndarray:
+    try:
+        point = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        point = np.empty(0)
+    if point.shape != (3,) or not np.all(np.isfinite(point)):
+        raise ParameterError(name, value, "three finite coordinates [m]")
+    return point
+
+
+def checked_line(
+    params: ArmParameters,
+    A: npt.ArrayLike,
+    B: npt.ArrayLike,
+    names: tuple[str, str] = ("A", "B"),
+) -> LinePath:
+    """The line from A to B [m, world], its ends (called ``names``) checked, not the rest.
+
+    Raises:
+        ParameterError: A or B is not three finite numbers.
+        PlanError: A and B are the same point, or one of them is unreachable.
+    """
+    a, b = _point(names[0], A), _point(names[1], B)
+    if not math.hypot(*(b - a)) > 1e-9:
+        raise PlanError(
+            f"{' and '.join(names)} are the same point {format_point(a)}: the path has no length"
+        )
+    for name, point in zip(names, (a, b), strict=True):
+        try:
+            inverse_kinematics(params, point)
+        except ReachError as exc:
+            raise PlanError(
+                f"{name} = {format_point(point)} is not reachable: {exc.reason}"
+            ) from None
+    return LinePath(
+        params, (float(a[0]), float(a[1]), float(a[2])), (float(b[0]), float(b[1]), float(b[2]))
+    )

@@ -13,11 +13,10 @@ import numpy.typing as npt
 import pinocchio as pin
 
 from rrp_arm._validation import as_real
-from rrp_arm.arm.closed_form import ReachError, format_point, inverse_kinematics
 from rrp_arm.arm.model import ArmModel
 from rrp_arm.arm.parameters import JOINT_NAMES, ArmParameters
 from rrp_arm.exceptions import NonFiniteError, ParameterError, PlanError, UnknownNameError
-from rrp_arm.motion.paths import MATH, NUMPY, LinePath, Path
+from rrp_arm.motion.paths import MATH, NUMPY, Path, checked_line
 from rrp_arm.motion.timing import (
     MAX_GRID_STEPS,
     POLYNOMIALS,
@@ -40,16 +39,6 @@ class PlanSamples(NamedTuple):
     q: np.ndarray
     qd: np.ndarray
     qdd: np.ndarray
-
-
-def _point(name: str, value: npt.ArrayLike) -> np.ndarray:
-    try:
-        point = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        point = np.empty(0)
-    if point.shape != (3,) or not np.all(np.isfinite(point)):
-        raise ParameterError(name, value, "three finite coordinates [m]")
-    return point
 
 
 def grid_steps(T: float, dt: float) -> int:
@@ -207,35 +196,6 @@ def line_plan(
     return Plan(params, (Segment(path, timing),), profile)
 
 
-def checked_line(
-    params: ArmParameters,
-    A: npt.ArrayLike,
-    B: npt.ArrayLike,
-    names: tuple[str, str] = ("A", "B"),
-) -> LinePath:
-    """The line from A to B [m, world], its ends (called ``names``) checked, not the rest.
-
-    Raises:
-        ParameterError: A or B is not three finite numbers.
-        PlanError: A and B are the same point, or one of them is unreachable.
-    """
-    a, b = _point(names[0], A), _point(names[1], B)
-    if not math.hypot(*(b - a)) > 1e-9:
-        raise PlanError(
-            f"{' and '.join(names)} are the same point {format_point(a)}: the path has no length"
-        )
-    for name, point in zip(names, (a, b), strict=True):
-        try:
-            inverse_kinematics(params, point)
-        except ReachError as exc:
-            raise PlanError(
-                f"{name} = {format_point(point)} is not reachable: {exc.reason}"
-            ) from None
-    return LinePath(
-        params, (float(a[0]), float(a[1]), float(a[2])), (float(b[0]), float(b[1]), float(b[2]))
-    )
-
-
 def _time_of(timing: Polynomial, s: float) -> float:
     """The time [s] at which a polynomial scaling reaches s (it is monotonic: bisection)."""
     lo, hi = 0.0, 1.0
@@ -279,6 +239,12 @@ def timed_plan(
         timings = [Polynomial(profile, share) for share in shares]
     else:
         raise UnknownNameError("profile", profile, PROFILES)
+    total = sum(timing.T for timing in timings)
+    if total / dt > MAX_GRID_STEPS:
+        raise PlanError(
+            f"the plan takes {total:.4g} s, more than {MAX_GRID_STEPS} steps of [plan] dt = "
+            f"{dt:g} s: expected higher limits, a larger margin, or a shorter path"
+        )
     starts = np.concatenate([[0.0], np.cumsum([timing.T for timing in timings])[:-1]])
     segments = tuple(
         Segment(p, t, float(s)) for p, t, s in zip(paths, timings, starts, strict=True)

@@ -26,6 +26,8 @@ PROFILES: tuple[str, ...] = (*POLYNOMIALS, "time-optimal", "recorded")
 MAX_GRID_STEPS = 100_000
 """Most output steps a plan is sampled at (100 s at 1 ms)."""
 TOPP_GRIDPOINTS = 1000  # stages of TOPP-RA's discretisation of s (docs/plans.md: its accuracy)
+STAGES_PER_PIECE = 20  # stages for each piece of a spline path at least
+MAX_STAGES = 64_000  # finest discretisation (a few seconds of TOPP-RA)
 ACTIVE = 0.99  # a constraint at 99 % of its (margined) limit or more is active
 CONSTRAINTS = tuple(f"{kind} {name}" for kind in ("velocity", "effort") for name in JOINT_NAMES)
 """The limits a time scaling respects, in the order of :func:`limit_ratios`' rows."""
@@ -150,10 +152,12 @@ def static_fault(path: Path, arm: ArmModel, limits: Limits) -> str | None:
         return None
     k, j = np.argwhere(over)[0]
     unit = "N" if j == 2 else "N·m"
+    load, limit = abs(g[k, j]), limits.effort[j]
+    d = next(d for d in (4, 6, 9, 17) if f"{load:.{d}g}" != f"{limit:.{d}g}")
     return (
         f"at s = {s[k]:.4f} (q = ({', '.join(f'{x:.4f}' for x in q[k])})) holding the arm still "
-        f"takes {JOINT_NAMES[j]} {abs(g[k, j]):.4g} {unit}, above {limits.margin:g} of its "
-        f"effort limit ({limits.effort[j]:.4g} {unit})"
+        f"takes {JOINT_NAMES[j]} {load:.{d}g} {unit}, above {limits.margin:g} of its "
+        f"effort limit ({limit:.{d}g} {unit})"
     )
 
 
@@ -204,38 +208,61 @@ def max_velocity_curve(path: Path, arm: ArmModel, limits: Limits) -> tuple[np.nd
 def time_optimal(path: Path, arm: ArmModel, limits: Limits, dt: float) -> Tabulated:
     """The fastest rest-to-rest scaling of ``path`` within ``limits``, on a whole number of dt.
 
-    TOPP-RA (Pham & Pham 2018) on :data:`TOPP_GRIDPOINTS` stages, efforts by RNEA of the
-    nominal ``arm``; then stretched until every sample of the dt grid keeps to the limits.
+    TOPP-RA (Pham & Pham 2018), efforts by RNEA of the nominal ``arm``, on at least
+    :data:`TOPP_GRIDPOINTS` stages (:data:`STAGES_PER_PIECE` for each piece of a spline), four
+    times finer while a sample between stages exceeds a limit by more than 1 %; then stretched
+    until every sample of the dt grid keeps to the limits.
 
     Raises:
-        PlanError: No speed can follow the path (a static load beyond an effort limit).
+        PlanError: No speed can follow the path (a static load beyond an effort limit, or a
+            path that turns back), or the plan would take more than :data:`MAX_GRID_STEPS`.
     """
     if (fault := static_fault(path, arm, limits)) is not None:
         raise PlanError(f"the path cannot be followed at any speed: {fault}")
-    grid = np.linspace(0.0, 1.0, TOPP_GRIDPOINTS + 1)
-    solver = _toppra(path, arm, limits, grid)
-    solver.compute_parameterization(0.0, 0.0)
-    sd = solver.problem_data.sd_vec
-    if solver.problem_data.return_code != toppra.algorithm.ParameterizationReturnCode.Ok:
-        raise PlanError(f"TOPP-RA found no time scaling: {solver.problem_data.return_code.value}")
-    sd = np.maximum(np.asarray(sd, dtype=float), 0.0)
-    # Constant s̈ from one stage to the next: each takes 2 Δs / (ṡ_i + ṡ_i+1).
-    t_grid = np.concatenate([[0.0], np.cumsum(2.0 * np.diff(grid) / (sd[:-1] + sd[1:]))])
-    timing = Tabulated(t_grid, grid, sd)
-    # Whole steps of dt, then slower until the samples between TOPP-RA's stages keep the limits:
-    # slower is always feasible (velocities shrink, efforts move toward the static load).
-    steps = math.ceil(timing.T / dt - 1e-9)
-    if steps > MAX_GRID_STEPS:
-        raise PlanError(
-            f"the time-optimal plan takes {timing.T:.4g} s, more than {MAX_GRID_STEPS} steps of "
-            f"[plan] dt = {dt:g} s: expected higher limits or a larger margin"
-        )
-    for _ in range(20):
+    stages = min(MAX_STAGES, max(TOPP_GRIDPOINTS, STAGES_PER_PIECE * path.pieces))
+    while True:
+        timing = _parameterised(path, arm, limits, stages)
+        steps = _grid_steps(timing.T, dt)
         worst = float(ratios_along(path, timing.stretched(steps * dt), arm, limits, dt).max())
+        if worst <= 1.01 or stages * 4 > MAX_STAGES:
+            break
+        stages *= 4
+    # Slower until the samples between the stages keep the limits: slower is always feasible
+    # (velocities shrink, efforts move toward the static load).
+    for _ in range(20):
         if worst <= 1.0:
             return timing.stretched(steps * dt)
-        steps = max(math.ceil(steps * math.sqrt(worst) - 1e-9), steps + 1)
+        steps = _grid_steps(max(math.ceil(steps * math.sqrt(worst) - 1e-9), steps + 1) * dt, dt)
+        worst = float(ratios_along(path, timing.stretched(steps * dt), arm, limits, dt).max())
     raise PlanError("TOPP-RA's scaling keeps exceeding the limits between its stages")
+
+
+def _parameterised(path: Path, arm: ArmModel, limits: Limits, stages: int) -> Tabulated:
+    """TOPP-RA's scaling of ``path`` on ``stages`` uniform stages of s, s̈ constant on each."""
+    grid = np.linspace(0.0, 1.0, stages + 1)
+    solver = _toppra(path, arm, limits, grid)
+    solver.compute_parameterization(0.0, 0.0)
+    if solver.problem_data.return_code != toppra.algorithm.ParameterizationReturnCode.Ok:
+        raise PlanError(
+            f"TOPP-RA found no time scaling ({solver.problem_data.return_code.value}): the path "
+            "stops or turns back somewhere (q'(s) = 0), where no scaling passes; a quintic "
+            "profile shows where it is slow"
+        )
+    sd = np.maximum(np.asarray(solver.problem_data.sd_vec, dtype=float), 0.0)
+    # Constant s̈ from one stage to the next: each takes 2 Δs / (ṡ_i + ṡ_i+1).
+    t_grid = np.concatenate([[0.0], np.cumsum(2.0 * np.diff(grid) / (sd[:-1] + sd[1:]))])
+    return Tabulated(t_grid, grid, sd)
+
+
+def _grid_steps(T: float, dt: float) -> int:
+    """The whole steps of dt [s] that T [s] rounds up to, at most :data:`MAX_GRID_STEPS`."""
+    if not (math.isfinite(T) and T / dt <= MAX_GRID_STEPS):
+        takes = f"takes {T:.4g} s" if math.isfinite(T) else "never ends"
+        raise PlanError(
+            f"the time-optimal plan {takes}, more than {MAX_GRID_STEPS} steps of "
+            f"[plan] dt = {dt:g} s: expected higher limits or a larger margin"
+        )
+    return math.ceil(T / dt - 1e-9)
 
 
 def ratios_along(path: Path, timing: Any, arm: ArmModel, limits: Limits, dt: float) -> np.ndarray:

@@ -25,6 +25,7 @@ from rrp_arm.motion.timing import (
 from rrp_arm.study.config import RunConfig
 from rrp_arm.study.recorded import read_motion
 
+MAX_STRAY = 1e-3  # [rad, m]: the most a recording's spline may stray from its samples
 RESAMPLED = 200  # states a retimed recording is followed through, evenly along its path
 
 
@@ -51,6 +52,15 @@ def plan_paths(config: RunConfig) -> tuple[list[Path], float]:
     except ParameterError as exc:  # not a whole number of steps, or too many
         raise DataError(p.file, f"lasts {T:g} s: expected {exc.expected} ([plan] dt)") from None
     recorded = JointSplinePath(params, (t - t[0]) / T, q, p.spline_lam)
+    # Cross-validation can smooth an exact recording out of shape: refuse a spline that strays.
+    stray = np.abs(recorded.derivatives(recorded.knots)[0].T - q)
+    if stray.max() > MAX_STRAY:
+        k, j = np.unravel_index(int(np.argmax(stray)), stray.shape)
+        raise DataError(
+            p.file,
+            f"its spline strays {stray[k, j]:.3g} from q{j + 1} at t = {t[k]:g} s: expected at "
+            f"most {MAX_STRAY:g} rad or m (set [plan] spline_lam; 1e-12 for a noise-free log)",
+        )
     if p.profile == "recorded":
         return [recorded], T
     # Retimed, the recording's path through states picked evenly along its length, not by its
@@ -134,7 +144,7 @@ class PlanTimings:
             f"path: {self.path}, {self.length:.4f} m in {self.segments} segment(s): inside the "
             "joint limits, reachable, no singular point",
             f"time-optimal  T = {self.time_optimal.T:.3f} s  (TOPP-RA, {TOPP_GRIDPOINTS} stages "
-            f"a segment; {self.margin:g} of each limit)",
+            f"a segment or more; {self.margin:g} of each limit)",
         ]
         for phase in self.phases:
             active = ", ".join(phase["active"]) or "none (a switch)"

@@ -13,7 +13,14 @@ import numpy as np
 from rrp_arm._validation import read_input_text
 from rrp_arm.arm.parameters import JOINT_NAMES
 from rrp_arm.exceptions import DataError
-from rrp_arm.study.recording import MAX_EFFORT, MAX_GCV_SAMPLES, MAX_POSITION, Recording
+from rrp_arm.study.recording import (
+    MAX_EFFORT,
+    MAX_GCV_SAMPLES,
+    MAX_POSITION,
+    MAX_STEP,
+    MIN_STEP,
+    Recording,
+)
 
 REQUIRED = ("t", "q1", "q2", "q3", "tau1", "tau2", "tau3")
 OPTIONAL = (("dq1", "dq2", "dq3"), ("ddq1", "ddq2", "ddq3"))
@@ -175,8 +182,16 @@ def read_motion(source: str | Path, cross_validated: bool) -> tuple[np.ndarray, 
         DataError: The file cannot be used (columns t, q1, q2, q3 or the joints' names).
     """
     path = Path(source)
+    if path.exists() and not path.is_file():  # a folder, a FIFO, a device: nothing to read
+        raise DataError(str(path), "not a regular file: expected a CSV file")
     table = _table(path, REQUIRED[:4])
     t = table["t"]
+    if len(t) > 1 and not MIN_STEP <= np.median(np.diff(t)) <= MAX_STEP:
+        raise DataError(
+            str(path),
+            f"a median time step of {np.median(np.diff(t)):.3g} s: expected {MIN_STEP:g} to "
+            f"{MAX_STEP:g} s (times in seconds, not ms, µs or ns)",
+        )
     if len(t) < MIN_MOTION_SAMPLES or (cross_validated and len(t) > MAX_GCV_SAMPLES):
         most = (
             f"to {MAX_GCV_SAMPLES} (cross-validation takes 0.5 ms a sample; or a [plan] "

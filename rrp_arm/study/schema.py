@@ -5,7 +5,7 @@ from __future__ import annotations
 import re
 from typing import Annotated, Any, Literal
 
-from annotated_types import Len
+from annotated_types import Ge, Le, Len
 from pydantic import BaseModel, ConfigDict, Strict, field_validator, model_validator
 
 from rrp_arm._validation import declared, key
@@ -40,8 +40,11 @@ class Table(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
-JointState = tuple[Number, Number, Number]
-MAX_POINTS = 1000  # waypoints or joint states of a path at most
+MAX_JOINT = 1e3  # largest joint state of a path [rad, m]: beyond it, not this arm's
+Joint = Annotated[Number, Ge(-MAX_JOINT), Le(MAX_JOINT)]
+JointState = tuple[Joint, Joint, Joint]
+MAX_POINTS = 100  # waypoints of a path at most (each a segment of its own)
+MAX_STATES = 1000  # joint states of a path at most
 PATH_KEYS = {
     "line": ("A", "B"),
     "waypoints": ("points",),
@@ -64,7 +67,7 @@ class PlanConfig(Table):
     points: Annotated[list[Point], Len(max_length=MAX_POINTS)] = key(
         list, "waypoints: the points, first to last, world frame", "m"
     )
-    joints: Annotated[list[JointState], Len(max_length=MAX_POINTS)] = key(
+    joints: Annotated[list[JointState], Len(max_length=MAX_STATES)] = key(
         list, "joints: joint states [rad, rad, m], first to last"
     )
     file: str = key("", "csv: the recorded motion, columns t, q1, q2, q3 (or the joint names)")
@@ -73,6 +76,7 @@ class PlanConfig(Table):
         "csv: smoothing of the motion's spline over normalised time (0: by generalised "
         "cross-validation; a noise-free log of ours wants 1e-12)",
         ge=0,
+        le=1e6,
     )
     profile: Literal["quintic", "cubic", "time-optimal", "recorded"] = key(
         "quintic",
