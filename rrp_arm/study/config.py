@@ -20,6 +20,7 @@ from rrp_arm.study.schema import (
     RESERVED_NAMES,
     SCENARIO_NAME,
     TABLES,
+    TIMED_BY_T,
     ControlConfig,
     IdentifyConfig,
     PlanConfig,
@@ -97,12 +98,12 @@ class RunConfig(BaseModel):
     def _across_tables(self) -> RunConfig:
         T, dt, period = self.plan.T, self.plan.dt, self.control.period
         try:  # the grid must fit T (found from the path, it is made to)
-            if self.plan.timed_by_T:
+            if self.plan.profile in TIMED_BY_T:
                 grid_steps(T, dt)
         except ParameterError as exc:
             raise _refuse(f"[plan] {exc}") from None
         try:  # the fixed-step engine steps at min(dt, period): both whole multiples of it
-            sampling_steps(dt, period, T if self.plan.timed_by_T else max(dt, period))
+            sampling_steps(dt, period, T if self.plan.profile in TIMED_BY_T else max(dt, period))
         except ParameterError as exc:
             # A hold is stable only for omega_n·period < 2: when even a period that long
             # takes too many steps, the motion is too long, not the period too short.
@@ -128,7 +129,7 @@ class RunConfig(BaseModel):
             len(s.controllers) * max(s.dz_count, s.M_count),
             len(s.map_controllers) * s.map_dz_count * s.map_M_count,
         )
-        if self.plan.timed_by_T and columns * samples * 8 > MAX_SWEEP_BYTES:
+        if self.plan.profile in TIMED_BY_T and columns * samples * 8 > MAX_SWEEP_BYTES:
             raise _refuse(
                 f"[sweep] a batch of {columns} simulations × {samples} samples needs "
                 f"{columns * samples * 8 / 2**30:.3g} GiB: expected at most "

@@ -45,6 +45,7 @@ Joint = Annotated[Number, Ge(-MAX_JOINT), Le(MAX_JOINT)]
 JointState = tuple[Joint, Joint, Joint]
 MAX_POINTS = 100  # waypoints of a path at most (each a segment of its own)
 MAX_STATES = 1000  # joint states of a path at most
+TIMED_BY_T = ("quintic", "cubic")  # the profiles whose T is [plan] T (the others find it)
 PATH_KEYS = {
     "line": ("A", "B"),
     "waypoints": ("points",),
@@ -118,14 +119,9 @@ class PlanConfig(Table):
             raise ValueError('file: expected the recorded motion\'s CSV file with path = "csv"')
         if self.profile == "recorded" and self.path != "csv":
             raise ValueError(f"profile = 'recorded' is for path = 'csv', not {self.path!r}")
-        if "T" in given and self.profile in ("time-optimal", "recorded"):
+        if "T" in given and self.profile not in TIMED_BY_T:
             raise ValueError(f"T: the {self.profile} profile finds T itself: expected T left out")
         return self
-
-    @property
-    def timed_by_T(self) -> bool:
-        """Whether T is the plan's duration (a polynomial), not found from the path."""
-        return self.profile in ("quintic", "cubic")
 
 
 class SolverConfig(Table):
