@@ -14,7 +14,6 @@ from typing import Any, Protocol
 
 import numpy as np
 import numpy.typing as npt
-from scipy.interpolate import CubicSpline, make_smoothing_spline
 
 from rrp_arm.arm import closed_form as cf
 from rrp_arm.arm.closed_form import (
@@ -166,6 +165,8 @@ class JointSplinePath:
 
     def __post_init__(self) -> None:
         """Fit the spline of each joint."""
+        from scipy.interpolate import CubicSpline, make_smoothing_spline  # 0.7 s: splines only
+
         if self.smoothing is not None:
             lam = self.smoothing or None
             splines = [make_smoothing_spline(self.knots, self.q[:, j], lam=lam) for j in range(3)]

@@ -12,9 +12,6 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
-import toppra
-import toppra.algorithm
-import toppra.constraint
 
 from rrp_arm.arm.model import ArmModel
 from rrp_arm.arm.parameters import JOINT_NAMES
@@ -161,8 +158,8 @@ def static_fault(path: Path, arm: ArmModel, limits: Limits) -> str | None:
     )
 
 
-class _ToppraPath(toppra.interpolator.AbstractGeometricPath):
-    """A path as ``toppra`` reads it: q(s), q'(s), q''(s) on s in [0, 1]."""
+class _ToppraPath:
+    """A path as ``toppra`` reads it (its ``AbstractGeometricPath``): q(s), q'(s), q''(s)."""
 
     def __init__(self, path: Path) -> None:
         self.path = path
@@ -172,17 +169,24 @@ class _ToppraPath(toppra.interpolator.AbstractGeometricPath):
         states = self.path.joint(s, np.ones_like(s), np.zeros_like(s))
         return np.moveaxis(np.array(states[order], dtype=float), 0, -1)
 
-    @property
-    def dof(self) -> int:
-        return 3
+    def eval(self, s: Any) -> np.ndarray:
+        return self(s, 0)
 
-    @property
-    def path_interval(self) -> np.ndarray:
-        return np.array([0.0, 1.0])
+    def evald(self, s: Any) -> np.ndarray:
+        return self(s, 1)
+
+    def evaldd(self, s: Any) -> np.ndarray:
+        return self(s, 2)
+
+    dof = 3
+    path_interval = np.array([0.0, 1.0])
 
 
 def _toppra(path: Path, arm: ArmModel, limits: Limits, grid: np.ndarray) -> Any:
     """TOPP-RA's problem on the stages ``grid`` of s: velocity and effort limits, RNEA's efforts."""
+    import toppra.algorithm  # here: it loads matplotlib.pyplot, a second that few runs need
+    import toppra.constraint
+
     model, data = arm.model, arm.model.createData()
     constraints = [
         toppra.constraint.JointVelocityConstraint(
@@ -242,7 +246,7 @@ def _parameterised(path: Path, arm: ArmModel, limits: Limits, stages: int) -> Ta
     grid = np.linspace(0.0, 1.0, stages + 1)
     solver = _toppra(path, arm, limits, grid)
     solver.compute_parameterization(0.0, 0.0)
-    if solver.problem_data.return_code != toppra.algorithm.ParameterizationReturnCode.Ok:
+    if solver.problem_data.return_code.name != "Ok":
         raise PlanError(
             f"TOPP-RA found no time scaling ({solver.problem_data.return_code.value}): the path "
             "stops or turns back somewhere (q'(s) = 0), where no scaling passes; a quintic "
