@@ -344,3 +344,14 @@ def test_a_long_spline_is_parameterised_finely_enough(arm):
     )
     T = prepare(config).plan.T
     assert T == pytest.approx(55.2, rel=0.02)  # 1000 uniform stages gave 115.6 s; 50 000, 56.2 s
+
+
+def test_the_schema_takes_the_profiles_the_planner_knows():
+    from typing import get_args
+
+    from rrp_arm.motion.timing import PROFILES
+    from rrp_arm.study.schema import PlanConfig, ReportConfig
+
+    assert get_args(PlanConfig.model_fields["profile"].annotation) == PROFILES
+    (item,) = get_args(ReportConfig.model_fields["profiles"].annotation)
+    assert set(get_args(item)) == set(PROFILES) - {"recorded"}

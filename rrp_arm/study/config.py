@@ -14,13 +14,13 @@ from rrp_arm._validation import declared, expected, meta, read_input_text
 from rrp_arm.arm.parameters import ArmParameters
 from rrp_arm.exceptions import ConfigError, ParameterError, UnknownNameError
 from rrp_arm.motion.plan import grid_steps
+from rrp_arm.motion.timing import POLYNOMIALS
 from rrp_arm.sim.fixed_step import sampling_steps
 from rrp_arm.study.schema import (
     DEFAULT_SCENARIOS,
     RESERVED_NAMES,
     SCENARIO_NAME,
     TABLES,
-    TIMED_BY_T,
     ControlConfig,
     IdentifyConfig,
     PlanConfig,
@@ -98,12 +98,12 @@ class RunConfig(BaseModel):
     def _across_tables(self) -> RunConfig:
         T, dt, period = self.plan.T, self.plan.dt, self.control.period
         try:  # the grid must fit T (found from the path, it is made to)
-            if self.plan.profile in TIMED_BY_T:
+            if self.plan.profile in POLYNOMIALS:
                 grid_steps(T, dt)
         except ParameterError as exc:
             raise _refuse(f"[plan] {exc}") from None
         try:  # the fixed-step engine steps at min(dt, period): both whole multiples of it
-            sampling_steps(dt, period, T if self.plan.profile in TIMED_BY_T else max(dt, period))
+            sampling_steps(dt, period, T if self.plan.profile in POLYNOMIALS else max(dt, period))
         except ParameterError as exc:
             # A hold is stable only for omega_n·period < 2: when even a period that long
             # takes too many steps, the motion is too long, not the period too short.
@@ -129,7 +129,7 @@ class RunConfig(BaseModel):
             len(s.controllers) * max(s.dz_count, s.M_count),
             len(s.map_controllers) * s.map_dz_count * s.map_M_count,
         )
-        if self.plan.profile in TIMED_BY_T and columns * samples * 8 > MAX_SWEEP_BYTES:
+        if self.plan.profile in POLYNOMIALS and columns * samples * 8 > MAX_SWEEP_BYTES:
             raise _refuse(
                 f"[sweep] a batch of {columns} simulations × {samples} samples needs "
                 f"{columns * samples * 8 / 2**30:.3g} GiB: expected at most "

@@ -24,7 +24,6 @@ from rrp_arm.motion.timing import (
 )
 from rrp_arm.study.config import RunConfig
 from rrp_arm.study.recorded import read_motion
-from rrp_arm.study.schema import TIMED_BY_T
 
 MAX_STRAY = 1e-3  # [rad, m]: the most a recording's spline may stray from its samples
 RESAMPLED = 200  # states a retimed recording is followed through, evenly along its path
@@ -99,7 +98,7 @@ def make_plan(config: RunConfig, arm: ArmModel) -> Plan:
         DataError: A csv path's file cannot be used.
     """
     p = config.plan
-    if p.path == "line" and p.profile in TIMED_BY_T:  # today's plan, to the bit
+    if p.path == "line" and p.profile in POLYNOMIALS:  # today's plan, to the bit
         return line_plan(config.arm, p.A, p.B, p.T, p.profile)
     paths, T = plan_paths(config)
     return timed_plan(paths, p.profile, T, arm, p.margin, p.dt)

@@ -13,6 +13,7 @@ from rrp_arm.arm.dynamics import MAX_THREADS
 from rrp_arm.arm.parameters import MAX_M, ArmParameters, NonNegative, Number
 from rrp_arm.control import Gains, check_controller, controller_names
 from rrp_arm.exceptions import RRPArmError
+from rrp_arm.motion.timing import POLYNOMIALS, PROFILES
 
 Count = Annotated[int, Strict()]
 Flag = Annotated[bool, Strict()]
@@ -20,7 +21,6 @@ Point = tuple[Number, Number, Number]
 
 MAX_COUNT = 100_000  # most values a sweep's axis takes
 SCENARIO_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,99}")
-PROFILES = ("quintic", "cubic", "time-optimal", "recorded")
 RESERVED_NAMES = ("plan", "sweep", "identify", "summary.json", "report.md", "check.json", *PROFILES)
 """Folder names of a run's output that a scenario cannot take."""
 
@@ -45,7 +45,6 @@ Joint = Annotated[Number, Ge(-MAX_JOINT), Le(MAX_JOINT)]
 JointState = tuple[Joint, Joint, Joint]
 MAX_POINTS = 100  # waypoints of a path at most (each a segment of its own)
 MAX_STATES = 1000  # joint states of a path at most
-TIMED_BY_T = ("quintic", "cubic")  # the profiles whose T is [plan] T (the others find it)
 PATH_KEYS = {
     "line": ("A", "B"),
     "waypoints": ("points",),
@@ -119,7 +118,7 @@ class PlanConfig(Table):
             raise ValueError('file: expected the recorded motion\'s CSV file with path = "csv"')
         if self.profile == "recorded" and self.path != "csv":
             raise ValueError(f"profile = 'recorded' is for path = 'csv', not {self.path!r}")
-        if "T" in given and self.profile not in TIMED_BY_T:
+        if "T" in given and self.profile not in POLYNOMIALS:
             raise ValueError(f"T: the {self.profile} profile finds T itself: expected T left out")
         return self
 
