@@ -13,6 +13,7 @@ import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
+from rrp_arm.arm.dynamics import ParallelDynamics
 from rrp_arm.arm.model import ArmModel
 from rrp_arm.arm.parameters import JOINT_NAMES
 from rrp_arm.exceptions import PlanError, UnknownNameError
@@ -132,18 +133,20 @@ class Limits:
 
 def limit_ratios(arm: ArmModel, limits: Limits, q, qd, qdd) -> np.ndarray:  # noqa: ANN001
     """|q̇| and |τ| (RNEA, nominal) over their margined limits, shape (6, n), for (n, 3) states."""
-    model, data = arm.model, arm.model.createData()
-    tau = np.array([pin.rnea(model, data, *x) for x in zip(q, qd, qdd, strict=True)])
+    tau = _efforts(arm, q, qd, qdd)
     return np.vstack([(np.abs(qd) / limits.velocity).T, (np.abs(tau) / limits.effort).T])
+
+
+def _efforts(arm: ArmModel, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
+    """RNEA of the nominal ``arm`` on states (n, 3) [N·m, N·m, N], (n, 3), as one batch."""
+    return ParallelDynamics(arm).rnea(q.T, qd.T, qdd.T).T
 
 
 def static_fault(path: Path, arm: ArmModel, limits: Limits) -> str | None:
     """Why the path cannot be followed at any speed: a static load beyond an effort limit."""
     s = np.linspace(0.0, 1.0, CHECK_POINTS // 10)
     q = np.stack(path.joint(s, 0.0 * s, 0.0 * s)[0], axis=-1)
-    zero = np.zeros(3)
-    model, data = arm.model, arm.model.createData()
-    g = np.array([pin.rnea(model, data, x, zero, zero) for x in q])
+    g = _efforts(arm, q, 0.0 * q, 0.0 * q)
     over = np.abs(g) > limits.effort
     if not over.any():
         return None
@@ -290,10 +293,8 @@ def shortest_polynomial(path: Path, profile: str, arm: ArmModel, limits: Limits)
         raise PlanError(f"the path cannot be followed at any speed: {fault}")
     s, ds, dds = time_scaling(profile, np.linspace(0.0, 1.0, CHECK_POINTS))
     q, qd, qdd = (np.stack(x, axis=-1) for x in path.joint(s, ds, dds))
-    model, data = arm.model, arm.model.createData()
-    zero = np.zeros(3)
-    G = np.array([pin.rnea(model, data, x, zero, zero) for x in q])
-    A = np.array([pin.rnea(model, data, *x) for x in zip(q, qd, qdd, strict=True)]) - G
+    G = _efforts(arm, q, 0.0 * q, 0.0 * q)
+    A = _efforts(arm, q, qd, qdd) - G
     T_velocity = float(np.max(np.abs(qd) / limits.velocity))
     # |G + A x| <= L with x = 1/T²: x <= (L − G) / A where A > 0, (−L − G) / A where A < 0.
     with np.errstate(divide="ignore"):
