@@ -59,6 +59,14 @@ def test_the_time_optimal_plan_keeps_every_limit_at_every_sample(fast):
     assert len(s.t) == round(fast.plan.T / 0.001) + 1 and s.t[-1] == fast.plan.T
 
 
+def test_the_time_optimal_scaling_at_one_time_is_its_value_on_an_array(fast):
+    timing = fast.plan.segments[0].timing
+    rng = np.random.default_rng(7)
+    t = np.concatenate([rng.uniform(-0.1, timing.T + 0.1, 2000), timing.t_grid[:50], [timing.T]])
+    one_at_a_time = np.array([timing.at(float(t_k)) for t_k in t]).T
+    assert np.array_equal(one_at_a_time, np.array(timing.at(t)))  # to the bit
+
+
 def test_the_time_optimal_plan_has_a_constraint_active_but_near_a_switch(fast):
     ratios = limit_ratios(fast.arm, Limits.of(fast.arm, 0.9), *fast.samples[4:])
     active = ratios.max(axis=0) >= 0.99

@@ -5,6 +5,8 @@ The time-optimal scaling keeps to the arm's velocity and effort limits (TOPP-RA,
 
 from __future__ import annotations
 
+import bisect
+import functools
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -101,6 +103,8 @@ class Tabulated:
 
     def at(self, t: Any) -> tuple[Any, Any, Any]:
         """(s, ṡ [1/s], s̈ [1/s²]) at times t [s], at rest outside [0, T]."""
+        if np.ndim(t) == 0:  # the continuous integrators ask one time at a time
+            return self._at_one(float(t))
         t_in = np.clip(np.asarray(t, dtype=float), 0.0, self.T)
         i = np.clip(np.searchsorted(self.t_grid, t_in, side="right") - 1, 0, len(self.t_grid) - 2)
         h = t_in - self.t_grid[i]
@@ -109,6 +113,29 @@ class Tabulated:
         inside = (np.asarray(t) >= 0.0) & (np.asarray(t) <= self.T)
         s = self.s_grid[i] + sd0 * h + 0.5 * sdd * h * h
         return s, sd0 + sdd * h, np.where(inside, sdd, 0.0)
+
+    def _at_one(self, t: float) -> tuple[float, float, float]:
+        """:meth:`at` at one time, in Python floats (the same operations, to the bit)."""
+        times = self._times
+        t_in = min(max(t, 0.0), times[-1])
+        i = min(max(bisect.bisect_right(times, t_in) - 1, 0), len(times) - 2)
+        h = t_in - times[i]
+        sd0, sd1 = self._rates[i], self._rates[i + 1]
+        sdd = (sd1 - sd0) / (times[i + 1] - times[i])
+        s = self._positions[i] + sd0 * h + 0.5 * sdd * h * h
+        return s, sd0 + sdd * h, sdd if 0.0 <= t <= times[-1] else 0.0
+
+    @functools.cached_property
+    def _times(self) -> list[float]:
+        return self.t_grid.tolist()
+
+    @functools.cached_property
+    def _positions(self) -> list[float]:
+        return self.s_grid.tolist()
+
+    @functools.cached_property
+    def _rates(self) -> list[float]:
+        return self.sd_grid.tolist()
 
     def stretched(self, T: float) -> Tabulated:
         """The same scaling over T [s] (slower, for T >= :attr:`T`: limits that held still hold)."""
