@@ -153,3 +153,20 @@ def test_the_friction_scenario_log_gives_back_its_friction():
     assert result.M == pytest.approx(0.5, rel=1e-3)
     np.testing.assert_allclose(result.coulomb, [0.02, 0.3, 1.0], rtol=0.02)
     np.testing.assert_allclose(result.viscous, 0.0, atol=0.02)  # it has none
+
+
+@pytest.mark.parametrize("controller", ["computed-torque", "adaptive"])
+def test_the_controllers_model_the_friction_configured_in_arm_and_not_a_scenarios(controller):
+    # The same simulated friction, once declared in [arm] (the nominal model has it) and once
+    # as the friction scenario's own (unmodelled): only the first is compensated.
+    friction = [0.02, 0.3, 1.0]
+    modelled = prepare(RunConfig(arm={"friction": friction, "damping": [0.01, 0.05, 0.2]}))
+    ideal = prepare(RunConfig())
+    error = {
+        "modelled": run_scenario(modelled, "nominal", controller).ee_error_ratio,
+        "unmodelled": run_scenario(ideal, "friction", controller).ee_error_ratio,
+        "frictionless": run_scenario(ideal, "nominal", controller).ee_error_ratio,
+    }
+    assert error["modelled"][-1] < 2.0 * error["frictionless"][-1] + 1e-7
+    assert error["modelled"].max() < 1e-5
+    assert error["unmodelled"][-1] > 100 * error["modelled"][-1]

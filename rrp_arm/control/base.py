@@ -63,6 +63,20 @@ class Controller(ABC):
         self.nominal = nominal
         self.plan = plan
         self.gains = gains
+        arm = nominal.arm
+        self._friction = (arm.damping[:, None], arm.friction[:, None])
+        self._frictionless = not (arm.damping.any() or arm.friction.any())
+
+    def friction_efforts(self, qd_d: np.ndarray) -> np.ndarray | float:
+        """The nominal arm's joint friction b q̇_d + F sign(q̇_d) at the plan's velocities (3, n).
+
+        [N·m, N·m, N]; 0 for a frictionless nominal arm (``[arm] damping`` and ``friction``
+        zero). Taken at the plan's velocity, not the measured one, it cannot chatter at rest.
+        """
+        if self._frictionless:
+            return 0.0
+        damping, coulomb = self._friction
+        return damping * qd_d + coulomb * np.sign(qd_d)
 
     def reset(self, n: int) -> None:  # noqa: B027 (an optional hook, not abstract)
         """Prepare for a run of ``n`` simulations (controllers with internal state size it)."""

@@ -52,20 +52,20 @@ class PD(Controller):
 
 @register
 class ComputedTorque(Controller):
-    """Computed torque: RNEA of the nominal model at the reference acceleration."""
+    """Computed torque: the nominal model's RNEA at the reference acceleration, and its friction."""
 
     name = "computed-torque"
 
     def efforts(self, t: float, q: np.ndarray, qd: np.ndarray, ref: np.ndarray) -> np.ndarray:
-        """H(q)(q̈_d + K_d ė + K_p e) + C(q, q̇)q̇ + G(q), shape (3, n)."""
+        """H(q)(q̈_d + K_d ė + K_p e) + C(q, q̇)q̇ + G(q) + friction(q̇_d), shape (3, n)."""
         q_d, qd_d, qdd_d = ref
         a_ref = qdd_d + self.gains.kd * (qd_d - qd) + self.gains.kp * (q_d - q)
-        return self.nominal.rnea(q, qd, a_ref)
+        return self.nominal.rnea(q, qd, a_ref) + self.friction_efforts(qd_d)
 
 
 @register
 class Adaptive(PD):
-    """τ = Y_0 + M̂ y_M − K_D s and dM̂/dt = −γ y_Mᵀ s, M̂ ≥ 0 (docs/adaptive.md).
+    """τ = Y_0 + M̂ y_M + friction(q̇_d) − K_D s, dM̂/dt = −γ y_Mᵀ s, M̂ ≥ 0 (docs/adaptive.md).
 
     Attributes:
         M_hat: The payload estimate of each column [kg], shape (n,).
@@ -118,4 +118,4 @@ class Adaptive(PD):
         tau = self.free.passivity_terms(q, qd, qd_ref, qdd_ref) + self.M_hat * y_M
         self._t_last = t
         self._rate = (y_M * s).sum(axis=0)
-        return tau - self.kd[:, None] * s
+        return tau + self.friction_efforts(qd_d) - self.kd[:, None] * s
