@@ -15,7 +15,7 @@ from urllib.parse import urlsplit
 
 from rrp_arm.arm.model import ArmModel
 from rrp_arm.exceptions import ViewerError
-from rrp_arm.io.animation import ArmScene
+from rrp_arm.io.animation import ArmScene, caption
 from rrp_arm.study.scenarios import ScenarioResult
 
 SERVER_TIMEOUT = 3.0  # for a meshcat server to answer [s]
@@ -128,7 +128,9 @@ class LiveViewer:
         Returns:
             How long the playback lasts [s] (``speed`` 1 is real time).
         """
-        return self.scene.play(result, speed=speed)
+        seconds = self.scene.play(result, speed=speed)
+        self.scene.show_caption(f"{caption(result)} Playing {seconds:.1f} s at {speed:g}×.")
+        return seconds
 
     def close(self) -> None:
         """Stop the server this viewer started (a server given by ``zmq_url`` is left alone)."""

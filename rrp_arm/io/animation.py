@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import html
+import io
 import math
 import re
 import uuid
@@ -26,6 +27,8 @@ SCENE_NODES = ("arm", "plan", "paths", "floor", "/Axes")  # the axes are absolut
 FLOOR_HALF_WIDTH, FLOOR_STEP = 0.8, 0.1  # [m]: a floor grid under the base, around its reach
 FLOOR_COLOR = 0x9AA4B0
 CAMERA_OFFSET = (0.9, -0.4, 0.3)  # [m], from the target, world axes
+CAPTION_SIZE = (1.0, 0.2)  # [m]: the live viewer's caption panel, width and height
+CAPTION_RISE = 0.5  # [m]: the panel's centre above the line of sight to the target
 
 
 def meshcat_available() -> bool:
@@ -164,6 +167,28 @@ class ArmScene:
         self.robot.display(np.asarray(q, dtype=float))
         self.ghost.display(np.asarray(q if q_plan is None else q_plan, dtype=float))
 
+    def show_caption(self, text: str) -> None:
+        """Show ``text`` on a panel facing the default camera, above the arm.
+
+        The live viewer's caption: its page is meshcat's, with no room of ours for text.
+        """
+        import meshcat.geometry as mg
+
+        width, height = CAPTION_SIZE
+        image = mg.PngImage(_text_png(text, width / height))
+        material = mg.MeshBasicMaterial(map=mg.ImageTexture(image), transparent=True)
+        self.vis["caption"].set_object(mg.Box([width, height, 1e-4]), material)
+        # Its faces span the camera's right and up axes; the camera sits at CAMERA_OFFSET from
+        # the target, the scene shifted so that the target is at the origin.
+        forward = -np.asarray(CAMERA_OFFSET) / np.linalg.norm(CAMERA_OFFSET)
+        right = np.cross(forward, [0.0, 0.0, 1.0])
+        right /= np.linalg.norm(right)
+        up = np.cross(right, forward)
+        pose = np.eye(4)
+        pose[:3, :3] = np.column_stack([right, up, -forward])
+        pose[:3, 3] = CAPTION_RISE * up
+        self.vis["caption"].set_transform(pose)
+
     def draw_paths(self, p_plan: np.ndarray, p_simulated: np.ndarray | None = None) -> None:
         """Draw the planned (and simulated) tip paths, shape (n, 3) [m], as lines."""
         import meshcat.geometry as mg
@@ -222,6 +247,18 @@ def _floor_points() -> np.ndarray:
     stops = np.concatenate([np.stack([x1, y1]) for _, _, x1, y1 in pairs], axis=1)
     xy = np.stack([starts, stops], axis=2).reshape(2, -1)  # start, stop, start, stop, ...
     return np.vstack([xy, np.zeros(xy.shape[1])]).astype(np.float32)
+
+
+def _text_png(text: str, aspect: float) -> bytes:
+    """``text`` wrapped in white on a dark panel of width/height ``aspect``, as a PNG."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    figure = Figure(figsize=(12.0, 12.0 / aspect), dpi=100, facecolor=(0.12, 0.14, 0.18))
+    figure.text(0.02, 0.5, text, color="white", fontsize=26, va="center", wrap=True)
+    buffer = io.BytesIO()
+    FigureCanvasAgg(figure).print_png(buffer)
+    return buffer.getvalue()
 
 
 def caption(result: ScenarioResult) -> str:
