@@ -330,6 +330,9 @@ def test_the_report_runs_the_scenarios_on_the_time_optimal_plan_too(report_dir):
         assert sorted(p.name for p in (report_dir / "time-optimal" / name).iterdir()) == sorted(
             CONTROLLERS
         )
+        for controller in CONTROLLERS:  # tables only: `rrp-arm run` on the profile draws them
+            run = report_dir / "time-optimal" / name / controller
+            assert sorted(p.name for p in run.iterdir()) == ["efforts.csv", "simulation.csv"]
 
 
 def _without_timing(document):

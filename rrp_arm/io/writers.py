@@ -38,13 +38,15 @@ def write_study(
     *,
     plots: bool = True,
     animations: bool = True,
+    run_figures: bool = True,
     processes: int = 1,
     first: Sequence[Callable[[], object]] = (),
 ) -> Document:
     """Write ``summary.json``, the plan, every simulation's files; return the study's document.
 
-    The jobs ``first``, then the figures and animations, share ``processes`` processes; without
-    meshcat the animations are skipped with one warning.
+    ``plots`` draws the plan's figures, and each run's unless ``run_figures`` is false. The jobs
+    ``first``, then the figures and animations, share ``processes`` processes; without meshcat
+    the animations are skipped with one warning.
     """
     if animations and not meshcat_available():
         warnings.warn(
@@ -66,7 +68,7 @@ def write_study(
         run = folder / layout.run_folder(result.name, result.controller)
         write_text(run, "simulation.csv", simulation_csv(result))
         write_text(run, "efforts.csv", efforts_csv(result))
-        if plots:
+        if plots and run_figures:
             jobs += [
                 partial(figures.plot_joints, result, run),
                 partial(figures.plot_ee_error, result, run),
@@ -125,8 +127,12 @@ def write_report(
 
     # The noise study first: the longest job.
     summary = write_study(results, folder, processes=processes, first=[write_noise_study])
+    # The report shows another profile's tables and efforts; its runs' figures would double
+    # the report's time (``rrp-arm run`` on that profile draws them).
     others = {
-        name: write_study(study, folder / name, processes=processes)
+        name: write_study(
+            study, folder / name, animations=False, run_figures=False, processes=processes
+        )
         for name, study in (profiles or {}).items()
     }
     sweeps = sweeps() if callable(sweeps) else sweeps
