@@ -6,7 +6,6 @@ The time-optimal scaling keeps to the arm's velocity and effort limits (TOPP-RA,
 from __future__ import annotations
 
 import bisect
-import functools
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -116,26 +115,14 @@ class Tabulated:
 
     def _at_one(self, t: float) -> tuple[float, float, float]:
         """:meth:`at` at one time, in Python floats (the same operations, to the bit)."""
-        times = self._times
-        t_in = min(max(t, 0.0), times[-1])
+        times, T = self.t_grid, self.T
+        t_in = min(max(t, 0.0), T)
         i = min(max(bisect.bisect_right(times, t_in) - 1, 0), len(times) - 2)
-        h = t_in - times[i]
-        sd0, sd1 = self._rates[i], self._rates[i + 1]
-        sdd = (sd1 - sd0) / (times[i + 1] - times[i])
-        s = self._positions[i] + sd0 * h + 0.5 * sdd * h * h
-        return s, sd0 + sdd * h, sdd if 0.0 <= t <= times[-1] else 0.0
-
-    @functools.cached_property
-    def _times(self) -> list[float]:
-        return self.t_grid.tolist()
-
-    @functools.cached_property
-    def _positions(self) -> list[float]:
-        return self.s_grid.tolist()
-
-    @functools.cached_property
-    def _rates(self) -> list[float]:
-        return self.sd_grid.tolist()
+        grid = (times[i], times[i + 1], self.s_grid[i], self.sd_grid[i], self.sd_grid[i + 1])
+        t0, t1, s0, sd0, sd1 = map(float, grid)
+        h = t_in - t0
+        sdd = (sd1 - sd0) / (t1 - t0)
+        return s0 + sd0 * h + 0.5 * sdd * h * h, sd0 + sdd * h, sdd if 0.0 <= t <= T else 0.0
 
     def stretched(self, T: float) -> Tabulated:
         """The same scaling over T [s] (slower, for T >= :attr:`T`: limits that held still hold)."""
