@@ -60,6 +60,22 @@ def test_a_column_gets_the_same_bits_alone_or_in_any_batch(arm):
     np.testing.assert_array_equal(PayloadPlant(arm, payloads, 2).aba(q, v, tau), alone)
 
 
+def test_a_mask_computes_its_columns_as_the_whole_batch_does_whatever_came_before(arm):
+    # Masks are the held joints' columns: each one's selection is kept, the last 64 of them.
+    rng = np.random.default_rng(5)
+    payloads = rng.choice([0.3, 0.5, 0.6], 30)
+    q, v, tau = random_batch(5, 30)
+    plant = PayloadPlant(arm, payloads)
+    whole = plant.aba(q, v, tau), plant.rnea(q, v, tau)
+    for columns in [rng.random(30) < 0.3 for _ in range(80)] * 2:
+        np.testing.assert_array_equal(
+            plant.aba(q, v, tau, columns)[:, columns], whole[0][:, columns]
+        )
+        np.testing.assert_array_equal(
+            plant.rnea(q, v, tau, columns)[:, columns], whole[1][:, columns]
+        )
+
+
 @pytest.mark.parametrize(
     ("args", "error", "message"),
     [

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pinocchio as pin
 
@@ -52,6 +54,8 @@ class PayloadPlant:
                 trees = [with_payload(arm, values[p]).model for p in members]
                 model = BatchedModel(_forest(trees), threads)
                 self._groups.append((columns, flat, np.ascontiguousarray(flat.T), model))
+        self._everything = [(flat, flat_t, model) for _, flat, flat_t, model in self._groups]
+        self._selections: dict[bytes, list[tuple[np.ndarray, np.ndarray, Any]]] = {}
 
     def aba(
         self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, columns: np.ndarray | None = None
@@ -85,13 +89,30 @@ class PayloadPlant:
         columns: np.ndarray | None,
     ) -> np.ndarray:
         out = np.empty((3, self.n))
-        for tree_columns, flat, flat_t, model in self._groups:
-            if columns is not None:
-                wanted = np.flatnonzero(columns[tree_columns].any(axis=0))
-                flat, flat_t = flat[:, wanted], flat_t[wanted]
+        for flat, flat_t, model in self._selection(columns):
             run = getattr(model, algorithm)
             out.put(flat, run(q.take(flat_t).T, v.take(flat_t).T, x.take(flat_t).T))
         return out
+
+    def _selection(self, columns: np.ndarray | None) -> list[tuple[np.ndarray, np.ndarray, Any]]:
+        """Each group's batch entries that hold the ``columns`` (a mask; None: all of them).
+
+        The masks of a run are those of its held joints, which change at events only: each
+        one's selection is made once (the last 64 are kept).
+        """
+        if columns is None:
+            return self._everything
+        key = columns.tobytes()
+        if key not in self._selections:
+            if len(self._selections) >= 64:
+                self._selections.clear()
+            selection = []
+            for tree_columns, flat, flat_t, model in self._groups:
+                wanted = np.flatnonzero(columns[tree_columns].any(axis=0))
+                if len(wanted):
+                    selection.append((flat[:, wanted], flat_t[wanted], model))
+            self._selections[key] = selection
+        return self._selections[key]
 
     def clip(self, tau: np.ndarray) -> np.ndarray:
         """The efforts (3, n) the motors apply when asked for ``tau``: clipped in place."""
