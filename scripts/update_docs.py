@@ -13,9 +13,11 @@ from __future__ import annotations
 import argparse
 import json
 import shutil
+import tempfile
 from pathlib import Path
 
 from rrp_arm.arm.model import load_arm
+from rrp_arm.io.plots import plot_ee_error
 from rrp_arm.io.report import (
     controllers_table,
     gamma_sentence,
@@ -25,6 +27,7 @@ from rrp_arm.io.report import (
 )
 from rrp_arm.study.config import RunConfig, config_markdown
 from rrp_arm.study.planning import plan_timings
+from rrp_arm.study.scenarios import prepare, run_scenario
 
 DOCS_FIGURES = (
     ("plan", "torques"),
@@ -50,7 +53,6 @@ DOCS_FIGURES = (
     ("time-optimal/plan", "path"),
     ("time-optimal/plan", "phase_plane"),
     ("time-optimal/plan", "limits"),
-    ("time-optimal/nominal/computed-torque", "ee_error"),
 )
 
 
@@ -121,6 +123,13 @@ def main() -> None:
     for folder, name in DOCS_FIGURES:
         target = f"{folder.replace('/', '_')}_{name}.png"
         shutil.copyfile(out / folder / f"{name}.png", figures / target)
+    if fast.is_file():  # the report keeps another profile's runs as tables: draw this one here
+        config = RunConfig.model_validate(json.loads(fast.read_text(encoding="utf-8"))["config"])
+        result = run_scenario(prepare(config), "nominal", "computed-torque")
+        with tempfile.TemporaryDirectory() as tmp:
+            plot_ee_error(result, Path(tmp))
+            target = figures / "time-optimal_nominal_computed-torque_ee_error.png"
+            shutil.copyfile(Path(tmp) / "ee_error.png", target)
     print(f"updated the docs' tables and {figures.relative_to(repo)} from {out}")
 
 
