@@ -249,4 +249,4 @@ def test_live_viewer_plays_a_scenario(tmp_path, free_port):
     # The scene carries it too: a dark panel above the arm, in the top third of the view.
     panel = np.all(np.abs(image - np.array([0.12, 0.14, 0.18])) < 0.03, axis=-1)
     rows, _ = np.nonzero(panel)
-    assert rows.size > 20_000 and rows.max() < HEIGHT / 3
+    assert rows.size > 12_000 and rows.max() < HEIGHT / 3

@@ -170,3 +170,17 @@ def test_the_controllers_model_the_friction_configured_in_arm_and_not_a_scenario
     assert error["modelled"][-1] < 2.0 * error["frictionless"][-1] + 1e-7
     assert error["modelled"].max() < 1e-5
     assert error["unmodelled"][-1] > 100 * error["modelled"][-1]
+
+
+def test_the_report_says_whether_the_controllers_model_a_scenarios_friction(report_dir):
+    from rrp_arm.io.report import report_markdown
+
+    summary = json.loads((report_dir / "summary.json").read_text())
+    check = json.loads((report_dir / "check.json").read_text())
+    unmodelled = "Coulomb friction (0.02 N·m, 0.3 N·m, 1 N), which the controllers do not model"
+    assert unmodelled in (report_dir / "report.md").read_text()
+    # The same friction declared in [arm]: the nominal model's own.
+    summary["config"]["arm"]["friction"] = [0.02, 0.3, 1.0]
+    text = report_markdown(summary, check)
+    assert "(0.02 N·m, 0.3 N·m, 1 N), the [arm] friction, which the controllers model." in text
+    assert "do not model" not in text

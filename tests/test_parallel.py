@@ -74,6 +74,13 @@ def test_a_mask_computes_its_columns_as_the_whole_batch_does_whatever_came_befor
         np.testing.assert_array_equal(
             plant.rnea(q, v, tau, columns)[:, columns], whole[1][:, columns]
         )
+    # A mask is known by its values, not its bytes: two with the same bytes are two masks.
+    one = np.zeros(60, dtype=bool)
+    one[1] = True
+    plant.aba(q, v, tau, one)
+    other = one.view(np.int16)  # the same 60 bytes: 256 in entry 0, a mask of column 0
+    assert other.shape == (30,) and other[0] and not other[1:].any()
+    np.testing.assert_array_equal(plant.aba(q, v, tau, other)[:, 0], whole[0][:, 0])
 
 
 @pytest.mark.parametrize(

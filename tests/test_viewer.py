@@ -38,6 +38,21 @@ def test_scene_records_both_arms_and_the_paths(arm, nominal):
     )
 
 
+@pytest.mark.parametrize(
+    ("text", "lines"),
+    [("$\\frac{$ and $x^2$, as written", 1), ("a\udcffb", 1), ("", 1), ("word " * 40, 3)]
+    + [("x" * 10_000, 8)],
+    ids=["math-text", "surrogate", "empty", "three-lines", "at-most-eight-lines"],
+)
+def test_the_caption_panel_shows_any_text_and_grows_with_its_lines(arm, text, lines):
+    vis = recorded_visualizer()
+    ArmScene(arm, vis).show_caption(text)
+    panel = umsgpack.unpackb(vis.window.tree["meshcat"]["caption"].object)["object"]
+    width, height, _ = (panel["geometries"][0][k] for k in ("width", "height", "depth"))
+    assert (width, height) == pytest.approx((1.0, 0.034 * (lines + 1)))
+    assert panel["images"][0]["url"].startswith("data:image/png;base64,")
+
+
 def test_display_places_the_payload_at_the_tip(arm, nominal):
     vis = recorded_visualizer()
     scene = ArmScene(arm, vis)

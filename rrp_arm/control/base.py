@@ -71,7 +71,8 @@ class Controller(ABC):
         """The nominal arm's joint friction b q̇_d + F sign(q̇_d) at the plan's velocities (3, n).
 
         [N·m, N·m, N]; 0 for a frictionless nominal arm (``[arm] damping`` and ``friction``
-        zero). Taken at the plan's velocity, not the measured one, it cannot chatter at rest.
+        zero). Taken at the plan's velocity, not the measured one, it does not chatter where the
+        plan rests; where the plan's own velocity reverses (a noisy recording), it reverses too.
         """
         if self._frictionless:
             return 0.0

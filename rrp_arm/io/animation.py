@@ -6,6 +6,7 @@ import html
 import io
 import math
 import re
+import textwrap
 import uuid
 from collections.abc import Sequence
 from pathlib import Path
@@ -27,7 +28,8 @@ SCENE_NODES = ("arm", "plan", "paths", "floor", "/Axes")  # the axes are absolut
 FLOOR_HALF_WIDTH, FLOOR_STEP = 0.8, 0.1  # [m]: a floor grid under the base, around its reach
 FLOOR_COLOR = 0x9AA4B0
 CAMERA_OFFSET = (0.9, -0.4, 0.3)  # [m], from the target, world axes
-CAPTION_SIZE = (1.0, 0.2)  # [m]: the live viewer's caption panel, width and height
+CAPTION_WIDTH, CAPTION_LINE = 1.0, 0.034  # [m]: the live viewer's caption panel, a line of it
+CAPTION_CHARACTERS = 72  # a line of the panel at most
 CAPTION_RISE = 0.5  # [m]: the panel's centre above the line of sight to the target
 
 
@@ -174,8 +176,9 @@ class ArmScene:
         """
         import meshcat.geometry as mg
 
-        width, height = CAPTION_SIZE
-        image = mg.PngImage(_text_png(text, width / height))
+        lines = textwrap.wrap(text, CAPTION_CHARACTERS, max_lines=8, placeholder=" …") or [""]
+        width, height = CAPTION_WIDTH, CAPTION_LINE * (len(lines) + 1)
+        image = mg.PngImage(_text_png("\n".join(lines), width / height))
         material = mg.MeshBasicMaterial(map=mg.ImageTexture(image), transparent=True)
         self.vis["caption"].set_object(mg.Box([width, height, 1e-4]), material)
         # Its faces span the camera's right and up axes; the camera sits at CAMERA_OFFSET from
@@ -250,12 +253,13 @@ def _floor_points() -> np.ndarray:
 
 
 def _text_png(text: str, aspect: float) -> bytes:
-    """``text`` wrapped in white on a dark panel of width/height ``aspect``, as a PNG."""
+    """``text``'s lines in white on a dark panel of width/height ``aspect``, as a PNG."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
+    text = text.encode("utf-8", "replace").decode("utf-8")  # a lone surrogate cannot be drawn
     figure = Figure(figsize=(12.0, 12.0 / aspect), dpi=100, facecolor=(0.12, 0.14, 0.18))
-    figure.text(0.02, 0.5, text, color="white", fontsize=26, va="center", wrap=True)
+    figure.text(0.02, 0.5, text, color="white", fontsize=21, va="center", parse_math=False)
     buffer = io.BytesIO()
     FigureCanvasAgg(figure).print_png(buffer)
     return buffer.getvalue()

@@ -146,13 +146,13 @@ def _sweep_figures(sweep: Document) -> list[str]:
     return [f"![{caption}]({layout.SWEEP_FOLDER}/{name}.png)" for name, caption in figures]
 
 
-def _scenario_section(name: str, record: Document) -> list[str]:
+def _scenario_section(name: str, record: Document, modelled: list[float]) -> list[str]:
     moved = any(record["start_offset"])
     lines = [
         f"### {name}",
         "",
         f"Starts {'at rest at A + (' + _offset(record) + ') m' if moved else 'on the plan'}; the "
-        f"simulated arm carries {record['M']:g} kg{_friction(record)}.",
+        f"simulated arm carries {record['M']:g} kg{_friction(record['friction'], modelled)}.",
         "",
     ]
     for controller, c in record["controllers"].items():
@@ -206,7 +206,8 @@ def _profile_section(name: str, doc: Document) -> list[str]:
     return [
         f"## The scenarios on the {name} plan",
         "",
-        f"{plan_sentence(doc)} Its files: [{name}/]({name}/{layout.SUMMARY_FILE}).",
+        f"{plan_sentence(doc)} Its files are in `{name}/`: [{name}/{layout.SUMMARY_FILE}]"
+        f"({name}/{layout.SUMMARY_FILE}), the plan and each run's tables.",
         "",
         *results_table(doc),
         "",
@@ -281,7 +282,7 @@ def report_markdown(
         "",
     ]
     for name, record in summary["scenarios"].items():
-        lines += _scenario_section(name, record)
+        lines += _scenario_section(name, record, config["arm"]["friction"])
     for name, doc in (profiles or {}).items():
         lines += _profile_section(name, doc)
     if sweep is not None:
@@ -309,10 +310,12 @@ def _contacts(record: dict[str, Any], shown: int = 4) -> str:
     return f"hits {told}; ends at (θ1, θ2, d3) = ({q[0]:.4f} rad, {q[1]:.4f} rad, {q[2]:.4f} m)"
 
 
-def _friction(record: dict[str, Any]) -> str:
-    """The scenario's joint friction, if any, in words."""
-    if not any(record["friction"]):
+def _friction(friction: list[float], modelled: list[float]) -> str:
+    """A scenario's joint friction, if any, in words: the nominal arm's (``modelled``) or not."""
+    if not any(friction):
         return ""
     units = ("N·m", "N·m", "N")
-    values = ", ".join(f"{f:g} {u}" for f, u in zip(record["friction"], units, strict=True))
-    return f", and its joints have Coulomb friction ({values}) that the controllers do not model"
+    values = ", ".join(f"{f:g} {u}" for f, u in zip(friction, units, strict=True))
+    known = "the [arm] friction, which" if friction == modelled else "which"
+    verb = "model" if friction == modelled else "do not model"
+    return f", and its joints have Coulomb friction ({values}), {known} the controllers {verb}"

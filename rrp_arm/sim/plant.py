@@ -55,7 +55,7 @@ class PayloadPlant:
                 model = BatchedModel(_forest(trees), threads)
                 self._groups.append((columns, flat, np.ascontiguousarray(flat.T), model))
         self._everything = [(flat, flat_t, model) for _, flat, flat_t, model in self._groups]
-        self._selections: dict[bytes, list[tuple[np.ndarray, np.ndarray, Any]]] = {}
+        self._selections: dict[tuple, list[tuple[np.ndarray, np.ndarray, Any]]] = {}
 
     def aba(
         self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, columns: np.ndarray | None = None
@@ -102,7 +102,7 @@ class PayloadPlant:
         """
         if columns is None:
             return self._everything
-        key = columns.tobytes()
+        key = (columns.dtype.str, columns.shape, columns.tobytes())
         if key not in self._selections:
             if len(self._selections) >= 64:
                 self._selections.clear()
