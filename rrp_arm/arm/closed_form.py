@@ -24,6 +24,11 @@ def format_point(p: ArrayLike) -> str:
     return "(" + ", ".join(f"{c:.4f}" if abs(c) < 1e6 else f"{c:.4g}" for c in coordinates) + ") m"
 
 
+def telling_digits(a: float, b: float, least: int) -> int:
+    """The fewest significant digits, at least ``least``, that print a and b apart (17 at most)."""
+    return next((d for d in range(least, 17) if f"{a:.{d}g}" != f"{b:.{d}g}"), 17)
+
+
 def inverse_kinematics_unchecked(p: ArmParameters, p_world_ee: ArrayLike) -> np.ndarray:
     """Joint positions q (..., 3) for tip positions [m] (..., 3), unchecked: NaN if unreachable."""
     pts = np.asarray(p_world_ee, dtype=float)
@@ -46,7 +51,7 @@ def limit_violation(q: ArrayLike) -> str | None:
             ("above its upper", Q_UPPER[i], q[i] > Q_UPPER[i] + LIMIT_TOL),
         ):
             if beyond:
-                digits = next(d for d in (6, 9, 12, 17) if f"{q[i]:.{d}g}" != f"{limit:.{d}g}")
+                digits = telling_digits(q[i], limit, 6)
                 return (
                     f"{name} = {q[i]:.{digits}g} {unit} is {side} limit {limit:.{digits}g} {unit}"
                 )

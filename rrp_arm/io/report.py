@@ -316,6 +316,7 @@ def _friction(friction: list[float], modelled: list[float]) -> str:
         return ""
     units = ("N·m", "N·m", "N")
     values = ", ".join(f"{f:g} {u}" for f, u in zip(friction, units, strict=True))
-    known = "the [arm] friction, which" if friction == modelled else "which"
-    verb = "model" if friction == modelled else "do not model"
-    return f", and its joints have Coulomb friction ({values}), {known} the controllers {verb}"
+    whose = "the [arm] friction, which the controllers model"
+    if friction != modelled:
+        whose = "which the controllers do not model"
+    return f", and its joints have Coulomb friction ({values}), {whose}"

@@ -14,6 +14,7 @@ import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
+from rrp_arm.arm.closed_form import telling_digits
 from rrp_arm.arm.dynamics import ParallelDynamics
 from rrp_arm.arm.model import ArmModel
 from rrp_arm.arm.parameters import JOINT_NAMES
@@ -167,7 +168,7 @@ def static_fault(path: Path, arm: ArmModel, limits: Limits) -> str | None:
     k, j = np.argwhere(over)[0]
     unit = "N" if j == 2 else "N·m"
     load, limit = abs(g[k, j]), limits.effort[j]
-    d = next(d for d in (4, 6, 9, 17) if f"{load:.{d}g}" != f"{limit:.{d}g}")
+    d = telling_digits(load, limit, 4)
     return (
         f"at s = {s[k]:.4f} (q = ({', '.join(f'{x:.4f}' for x in q[k])})) holding the arm still "
         f"takes {JOINT_NAMES[j]} {load:.{d}g} {unit}, above {limits.margin:g} of its "

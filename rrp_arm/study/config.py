@@ -175,7 +175,7 @@ class RunConfig(BaseModel):
         """A copy whose plan is timed by ``profile`` (T left to a profile that finds it)."""
         if profile == self.plan.profile:
             return self
-        T = self.plan.T if profile in ("quintic", "cubic") else PlanConfig().T
+        T = self.plan.T if profile in POLYNOMIALS else PlanConfig().T
         return self.with_changes(plan={"profile": profile, "T": T})
 
     def as_dict(self) -> dict[str, Any]:
